@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT
 // Plant types a scenario can name, behind the World's PlantModel interface (the one factory map
-// of plant types): "bench", "balance_robot", "linear_state_space".
+// of plant types): "bench", "balance_robot", "double_pendulum", "linear_state_space".
 #include <array>
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <boost/numeric/odeint.hpp>
 #include <fmt/format.h>
@@ -12,6 +13,7 @@
 #include "emulator/world.hpp"
 #include "plants/balance_robot.hpp"
 #include "plants/bench.hpp"
+#include "plants/double_pendulum.hpp"
 
 namespace hil::emulator {
 namespace {
@@ -36,6 +38,13 @@ Eigen::Matrix3d rotation_deg(double roll, double pitch, double yaw) {
           Eigen::AngleAxisd(pitch * kDeg, Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(roll * kDeg, Eigen::Vector3d::UnitX()))
       .toRotationMatrix();
+}
+
+std::vector<std::vector<double>> rows(const Eigen::MatrixXd& m) {
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(m.rows()));
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    for (Eigen::Index j = 0; j < m.cols(); ++j) out[static_cast<std::size_t>(i)].push_back(m(i, j));
+  return out;
 }
 
 class BenchModel final : public PlantModel {
@@ -162,9 +171,69 @@ class BalanceRobotModel final : public PlantModel {
          c_.die_temperature_c};
   }
 
+  /// Upright and at rest, on its own (not fallen, not held); the flag states are constants.
+  std::optional<Jacobians> jacobians() const override {
+    const plants::Linearization lin = robot_.linearize();
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(8, 8), B = Eigen::MatrixXd::Zero(8, 2);
+    A.topLeftCorner(6, 6) = lin.A;
+    B.topRows(6) = lin.B;
+    return Jacobians{std::vector<double>(8, 0.0), {0.0, 0.0}, rows(A), rows(B)};
+  }
+
  private:
   Robot robot_;
   Config c_;
+};
+
+/// seed-systems.md rig 2 behind the World interface: the cart's end stops are inelastic impacts
+/// and "end_stop" events; outputs are what the rig's encoders see.
+class DoublePendulumModel final : public PlantModel {
+ public:
+  using Pend = plants::DoublePendulum;
+  using S = Pend::State<double>;
+  static constexpr std::array<std::string_view, 1> kInputs{"v"};
+  static constexpr std::array<std::string_view, 6> kOutputs{"x_m",        "motor_angle_rad", "theta1_rad",
+                                                           "theta2_rad", "elbow_rad",       "force_n"};
+  static constexpr std::array<std::string_view, 6> kStates{"x_m",        "x_rate_mps",        "theta1_rad",
+                                                          "theta1_rate_radps", "theta2_rad", "theta2_rate_radps"};
+  DoublePendulumModel(plants::DoublePendulumParams p, S initial) : pend_(p), initial_(initial) {}
+
+  std::span<const std::string_view> input_names() const override { return kInputs; }
+  std::span<const std::string_view> output_names() const override { return kOutputs; }
+  std::span<const std::string_view> state_names() const override { return kStates; }
+  std::vector<double> initial_state() const override { return {initial_.data(), initial_.data() + 6}; }
+  void step(std::vector<double>& x, const std::vector<double>& u, double h) const override {
+    const Pend::Input<double> in(u[0]);
+    S s = Eigen::Map<const S>(x.data());
+    rk4_step(s, h, [&](const S& v) { return pend_.derivative(v, in); });
+    Eigen::Map<S>(x.data()) = s;
+  }
+  std::vector<ConstraintEvent> constrain(std::vector<double>& x) const override {
+    S s = Eigen::Map<const S>(x.data());
+    const double speed = s(Pend::kXRate);
+    const bool hit = pend_.end_stop(s);
+    Eigen::Map<S>(x.data()) = s;
+    if (!hit) return {};
+    return {{"end_stop", fmt::format("cart hit the {} end stop at {:+.3f} m/s", speed > 0 ? "positive" : "negative",
+                                     speed)}};
+  }
+  void measure(const std::vector<double>& x, const std::vector<double>& u, std::vector<double>& y) const override {
+    const auto& p = pend_.params();
+    y = {x[Pend::kX],
+         p.motor_rad_per_m * x[Pend::kX],
+         x[Pend::kTheta1],
+         x[Pend::kTheta2],
+         x[Pend::kTheta2] - x[Pend::kTheta1],  // the elbow encoder measures rod 2 relative to rod 1
+         p.drive_gain_n_per_v * u[0] - p.drive_damping_ns_per_m * x[Pend::kXRate]};
+  }
+  std::optional<Jacobians> jacobians() const override {
+    const plants::Linearization lin = pend_.linearize();
+    return Jacobians{std::vector<double>(6, 0.0), {0.0}, rows(lin.A), rows(lin.B)};
+  }
+
+ private:
+  Pend pend_;
+  S initial_;
 };
 
 /// ẋ = A x + B u, y = C x + D u, every matrix and name from the scenario.
@@ -198,6 +267,9 @@ class LinearStateSpaceModel final : public PlantModel {
                                c_.D * Eigen::Map<const Eigen::VectorXd>(u.data(), static_cast<Eigen::Index>(u.size())) +
                                c_.output_offset;
     y.assign(yy.data(), yy.data() + yy.size());
+  }
+  std::optional<Jacobians> jacobians() const override {
+    return Jacobians{initial_state(), std::vector<double>(c_.inputs.size(), 0.0), rows(c_.A), rows(c_.B)};
   }
 
  private:
@@ -302,17 +374,82 @@ std::unique_ptr<PlantModel> make_linear(Options& params) {
 
 }  // namespace
 
+std::unique_ptr<PlantModel> make_double_pendulum(Options& params) {
+  plants::DoublePendulumParams p;
+  p.gravity_mps2 = params.number("gravity_mps2", p.gravity_mps2, 0.1, 100.0);
+  p.cart_mass_kg = params.number("cart_mass_kg", p.cart_mass_kg, 1e-6, 1e3);
+  p.rod1_mass_kg = params.number("rod1_mass_kg", p.rod1_mass_kg, 1e-6, 1e3);
+  p.rod2_mass_kg = params.number("rod2_mass_kg", p.rod2_mass_kg, 1e-6, 1e3);
+  p.rod1_length_m = params.number("rod1_length_m", p.rod1_length_m, 1e-4, 10.0);
+  p.rod1_com_m = params.number("rod1_com_m", p.rod1_com_m, 1e-4, 10.0);
+  p.rod2_com_m = params.number("rod2_com_m", p.rod2_com_m, 1e-4, 10.0);
+  p.rod1_inertia_kgm2 = params.number("rod1_inertia_kgm2", p.rod1_inertia_kgm2, 0.0, 1e3);
+  p.rod2_inertia_kgm2 = params.number("rod2_inertia_kgm2", p.rod2_inertia_kgm2, 0.0, 1e3);
+  p.joint1_friction_nms = params.number("joint1_friction_nms", p.joint1_friction_nms, 0.0, 1e3);
+  p.joint2_friction_nms = params.number("joint2_friction_nms", p.joint2_friction_nms, 0.0, 1e3);
+  p.drive_gain_n_per_v = params.number("drive_gain_n_per_v", p.drive_gain_n_per_v, -1e4, 1e4);
+  p.drive_damping_ns_per_m = params.number("drive_damping_ns_per_m", p.drive_damping_ns_per_m, 0.0, 1e5);
+  p.motor_rad_per_m = params.number("motor_rad_per_m", p.motor_rad_per_m, 1e-3, 1e6);
+  p.travel_limit_m = params.number("travel_limit_m", p.travel_limit_m, 1e-3, 100.0);
+  plants::DoublePendulum::State<double> x0;
+  x0 << params.number("initial_x_m", 0.0, -100.0, 100.0), 0.0, params.number("initial_theta1_rad", 0.0, -3.2, 3.2),
+      0.0, params.number("initial_theta2_rad", 0.0, -3.2, 3.2), 0.0;
+  params.finish();
+  if (std::abs(x0(0)) > p.travel_limit_m) params.fail("initial_x_m", "starts beyond the end stops (travel_limit_m)");
+  return std::make_unique<DoublePendulumModel>(p, x0);
+}
+
 std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params) {
   try {
     if (type == "bench") return make_bench(params);
     if (type == "balance_robot") return make_balance_robot(params);
+    if (type == "double_pendulum") return make_double_pendulum(params);
     if (type == "linear_state_space") return make_linear(params);
   } catch (const ScenarioError&) {
     throw;
   } catch (const std::invalid_argument& e) {
     throw ScenarioError(fmt::format("plant \"{}\": {}", type, e.what()));
   }
-  throw ScenarioError(fmt::format("unknown plant type \"{}\" (bench, balance_robot, linear_state_space)", type));
+  throw ScenarioError(fmt::format("unknown plant type \"{}\" (bench, balance_robot, double_pendulum, linear_state_space)", type));
+}
+
+PlantLinearization linearize_plant(const PlantModel& plant, const std::string& type) {
+  const auto jac = plant.jacobians();
+  if (!jac) throw std::invalid_argument(fmt::format("plant \"{}\" has no linearisation", type));
+  PlantLinearization out;
+  for (auto n : plant.state_names()) out.states.emplace_back(n);
+  for (auto n : plant.input_names()) out.inputs.emplace_back(n);
+  for (auto n : plant.output_names()) out.outputs.emplace_back(n);
+  out.x0 = jac->x0;
+  out.u0 = jac->u0;
+  out.A = jac->A;
+  out.B = jac->B;
+  // C and D of the outputs by central differences (measure() is smooth at the operating point).
+  const std::size_t n = out.states.size(), m = out.inputs.size(), p = out.outputs.size();
+  out.C.assign(p, std::vector<double>(n, 0.0));
+  out.D.assign(p, std::vector<double>(m, 0.0));
+  std::vector<double> yp(p), ym(p);
+  auto column = [&](std::vector<double>& v, std::size_t i, std::vector<std::vector<double>>& into) {
+    const double h = 1e-6 * std::max(1.0, std::abs(v[i]));
+    const double saved = v[i];
+    v[i] = saved + h;
+    plant.measure(out.x0, out.u0, yp);
+    v[i] = saved - h;
+    plant.measure(out.x0, out.u0, ym);
+    v[i] = saved;
+    for (std::size_t r = 0; r < p; ++r) {
+      const double d = (yp[r] - ym[r]) / (2.0 * h);
+      into[r][i] = std::abs(d) < 1e-9 ? 0.0 : d;  // finite-difference dust is not a coupling
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) column(out.x0, i, out.C);
+  for (std::size_t i = 0; i < m; ++i) column(out.u0, i, out.D);
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) A(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = out.A[i][j];
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
+  for (const auto& e : ev) out.eigenvalues.emplace_back(e.real(), e.imag());
+  return out;
 }
 
 }  // namespace hil::emulator

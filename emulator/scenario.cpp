@@ -428,3 +428,26 @@ Scenario load_scenario(const std::filesystem::path& path) {
 }
 
 }  // namespace hil::emulator
+
+namespace hil::emulator {
+
+Options options_from_assignments(const std::vector<std::string>& assignments) {
+  auto table = std::make_shared<toml::table>();
+  for (const std::string& a : assignments) {
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw ScenarioError(fmt::format("--set \"{}\": expected key=value", a));
+    const std::string key = a.substr(0, eq), value = a.substr(eq + 1);
+    toml::table one;
+    try {
+      const std::string text = fmt::format("v = {}", value);
+      one = toml::parse(std::string_view(text), std::string_view("--set"));
+    } catch (const toml::parse_error&) {
+      one.insert_or_assign("v", value);  // a bare word is a string
+    }
+    table->insert_or_assign(key, *one.get("v"));
+  }
+  return Options(table, "--set", "");
+}
+
+}  // namespace hil::emulator

@@ -118,6 +118,10 @@ struct Scenario {
   std::shared_ptr<toml::table> resolved;
 };
 
+/// Options from command-line assignments "key=value" (value in TOML syntax; a bare word is taken
+/// as a string), e.g. `hil plant linearize double_pendulum --set rod2_mass_kg=0.4`.
+Options options_from_assignments(const std::vector<std::string>& assignments);
+
 /// The resolved scenario as TOML text.
 std::string resolved_toml(const Scenario& scenario);
 

@@ -68,7 +68,25 @@ class PlantModel {
     (void)x;
     return {};
   }
+  /// The operating point a control engineer linearises at (upright, an equilibrium) and the
+  /// exact Jacobians ∂f/∂x, ∂f/∂u there (rows); std::nullopt if the model has none.
+  struct Jacobians {
+    std::vector<double> x0, u0;
+    std::vector<std::vector<double>> A, B;
+  };
+  [[nodiscard]] virtual std::optional<Jacobians> jacobians() const { return std::nullopt; }
 };
+
+/// A plant linearised at its operating point: A, B exact (AutoDiff), C, D of the plant's outputs
+/// by central differences of measure(), open-loop eigenvalues.
+struct PlantLinearization {
+  std::vector<std::string> states, inputs, outputs;
+  std::vector<double> x0, u0;
+  std::vector<std::vector<double>> A, B, C, D;
+  std::vector<std::pair<double, double>> eigenvalues;  ///< (re, im)
+};
+/// Throws std::invalid_argument if the plant has no linearisation.
+PlantLinearization linearize_plant(const PlantModel& plant, const std::string& type);
 
 class World final : public EventSink {
  public:

@@ -11,7 +11,7 @@ hil_unit_test(protocol_test protocol/adapter_profile_test.cpp protocol/smbus_tes
   protocol/emulator_wire_test.cpp protocol/pcap_test.cpp)
 target_link_libraries(protocol_test PRIVATE hil::protocol)
 
-hil_unit_test(plants_test plants/bench_test.cpp plants/balance_robot_test.cpp)
+hil_unit_test(plants_test plants/bench_test.cpp plants/balance_robot_test.cpp plants/double_pendulum_test.cpp)
 target_link_libraries(plants_test PRIVATE hil::plants Boost::headers)
 
 hil_unit_test(emulator_test emulator/i2c_bus_test.cpp emulator/md25_test.cpp

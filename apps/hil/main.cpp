@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // `hil`: the command line. serve (emulator server), exec (run a program through the bridge),
-// check (validate a scenario file).
+// check (validate a scenario file), plant linearize.
 #include <limits.h>
 #include <unistd.h>
 
@@ -12,6 +12,7 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -99,6 +100,14 @@ int main(int argc, char** argv) {
   auto* check = app.add_subcommand("check", "load a scenario and report the first error, if any");
   check->add_option("scenario", check_path, "scenario TOML file")->required();
 
+  std::string plant_name;
+  std::vector<std::string> plant_sets;
+  auto* plant = app.add_subcommand("plant", "inspect a plant model");
+  plant->require_subcommand(1);
+  auto* linearize = plant->add_subcommand("linearize", "A, B, C, D and eigenvalues at the operating point, as JSON");
+  linearize->add_option("name", plant_name, "plant type (balance_robot, double_pendulum, ...)")->required();
+  linearize->add_option("--set", plant_sets, "override a parameter: key=value (repeatable)");
+
   CLI11_PARSE(app, argc, argv);
 
   auto logger = spdlog::stderr_color_mt("hil");
@@ -115,6 +124,27 @@ int main(int argc, char** argv) {
       run_options.preload = find_preload();
       run_options.bin_dir = self_dir();
       return hil::app::run(run_options);
+    }
+    if (*linearize) {
+      hil::emulator::Options params = hil::emulator::options_from_assignments(plant_sets);
+      const auto model = hil::emulator::make_plant(plant_name, params);
+      const auto lin = hil::emulator::linearize_plant(*model, plant_name);
+      nlohmann::json j;
+      j["plant"] = plant_name;
+      j["states"] = lin.states;
+      j["inputs"] = lin.inputs;
+      j["outputs"] = lin.outputs;
+      j["x0"] = lin.x0;
+      j["u0"] = lin.u0;
+      j["A"] = lin.A;
+      j["B"] = lin.B;
+      j["C"] = lin.C;
+      j["D"] = lin.D;
+      nlohmann::json ev = nlohmann::json::array();
+      for (const auto& [re, im] : lin.eigenvalues) ev.push_back({re, im});
+      j["eigenvalues"] = ev;
+      std::cout << j.dump() << "\n";
+      return 0;
     }
     if (*check) {
       const auto scenario = hil::emulator::load_scenario(check_path);
