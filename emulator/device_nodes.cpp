@@ -2,7 +2,9 @@
 #include "emulator/device_nodes.hpp"
 
 #include <array>
+#include <algorithm>
 #include <climits>
+#include <numbers>
 #include <cmath>
 #include <stdexcept>
 
@@ -11,6 +13,7 @@
 #include "emulator/devices/md25_core.hpp"
 #include "emulator/devices/md25_i2c.hpp"
 #include "emulator/devices/mpu9150.hpp"
+#include "emulator/devices/pci6221.hpp"
 
 namespace hil::emulator {
 namespace {
@@ -79,11 +82,120 @@ class Mpu9150Node final : public DeviceNode {
   std::array<double, 10> values_{0, 0, Mpu9150::kStandardGravity, 0, 0, 0, 25.0, 0, 0, 0};
 };
 
+/// A PCI-6221 with its analog inputs, encoders and DIO lines wired to the plant.
+class Pci6221Node final : public DeviceNode {
+ public:
+  static constexpr std::array<std::string_view, 26> kInputs{
+      "ai0",          "ai1",          "ai2",          "ai3",          "ai4",          "ai5",         "ai6",
+      "ai7",          "ai8",          "ai9",          "ai10",         "ai11",         "ai12",        "ai13",
+      "ai14",         "ai15",         "ctr0_encoder", "ctr1_encoder", "port0_line0",  "port0_line1", "port0_line2",
+      "port0_line3",  "port0_line4",  "port0_line5",  "port0_line6",  "port0_line7"};
+  static constexpr std::array<std::string_view, 10> kOutputs{
+      "ao0", "ao1", "port0_line0", "port0_line1", "port0_line2", "port0_line3", "port0_line4", "port0_line5",
+      "port0_line6", "port0_line7"};
+  static constexpr std::size_t kFirstEncoder = 16, kFirstLine = 18;
+  /// TTL input threshold (V_IH) for the DIO lines [D].
+  static constexpr double kHighV = 2.0;
+
+  Pci6221Node(const Pci6221Options& o, std::array<int, 2> encoder_of_counter, EventSink& events, const std::string& name)
+      : board_(o, events, name), encoder_of_counter_(encoder_of_counter) {}
+  std::span<const std::string_view> input_ports() const override { return kInputs; }
+  std::span<const std::string_view> output_ports() const override { return kOutputs; }
+  void set_input(std::size_t port, double v) override { pending_[port] = v; }
+  void commit_inputs() override {
+    for (int i = 0; i < Pci6221::kAiChannels; ++i) board_.set_ai_input(i, pending_[static_cast<std::size_t>(i)]);
+    for (std::size_t c = 0; c < 2; ++c)
+      if (encoder_of_counter_[c] >= 0)
+        board_.set_encoder_position(static_cast<std::size_t>(encoder_of_counter_[c]), pending_[kFirstEncoder + c]);
+    for (int l = 0; l < Pci6221::kDioLines; ++l) board_.set_dio_input(l, pending_[kFirstLine + static_cast<std::size_t>(l)] >= kHighV);
+  }
+  double output(std::size_t port) const override {
+    if (port < 2) return board_.ao_output(static_cast<int>(port));
+    return board_.dio_output(static_cast<int>(port - 2)) ? 5.0 : 0.0;
+  }
+  void advance(SimTime now) override { board_.advance(now); }
+  Pci6221* daq_board() override { return &board_; }
+
+ private:
+  Pci6221 board_;
+  std::array<int, 2> encoder_of_counter_;
+  std::array<double, kInputs.size()> pending_{};
+};
+
+/// Dimension Engineering Sabertooth 2x20 in analog mode as a signal-chain element: 0-5 V in,
+/// 2.5 V = stop; the output is the control voltage relative to the stop point (seed-systems.md
+/// rig 2: the identified drive constant k2 is per volt of this difference).
+class SabertoothNode final : public DeviceNode {
+ public:
+  static constexpr std::array<std::string_view, 1> kInputs{"input_v"};
+  static constexpr std::array<std::string_view, 1> kOutputs{"output_v"};
+  SabertoothNode(double stop_v, double deadband_v) : stop_v_(stop_v), deadband_v_(deadband_v) {}
+  std::span<const std::string_view> input_ports() const override { return kInputs; }
+  std::span<const std::string_view> output_ports() const override { return kOutputs; }
+  void set_input(std::size_t, double v) override { pending_ = v; }
+  void commit_inputs() override { input_ = pending_; }
+  double output(std::size_t) const override { return transfer(input_, stop_v_, deadband_v_); }
+  void advance(SimTime) override {}
+
+  /// The analog-mode transfer: clip to 0-5 V, subtract the stop point, zero inside the deadband.
+  static double transfer(double in, double stop_v, double deadband_v) {
+    const double v = (std::isfinite(in) ? std::clamp(in, 0.0, 5.0) : stop_v) - stop_v;
+    return std::abs(v) <= deadband_v ? 0.0 : v;
+  }
+
+ private:
+  double stop_v_, deadband_v_;
+  double pending_ = 2.5, input_ = 2.5;
+};
+
 }  // namespace
 
-std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus& bus, EventSink& events, std::uint64_t seed) {
+double sabertooth_transfer(double in, double stop_v, double deadband_v) {
+  return SabertoothNode::transfer(in, stop_v, deadband_v);
+}
+
+std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, EventSink& events, std::uint64_t seed) {
   Options& o = spec.options;
   try {
+    if (spec.type == "pci6221") {
+      Pci6221Options b;
+      b.serial_number = static_cast<std::uint32_t>(o.integer("serial_number", 0x01A2B3C4, 0, 0xFFFFFFFF));
+      std::array<int, 2> encoder_of_counter{-1, -1};
+      for (int c = 0; c < 2; ++c) {
+        const std::string k = fmt::format("ctr{}_", c);
+        const bool per_rev = o.has(k + "pulses_per_rev"), per_m = o.has(k + "pulses_per_m");
+        if (per_rev && per_m) o.fail(k + "pulses_per_m", fmt::format("give {0}pulses_per_rev or {0}pulses_per_m, not both", k));
+        if (!per_rev && !per_m) continue;
+        EncoderSpec e;
+        const auto& pfi = Pci6221::kDefaultCounterPfi[static_cast<std::size_t>(c)];
+        e.a_pfi = pfi[0];
+        e.b_pfi = pfi[1];
+        e.z_pfi = pfi[2];
+        double pulses_per_index = 0;
+        if (per_rev) {
+          const double ppr = o.number(k + "pulses_per_rev", 0, 1, 1e7);  // signal in rad
+          e.cycles_per_unit = ppr / (2.0 * std::numbers::pi);
+          pulses_per_index = ppr;
+        } else {
+          e.cycles_per_unit = o.number(k + "pulses_per_m", 0, 1, 1e9);  // signal in m
+        }
+        e.index_every = o.integer(k + "index_every_pulses", static_cast<std::int64_t>(std::llround(pulses_per_index)), 0,
+                                  1'000'000'000);
+        e.zero_at_signal_zero = o.boolean(k + "zero_at_signal_zero", true);
+        encoder_of_counter[static_cast<std::size_t>(c)] = static_cast<int>(b.encoders.size());
+        b.encoders.push_back(e);
+      }
+      o.finish();
+      return std::make_unique<Pci6221Node>(b, encoder_of_counter, events, spec.name);
+    }
+    if (spec.type == "sabertooth") {
+      const double stop = o.number("stop_v", 2.5, 0.0, 5.0);
+      const double deadband = o.number("deadband_v", 0.0, 0.0, 2.5);
+      o.finish();
+      return std::make_unique<SabertoothNode>(stop, deadband);
+    }
+    if (bus_ptr == nullptr) throw ScenarioError(fmt::format("device \"{}\": a {} needs an I2C bus", spec.name, spec.type));
+    I2cBus& bus = *bus_ptr;
     if (spec.type == "md25") {
       Md25Options m;
       m.software_revision = static_cast<std::uint8_t>(o.integer("software_revision", m.software_revision, 0, 255));

@@ -310,7 +310,6 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
       s.buses.push_back(std::move(b));
     }
   }
-  if (s.buses.empty()) top.fail("bus", "at least one [[bus]] is required");
 
   std::set<std::string> names{"plant"};
   std::set<std::pair<int, int>> addresses;
@@ -326,14 +325,21 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
       if (d.name.empty()) o.fail("name", "every device needs a name");
       if (!names.insert(d.name).second) o.fail("name", fmt::format("name \"{}\" used twice", d.name));
       d.type = o.string("type", "");
-      if (d.type != "md25" && d.type != "mpu9150")
-        o.fail("type", fmt::format("unknown device type \"{}\" (md25, mpu9150)", d.type));
-      d.bus = static_cast<std::uint8_t>(o.integer("bus", 1, 0, 127));
-      if (!bus_numbers.contains(d.bus)) o.fail("bus", fmt::format("bus {} is not declared", d.bus));
-      const std::int64_t def = d.type == "md25" ? 0x58 : 0x68;
-      d.address = static_cast<std::uint8_t>(o.integer("address", def, 0x08, 0x77));
-      if (!addresses.insert({d.bus, d.address}).second)
-        o.fail("address", fmt::format("address 0x{:02x} on bus {} used twice", d.address, d.bus));
+      if (d.type != "md25" && d.type != "mpu9150" && d.type != "pci6221" && d.type != "sabertooth")
+        o.fail("type", fmt::format("unknown device type \"{}\" (md25, mpu9150, pci6221, sabertooth)", d.type));
+      d.on_i2c = d.type == "md25" || d.type == "mpu9150";
+      if (d.on_i2c) {
+        d.bus = static_cast<std::uint8_t>(o.integer("bus", 1, 0, 127));
+        if (!bus_numbers.contains(d.bus)) o.fail("bus", fmt::format("bus {} is not declared", d.bus));
+        const std::int64_t def = d.type == "md25" ? 0x58 : 0x68;
+        d.address = static_cast<std::uint8_t>(o.integer("address", def, 0x08, 0x77));
+        if (!addresses.insert({d.bus, d.address}).second)
+          o.fail("address", fmt::format("address 0x{:02x} on bus {} used twice", d.address, d.bus));
+        if (s.buses.empty()) o.fail("bus", "an I2C device needs a [[bus]]");
+      } else {
+        if (o.has("bus")) o.fail("bus", fmt::format("a {} is not on an I2C bus", d.type));
+        if (o.has("address")) o.fail("address", fmt::format("a {} has no I2C address", d.type));
+      }
       d.options = o.table("options");
       o.finish();
       s.devices.push_back(std::move(d));

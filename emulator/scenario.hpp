@@ -70,7 +70,8 @@ struct BusSpec {
 
 struct DeviceSpec {
   std::string name;  ///< Unique in the scenario; used in wiring and events.
-  std::string type;  ///< "md25", "mpu9150".
+  std::string type;  ///< "md25", "mpu9150", "pci6221", "sabertooth".
+  bool on_i2c = true;  ///< false for DAQ boards and signal-chain elements (no bus, no address)
   std::uint8_t bus = 1;
   std::uint8_t address = 0;
   Options options;

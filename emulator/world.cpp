@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "emulator/device_nodes.hpp"
+#include "emulator/devices/pci6221.hpp"
 
 namespace hil::emulator {
 
@@ -23,7 +24,9 @@ World::World(const Scenario& scenario) : scenario_(scenario) {
   for (DeviceSpec d : scenario_.devices) {
     // Each device's default seed is derived from the scenario's: same scenario, same noise.
     const std::uint64_t seed = scenario_.seed * 0x9E3779B97F4A7C15ull + nodes_.size() + 1;
-    nodes_.push_back(make_device(d, *buses_.at(d.bus), *this, seed));
+    I2cBus* bus = d.on_i2c ? buses_.at(d.bus).get() : nullptr;
+    nodes_.push_back(make_device(d, bus, *this, seed));
+    if (Pci6221* board = nodes_.back()->daq_board()) boards_.push_back(board);
     node_names_.push_back(d.name);
   }
 
@@ -118,6 +121,12 @@ void World::advance_to(SimTime t) {
 
 TransferResult World::transfer(std::uint8_t bus, std::span<protocol::I2cMessage> messages) {
   return buses_.at(bus)->transfer(messages);
+}
+
+Pci6221* World::daq_board(std::string_view name) const {
+  for (Pci6221* b : boards_)
+    if (b->name() == name) return b;
+  return nullptr;
 }
 
 std::vector<protocol::wire::BusInfo> World::bus_info() const {

@@ -19,6 +19,8 @@
 
 namespace hil::emulator {
 
+class Pci6221;
+
 /// One recorded event, stamped with engine time.
 struct Event {
   SimTime time{0};
@@ -41,6 +43,8 @@ class DeviceNode {
   virtual void commit_inputs() = 0;
   [[nodiscard]] virtual double output(std::size_t port) const = 0;
   virtual void advance(SimTime now) = 0;
+  /// The DAQ board behind this node, if it is one (the DAQ front end addresses boards by name).
+  [[nodiscard]] virtual Pci6221* daq_board() { return nullptr; }
 };
 
 /// A plant behind named signals; owns nothing but parameters (state lives in the World).
@@ -105,6 +109,9 @@ class World final : public EventSink {
   [[nodiscard]] I2cBus& bus(std::uint8_t number) { return *buses_.at(number); }
   [[nodiscard]] std::vector<protocol::wire::BusInfo> bus_info() const;
   [[nodiscard]] const Scenario& scenario() const { return scenario_; }
+  /// DAQ boards in scenario order ("Dev1", "Dev2", …); daq_board() is nullptr for an unknown name.
+  [[nodiscard]] const std::vector<Pci6221*>& daq_boards() const { return boards_; }
+  [[nodiscard]] Pci6221* daq_board(std::string_view name) const;
 
   /// Current value of a plant signal or device port by name ("plant.left_rate_radps");
   /// throws std::invalid_argument for an unknown name.
@@ -144,6 +151,7 @@ class World final : public EventSink {
   std::unique_ptr<PlantModel> plant_;
   std::vector<std::unique_ptr<DeviceNode>> nodes_;
   std::vector<std::string> node_names_;
+  std::vector<Pci6221*> boards_;
   std::vector<Wire> wires_;
   std::vector<double> x_, u_, y_;
   SimTime now_{0};

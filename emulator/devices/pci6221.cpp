@@ -1,0 +1,286 @@
+// SPDX-License-Identifier: MIT
+#include "emulator/devices/pci6221.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace hil::emulator {
+namespace {
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  std::int64_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+/// Quadrature levels of a state counter: 00 → 10 → 11 → 01 → 00 going forward (A leads B).
+bool level_a(std::int64_t q) {
+  const std::int64_t k = ((q % 4) + 4) % 4;
+  return k == 1 || k == 2;
+}
+bool level_b(std::int64_t q) {
+  const std::int64_t k = ((q % 4) + 4) % 4;
+  return k == 2 || k == 3;
+}
+bool phase_matches(IndexPhase p, bool a, bool b) {
+  switch (p) {
+    case IndexPhase::kAHighBHigh: return a && b;
+    case IndexPhase::kAHighBLow: return a && !b;
+    case IndexPhase::kALowBHigh: return !a && b;
+    case IndexPhase::kALowBLow: return !a && !b;
+  }
+  return false;
+}
+
+}  // namespace
+
+Pci6221::Pci6221(Pci6221Options options, EventSink& events, std::string name)
+    : options_(std::move(options)), events_(events), name_(std::move(name)) {
+  for (const EncoderSpec& e : options_.encoders) {
+    if (!(e.cycles_per_unit > 0.0)) throw std::invalid_argument("an encoder needs cycles per unit > 0");
+    if (e.a_pfi >= kPfiLines || e.b_pfi >= kPfiLines || e.z_pfi >= kPfiLines)
+      throw std::invalid_argument("encoder PFI lines are 0..15");
+    encoders_.push_back(Encoder{e, 0, false});
+  }
+  reset();
+}
+
+void Pci6221::reset() {
+  for (Counter& c : counters_) c = Counter{};
+  acquisitions_.clear();
+  ao_code_.fill(0);
+  dio_out_ = 0;
+  dio_output_mask_ = 0;
+}
+
+std::int64_t Pci6221::decoded(CounterMode mode, std::int64_t q) {
+  switch (mode) {
+    case CounterMode::kX4: return q;
+    case CounterMode::kX2: return floor_div(q + 3, 4) + floor_div(q + 1, 4);  // A rising and falling
+    case CounterMode::kX1: return floor_div(q + 3, 4);                       // A rising (B low)
+    default: return 0;
+  }
+}
+
+const Pci6221::Encoder* Pci6221::encoder_on(std::uint8_t pfi) const {
+  for (const Encoder& e : encoders_)
+    if (e.spec.a_pfi == pfi || e.spec.b_pfi == pfi || e.spec.z_pfi == pfi) return &e;
+  return nullptr;
+}
+
+bool Pci6221::pfi_level(std::uint8_t pfi) const {
+  const Encoder* e = encoder_on(pfi);
+  if (e == nullptr) return false;
+  if (pfi == e->spec.a_pfi) return level_a(e->quarter);
+  if (pfi == e->spec.b_pfi) return level_b(e->quarter);
+  if (e->spec.index_every <= 0) return false;
+  // Z is high for one A cycle once every `index_every` cycles, starting at position 0.
+  const std::int64_t cycle = floor_div(e->quarter, 4);
+  return ((cycle % e->spec.index_every) + e->spec.index_every) % e->spec.index_every == 0;
+}
+
+void Pci6221::set_encoder_position(std::size_t index, double position) {
+  Encoder& e = encoders_.at(index);
+  const double scaled = std::floor(position * e.spec.cycles_per_unit * 4.0);
+  const std::int64_t target = std::isfinite(scaled) ? static_cast<std::int64_t>(std::clamp(scaled, -4e18, 4e18)) : e.quarter;
+  if (!e.initialised) {
+    e.quarter = target;
+    e.initialised = true;
+    return;
+  }
+  // Every quadrature state on the way, so counters see each edge (and a Z pulse passed over).
+  // A jump of more than 2^20 edges in one step is taken at once (no Z reload inside it).
+  constexpr std::int64_t kMaxWalk = 1 << 20;
+  if (std::llabs(target - e.quarter) > kMaxWalk) {
+    on_quadrature_step(index, e.quarter, target);
+    e.quarter = target;
+    return;
+  }
+  while (e.quarter != target) {
+    const std::int64_t next = e.quarter + (target > e.quarter ? 1 : -1);
+    const std::int64_t before = e.quarter;
+    e.quarter = next;
+    on_quadrature_step(index, before, next);
+  }
+}
+
+void Pci6221::on_quadrature_step(std::size_t index, std::int64_t before, std::int64_t after) {
+  const Encoder& e = encoders_[index];
+  const bool a0 = level_a(before), b0 = level_b(before), a1 = level_a(after), b1 = level_b(after);
+  for (Counter& c : counters_) {
+    if (!c.armed) continue;
+    const CounterConfig& k = c.config;
+    const bool a_here = k.a_pfi == e.spec.a_pfi, b_here = k.b_pfi == e.spec.b_pfi;
+    std::int64_t delta = 0;
+    switch (k.mode) {
+      case CounterMode::kX1:
+      case CounterMode::kX2:
+      case CounterMode::kX4:
+        if (a_here && b_here) delta = decoded(k.mode, after) - decoded(k.mode, before);
+        break;
+      case CounterMode::kTwoPulse:  // A rising counts up, B rising counts down
+        if (a_here && !a0 && a1) ++delta;
+        if (b_here && !b0 && b1) --delta;
+        break;
+      case CounterMode::kCountEdges: {
+        if (k.a_pfi != e.spec.a_pfi) break;  // the Source terminal carries this encoder's A
+        const bool edge = k.falling_edge ? (a0 && !a1) : (!a0 && a1);
+        if (!edge) break;
+        bool down = k.count_down;
+        if (k.ext_direction) down = !(k.b_pfi == e.spec.b_pfi ? b1 : pfi_level(k.b_pfi));
+        delta = down ? -1 : 1;
+        break;
+      }
+    }
+    c.count = static_cast<std::uint32_t>(c.count + static_cast<std::uint32_t>(delta));  // 32-bit wrap
+    // Z reload: while Z is high and A/B are in the chosen phase the counter holds z_value (we
+    // move one quadrature state at a time, so this is the state entered now).
+    if (k.z_enable && k.mode != CounterMode::kCountEdges && k.z_pfi == e.spec.z_pfi && a_here && b_here &&
+        pfi_level(k.z_pfi) && phase_matches(k.z_phase, a1, b1))
+      c.count = k.z_value;
+  }
+}
+
+void Pci6221::arm_counter(int counter, const CounterConfig& config) {
+  Counter& c = counters_.at(static_cast<std::size_t>(counter));
+  c.armed = true;
+  c.config = config;
+  c.count = config.initial;
+  if (config.mode == CounterMode::kX1 || config.mode == CounterMode::kX2 || config.mode == CounterMode::kX4) {
+    for (const Encoder& e : encoders_) {
+      if (e.spec.a_pfi != config.a_pfi || e.spec.b_pfi != config.b_pfi || !e.spec.zero_at_signal_zero) continue;
+      c.count = static_cast<std::uint32_t>(c.count + static_cast<std::uint32_t>(decoded(config.mode, e.quarter) -
+                                                                                decoded(config.mode, 0)));
+    }
+  }
+}
+
+void Pci6221::disarm_counter(int counter) { counters_.at(static_cast<std::size_t>(counter)).armed = false; }
+
+std::uint32_t Pci6221::counter_value(int counter) const { return counters_.at(static_cast<std::size_t>(counter)).count; }
+
+std::optional<std::uint8_t> Pci6221::ai_range_for(double min_v, double max_v) {
+  const double need = std::max(std::abs(min_v), std::abs(max_v));
+  for (int r = static_cast<int>(kAiRangesV.size()) - 1; r >= 0; --r)
+    if (need <= kAiRangesV[static_cast<std::size_t>(r)] + 1e-12) return static_cast<std::uint8_t>(r);
+  return std::nullopt;
+}
+
+std::int32_t Pci6221::ai_code(const DaqChannel& ch) const {
+  double v = ai_in_.at(ch.index);
+  if (ch.terminal == AiTerminal::kDiff) v -= ai_in_.at(static_cast<std::size_t>(ch.index) + 8);
+  const double code = std::round(v / ai_lsb(ch.range));
+  if (!std::isfinite(code)) return v > 0 ? 32767 : -32768;
+  return static_cast<std::int32_t>(std::clamp(code, -32768.0, 32767.0));
+}
+
+std::int32_t Pci6221::ao_code_for(double volts) {
+  const double code = std::round(volts / ao_lsb());
+  if (!std::isfinite(code)) return 0;
+  return static_cast<std::int32_t>(std::clamp(code, -32768.0, 32767.0));
+}
+
+void Pci6221::write_ao_code(int channel, std::int32_t code) {
+  ao_code_.at(static_cast<std::size_t>(channel)) = std::clamp(code, -32768, 32767);
+}
+
+double Pci6221::ao_output(int channel) const {
+  return static_cast<double>(ao_code_.at(static_cast<std::size_t>(channel))) * ao_lsb();
+}
+
+bool Pci6221::dio_output(int line) const {
+  const auto bit = static_cast<std::uint8_t>(1u << line);
+  return (dio_output_mask_ & bit) != 0 && (dio_out_ & bit) != 0;
+}
+
+std::uint8_t Pci6221::read_dio() const {
+  std::uint8_t v = 0;
+  for (int i = 0; i < kDioLines; ++i) {
+    const auto bit = static_cast<std::uint8_t>(1u << i);
+    const bool level = (dio_output_mask_ & bit) != 0 ? (dio_out_ & bit) != 0 : dio_in_[static_cast<std::size_t>(i)];
+    if (level) v |= bit;
+  }
+  return v;
+}
+
+std::int32_t Pci6221::check(const DaqChannel& ch) const {
+  switch (ch.kind) {
+    case DaqChannel::Kind::kAi:
+      if (ch.index >= (ch.terminal == AiTerminal::kDiff ? 8 : kAiChannels)) return daq_status::kPhysicalChanDoesNotExist;
+      if (ch.range >= kAiRangesV.size()) return daq_status::kInvalidAttributeValue;
+      return daq_status::kOk;
+    case DaqChannel::Kind::kAo: return ch.index < kAoChannels ? daq_status::kOk : daq_status::kPhysicalChanDoesNotExist;
+    case DaqChannel::Kind::kCounter: return ch.index < kCounters ? daq_status::kOk : daq_status::kPhysicalChanDoesNotExist;
+    case DaqChannel::Kind::kDio: return ch.index == 0 ? daq_status::kOk : daq_status::kPhysicalChanDoesNotExist;
+  }
+  return daq_status::kPhysicalChanDoesNotExist;
+}
+
+std::uint32_t Pci6221::sample(const DaqChannel& ch) const {
+  switch (ch.kind) {
+    case DaqChannel::Kind::kAi: return static_cast<std::uint32_t>(ai_code(ch));
+    case DaqChannel::Kind::kAo: return static_cast<std::uint32_t>(ao_code_.at(ch.index));
+    case DaqChannel::Kind::kCounter: return counter_value(ch.index);
+    case DaqChannel::Kind::kDio: return read_dio();
+  }
+  return 0;
+}
+
+std::uint32_t Pci6221::start_acquisition(std::vector<DaqChannel> channels, SimTime start, SimTime period,
+                                         std::uint64_t total, std::uint64_t buffer) {
+  if (period <= SimTime{0}) throw std::invalid_argument("sample clock period must be > 0");
+  const std::uint32_t id = next_acquisition_++;
+  Acquisition a;
+  a.channels = std::move(channels);
+  a.period = period;
+  a.next = start + period;
+  a.total = total;
+  a.buffer = std::max<std::uint64_t>(buffer, total == 0 ? 1 : total);
+  acquisitions_.emplace(id, std::move(a));
+  return id;
+}
+
+void Pci6221::stop_acquisition(std::uint32_t id) { acquisitions_.erase(id); }
+
+Pci6221::Fetch Pci6221::fetch(std::uint32_t id, std::uint64_t max_scans) {
+  Fetch f;
+  const auto it = acquisitions_.find(id);
+  if (it == acquisitions_.end()) {
+    f.status = daq_status::kInvalidTask;
+    return f;
+  }
+  Acquisition& a = it->second;
+  f.acquired = a.taken;
+  if (a.overwritten) {
+    f.status = daq_status::kSamplesNoLongerAvailable;
+    a.overwritten = false;
+    return f;
+  }
+  const std::size_t width = a.channels.size();
+  const std::uint64_t scans = std::min<std::uint64_t>(max_scans, a.data.size() / width);
+  f.values.assign(a.data.begin(), a.data.begin() + static_cast<std::ptrdiff_t>(scans * width));
+  a.data.erase(a.data.begin(), a.data.begin() + static_cast<std::ptrdiff_t>(scans * width));
+  f.done = a.total != 0 && a.taken >= a.total && a.data.empty();
+  return f;
+}
+
+void Pci6221::advance(SimTime now) {
+  now_ = now;
+  for (auto& [id, a] : acquisitions_) {
+    while (a.next <= now && (a.total == 0 || a.taken < a.total)) {
+      for (const DaqChannel& ch : a.channels) a.data.push_back(sample(ch));
+      ++a.taken;
+      a.next += a.period;
+      if (a.data.size() > a.buffer * a.channels.size()) {
+        // Continuous acquisition not read fast enough: the oldest scan is overwritten.
+        a.data.erase(a.data.begin(), a.data.begin() + static_cast<std::ptrdiff_t>(a.channels.size()));
+        if (!a.overwritten) events_.emit(name_, "daq_overwrite", fmt::format("acquisition {} overwrote unread samples", id));
+        a.overwritten = true;
+      }
+    }
+  }
+}
+
+}  // namespace hil::emulator

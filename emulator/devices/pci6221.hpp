@@ -1,0 +1,183 @@
+// SPDX-License-Identifier: MIT
+// National Instruments PCI-6221 (M Series) as the driver sees it: 16 AI channels (RSE/NRSE or 8
+// differential pairs) through a 16-bit ADC on ±10/±5/±1/±0.2 V, 2 AO channels through a 16-bit
+// DAC on ±10 V, 2 × 32-bit counters (quadrature X1/X2/X4, two-pulse, edge counting, Z index
+// reload) fed from PFI lines, 8 port-0 DIO lines, and sample clocks for buffered acquisition.
+// Facts: devices.md §3.1 ([C] comedi ni_pcimio board entry; PFI defaults [R] NI user manual).
+// Physical quantities at the edge (volts, encoder positions), raw codes inside.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "emulator/event_sink.hpp"
+
+namespace hil::emulator {
+
+/// Negative NI-DAQmx status codes the board itself produces (devices.md §3.5).
+namespace daq_status {
+inline constexpr std::int32_t kOk = 0;
+inline constexpr std::int32_t kInvalidAttributeValue = -200077;
+inline constexpr std::int32_t kPhysicalChanDoesNotExist = -200170;
+inline constexpr std::int32_t kInvalidDeviceId = -200220;
+inline constexpr std::int32_t kSamplesNoLongerAvailable = -200279;
+inline constexpr std::int32_t kResourceReserved = -50103;
+inline constexpr std::int32_t kInvalidTask = -200088;
+}  // namespace daq_status
+
+enum class AiTerminal : std::uint8_t { kRse = 0, kNrse = 1, kDiff = 2 };
+enum class CounterMode : std::uint8_t { kX1 = 1, kX2 = 2, kX4 = 4, kTwoPulse = 5, kCountEdges = 6 };
+/// A/B state in which a Z pulse reloads the counter.
+enum class IndexPhase : std::uint8_t { kAHighBHigh = 0, kAHighBLow = 1, kALowBHigh = 2, kALowBLow = 3 };
+
+struct CounterConfig {
+  CounterMode mode = CounterMode::kX4;
+  std::uint8_t a_pfi = 8, b_pfi = 10, z_pfi = 9;  ///< ctr0 defaults; ctr1: 3, 11, 4
+  bool z_enable = false;
+  IndexPhase z_phase = IndexPhase::kAHighBHigh;
+  std::uint32_t z_value = 0;   ///< count loaded at the index
+  std::uint32_t initial = 0;   ///< count when armed
+  bool count_down = false;     ///< edge counting: fixed direction down
+  bool ext_direction = false;  ///< edge counting: B (aux) high = up, low = down
+  bool falling_edge = false;   ///< edge counting: count falling instead of rising edges
+};
+
+/// An encoder wired to three PFI lines of a board (the scenario places it on a counter's
+/// default terminals). Its position is in the units of the plant signal it follows.
+struct EncoderSpec {
+  double cycles_per_unit = 0.0;   ///< A-channel cycles per unit of position (pulses/rev ÷ 2π for rad)
+  std::int64_t index_every = 0;   ///< A cycles between Z pulses (0: no Z channel)
+  std::uint8_t a_pfi = 8, b_pfi = 10, z_pfi = 9;
+  /// true: a counter armed now reads as if it had been zeroed with the signal at 0 (the rig was
+  /// set up upright, at the cart's centre); false: it counts from where the encoder is at arming.
+  bool zero_at_signal_zero = true;
+};
+
+struct Pci6221Options {
+  std::uint32_t serial_number = 0x01234567;
+  std::vector<EncoderSpec> encoders;
+};
+
+/// One channel of a sample (on demand or at a sample-clock edge).
+struct DaqChannel {
+  enum class Kind : std::uint8_t { kAi = 1, kAo = 2, kCounter = 3, kDio = 4 };
+  Kind kind = Kind::kAi;
+  std::uint8_t index = 0;
+  AiTerminal terminal = AiTerminal::kRse;
+  std::uint8_t range = 0;  ///< AI: index into Pci6221::kAiRangesV
+};
+
+class Pci6221 final {
+ public:
+  static constexpr int kAiChannels = 16, kAoChannels = 2, kCounters = 2, kDioLines = 8, kPfiLines = 16;
+  /// ±V of the AI ranges, comedi range_ni_M_ai_622x order (gain codes 0, 1, 4, 5).
+  static constexpr std::array<double, 4> kAiRangesV{10.0, 5.0, 1.0, 0.2};
+  static constexpr double kAoRangeV = 10.0;
+  static constexpr std::uint32_t kAiFifoSamples = 4095;  ///< comedi board entry
+  /// Default counter terminals (A/Source, B/Aux, Z/Gate) [R].
+  static constexpr std::array<std::array<std::uint8_t, 3>, 2> kDefaultCounterPfi{{{8, 10, 9}, {3, 11, 4}}};
+  static constexpr const char* kProductType = "PCI-6221";
+
+  explicit Pci6221(Pci6221Options options = {}, EventSink& events = NullEventSink::instance(),
+                   std::string name = "Dev1");
+  [[nodiscard]] const std::string& name() const { return name_; }
+  [[nodiscard]] std::uint32_t serial_number() const { return options_.serial_number; }
+
+  // --- the physical side -------------------------------------------------------------------
+  void set_ai_input(int channel, double volts) { ai_in_.at(static_cast<std::size_t>(channel)) = volts; }
+  /// Moves encoder `e` (scenario order) to `position`; counters follow every quadrature edge.
+  void set_encoder_position(std::size_t e, double position);
+  void set_dio_input(int line, bool level) { dio_in_.at(static_cast<std::size_t>(line)) = level; }
+  [[nodiscard]] double ao_output(int channel) const;  ///< V, after the DAC
+  [[nodiscard]] bool dio_output(int line) const;       ///< driven level (false when an input)
+
+  // --- the driver side (raw codes) ---------------------------------------------------------
+  /// Two's-complement ADC code of an AI channel on a range, saturating at full scale.
+  /// Diff pairs channel i (0..7) with i + 8.
+  [[nodiscard]] std::int32_t ai_code(const DaqChannel& channel) const;
+  /// Volts per code of an AI range: 2·range / 65536.
+  [[nodiscard]] static double ai_lsb(std::uint8_t range) { return 2.0 * kAiRangesV.at(range) / 65536.0; }
+  [[nodiscard]] static double ao_lsb() { return 2.0 * kAoRangeV / 65536.0; }
+  /// Smallest AI range covering [min, max]; std::nullopt if none does (beyond ±10 V).
+  [[nodiscard]] static std::optional<std::uint8_t> ai_range_for(double min_v, double max_v);
+  void write_ao_code(int channel, std::int32_t code);
+  [[nodiscard]] static std::int32_t ao_code_for(double volts);
+
+  /// Arms a counter with a configuration; the count starts at config.initial.
+  void arm_counter(int counter, const CounterConfig& config);
+  void disarm_counter(int counter);
+  [[nodiscard]] std::uint32_t counter_value(int counter) const;
+  [[nodiscard]] bool counter_armed(int counter) const { return counters_.at(static_cast<std::size_t>(counter)).armed; }
+
+  void set_dio_direction(std::uint8_t output_mask) { dio_output_mask_ = output_mask; }
+  void write_dio(std::uint8_t levels) { dio_out_ = levels; }
+  [[nodiscard]] std::uint8_t read_dio() const;
+
+  /// Value of one channel now (on-demand read): AI code, AO code (readback), counter, DIO port.
+  [[nodiscard]] std::uint32_t sample(const DaqChannel& channel) const;
+  [[nodiscard]] std::int32_t check(const DaqChannel& channel) const;  ///< daq_status of a channel spec
+
+  // --- sample clocks -----------------------------------------------------------------------
+  /// Starts a clocked acquisition: channels sampled at start + k·period for k = 1, 2, …
+  /// (`total` samples, 0 = continuous into a ring of `buffer` samples per channel).
+  std::uint32_t start_acquisition(std::vector<DaqChannel> channels, SimTime start, SimTime period,
+                                  std::uint64_t total, std::uint64_t buffer);
+  struct Fetch {
+    std::int32_t status = daq_status::kOk;
+    std::vector<std::uint32_t> values;  ///< interleaved by scan
+    std::uint64_t acquired = 0;         ///< scans taken since start
+    bool done = false;                  ///< finite acquisition complete and drained
+  };
+  /// Takes up to `max_scans` scans from the acquisition's buffer.
+  Fetch fetch(std::uint32_t id, std::uint64_t max_scans);
+  void stop_acquisition(std::uint32_t id);
+  /// Samples every clock edge up to `now`.
+  void advance(SimTime now);
+  /// DAQmxResetDevice: disarms counters, stops acquisitions, AO to 0 V, DIO to inputs.
+  void reset();
+
+ private:
+  struct Counter {
+    bool armed = false;
+    CounterConfig config;
+    std::uint32_t count = 0;
+  };
+  struct Encoder {
+    EncoderSpec spec;
+    std::int64_t quarter = 0;  ///< quadrature state counter (4 per A cycle)
+    bool initialised = false;
+  };
+  struct Acquisition {
+    std::vector<DaqChannel> channels;
+    SimTime next, period;
+    std::uint64_t total = 0, taken = 0, buffer = 0;
+    std::deque<std::uint32_t> data;
+    bool overwritten = false;
+  };
+  /// Levels of a PFI line from the encoders attached to it (false if none).
+  [[nodiscard]] bool pfi_level(std::uint8_t pfi) const;
+  void on_quadrature_step(std::size_t encoder, std::int64_t before, std::int64_t after);
+  /// Counts a counter in `mode` shows for a quadrature position (X1/X2/X4 of the A/B edges).
+  [[nodiscard]] static std::int64_t decoded(CounterMode mode, std::int64_t quarter);
+  [[nodiscard]] const Encoder* encoder_on(std::uint8_t pfi) const;
+
+  Pci6221Options options_;
+  EventSink& events_;
+  std::string name_;
+  std::array<double, kAiChannels> ai_in_{};
+  std::array<std::int32_t, kAoChannels> ao_code_{};
+  std::array<bool, kDioLines> dio_in_{};
+  std::uint8_t dio_out_ = 0, dio_output_mask_ = 0;
+  std::array<Counter, kCounters> counters_{};
+  std::vector<Encoder> encoders_;
+  std::map<std::uint32_t, Acquisition> acquisitions_;
+  std::uint32_t next_acquisition_ = 1;
+  SimTime now_{0};
+};
+
+}  // namespace hil::emulator

@@ -1,0 +1,223 @@
+// SPDX-License-Identifier: MIT
+// PCI-6221 board model against devices.md §3.1: 16-bit codes per AI range (LSB = 2·range/65536),
+// clipping at full scale, the ±10 V DAC, X1/X2/X4 decoding of a known rotation, direction,
+// 32-bit wrap, Z-index reload, edge counting, the default PFI lines, clocked acquisition.
+#include "emulator/devices/pci6221.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace hil::emulator {
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+DaqChannel ai(std::uint8_t index, std::uint8_t range, AiTerminal t = AiTerminal::kRse) {
+  return DaqChannel{DaqChannel::Kind::kAi, index, t, range};
+}
+
+/// A 2000 pulses/rev encoder (the rig's Omron E6B2-CWZ6C) with a Z pulse per revolution, on
+/// ctr0's default terminals, following an angle in rad.
+Pci6221 board_with_joint_encoder(bool zero_at_signal_zero = true) {
+  Pci6221Options o;
+  EncoderSpec e;
+  e.cycles_per_unit = 2000.0 / kTwoPi;
+  e.index_every = 2000;
+  e.zero_at_signal_zero = zero_at_signal_zero;
+  o.encoders.push_back(e);
+  return Pci6221(o);
+}
+
+TEST(Pci6221Test, AiLsbPerRangeIs16Bit) {
+  EXPECT_DOUBLE_EQ(Pci6221::ai_lsb(0), 305.17578125e-6);   // ±10 V
+  EXPECT_DOUBLE_EQ(Pci6221::ai_lsb(1), 152.587890625e-6);  // ±5 V
+  EXPECT_DOUBLE_EQ(Pci6221::ai_lsb(2), 30.517578125e-6);   // ±1 V
+  EXPECT_DOUBLE_EQ(Pci6221::ai_lsb(3), 6.103515625e-6);    // ±0.2 V
+  EXPECT_DOUBLE_EQ(Pci6221::ao_lsb(), 305.17578125e-6);    // AO ±10 V only
+}
+
+TEST(Pci6221Test, AiQuantisesToTheNearestCodeOfTheChosenRange) {
+  Pci6221 b;
+  b.set_ai_input(0, 1.0);
+  EXPECT_EQ(b.ai_code(ai(0, 0)), 3277);   // 1 V / 305.18 µV = 3276.8
+  EXPECT_EQ(b.ai_code(ai(0, 1)), 6554);   // 6553.6
+  EXPECT_EQ(b.ai_code(ai(0, 2)), 32767);  // 1 V is the top of ±1 V: clipped to the last code
+  b.set_ai_input(3, 0.1234);
+  EXPECT_EQ(b.ai_code(ai(3, 3)), 20218);  // 0.1234 / 6.1035 µV = 20217.86
+  b.set_ai_input(3, -0.1234);
+  EXPECT_EQ(b.ai_code(ai(3, 3)), -20218);
+}
+
+TEST(Pci6221Test, AiClipsAtFullScaleOfTheRange) {
+  Pci6221 b;
+  b.set_ai_input(15, 12.0);
+  EXPECT_EQ(b.ai_code(ai(15, 0)), 32767);
+  b.set_ai_input(15, -0.3);
+  EXPECT_EQ(b.ai_code(ai(15, 3)), -32768);
+  b.set_ai_input(15, -10.0);
+  EXPECT_EQ(b.ai_code(ai(15, 0)), -32768);  // −10 V is exactly the lowest code
+}
+
+TEST(Pci6221Test, DifferentialPairsChannelIWithIPlus8) {
+  Pci6221 b;
+  b.set_ai_input(2, 3.0);
+  b.set_ai_input(10, 1.0);
+  EXPECT_EQ(b.ai_code(ai(2, 0, AiTerminal::kDiff)), 6554);  // 2 V
+  EXPECT_EQ(b.ai_code(ai(2, 0, AiTerminal::kRse)), 9830);   // 3 V = 9830.4
+  EXPECT_EQ(b.check(ai(8, 0, AiTerminal::kDiff)), daq_status::kPhysicalChanDoesNotExist);
+  EXPECT_EQ(b.check(ai(15, 0, AiTerminal::kNrse)), daq_status::kOk);
+  EXPECT_EQ(b.check(ai(16, 0)), daq_status::kPhysicalChanDoesNotExist);
+}
+
+TEST(Pci6221Test, RangeSelectionPicksTheSmallestCoveringRange) {
+  EXPECT_EQ(Pci6221::ai_range_for(-10.0, 10.0), 0);
+  EXPECT_EQ(Pci6221::ai_range_for(0.0, 5.0), 1);
+  EXPECT_EQ(Pci6221::ai_range_for(-1.0, 0.5), 2);
+  EXPECT_EQ(Pci6221::ai_range_for(-0.1, 0.2), 3);
+  EXPECT_EQ(Pci6221::ai_range_for(0.0, 5.01), 0);
+  EXPECT_EQ(Pci6221::ai_range_for(-10.5, 0.0), std::nullopt);
+}
+
+TEST(Pci6221Test, AoIsA16BitDacOnTenVolts) {
+  Pci6221 b;
+  EXPECT_EQ(Pci6221::ao_code_for(2.5), 8192);
+  b.write_ao_code(0, Pci6221::ao_code_for(2.5));
+  EXPECT_DOUBLE_EQ(b.ao_output(0), 2.5);
+  b.write_ao_code(1, Pci6221::ao_code_for(1.0));
+  EXPECT_DOUBLE_EQ(b.ao_output(1), 3277 * 305.17578125e-6);  // 1.000061 V
+  EXPECT_EQ(Pci6221::ao_code_for(11.0), 32767);
+  EXPECT_EQ(Pci6221::ao_code_for(-11.0), -32768);
+  b.reset();
+  EXPECT_EQ(b.ao_output(0), 0.0);
+}
+
+TEST(Pci6221Test, OneRevolutionGives2000X1_4000X2_8000X4Counts) {
+  for (const auto [mode, expected] : {std::pair{CounterMode::kX1, 2000}, std::pair{CounterMode::kX2, 4000},
+                                      std::pair{CounterMode::kX4, 8000}}) {
+    Pci6221 b = board_with_joint_encoder();
+    b.set_encoder_position(0, 0.0);
+    CounterConfig c;
+    c.mode = mode;
+    b.arm_counter(0, c);
+    for (int i = 1; i <= 100; ++i) b.set_encoder_position(0, kTwoPi * i / 100.0 + 1e-9);
+    EXPECT_EQ(static_cast<std::int32_t>(b.counter_value(0)), expected) << static_cast<int>(mode);
+    // Back to −90°: the count goes negative (two's complement in 32 bits).
+    for (int i = 99; i >= -25; --i) b.set_encoder_position(0, kTwoPi * i / 100.0 + 1e-9);
+    EXPECT_EQ(static_cast<std::int32_t>(b.counter_value(0)), -expected / 4) << static_cast<int>(mode);
+  }
+}
+
+TEST(Pci6221Test, CountsFromTheSignalZeroOrFromArming) {
+  Pci6221 absolute = board_with_joint_encoder(true);
+  absolute.set_encoder_position(0, 0.1);  // θ1 = 0.1 rad when the controller arms its counter
+  absolute.arm_counter(0, CounterConfig{});
+  EXPECT_EQ(absolute.counter_value(0), 127u);  // floor(0.1 · 8000 / 2π) = floor(127.32)
+  Pci6221 incremental = board_with_joint_encoder(false);
+  incremental.set_encoder_position(0, 0.1);
+  incremental.arm_counter(0, CounterConfig{});
+  EXPECT_EQ(incremental.counter_value(0), 0u);
+}
+
+TEST(Pci6221Test, CounterWrapsAt32Bits) {
+  Pci6221 b = board_with_joint_encoder(false);
+  b.set_encoder_position(0, 0.0);
+  CounterConfig c;
+  c.initial = 0xFFFFFFF0u;
+  b.arm_counter(0, c);
+  b.set_encoder_position(0, 32.5 * kTwoPi / 8000.0);  // 32 quadrature edges forward
+  EXPECT_EQ(b.counter_value(0), 0x10u);
+}
+
+TEST(Pci6221Test, ZIndexReloadsTheCountInTheChosenPhase) {
+  Pci6221 b = board_with_joint_encoder(false);
+  b.set_encoder_position(0, -0.01);
+  CounterConfig c;
+  c.z_enable = true;
+  c.z_phase = IndexPhase::kAHighBHigh;
+  c.z_value = 100;
+  b.arm_counter(0, c);
+  b.set_encoder_position(0, -1e-6);
+  EXPECT_EQ(static_cast<std::int32_t>(b.counter_value(0)), 12);  // 0.01 rad · 8000/2π = 12.7 edges, no index yet
+  // Passing the index (Z high for the first A cycle of the revolution, A and B high at state 2).
+  b.set_encoder_position(0, 2.5 * kTwoPi / 8000.0);
+  EXPECT_EQ(b.counter_value(0), 100u);
+  b.set_encoder_position(0, kTwoPi / 4 + 1e-9);  // a quarter turn: 2000 edges past state 2
+  EXPECT_EQ(b.counter_value(0), 100u + 1998u);
+  // Without Z enabled the same motion just counts.
+  Pci6221 plain = board_with_joint_encoder(false);
+  plain.set_encoder_position(0, -0.01);
+  plain.arm_counter(0, CounterConfig{});
+  plain.set_encoder_position(0, kTwoPi / 4 + 1e-9);
+  EXPECT_EQ(plain.counter_value(0), 2000u + 12u + 1u);
+}
+
+TEST(Pci6221Test, EdgeCountingCountsRisingAEdgesInTheConfiguredDirection) {
+  Pci6221 b = board_with_joint_encoder(false);
+  b.set_encoder_position(0, 0.0);
+  CounterConfig c;
+  c.mode = CounterMode::kCountEdges;
+  b.arm_counter(0, c);
+  b.set_encoder_position(0, 10.0 * kTwoPi / 2000.0 + 1e-9);  // 10 A cycles forward
+  b.set_encoder_position(0, 0.0 + 1e-9);                      // and back: 10 more rising edges
+  EXPECT_EQ(b.counter_value(0), 20u);
+  c.count_down = true;
+  c.initial = 5;
+  b.arm_counter(0, c);
+  b.set_encoder_position(0, 3.0 * kTwoPi / 2000.0 + 1e-9);
+  EXPECT_EQ(b.counter_value(0), 2u);
+}
+
+TEST(Pci6221Test, CounterOnOtherTerminalsSeesNothing) {
+  Pci6221 b = board_with_joint_encoder(false);
+  b.set_encoder_position(0, 0.0);
+  CounterConfig c;  // ctr1's defaults: PFI3/11/4, where no encoder is wired
+  c.a_pfi = Pci6221::kDefaultCounterPfi[1][0];
+  c.b_pfi = Pci6221::kDefaultCounterPfi[1][1];
+  c.z_pfi = Pci6221::kDefaultCounterPfi[1][2];
+  b.arm_counter(1, c);
+  b.set_encoder_position(0, 1.0);
+  EXPECT_EQ(b.counter_value(1), 0u);
+}
+
+TEST(Pci6221Test, FiniteAcquisitionTakesExactlyNScansAtTheClock) {
+  Pci6221 b;
+  b.set_ai_input(0, 1.0);
+  const auto id = b.start_acquisition({ai(0, 0), DaqChannel{DaqChannel::Kind::kCounter, 0}}, SimTime{0},
+                                      std::chrono::milliseconds(1), 5, 5);
+  b.advance(std::chrono::microseconds(2500));
+  auto f = b.fetch(id, 100);
+  ASSERT_EQ(f.values.size(), 4u);  // scans at 1 and 2 ms
+  EXPECT_EQ(f.values[0], 3277u);
+  EXPECT_FALSE(f.done);
+  b.advance(std::chrono::milliseconds(10));
+  f = b.fetch(id, 100);
+  EXPECT_EQ(f.values.size(), 6u);  // 3 more: 5 in total, then the clock stops
+  EXPECT_EQ(f.acquired, 5u);
+  EXPECT_TRUE(f.done);
+}
+
+TEST(Pci6221Test, ContinuousAcquisitionReportsOverwrittenSamples) {
+  Pci6221 b;
+  const auto id = b.start_acquisition({ai(0, 0)}, SimTime{0}, std::chrono::milliseconds(1), 0, 10);
+  b.advance(std::chrono::milliseconds(10));
+  EXPECT_EQ(b.fetch(id, 100).values.size(), 10u);
+  b.advance(std::chrono::milliseconds(25));
+  EXPECT_EQ(b.fetch(id, 100).status, daq_status::kSamplesNoLongerAvailable);
+  EXPECT_EQ(b.fetch(id, 100).status, daq_status::kOk);  // reported once; the read goes on
+}
+
+TEST(Pci6221Test, Port0LinesAreInputsUntilDrivenAsOutputs) {
+  Pci6221 b;
+  b.set_dio_input(3, true);
+  EXPECT_EQ(b.read_dio(), 0x08);
+  b.set_dio_direction(0x0F);
+  b.write_dio(0x05);
+  EXPECT_EQ(b.read_dio(), 0x05);  // lines 0-3 driven, 4-7 inputs (low)
+  EXPECT_TRUE(b.dio_output(2));
+  EXPECT_FALSE(b.dio_output(4));
+}
+
+}  // namespace
+}  // namespace hil::emulator
