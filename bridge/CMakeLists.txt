@@ -17,4 +17,14 @@ set_target_properties(hil_preload PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 # The interposer must not be built with sanitizers: it is loaded into programs that are not.
 target_compile_options(hil_preload PRIVATE -fno-sanitize=all)
-target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined)
+target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+
+# The drop-in NI-DAQmx library: SONAME libnidaqmx.so.1 and a libnidaqmx.so link in build/lib.
+add_library(hil_nidaqmx SHARED daqmx/daqmx.cpp)
+target_link_libraries(hil_nidaqmx PRIVATE hil::bridge_transport fmt::fmt)
+set_target_properties(hil_nidaqmx PROPERTIES
+  OUTPUT_NAME nidaqmx VERSION 1.0.0 SOVERSION 1
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+target_compile_options(hil_nidaqmx PRIVATE -fno-sanitize=all)
+target_link_options(hil_nidaqmx PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl,--exclude-libs,ALL)

@@ -10,3 +10,10 @@ set_target_properties(balance_pid PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_
 add_executable(imu_driver imu_driver/imu_driver.c)
 target_link_libraries(imu_driver PRIVATE m)
 set_target_properties(imu_driver PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# DAQ controllers: libc + NIDAQmx.h (our own header), linked against the drop-in libnidaqmx.
+add_executable(double_pendulum_lqr controllers/double_pendulum_lqr/double_pendulum_lqr.c)
+target_include_directories(double_pendulum_lqr PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
+target_link_libraries(double_pendulum_lqr PRIVATE hil_nidaqmx m)
+set_target_properties(double_pendulum_lqr PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
+  SKIP_BUILD_RPATH ON)

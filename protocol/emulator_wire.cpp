@@ -82,6 +82,8 @@ MessageType type_of(const Body& body) {
         else if constexpr (std::is_same_v<T, I2cReply>) return MessageType::kI2cReply;
         else if constexpr (std::is_same_v<T, ErrorReply>) return MessageType::kError;
         else if constexpr (std::is_same_v<T, Ping>) return MessageType::kPing;
+        else if constexpr (std::is_same_v<T, DaqRequest>) return MessageType::kDaqRequest;
+        else if constexpr (std::is_same_v<T, DaqReply>) return MessageType::kDaqReply;
         else return MessageType::kPong;
       },
       body);
@@ -103,6 +105,12 @@ void encode_body(Writer& w, const Body& body) {
             w.u32(bus.profile.clock_hz);
             w.str(bus.name);
           }
+          w.u8(static_cast<std::uint8_t>(b.boards.size()));
+          for (const BoardInfo& board : b.boards) {
+            w.str(board.name);
+            w.str(board.product_type);
+            w.u32(board.serial_number);
+          }
         } else if constexpr (std::is_same_v<T, I2cTransfer>) {
           w.u8(b.bus);
           w.u8(static_cast<std::uint8_t>(b.messages.size()));
@@ -123,6 +131,34 @@ void encode_body(Writer& w, const Body& body) {
           }
         } else if constexpr (std::is_same_v<T, ErrorReply>) {
           w.u16(b.code);
+          w.str(b.message);
+        } else if constexpr (std::is_same_v<T, DaqRequest>) {
+          w.u8(static_cast<std::uint8_t>(b.op));
+          w.str(b.board);
+          w.u32(b.id);
+          w.u64(b.period_ns);
+          w.u64(b.count);
+          w.u64(b.buffer);
+          const DaqCounterSetup& c = b.counter;
+          for (std::uint8_t v : {c.mode, c.a_pfi, c.b_pfi, c.z_pfi, c.z_enable, c.z_phase, c.direction, c.falling}) w.u8(v);
+          w.u32(c.z_value);
+          w.u32(c.initial);
+          w.u8(static_cast<std::uint8_t>(b.channels.size()));
+          for (const DaqChannelSpec& ch : b.channels) {
+            w.u8(ch.kind);
+            w.u8(ch.index);
+            w.u8(ch.terminal);
+            w.u8(ch.range);
+            w.u32(ch.value);
+          }
+        } else if constexpr (std::is_same_v<T, DaqReply>) {
+          w.u32(static_cast<std::uint32_t>(b.status));
+          w.u64(b.time_ns);
+          w.u32(b.id);
+          w.u64(b.acquired);
+          w.u8(b.done);
+          w.u32(static_cast<std::uint32_t>(b.values.size()));
+          for (std::uint32_t v : b.values) w.u32(v);
           w.str(b.message);
         } else {
           w.bytes(b.payload);
@@ -168,7 +204,7 @@ std::optional<Header> decode_header(std::span<const std::uint8_t> bytes, std::st
     return std::nullopt;
   }
   const std::uint8_t type = bytes[5];
-  if (type < 1 || type > static_cast<std::uint8_t>(MessageType::kPong)) {
+  if (type < 1 || type > static_cast<std::uint8_t>(MessageType::kDaqReply)) {
     error = "unknown message type " + std::to_string(type);
     return std::nullopt;
   }
@@ -216,6 +252,14 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
         bus.profile.clock_hz = r.u32();
         bus.name = r.str();
         h.buses.push_back(std::move(bus));
+      }
+      const std::uint8_t nb = r.u8();
+      for (std::uint8_t i = 0; i < nb && r.ok(); ++i) {
+        BoardInfo board;
+        board.name = r.str();
+        board.product_type = r.str();
+        board.serial_number = r.u32();
+        h.boards.push_back(std::move(board));
       }
       body = std::move(h);
       break;
@@ -281,6 +325,55 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
       e.code = r.u16();
       e.message = r.str();
       body = std::move(e);
+      break;
+    }
+    case MessageType::kDaqRequest: {
+      DaqRequest q;
+      const std::uint8_t op = r.u8();
+      if (op < 1 || op > kLastDaqOp) {
+        error = "unknown DAQ operation " + std::to_string(op);
+        return std::nullopt;
+      }
+      q.op = static_cast<DaqOp>(op);
+      q.board = r.str();
+      q.id = r.u32();
+      q.period_ns = r.u64();
+      q.count = r.u64();
+      q.buffer = r.u64();
+      DaqCounterSetup& c = q.counter;
+      for (std::uint8_t* v : {&c.mode, &c.a_pfi, &c.b_pfi, &c.z_pfi, &c.z_enable, &c.z_phase, &c.direction, &c.falling})
+        *v = r.u8();
+      c.z_value = r.u32();
+      c.initial = r.u32();
+      const std::uint8_t n = r.u8();
+      for (std::uint8_t i = 0; i < n && r.ok(); ++i) {
+        DaqChannelSpec ch;
+        ch.kind = r.u8();
+        ch.index = r.u8();
+        ch.terminal = r.u8();
+        ch.range = r.u8();
+        ch.value = r.u32();
+        q.channels.push_back(ch);
+      }
+      body = std::move(q);
+      break;
+    }
+    case MessageType::kDaqReply: {
+      DaqReply rep;
+      rep.status = static_cast<std::int32_t>(r.u32());
+      rep.time_ns = r.u64();
+      rep.id = r.u32();
+      rep.acquired = r.u64();
+      rep.done = r.u8();
+      const std::uint32_t n = r.u32();
+      if (n > kMaxPayload / 4) {
+        error = "too many DAQ values";
+        return std::nullopt;
+      }
+      rep.values.reserve(std::min<std::uint32_t>(n, static_cast<std::uint32_t>(payload.size() / 4)));
+      for (std::uint32_t i = 0; i < n && r.ok(); ++i) rep.values.push_back(r.u32());
+      rep.message = r.str();
+      body = std::move(rep);
       break;
     }
     case MessageType::kPing:

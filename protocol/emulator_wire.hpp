@@ -17,7 +17,7 @@
 namespace hil::protocol::wire {
 
 inline constexpr std::array<std::uint8_t, 4> kMagic{'H', 'I', 'L', 'B'};
-inline constexpr std::uint8_t kVersion = 1;
+inline constexpr std::uint8_t kVersion = 2;
 inline constexpr std::size_t kHeaderSize = 16;
 /// Largest payload either side accepts: 42 messages of 8192 bytes plus framing fit easily.
 inline constexpr std::uint32_t kMaxPayload = 1u << 20;
@@ -30,6 +30,8 @@ enum class MessageType : std::uint8_t {
   kError = 5,
   kPing = 6,
   kPong = 7,
+  kDaqRequest = 8,
+  kDaqReply = 9,
 };
 
 /// Client -> server, first frame on a connection.
@@ -50,9 +52,18 @@ struct BusInfo {
   }
 };
 
+/// One emulated DAQ board.
+struct BoardInfo {
+  std::string name;          ///< "Dev1"
+  std::string product_type;  ///< "PCI-6221"
+  std::uint32_t serial_number = 0;
+  friend bool operator==(const BoardInfo&, const BoardInfo&) = default;
+};
+
 struct HelloReply {
   std::string server;  ///< Scenario name.
   std::vector<BusInfo> buses;
+  std::vector<BoardInfo> boards;
   friend bool operator==(const HelloReply&, const HelloReply&) = default;
 };
 
@@ -87,7 +98,62 @@ struct Pong {
   friend bool operator==(const Pong&, const Pong&) = default;
 };
 
-using Body = std::variant<Hello, HelloReply, I2cTransfer, I2cReply, ErrorReply, Ping, Pong>;
+/// One channel of a DAQ operation (kinds and terminal values: WIRE.md).
+struct DaqChannelSpec {
+  std::uint8_t kind = 1;      ///< 1 AI, 2 AO, 3 counter, 4 DIO port
+  std::uint8_t index = 0;     ///< ai0..15, ao0..1, ctr0..1, port0
+  std::uint8_t terminal = 0;  ///< AI: 0 RSE, 1 NRSE, 2 DIFF
+  std::uint8_t range = 0;     ///< AI: 0 ±10 V, 1 ±5 V, 2 ±1 V, 3 ±0.2 V
+  std::uint32_t value = 0;    ///< write operations: the raw code / levels
+  friend bool operator==(const DaqChannelSpec&, const DaqChannelSpec&) = default;
+};
+
+/// Counter programming (DaqOp::kArmCounter).
+struct DaqCounterSetup {
+  std::uint8_t mode = 4;  ///< 1 X1, 2 X2, 4 X4, 5 two-pulse, 6 edge counting
+  std::uint8_t a_pfi = 8, b_pfi = 10, z_pfi = 9;
+  std::uint8_t z_enable = 0, z_phase = 0;  ///< phase: 0 AHighBHigh, 1 AHighBLow, 2 ALowBHigh, 3 ALowBLow
+  std::uint8_t direction = 0;  ///< edge counting: 0 up, 1 down, 2 external (B high = up)
+  std::uint8_t falling = 0;    ///< edge counting on falling edges
+  std::uint32_t z_value = 0, initial = 0;
+  friend bool operator==(const DaqCounterSetup&, const DaqCounterSetup&) = default;
+};
+
+enum class DaqOp : std::uint8_t {
+  kSample = 1,        ///< read `channels` now → one value each
+  kWrite = 2,         ///< write each channel's value (AO code, DIO levels)
+  kArmCounter = 3,    ///< channels[0] is the counter; `counter` its setup
+  kDisarmCounter = 4, ///< channels[0] is the counter
+  kStartClock = 5,    ///< sample `channels` every `period_ns` (`count` scans, 0 = continuous into `buffer`) → id
+  kFetch = 6,         ///< take up to `count` scans of acquisition `id`
+  kStopClock = 7,     ///< stop acquisition `id`
+  kReset = 8,         ///< DAQmxResetDevice
+  kSetDio = 9,        ///< channels[0].value = output mask of port 0
+};
+inline constexpr std::uint8_t kLastDaqOp = 9;
+
+struct DaqRequest {
+  DaqOp op = DaqOp::kSample;
+  std::string board;  ///< "Dev1"
+  std::uint32_t id = 0;
+  std::uint64_t period_ns = 0, count = 0, buffer = 0;
+  DaqCounterSetup counter;
+  std::vector<DaqChannelSpec> channels;  ///< at most 255
+  friend bool operator==(const DaqRequest&, const DaqRequest&) = default;
+};
+
+struct DaqReply {
+  std::int32_t status = 0;  ///< 0, or a negative NI-DAQmx status code
+  std::uint64_t time_ns = 0;  ///< engine time the operation happened at
+  std::uint32_t id = 0;       ///< acquisition id (kStartClock)
+  std::uint64_t acquired = 0; ///< scans taken so far (kFetch)
+  std::uint8_t done = 0;      ///< finite acquisition complete and drained (kFetch)
+  std::vector<std::uint32_t> values;
+  std::string message;        ///< names the item on error
+  friend bool operator==(const DaqReply&, const DaqReply&) = default;
+};
+
+using Body = std::variant<Hello, HelloReply, I2cTransfer, I2cReply, ErrorReply, Ping, Pong, DaqRequest, DaqReply>;
 
 struct Frame {
   std::uint32_t seq = 0;

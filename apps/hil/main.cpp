@@ -54,6 +54,10 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   if (const char* old = std::getenv("LD_PRELOAD"); old != nullptr && *old != '\0') ld += std::string(":") + old;
   ::setenv("LD_PRELOAD", ld.c_str(), 1);
   ::setenv("HIL_CONNECT", connect.c_str(), 1);
+  // The drop-in libnidaqmx.so.1 is in the preload's folder: DAQmx programs find it first.
+  std::string library_path = preload.parent_path().string();
+  if (const char* old = std::getenv("LD_LIBRARY_PATH"); old != nullptr && *old != '\0') library_path += std::string(":") + old;
+  ::setenv("LD_LIBRARY_PATH", library_path.c_str(), 1);
   std::vector<char*> argv;
   for (const auto& a : command) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -82,7 +86,7 @@ int main(int argc, char** argv) {
 
   std::string connect;
   std::vector<std::string> command;
-  auto* exec = app.add_subcommand("exec", "run a program with /dev/i2c-N served by an emulator");
+  auto* exec = app.add_subcommand("exec", "run a program with /dev/i2c-N and NI-DAQmx served by an emulator");
   exec->add_option("--connect", connect, "unix:PATH or tcp:HOST:PORT of `hil serve`")->required();
   exec->add_option("command", command, "program and arguments (after --)")->required();
 

@@ -99,13 +99,17 @@ int run(const RunOptions& o) {
   std::vector<std::string> env_strings;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string kv = *e;
-    if (kv.starts_with("LD_PRELOAD=") || kv.starts_with("HIL_CONNECT=")) continue;
+    if (kv.starts_with("LD_PRELOAD=") || kv.starts_with("HIL_CONNECT=") || kv.starts_with("LD_LIBRARY_PATH=")) continue;
     env_strings.push_back(kv);
   }
   std::string preload = o.preload.string();
   if (const char* old = std::getenv("LD_PRELOAD"); old != nullptr && *old != '\0') preload += std::string(":") + old;
   env_strings.push_back("LD_PRELOAD=" + preload);
   env_strings.push_back("HIL_CONNECT=" + so.listen);
+  // The drop-in libnidaqmx.so.1 sits next to the preload; DAQmx controllers find it first.
+  std::string library_path = o.preload.parent_path().string();
+  if (const char* old = std::getenv("LD_LIBRARY_PATH"); old != nullptr && *old != '\0') library_path += std::string(":") + old;
+  env_strings.push_back("LD_LIBRARY_PATH=" + library_path);
   std::vector<char*> envp, argv;
   for (auto& e : env_strings) envp.push_back(e.data());
   envp.push_back(nullptr);

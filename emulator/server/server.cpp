@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "emulator/daq_service.hpp"
 #include "protocol/emulator_wire.hpp"
 #include "protocol/pcap.hpp"
 
@@ -99,7 +100,7 @@ struct Server::Impl {
           using T = std::decay_t<decltype(body)>;
           if constexpr (std::is_same_v<T, wire::Hello>) {
             spdlog::info("client {} connected: pid {} ({})", peer, body.pid, body.client);
-            return wire::Frame{request.seq, wire::HelloReply{world.scenario().name, world.bus_info()}};
+            return wire::Frame{request.seq, wire::HelloReply{world.scenario().name, world.bus_info(), board_info(world)}};
           } else if constexpr (std::is_same_v<T, wire::I2cTransfer>) {
             world.advance_to(now());
             if (!world.has_bus(body.bus)) {
@@ -116,6 +117,11 @@ struct Server::Impl {
             }
             spdlog::trace("bus {} transfer of {} message(s): {}", body.bus, messages.size(),
                           protocol::to_string(r.status));
+            return wire::Frame{request.seq, std::move(reply)};
+          } else if constexpr (std::is_same_v<T, wire::DaqRequest>) {
+            world.advance_to(now());
+            wire::DaqReply reply = serve_daq(world, body);
+            if (reply.status != 0) spdlog::debug("DAQ request from {}: {} ({})", peer, reply.status, reply.message);
             return wire::Frame{request.seq, std::move(reply)};
           } else if constexpr (std::is_same_v<T, wire::Ping>) {
             return wire::Frame{request.seq, wire::Pong{body.payload}};

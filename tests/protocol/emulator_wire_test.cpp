@@ -19,7 +19,8 @@ void round_trip(const T& body) {
 TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
   round_trip(Hello{1234, "balance_pid"});
   round_trip(HelloReply{"md25_bench", {BusInfo{1, {AdapterKind::kBcm2835, 100'000}, "bcm2835 (i2c@7e804000)"},
-                                       BusInfo{3, {AdapterKind::kGeneric, 400'000}, "other"}}});
+                                       BusInfo{3, {AdapterKind::kGeneric, 400'000}, "other"}},
+                                      {BoardInfo{"Dev1", "PCI-6221", 0x1234}, BoardInfo{"Dev2", "PCI-6221", 7}}});
   I2cTransfer t{1, {{0x68, 0, {0x3B}}, {0x68, msg_flags::kRead, std::vector<std::uint8_t>(14)}}};
   round_trip(t);
   round_trip(I2cReply{I2cStatus::kOk, 1'560'000, 1'560'000, {{1, 2, 3}}});
@@ -27,13 +28,32 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
   round_trip(ErrorReply{19, "no emulated bus 4"});
   round_trip(Ping{{9, 8, 7}});
   round_trip(Pong{{}});
+  DaqRequest q;
+  q.op = DaqOp::kStartClock;
+  q.board = "Dev2";
+  q.id = 3;
+  q.period_ns = 5'000'000;
+  q.count = 100;
+  q.buffer = 1000;
+  q.counter = DaqCounterSetup{2, 3, 11, 4, 1, 2, 0, 1, 0xFFFFFFFF, 12};
+  q.channels = {{1, 15, 2, 3, 0}, {3, 1, 0, 0, 0xDEADBEEF}};
+  round_trip(q);
+  round_trip(DaqReply{-200279, 123456789, 9, 77, 1, {0, 0xFFFFFFFF, 3277}, "Dev1/ai0: samples overwritten"});
+}
+
+TEST(EmulatorWireTest, DaqRequestRejectsUnknownOperations) {
+  auto bytes = encode(Frame{1, DaqRequest{}});
+  bytes[kHeaderSize] = 0;
+  std::string error;
+  EXPECT_FALSE(decode_frame(bytes, error));
+  EXPECT_EQ(error, "unknown DAQ operation 0");
 }
 
 TEST(EmulatorWireTest, HeaderLayoutIsMagicVersionTypeSeqLength) {
   const auto bytes = encode(Frame{0x01020304, Ping{{0xAA}}});
   ASSERT_EQ(bytes.size(), 17u);
   EXPECT_EQ(std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + 8),
-            (std::vector<std::uint8_t>{'H', 'I', 'L', 'B', 1, 6, 0, 0}));
+            (std::vector<std::uint8_t>{'H', 'I', 'L', 'B', 2, 6, 0, 0}));
   EXPECT_EQ(std::vector<std::uint8_t>(bytes.begin() + 8, bytes.begin() + 16),
             (std::vector<std::uint8_t>{4, 3, 2, 1, 1, 0, 0, 0}));  // little-endian seq, length 1
 }

@@ -1,0 +1,127 @@
+// SPDX-License-Identifier: MIT
+#include "emulator/daq_service.hpp"
+
+#include <fmt/format.h>
+
+#include "emulator/devices/pci6221.hpp"
+
+namespace hil::emulator {
+
+namespace wire = protocol::wire;
+
+namespace {
+
+const char* kind_name(std::uint8_t kind) {
+  switch (kind) {
+    case 1: return "ai";
+    case 2: return "ao";
+    case 3: return "ctr";
+    case 4: return "port";
+    default: return "?";
+  }
+}
+
+wire::DaqReply fail(std::int32_t status, std::string message) {
+  wire::DaqReply r;
+  r.status = status;
+  r.message = std::move(message);
+  return r;
+}
+
+}  // namespace
+
+std::vector<wire::BoardInfo> board_info(const World& world) {
+  std::vector<wire::BoardInfo> out;
+  for (const Pci6221* b : world.daq_boards()) out.push_back({b->name(), Pci6221::kProductType, b->serial_number()});
+  return out;
+}
+
+wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q) {
+  Pci6221* board = world.daq_board(q.board);
+  if (board == nullptr) return fail(daq_status::kInvalidDeviceId, fmt::format("Device \"{}\" does not exist", q.board));
+  std::vector<DaqChannel> channels;
+  for (const wire::DaqChannelSpec& c : q.channels) {
+    if (c.kind < 1 || c.kind > 4 || c.terminal > 2)
+      return fail(daq_status::kInvalidAttributeValue, fmt::format("{}: bad channel kind or terminal", q.board));
+    DaqChannel ch{static_cast<DaqChannel::Kind>(c.kind), c.index, static_cast<AiTerminal>(c.terminal), c.range};
+    if (const std::int32_t st = board->check(ch); st != daq_status::kOk)
+      return fail(st, fmt::format("Physical channel {}/{}{} does not exist on this {}", q.board, kind_name(c.kind),
+                                  c.index, Pci6221::kProductType));
+    channels.push_back(ch);
+  }
+  wire::DaqReply r;
+  r.time_ns = static_cast<std::uint64_t>(world.now().count());
+  auto need_channels = [&](std::size_t n) { return channels.size() >= n; };
+  switch (q.op) {
+    case wire::DaqOp::kSample:
+      for (const DaqChannel& ch : channels) r.values.push_back(board->sample(ch));
+      return r;
+    case wire::DaqOp::kWrite:
+      for (std::size_t i = 0; i < channels.size(); ++i) {
+        const DaqChannel& ch = channels[i];
+        if (ch.kind == DaqChannel::Kind::kAo) board->write_ao_code(ch.index, static_cast<std::int32_t>(q.channels[i].value));
+        else if (ch.kind == DaqChannel::Kind::kDio) board->write_dio(static_cast<std::uint8_t>(q.channels[i].value));
+        else return fail(daq_status::kInvalidAttributeValue, fmt::format("{}/{}{} is not an output", q.board,
+                                                                        kind_name(q.channels[i].kind), ch.index));
+      }
+      return r;
+    case wire::DaqOp::kSetDio:
+      if (!need_channels(1)) return fail(daq_status::kInvalidAttributeValue, "no DIO port given");
+      board->set_dio_direction(static_cast<std::uint8_t>(q.channels[0].value));
+      return r;
+    case wire::DaqOp::kArmCounter: {
+      if (!need_channels(1) || channels[0].kind != DaqChannel::Kind::kCounter)
+        return fail(daq_status::kInvalidAttributeValue, "arm needs a counter channel");
+      const wire::DaqCounterSetup& s = q.counter;
+      if ((s.mode != 1 && s.mode != 2 && s.mode != 4 && s.mode != 5 && s.mode != 6) || s.a_pfi >= Pci6221::kPfiLines ||
+          s.b_pfi >= Pci6221::kPfiLines || s.z_pfi >= Pci6221::kPfiLines || s.z_phase > 3 || s.direction > 2)
+        return fail(daq_status::kInvalidAttributeValue, fmt::format("{}/ctr{}: bad counter setup", q.board, channels[0].index));
+      CounterConfig c;
+      c.mode = static_cast<CounterMode>(s.mode);
+      c.a_pfi = s.a_pfi;
+      c.b_pfi = s.b_pfi;
+      c.z_pfi = s.z_pfi;
+      c.z_enable = s.z_enable != 0;
+      c.z_phase = static_cast<IndexPhase>(s.z_phase);
+      c.z_value = s.z_value;
+      c.initial = s.initial;
+      c.count_down = s.direction == 1;
+      c.ext_direction = s.direction == 2;
+      c.falling_edge = s.falling != 0;
+      board->arm_counter(channels[0].index, c);
+      return r;
+    }
+    case wire::DaqOp::kDisarmCounter:
+      if (!need_channels(1) || channels[0].kind != DaqChannel::Kind::kCounter)
+        return fail(daq_status::kInvalidAttributeValue, "disarm needs a counter channel");
+      board->disarm_counter(channels[0].index);
+      return r;
+    case wire::DaqOp::kStartClock:
+      if (channels.empty() || q.period_ns == 0)
+        return fail(daq_status::kInvalidAttributeValue, fmt::format("{}: a sample clock needs channels and a rate", q.board));
+      r.id = board->start_acquisition(channels, world.now(), SimTime(static_cast<std::int64_t>(q.period_ns)), q.count,
+                                      q.buffer);
+      return r;
+    case wire::DaqOp::kFetch: {
+      auto f = board->fetch(q.id, q.count);
+      if (f.status != daq_status::kOk)
+        return fail(f.status, f.status == daq_status::kSamplesNoLongerAvailable
+                                  ? fmt::format("{}: the buffer overwrote samples that had not been read", q.board)
+                                  : fmt::format("{}: no acquisition {}", q.board, q.id));
+      r.values = std::move(f.values);
+      r.acquired = f.acquired;
+      r.done = f.done ? 1 : 0;
+      return r;
+    }
+    case wire::DaqOp::kStopClock:
+      board->stop_acquisition(q.id);
+      return r;
+    case wire::DaqOp::kReset:
+      board->reset();
+      world.emit(q.board, "daq_reset", "DAQmxResetDevice");
+      return r;
+  }
+  return fail(daq_status::kInvalidAttributeValue, "unknown operation");
+}
+
+}  // namespace hil::emulator

@@ -1,0 +1,18 @@
+// SPDX-License-Identifier: MIT
+// The DAQ front end's requests served against the World's boards (shared by `hil serve` and
+// any in-process engine): validation with NI-DAQmx status codes and messages naming the item.
+#pragma once
+
+#include <vector>
+
+#include "emulator/world.hpp"
+#include "protocol/emulator_wire.hpp"
+
+namespace hil::emulator {
+
+/// Serves one request at the World's current time (the caller advances the World first).
+protocol::wire::DaqReply serve_daq(World& world, const protocol::wire::DaqRequest& request);
+/// The boards for the HelloReply.
+std::vector<protocol::wire::BoardInfo> board_info(const World& world);
+
+}  // namespace hil::emulator
