@@ -61,6 +61,8 @@ struct Channel {
   uInt32 pulses_per_rev = 0, initial_count = 0;
   int32 edge = DAQmx_Val_Rising, direction = DAQmx_Val_CountUp;
   std::uint8_t pfi[3] = {8, 10, 9};
+  // DI / DO: lines [line_lo, line_lo + line_count) of port 0, one value bit per line
+  std::uint8_t line_lo = 0, line_count = 8;
 };
 
 struct Task {
@@ -279,7 +281,7 @@ wire::DaqChannelSpec spec_of(const Channel& c) {
     case ChanType::kAo: s.kind = 2; break;
     case ChanType::kCi: s.kind = 3; break;
     case ChanType::kDi:
-    case ChanType::kDo: s.kind = 4; break;
+    case ChanType::kDo: s.kind = 4; s.index = 0; break;
   }
   return s;
 }
@@ -390,7 +392,8 @@ void start(Task& t, bool implicit) {
   }
   if (first.type == ChanType::kDo || first.type == ChanType::kDi) {
     std::uint32_t mask = 0;
-    for (const Channel& c : t.channels) mask |= c.type == ChanType::kDo ? (c.index == 0xFF ? 0xFFu : 1u << c.index) : 0u;
+    for (const Channel& c : t.channels)
+      if (c.type == ChanType::kDo) mask |= ((1u << c.line_count) - 1u) << c.line_lo;
     if (first.type == ChanType::kDo) {
       wire::DaqRequest q;
       q.op = wire::DaqOp::kSetDio;
@@ -851,15 +854,18 @@ int32 create_digital(TaskHandle h, const char lines[], const char name[], ChanTy
   Channel c;
   c.type = type;
   c.device = device;
-  if (text == device + "/port0") {
-    c.index = 0xFF;
-    c.physical = text;
-  } else {
-    parse_physical(text.c_str(), "port0/line", 8);
-    c.physical = text;
-    int first = 0, last = 0;
-    if (std::sscanf(text.c_str() + device.size() + 1, "port0/line%d:%d", &first, &last) != 2) last = first;
-    c.index = static_cast<std::uint8_t>(first == last ? first : 0xFF);
+  c.physical = text;
+  if (text != device + "/port0") {
+    const auto lines_of = parse_physical(text.c_str(), "port0/line", 8);
+    int lo = 8, hi = -1;
+    for (const Physical& p : lines_of) {
+      lo = std::min(lo, p.index);
+      hi = std::max(hi, p.index);
+    }
+    if (static_cast<std::size_t>(hi - lo + 1) != lines_of.size())
+      throw Failure{DAQmxErrorInvalidSyntaxForPhysicalChannelRange, fmt::format("lines \"{}\" must be one contiguous range", text)};
+    c.line_lo = static_cast<std::uint8_t>(lo);
+    c.line_count = static_cast<std::uint8_t>(hi - lo + 1);
   }
   c.name = channel_name(name, c.physical, 0, 1);
   add_channel(t, c);
@@ -1020,7 +1026,7 @@ HIL_EXPORT int32 DAQmxReadCounterScalarU32(TaskHandle h, float64 timeout, uInt32
 
 namespace {
 std::uint32_t digital_value(const Channel& c, std::uint32_t port) {
-  return c.index == 0xFF ? port : (port >> c.index) & 1u;
+  return (port >> c.line_lo) & ((1u << c.line_count) - 1u);
 }
 }  // namespace
 
@@ -1115,7 +1121,7 @@ HIL_EXPORT int32 DAQmxWriteDigitalU32(TaskHandle h, int32 numSampsPerChan, bool3
       for (std::size_t c = 0; c < width; ++c) {
         const std::uint32_t v = writeArray[dataLayout == DAQmx_Val_GroupByChannel ? c * n + s : s * width + c];
         const Channel& ch = t.channels[c];
-        port |= ch.index == 0xFF ? (v & 0xFFu) : ((v & 1u) << ch.index);
+        port |= (v & ((1u << ch.line_count) - 1u)) << ch.line_lo;
       }
       write_outputs(t, {{4, 0, 0, 0, port}}, autoStart != 0);
       if (sampsPerChanWritten != nullptr) *sampsPerChanWritten = static_cast<int32>(s + 1);

@@ -5,7 +5,8 @@ add_executable(i2c_loop_probe i2c_loop_probe.c)
 set_target_properties(i2c_errno_probe i2c_loop_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 if(NOT HIL_SANITIZE)
-  foreach(module test_i2c_tools test_python_clients test_faults test_pcap test_balance_robot test_imu_driver)
+  foreach(module test_i2c_tools test_python_clients test_faults test_pcap test_balance_robot test_imu_driver
+                 test_daqmx test_double_pendulum)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 -m unittest -v ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
@@ -14,5 +15,11 @@ if(NOT HIL_SANITIZE)
       ENVIRONMENT "HIL_BIN_DIR=${PROJECT_BINARY_DIR}/bin;HIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
   endforeach()
   # Wall-clock control loops: keep other tests off the CPU while they run.
-  set_tests_properties(integration.test_balance_robot PROPERTIES RUN_SERIAL TRUE)
+  set_tests_properties(integration.test_balance_robot integration.test_double_pendulum PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# NI-DAQmx conformance program: libc + our NIDAQmx.h, linked against the drop-in library.
+add_executable(daqmx_conformance daqmx_conformance.c)
+target_include_directories(daqmx_conformance PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
+target_link_libraries(daqmx_conformance PRIVATE hil_nidaqmx m)
+set_target_properties(daqmx_conformance PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin SKIP_BUILD_RPATH ON)
