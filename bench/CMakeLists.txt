@@ -6,3 +6,8 @@ add_executable(emulator_bench emulator_bench.cpp)
 target_link_libraries(emulator_bench PRIVATE hil::emulator hil::plants benchmark::benchmark Boost::headers)
 target_compile_definitions(emulator_bench PRIVATE HIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(emulator_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+add_executable(daqmx_bench daqmx_bench.c)
+target_include_directories(daqmx_bench PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
+target_link_libraries(daqmx_bench PRIVATE hil_nidaqmx)
+set_target_properties(daqmx_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin SKIP_BUILD_RPATH ON)

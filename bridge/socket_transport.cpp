@@ -157,8 +157,11 @@ int SocketTransport::exchange(const wire::Frame& request, wire::Frame& reply, mi
   }
   // Blocking recv with SO_RCVTIMEO: one system call per reply in the common case, where the
   // server writes the whole frame at once.
+  // The socket timeout is only changed when it is off by more than 1/8 (one setsockopt per
+  // timeout change, not per millisecond that passed); a recv may then overrun the deadline by
+  // at most that eighth.
   const std::int64_t left = std::max<std::int64_t>(deadline - now_ms(), 1);
-  if (left != rcv_timeout_ms_) {
+  if (left > rcv_timeout_ms_ || left < rcv_timeout_ms_ - rcv_timeout_ms_ / 8) {
     timeval tv{static_cast<time_t>(left / 1000), static_cast<suseconds_t>((left % 1000) * 1000)};
     ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
     rcv_timeout_ms_ = left;

@@ -146,15 +146,21 @@ struct Server::Impl {
 
     // Reads whatever has arrived and serves every complete frame in it, so a request costs
     // one read system call on this side.
+    // Waits for readability, then reads without blocking: after a reply the next request has
+    // usually not arrived yet, so a speculative read would only cost an EAGAIN system call.
     void read_more() {
       if (inbox.size() - filled < 4096) inbox.resize(std::max<std::size_t>(inbox.size() * 2, 8192));
       auto self = this->shared_from_this();
-      socket.async_read_some(asio::buffer(inbox.data() + filled, inbox.size() - filled),
-                             [self](boost::system::error_code ec, std::size_t n) {
-                               if (ec) return self->closed(ec);
-                               self->filled += n;
-                               self->serve_buffered();
-                             });
+      socket.async_wait(Socket::wait_read, [self](boost::system::error_code ec) {
+        if (ec) return self->closed(ec);
+        if (!self->socket.non_blocking()) self->socket.non_blocking(true, ec);
+        const std::size_t n =
+            self->socket.read_some(asio::buffer(self->inbox.data() + self->filled, self->inbox.size() - self->filled), ec);
+        if (ec == asio::error::would_block || ec == asio::error::try_again) return self->read_more();
+        if (ec) return self->closed(ec);
+        self->filled += n;
+        self->serve_buffered();
+      });
     }
 
     void serve_buffered() {
