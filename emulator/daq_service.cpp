@@ -11,6 +11,9 @@ namespace wire = protocol::wire;
 
 namespace {
 
+constexpr std::uint64_t kMinConversionNs = 4000;
+constexpr std::uint64_t kMaxBufferScans = 1u << 24;
+
 const char* kind_name(std::uint8_t kind) {
   switch (kind) {
     case 1: return "ai";
@@ -99,6 +102,15 @@ wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q) {
     case wire::DaqOp::kStartClock:
       if (channels.empty() || q.period_ns == 0)
         return fail(daq_status::kInvalidAttributeValue, fmt::format("{}: a sample clock needs channels and a rate", q.board));
+      // The board's limits: 250 kS/s aggregate (4 µs per conversion), and a buffer we can hold.
+      if (q.period_ns < kMinConversionNs * channels.size())
+        return fail(daq_status::kInvalidAttributeValue,
+                    fmt::format("{}: {} channel(s) every {} ns exceeds the PCI-6221's 250 kS/s", q.board,
+                                channels.size(), q.period_ns));
+      if (q.buffer > kMaxBufferScans || q.count > kMaxBufferScans)
+        return fail(daq_status::kInvalidAttributeValue,
+                    fmt::format("{}: a buffer of {} scans is more than the emulator holds ({})", q.board,
+                                std::max(q.buffer, q.count), kMaxBufferScans));
       r.id = board->start_acquisition(channels, world.now(), SimTime(static_cast<std::int64_t>(q.period_ns)), q.count,
                                       q.buffer);
       return r;

@@ -94,7 +94,7 @@ TEST(Pci6221Test, AoIsA16BitDacOnTenVolts) {
 }
 
 TEST(Pci6221Test, OneRevolutionGives2000X1_4000X2_8000X4Counts) {
-  for (const auto [mode, expected] : {std::pair{CounterMode::kX1, 2000}, std::pair{CounterMode::kX2, 4000},
+  for (const auto& [mode, expected] : {std::pair{CounterMode::kX1, 2000}, std::pair{CounterMode::kX2, 4000},
                                       std::pair{CounterMode::kX4, 8000}}) {
     Pci6221 b = board_with_joint_encoder();
     b.set_encoder_position(0, 0.0);
@@ -217,6 +217,135 @@ TEST(Pci6221Test, Port0LinesAreInputsUntilDrivenAsOutputs) {
   EXPECT_EQ(b.read_dio(), 0x05);  // lines 0-3 driven, 4-7 inputs (low)
   EXPECT_TRUE(b.dio_output(2));
   EXPECT_FALSE(b.dio_output(4));
+}
+
+}  // namespace
+}  // namespace hil::emulator
+
+// The DAQ service and the Sabertooth element, through a World built from a scenario.
+#include "emulator/daq_service.hpp"
+#include "emulator/device_nodes.hpp"
+#include "emulator/scenario.hpp"
+#include "emulator/world.hpp"
+
+namespace hil::emulator {
+namespace {
+
+namespace wire = protocol::wire;
+
+TEST(SabertoothTest, AnalogModeIsVoltsAboveTheStopPointClippedToZeroToFive) {
+  EXPECT_DOUBLE_EQ(sabertooth_transfer(2.5, 2.5, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(sabertooth_transfer(4.0, 2.5, 0.0), 1.5);
+  EXPECT_DOUBLE_EQ(sabertooth_transfer(1.0, 2.5, 0.0), -1.5);
+  EXPECT_DOUBLE_EQ(sabertooth_transfer(7.0, 2.5, 0.0), 2.5);   // clipped at 5 V
+  EXPECT_DOUBLE_EQ(sabertooth_transfer(-3.0, 2.5, 0.0), -2.5); // clipped at 0 V
+  EXPECT_DOUBLE_EQ(sabertooth_transfer(2.6, 2.5, 0.2), 0.0);   // inside the deadband
+  EXPECT_NEAR(sabertooth_transfer(2.8, 2.5, 0.2), 0.3, 1e-12);
+}
+
+const char* kDaqScenario = R"(
+[plant]
+type = "linear_state_space"
+[plant.params]
+states = ["shaft_rad"]
+inputs = ["u"]
+outputs = ["shaft_rad", "ref_v"]
+A = [[0.0]]
+B = [[1.0]]
+C = [[1.0], [0.0]]
+output_offset = [0.0, 3.0]
+[[device]]
+name = "Dev1"
+type = "pci6221"
+[device.options]
+ctr1_pulses_per_rev = 2000
+ctr1_zero_at_signal_zero = false
+[[device]]
+name = "amp"
+type = "sabertooth"
+[[wire]]
+from = "Dev1.ao0"
+to = "amp.input_v"
+[[wire]]
+from = "amp.output_v"
+to = "plant.u"
+[[wire]]
+from = "plant.ref_v"
+to = "Dev1.ai4"
+[[wire]]
+from = "plant.shaft_rad"
+to = "Dev1.ctr1_encoder"
+)";
+
+wire::DaqRequest request(wire::DaqOp op, std::vector<wire::DaqChannelSpec> channels) {
+  wire::DaqRequest q;
+  q.op = op;
+  q.board = "Dev1";
+  q.channels = std::move(channels);
+  return q;
+}
+
+TEST(DaqServiceTest, AoThroughTheSabertoothTurnsAShaftThatCtr1Counts) {
+  World world(parse_scenario(kDaqScenario, "daq.toml"));
+  ASSERT_EQ(board_info(world).size(), 1u);
+  EXPECT_EQ(board_info(world)[0].product_type, "PCI-6221");
+  auto arm = request(wire::DaqOp::kArmCounter, {{3, 1, 0, 0, 0}});
+  arm.counter = wire::DaqCounterSetup{4, 3, 11, 4, 0, 0, 0, 0, 0, 0};  // ctr1's default PFI lines
+  ASSERT_EQ(serve_daq(world, arm).status, 0);
+  // 3.5 V into the Sabertooth = 1 V above stop = 1 rad/s on this plant. The AO sat at 0 V (its
+  // reset value) during the first 1 ms step: full reverse, −2.5 rad/s — as on the real rig,
+  // where a controller must write 2.5 V before anything else.
+  ASSERT_EQ(serve_daq(world, request(wire::DaqOp::kWrite, {{2, 0, 0, 0, static_cast<std::uint32_t>(
+                                                                              Pci6221::ao_code_for(3.5))}})).status, 0);
+  world.advance_to(std::chrono::milliseconds(500));
+  const double dac_v = 11469 * 20.0 / 65536.0;  // 3.5 V → code 11469 → 3.500061 V
+  const double shaft = -2.5 * 0.001 + (dac_v - 2.5) * 0.499;
+  EXPECT_NEAR(world.signal("plant.shaft_rad"), shaft, 1e-9);
+  const auto r = serve_daq(world, request(wire::DaqOp::kSample, {{3, 1, 0, 0, 0}, {1, 4, 0, 1, 0}}));
+  ASSERT_EQ(r.status, 0);
+  // X4: floor(0.496530 rad · 8000 / 2π) = floor(632.2) edges.
+  EXPECT_EQ(r.values[0], static_cast<std::uint32_t>(std::floor(shaft * 8000.0 / kTwoPi)));
+  EXPECT_EQ(r.values[0], 632u);
+  EXPECT_EQ(static_cast<std::int32_t>(r.values[1]), 19661);  // 3 V on ±5 V
+}
+
+TEST(DaqServiceTest, BadRequestsGetDaqmxCodesNamingTheItem) {
+  World world(parse_scenario(kDaqScenario, "daq.toml"));
+  auto q = request(wire::DaqOp::kSample, {{1, 16, 0, 0, 0}});
+  auto r = serve_daq(world, q);
+  EXPECT_EQ(r.status, daq_status::kPhysicalChanDoesNotExist);
+  EXPECT_NE(r.message.find("Dev1/ai16"), std::string::npos) << r.message;
+  q.board = "Dev9";
+  r = serve_daq(world, q);
+  EXPECT_EQ(r.status, daq_status::kInvalidDeviceId);
+  EXPECT_NE(r.message.find("Dev9"), std::string::npos);
+  // A clock faster than the board's 250 kS/s, or a buffer beyond what the emulator holds.
+  auto clock = request(wire::DaqOp::kStartClock, {{1, 0, 0, 0, 0}, {1, 1, 0, 0, 0}});
+  clock.period_ns = 5000;
+  EXPECT_EQ(serve_daq(world, clock).status, daq_status::kInvalidAttributeValue);
+  clock.period_ns = 1'000'000;
+  clock.buffer = 1ull << 40;
+  EXPECT_EQ(serve_daq(world, clock).status, daq_status::kInvalidAttributeValue);
+  auto fetch = request(wire::DaqOp::kFetch, {});
+  fetch.id = 77;
+  EXPECT_EQ(serve_daq(world, fetch).status, daq_status::kInvalidTask);
+}
+
+TEST(DaqServiceTest, ScenarioErrorsNameTheKey) {
+  auto bad = [](const std::string& device_options) {
+    const std::string text = "[plant]\ntype = \"double_pendulum\"\n[[device]]\nname = \"Dev1\"\ntype = \"pci6221\"\n" +
+                             device_options;
+    try {
+      World w(parse_scenario(text, "bad.toml"));
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(bad("[device.options]\nctr0_pulses_per_rev = 500\nctr0_pulses_per_m = 10\n").find("ctr0_pulses_per_m"),
+            std::string::npos);
+  EXPECT_NE(bad("bus = 1\n").find("not on an I2C bus"), std::string::npos);
+  EXPECT_NE(bad("[device.options]\nctr2_pulses_per_rev = 5\n").find("ctr2_pulses_per_rev"), std::string::npos);
 }
 
 }  // namespace
