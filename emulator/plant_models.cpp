@@ -194,21 +194,34 @@ class DoublePendulumModel final : public PlantModel {
   static constexpr std::array<std::string_view, 1> kInputs{"v"};
   static constexpr std::array<std::string_view, 6> kOutputs{"x_m",        "motor_angle_rad", "theta1_rad",
                                                            "theta2_rad", "elbow_rad",       "force_n"};
-  static constexpr std::array<std::string_view, 6> kStates{"x_m",        "x_rate_mps",        "theta1_rad",
-                                                          "theta1_rate_radps", "theta2_rad", "theta2_rate_radps"};
-  DoublePendulumModel(plants::DoublePendulumParams p, S initial) : pend_(p), initial_(initial) {}
+  static constexpr std::array<std::string_view, 7> kStates{"x_m",        "x_rate_mps",        "theta1_rad",
+                                                          "theta1_rate_radps", "theta2_rad", "theta2_rate_radps",
+                                                          "held_s"};
+  /// `hold_s`: the operator holds cart and rods at the initial state until then (the DAQ's AO
+  /// powers up at 0 V, which the Sabertooth reads as full reverse until the controller runs).
+  DoublePendulumModel(plants::DoublePendulumParams p, S initial, double hold_s)
+      : pend_(p), initial_(initial), hold_s_(hold_s) {}
 
   std::span<const std::string_view> input_names() const override { return kInputs; }
   std::span<const std::string_view> output_names() const override { return kOutputs; }
   std::span<const std::string_view> state_names() const override { return kStates; }
-  std::vector<double> initial_state() const override { return {initial_.data(), initial_.data() + 6}; }
+  std::vector<double> initial_state() const override {
+    std::vector<double> x(initial_.data(), initial_.data() + 6);
+    x.push_back(hold_s_);
+    return x;
+  }
   void step(std::vector<double>& x, const std::vector<double>& u, double h) const override {
+    if (x[6] > 0.0) {
+      x[6] = std::max(0.0, x[6] - h);
+      return;
+    }
     const Pend::Input<double> in(u[0]);
     S s = Eigen::Map<const S>(x.data());
     rk4_step(s, h, [&](const S& v) { return pend_.derivative(v, in); });
     Eigen::Map<S>(x.data()) = s;
   }
   std::vector<ConstraintEvent> constrain(std::vector<double>& x) const override {
+    if (x[6] > 0.0) return {};
     S s = Eigen::Map<const S>(x.data());
     const double speed = s(Pend::kXRate);
     const bool hit = pend_.end_stop(s);
@@ -234,6 +247,7 @@ class DoublePendulumModel final : public PlantModel {
  private:
   Pend pend_;
   S initial_;
+  double hold_s_;
 };
 
 /// ẋ = A x + B u, y = C x + D u, every matrix and name from the scenario.
@@ -394,9 +408,10 @@ std::unique_ptr<PlantModel> make_double_pendulum(Options& params) {
   plants::DoublePendulum::State<double> x0;
   x0 << params.number("initial_x_m", 0.0, -100.0, 100.0), 0.0, params.number("initial_theta1_rad", 0.0, -3.2, 3.2),
       0.0, params.number("initial_theta2_rad", 0.0, -3.2, 3.2), 0.0;
+  const double hold_s = params.number("hold_s", 0.0, 0.0, 1e6);
   params.finish();
   if (std::abs(x0(0)) > p.travel_limit_m) params.fail("initial_x_m", "starts beyond the end stops (travel_limit_m)");
-  return std::make_unique<DoublePendulumModel>(p, x0);
+  return std::make_unique<DoublePendulumModel>(p, x0, hold_s);
 }
 
 std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params) {
@@ -417,7 +432,10 @@ PlantLinearization linearize_plant(const PlantModel& plant, const std::string& t
   const auto jac = plant.jacobians();
   if (!jac) throw std::invalid_argument(fmt::format("plant \"{}\" has no linearisation", type));
   PlantLinearization out;
-  for (auto n : plant.state_names()) out.states.emplace_back(n);
+  // The Jacobians cover the physical states; bookkeeping states after them (a hold timer) are
+  // constants and left out.
+  const auto names = plant.state_names();
+  for (std::size_t i = 0; i < jac->A.size() && i < names.size(); ++i) out.states.emplace_back(names[i]);
   for (auto n : plant.input_names()) out.inputs.emplace_back(n);
   for (auto n : plant.output_names()) out.outputs.emplace_back(n);
   out.x0 = jac->x0;
