@@ -20,7 +20,7 @@ target_compile_options(hil_preload PRIVATE -fno-sanitize=all)
 target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl,--exclude-libs,ALL)
 
 # The drop-in NI-DAQmx library: SONAME libnidaqmx.so.1 and a libnidaqmx.so link in build/lib.
-add_library(hil_nidaqmx SHARED daqmx/daqmx.cpp)
+add_library(hil_nidaqmx SHARED daqmx/library.cpp daqmx/api_tasks.cpp daqmx/api_properties.cpp)
 target_link_libraries(hil_nidaqmx PRIVATE hil::bridge_transport fmt::fmt)
 set_target_properties(hil_nidaqmx PROPERTIES
   OUTPUT_NAME nidaqmx VERSION 1.0.0 SOVERSION 1

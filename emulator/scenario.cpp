@@ -335,7 +335,6 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
         d.address = static_cast<std::uint8_t>(o.integer("address", def, 0x08, 0x77));
         if (!addresses.insert({d.bus, d.address}).second)
           o.fail("address", fmt::format("address 0x{:02x} on bus {} used twice", d.address, d.bus));
-        if (s.buses.empty()) o.fail("bus", "an I2C device needs a [[bus]]");
       } else {
         if (o.has("bus")) o.fail("bus", fmt::format("a {} is not on an I2C bus", d.type));
         if (o.has("address")) o.fail("address", fmt::format("a {} has no I2C address", d.type));

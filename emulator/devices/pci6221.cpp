@@ -161,25 +161,11 @@ void Pci6221::disarm_counter(int counter) { counters_.at(static_cast<std::size_t
 
 std::uint32_t Pci6221::counter_value(int counter) const { return counters_.at(static_cast<std::size_t>(counter)).count; }
 
-std::optional<std::uint8_t> Pci6221::ai_range_for(double min_v, double max_v) {
-  const double need = std::max(std::abs(min_v), std::abs(max_v));
-  for (int r = static_cast<int>(kAiRangesV.size()) - 1; r >= 0; --r)
-    if (need <= kAiRangesV[static_cast<std::size_t>(r)] + 1e-12) return static_cast<std::uint8_t>(r);
-  return std::nullopt;
-}
-
 std::int32_t Pci6221::ai_code(const DaqChannel& ch) const {
   double v = ai_in_.at(ch.index);
   if (ch.terminal == AiTerminal::kDiff) v -= ai_in_.at(static_cast<std::size_t>(ch.index) + 8);
-  const double code = std::round(v / ai_lsb(ch.range));
-  if (!std::isfinite(code)) return v > 0 ? 32767 : -32768;
-  return static_cast<std::int32_t>(std::clamp(code, -32768.0, 32767.0));
-}
-
-std::int32_t Pci6221::ao_code_for(double volts) {
-  const double code = std::round(volts / ao_lsb());
-  if (!std::isfinite(code)) return 0;
-  return static_cast<std::int32_t>(std::clamp(code, -32768.0, 32767.0));
+  if (std::isinf(v)) return v > 0 ? 32767 : -32768;
+  return protocol::pci6221::code_for(v, kAiRangesV.at(ch.range));
 }
 
 void Pci6221::write_ao_code(int channel, std::int32_t code) {
@@ -267,7 +253,6 @@ Pci6221::Fetch Pci6221::fetch(std::uint32_t id, std::uint64_t max_scans) {
 }
 
 void Pci6221::advance(SimTime now) {
-  now_ = now;
   for (auto& [id, a] : acquisitions_) {
     while (a.next <= now && (a.total == 0 || a.taken < a.total)) {
       for (const DaqChannel& ch : a.channels) a.data.push_back(sample(ch));

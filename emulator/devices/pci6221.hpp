@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "emulator/event_sink.hpp"
+#include "protocol/pci6221.hpp"
 
 namespace hil::emulator {
 
@@ -74,14 +75,14 @@ struct DaqChannel {
 
 class Pci6221 final {
  public:
-  static constexpr int kAiChannels = 16, kAoChannels = 2, kCounters = 2, kDioLines = 8, kPfiLines = 16;
-  /// ±V of the AI ranges, comedi range_ni_M_ai_622x order (gain codes 0, 1, 4, 5).
-  static constexpr std::array<double, 4> kAiRangesV{10.0, 5.0, 1.0, 0.2};
-  static constexpr double kAoRangeV = 10.0;
+  static constexpr int kAiChannels = protocol::pci6221::kAiChannels, kAoChannels = protocol::pci6221::kAoChannels,
+                       kCounters = protocol::pci6221::kCounters, kDioLines = protocol::pci6221::kDioLines,
+                       kPfiLines = protocol::pci6221::kPfiLines;
+  static constexpr auto kAiRangesV = protocol::pci6221::kAiRangesV;
+  static constexpr double kAoRangeV = protocol::pci6221::kAoRangeV;
   static constexpr std::uint32_t kAiFifoSamples = 4095;  ///< comedi board entry
-  /// Default counter terminals (A/Source, B/Aux, Z/Gate) [R].
-  static constexpr std::array<std::array<std::uint8_t, 3>, 2> kDefaultCounterPfi{{{8, 10, 9}, {3, 11, 4}}};
-  static constexpr const char* kProductType = "PCI-6221";
+  static constexpr auto kDefaultCounterPfi = protocol::pci6221::kDefaultCounterPfi;
+  static constexpr const char* kProductType = protocol::pci6221::kProductType;
 
   explicit Pci6221(Pci6221Options options = {}, EventSink& events = NullEventSink::instance(),
                    std::string name = "Dev1");
@@ -101,12 +102,14 @@ class Pci6221 final {
   /// Diff pairs channel i (0..7) with i + 8.
   [[nodiscard]] std::int32_t ai_code(const DaqChannel& channel) const;
   /// Volts per code of an AI range: 2·range / 65536.
-  [[nodiscard]] static double ai_lsb(std::uint8_t range) { return 2.0 * kAiRangesV.at(range) / 65536.0; }
-  [[nodiscard]] static double ao_lsb() { return 2.0 * kAoRangeV / 65536.0; }
+  [[nodiscard]] static double ai_lsb(std::uint8_t range) { return protocol::pci6221::lsb(kAiRangesV.at(range)); }
+  [[nodiscard]] static double ao_lsb() { return protocol::pci6221::lsb(kAoRangeV); }
   /// Smallest AI range covering [min, max]; std::nullopt if none does (beyond ±10 V).
-  [[nodiscard]] static std::optional<std::uint8_t> ai_range_for(double min_v, double max_v);
+  [[nodiscard]] static std::optional<std::uint8_t> ai_range_for(double min_v, double max_v) {
+    return protocol::pci6221::ai_range_for(min_v, max_v);
+  }
   void write_ao_code(int channel, std::int32_t code);
-  [[nodiscard]] static std::int32_t ao_code_for(double volts);
+  [[nodiscard]] static std::int32_t ao_code_for(double volts) { return protocol::pci6221::code_for(volts, kAoRangeV); }
 
   /// Arms a counter with a configuration; the count starts at config.initial.
   void arm_counter(int counter, const CounterConfig& config);
@@ -177,7 +180,6 @@ class Pci6221 final {
   std::vector<Encoder> encoders_;
   std::map<std::uint32_t, Acquisition> acquisitions_;
   std::uint32_t next_acquisition_ = 1;
-  SimTime now_{0};
 };
 
 }  // namespace hil::emulator

@@ -1,0 +1,431 @@
+// SPDX-License-Identifier: MIT
+// libnidaqmx.so.1 internals (library.hpp): tasks, channels, timing and scaling live here, as in
+// NI's driver; the emulator holds the boards (codes, counters, sample clocks).
+#include "bridge/daqmx/library.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <numbers>
+
+#include "protocol/pci6221.hpp"
+
+namespace hil::daqmx {
+
+namespace pci6221 = hil::protocol::pci6221;
+constexpr double kPi = std::numbers::pi;
+
+thread_local std::string g_extended;
+
+Library& lib() {
+  static Library* l = new Library;
+  return *l;
+}
+
+std::int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+std::int64_t ns_of(const timespec& t) { return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec; }
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline` (sleep, then spin the last 200 µs).
+void wait_until(std::int64_t deadline) {
+  for (;;) {
+    const std::int64_t now = mono_ns();
+    if (now >= deadline) return;
+    if (deadline - now > 200'000) {
+      const std::int64_t until = deadline - 150'000;
+      timespec ts{static_cast<time_t>(until / 1'000'000'000), static_cast<long>(until % 1'000'000'000)};
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    }
+  }
+}
+
+// --- emulator access ----------------------------------------------------------------------
+
+hil::bridge::SocketTransport& transport() {
+  Library& l = lib();
+  if (!l.transport) {
+    const char* connect = std::getenv("HIL_CONNECT");
+    if (connect == nullptr || *connect == '\0')
+      throw Failure{DAQmxErrorDevCannotBeAccessed,
+                    "hil-bridge NI-DAQmx: HIL_CONNECT is not set, so there is no emulator to reach; run the program "
+                    "under `hil run SCENARIO` or `hil exec --connect unix:PATH -- PROGRAM`"};
+    l.transport = std::make_unique<hil::bridge::SocketTransport>(connect);
+  }
+  std::string error;
+  if (l.transport->connect(error) != 0)
+    throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: emulator at {}: {}",
+                                                             l.transport->endpoint(), error)};
+  return *l.transport;
+}
+
+const std::vector<wire::BoardInfo>& boards() { return transport().hello()->boards; }
+
+const wire::BoardInfo& board(const std::string& name) {
+  for (const auto& b : boards())
+    if (b.name == name) return b;
+  std::string known;
+  for (const auto& b : boards()) known += (known.empty() ? "" : ", ") + b.name;
+  throw Failure{DAQmxErrorInvalidDeviceID,
+                fmt::format("Device identifier is invalid.\nDevice Specified: {}\nSuggested Device(s): {}", name,
+                            known.empty() ? "(none in this scenario)" : known)};
+}
+
+wire::DaqReply daq(wire::DaqRequest request) {
+  hil::bridge::SocketTransport& t = transport();
+  wire::Frame reply;
+  std::string error;
+  if (t.call(wire::Frame{0, std::move(request)}, reply, std::chrono::milliseconds(5000), error) != 0)
+    throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: emulator at {}: {}", t.endpoint(), error)};
+  if (auto* e = std::get_if<wire::ErrorReply>(&reply.body))
+    throw Failure{DAQmxErrorDevCannotBeAccessed, "hil-bridge NI-DAQmx: emulator refused: " + e->message};
+  auto* r = std::get_if<wire::DaqReply>(&reply.body);
+  if (r == nullptr) throw Failure{DAQmxErrorDevCannotBeAccessed, "hil-bridge NI-DAQmx: unexpected reply from the emulator"};
+  if (r->status != 0) throw Failure{r->status, r->message};
+  return std::move(*r);
+}
+
+// --- names --------------------------------------------------------------------------------
+
+std::string trim(std::string s) {
+  const auto b = s.find_first_not_of(" \t");
+  const auto e = s.find_last_not_of(" \t");
+  return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const auto comma = s.find(',', start);
+    const std::string part = trim(s.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (!part.empty()) out.push_back(part);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+[[noreturn]] void bad_channel(const std::string& text, const std::string& device) {
+  throw Failure{DAQmxErrorPhysicalChanDoesNotExist,
+                fmt::format("Physical channel specified does not exist on this device.\nPhysical Channel Name: {}\n"
+                            "Device: {}", text, device)};
+}
+
+/// "Dev1/ai0", "Dev1/ai0:3", lists separated by commas → one entry per channel.
+std::vector<Physical> parse_physical(const char* text, const char* prefix, int count) {
+  if (text == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, "physical channel name is NULL"};
+  std::vector<Physical> out;
+  for (const std::string& item : split_list(text)) {
+    const auto slash = item.find('/');
+    const std::string device = item.substr(0, slash == std::string::npos ? item.size() : slash);
+    board(device.front() == '/' ? device.substr(1) : device);
+    if (slash == std::string::npos) bad_channel(item, device);
+    const std::string rest = item.substr(slash + 1);
+    const std::string p = prefix;
+    if (rest.rfind(p, 0) != 0) bad_channel(item, device);
+    const std::string numbers = rest.substr(p.size());
+    int first = 0, last = 0;
+    char tail = 0;
+    if (std::sscanf(numbers.c_str(), "%d:%d%c", &first, &last, &tail) == 2) {
+    } else if (std::sscanf(numbers.c_str(), "%d%c", &first, &tail) == 1) {
+      last = first;
+    } else {
+      throw Failure{DAQmxErrorInvalidSyntaxForPhysicalChannelRange,
+                    fmt::format("Syntax for a range of objects in the input string is invalid.\nPhysical Channel: {}", item)};
+    }
+    for (int i = std::min(first, last); i <= std::max(first, last); ++i) {
+      if (i < 0 || i >= count) bad_channel(fmt::format("{}/{}{}", device, p, i), device);
+      out.push_back({device, p, first <= last ? i : first - (i - std::min(first, last))});
+    }
+  }
+  if (out.empty()) throw Failure{DAQmxErrorPhysicalChanDoesNotExist, "no physical channel given"};
+  return out;
+}
+
+std::uint8_t parse_pfi(const char* terminal, const std::string& device) {
+  if (terminal == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, "terminal name is NULL"};
+  std::string t = terminal;
+  const std::string want = "/" + device + "/PFI";
+  int n = -1;
+  if (t.rfind(want, 0) == 0) n = std::atoi(t.c_str() + want.size());
+  else if (t.rfind("PFI", 0) == 0) n = std::atoi(t.c_str() + 3);
+  if (n < 0 || n > 15)
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("Requested value is not a supported value for this property.\nProperty: terminal\n"
+                              "Requested Value: {}\nPossible Values: /{}/PFI0 ... /{}/PFI15", t, device, device)};
+  return static_cast<std::uint8_t>(n);
+}
+
+// --- tasks --------------------------------------------------------------------------------
+
+Task& task_of(TaskHandle h) {
+  auto& tasks = lib().tasks;
+  const auto it = tasks.find(reinterpret_cast<std::uintptr_t>(h));
+  if (it == tasks.end())
+    throw Failure{DAQmxErrorInvalidTask, "Task specified is invalid or does not exist (it may have been cleared)."};
+  return it->second;
+}
+
+Channel& channel_of(Task& t, const char* name) {
+  if (name == nullptr || *name == '\0') {
+    if (t.channels.size() == 1) return t.channels[0];
+    throw Failure{DAQmxErrorInvalidChannel, fmt::format("task \"{}\": name the channel (it has {})", t.name, t.channels.size())};
+  }
+  for (Channel& c : t.channels)
+    if (c.name == name || c.physical == name) return c;
+  throw Failure{DAQmxErrorInvalidChannel, fmt::format("Specified channel cannot be found in the task.\nChannel Name: {}\nTask Name: {}", name, t.name)};
+}
+
+void add_channel(Task& t, Channel c) {
+  if (t.running) throw Failure{DAQmxErrorCannotSetPropertyWhenTaskRunning, fmt::format("task \"{}\" is running", t.name)};
+  if (!t.channels.empty() && t.channels.front().type != c.type)
+    throw Failure{DAQmxErrorMultiChanTypesInTask, fmt::format("Task cannot contain multiple channel types.\nChannel: {}\nTask Name: {}", c.physical, t.name)};
+  if (!t.channels.empty() && t.channels.front().device != c.device)
+    throw Failure{DAQmxErrorMultiDevsInTask, fmt::format("This emulated device does not support multidevice tasks.\nChannel: {}\nTask Name: {}", c.physical, t.name)};
+  for (const Channel& o : t.channels)
+    if (o.name == c.name) throw Failure{DAQmxErrorInvalidChannel, fmt::format("channel name \"{}\" is already in task \"{}\"", c.name, t.name)};
+  t.channels.push_back(std::move(c));
+}
+
+std::string channel_name(const char* assigned, const std::string& physical, std::size_t i, std::size_t n) {
+  if (assigned == nullptr || *assigned == '\0') return physical;
+  const auto names = split_list(assigned);
+  if (names.size() == n) return names[i];
+  return n == 1 ? std::string(assigned) : fmt::format("{}{}", assigned, i);
+}
+
+wire::DaqChannelSpec spec_of(const Channel& c) {
+  wire::DaqChannelSpec s;
+  s.index = c.index;
+  switch (c.type) {
+    case ChanType::kAi: s.kind = 1; s.terminal = c.terminal; s.range = c.range; break;
+    case ChanType::kAo: s.kind = 2; break;
+    case ChanType::kCi: s.kind = 3; break;
+    case ChanType::kDi:
+    case ChanType::kDo: s.kind = 4; s.index = 0; break;
+  }
+  return s;
+}
+
+double decoding_factor(const Channel& c) {
+  return c.decoding == DAQmx_Val_X1 ? 1.0 : c.decoding == DAQmx_Val_X2 ? 2.0 : c.decoding == DAQmx_Val_X4 ? 4.0 : 1.0;
+}
+
+/// Counts → channel units (devices.md §3.1 encoder scaling).
+double scale_counter(const Channel& c, std::uint32_t raw) {
+  if (c.ci == CiKind::kEdges) return static_cast<double>(raw);
+  const double counts = static_cast<double>(static_cast<std::int32_t>(raw));
+  if (c.units == DAQmx_Val_Ticks) return counts;
+  const double k = decoding_factor(c);
+  if (c.ci == CiKind::kAngular) {
+    const double turns = counts / (k * c.pulses_per_rev);
+    return c.initial + turns * (c.units == DAQmx_Val_Radians ? 2.0 * kPi : 360.0);
+  }
+  return c.initial + counts / k * c.dist_per_pulse;
+}
+
+/// Channel units → counts (the Z-index reload value).
+std::uint32_t counts_of(const Channel& c, double value) {
+  if (c.units == DAQmx_Val_Ticks) return static_cast<std::uint32_t>(static_cast<std::int32_t>(std::llround(value)));
+  const double k = decoding_factor(c);
+  double counts = 0;
+  if (c.ci == CiKind::kAngular)
+    counts = (value - c.initial) / (c.units == DAQmx_Val_Radians ? 2.0 * kPi : 360.0) * k * c.pulses_per_rev;
+  else
+    counts = (value - c.initial) / c.dist_per_pulse * k;
+  return static_cast<std::uint32_t>(static_cast<std::int32_t>(std::llround(counts)));
+}
+
+void release_counters(Task& t) {
+  for (const Channel& c : t.channels) {
+    if (c.type != ChanType::kCi) continue;
+    lib().counters_in_use.erase({c.device, c.index});
+    try {
+      wire::DaqRequest q;
+      q.op = wire::DaqOp::kDisarmCounter;
+      q.board = c.device;
+      q.channels = {spec_of(c)};
+      daq(q);
+    } catch (const Failure&) {  // the emulator went away: nothing left to disarm
+    }
+  }
+}
+
+void stop(Task& t) {
+  if (!t.running) return;
+  if (t.acquisition != 0) {
+    try {
+      wire::DaqRequest q;
+      q.op = wire::DaqOp::kStopClock;
+      q.board = t.channels.front().device;
+      q.id = t.acquisition;
+      daq(q);
+    } catch (const Failure&) {
+    }
+    t.acquisition = 0;
+  }
+  release_counters(t);
+  t.running = false;
+  t.implicit = false;
+}
+
+void start(Task& t, bool implicit) {
+  if (t.running) return;
+  if (t.channels.empty())
+    throw Failure{DAQmxErrorCanNotPerformOpWhenNoChansInTask, fmt::format("Task \"{}\" contains no channels.", t.name)};
+  const Channel& first = t.channels.front();
+  const bool counter = first.type == ChanType::kCi;
+  if (t.timed && counter && t.source.empty())
+    throw Failure{DAQmxErrorExtSampClkSrcNotSpecified,
+                  fmt::format("Counter input with sample clock timing needs an external sample clock source (for "
+                              "example /{}/ai/SampleClock).\nTask Name: {}", first.device, t.name)};
+  if (t.timed && first.type == ChanType::kAo && t.mode != DAQmx_Val_HWTimedSinglePoint)
+    throw Failure{DAQmxErrorAttributeNotSupportedInTaskContext,
+                  fmt::format("hil-bridge emulates AO as on-demand or hardware-timed single point only.\nTask Name: {}", t.name)};
+  if (counter) {
+    for (const Channel& c : t.channels)
+      if (lib().counters_in_use.contains({c.device, c.index}))
+        throw Failure{DAQmxErrorPALResourceReserved,
+                      fmt::format("The specified resource is reserved: {} is in use by another task.\nTask Name: {}", c.physical, t.name)};
+    for (const Channel& c : t.channels) {
+      wire::DaqRequest q;
+      q.op = wire::DaqOp::kArmCounter;
+      q.board = c.device;
+      q.channels = {spec_of(c)};
+      wire::DaqCounterSetup& s = q.counter;
+      s.a_pfi = c.pfi[0];
+      s.b_pfi = c.pfi[1];
+      s.z_pfi = c.pfi[2];
+      if (c.ci == CiKind::kEdges) {
+        s.mode = 6;
+        s.direction = c.direction == DAQmx_Val_CountDown ? 1 : c.direction == DAQmx_Val_ExtControlled ? 2 : 0;
+        s.falling = c.edge == DAQmx_Val_Falling ? 1 : 0;
+        s.initial = c.initial_count;
+      } else {
+        s.mode = c.decoding == DAQmx_Val_X1 ? 1 : c.decoding == DAQmx_Val_X2 ? 2 : c.decoding == DAQmx_Val_X4 ? 4 : 5;
+        s.z_enable = c.z_enable ? 1 : 0;
+        s.z_phase = static_cast<std::uint8_t>(c.z_phase - DAQmx_Val_AHighBHigh);
+        s.z_value = counts_of(c, c.z_value);
+      }
+      daq(q);
+      lib().counters_in_use.insert({c.device, c.index});
+    }
+  }
+  if (first.type == ChanType::kDo) {
+    std::uint32_t mask = 0;
+    for (const Channel& c : t.channels) mask |= ((1u << c.line_count) - 1u) << c.line_lo;
+    wire::DaqRequest q;
+    q.op = wire::DaqOp::kSetDio;
+    q.board = first.device;
+    q.channels = {{4, 0, 0, 0, mask}};
+    daq(q);
+  }
+  if (t.timed && t.mode != DAQmx_Val_HWTimedSinglePoint) {
+    wire::DaqRequest q;
+    q.op = wire::DaqOp::kStartClock;
+    q.board = first.device;
+    for (const Channel& c : t.channels) q.channels.push_back(spec_of(c));
+    q.period_ns = static_cast<std::uint64_t>(std::llround(1e9 / t.rate));
+    q.count = t.mode == DAQmx_Val_FiniteSamps ? t.samples : 0;
+    q.buffer = t.mode == DAQmx_Val_FiniteSamps ? t.samples : std::max<uInt64>(t.samples, 1000);
+    t.acquisition = daq(q).id;
+  }
+  clock_gettime(CLOCK_MONOTONIC, &t.t0);
+  t.last_edge = 0;
+  t.scans_read = 0;
+  t.running = true;
+  t.implicit = implicit;
+  t.done = false;
+}
+
+/// One scan (a value per channel) read now: on-demand and hardware-timed single point.
+std::vector<std::uint32_t> sample_now(Task& t) {
+  wire::DaqRequest q;
+  q.op = wire::DaqOp::kSample;
+  q.board = t.channels.front().device;
+  for (const Channel& c : t.channels) q.channels.push_back(spec_of(c));
+  return daq(q).values;
+}
+
+/// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
+std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_t& scans) {
+  start(t, true);
+  const std::size_t width = t.channels.size();
+  if (!t.timed || t.mode == DAQmx_Val_HWTimedSinglePoint) {
+    const int32 count = n < 0 ? 1 : n;
+    std::vector<std::uint32_t> out;
+    for (int32 i = 0; i < count; ++i) {
+      const auto one = sample_now(t);
+      out.insert(out.end(), one.begin(), one.end());
+    }
+    scans = static_cast<std::size_t>(count);
+    return out;
+  }
+  std::uint64_t want = 0;
+  if (n >= 0) want = static_cast<std::uint64_t>(n);
+  else if (t.mode == DAQmx_Val_FiniteSamps) want = t.samples - t.scans_read;
+  const bool all_available = n < 0 && t.mode == DAQmx_Val_ContSamps;
+  if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read + want > t.samples)
+    throw Failure{DAQmxErrorSamplesWillNeverBeAvailable,
+                  fmt::format("Requested samples will never be available: the finite task \"{}\" acquires {} per channel "
+                              "and {} have been read.", t.name, t.samples, t.scans_read)};
+  const std::int64_t deadline = timeout < 0 ? INT64_MAX : mono_ns() + static_cast<std::int64_t>(timeout * 1e9);
+  std::vector<std::uint32_t> out;
+  for (;;) {
+    wire::DaqRequest q;
+    q.op = wire::DaqOp::kFetch;
+    q.board = t.channels.front().device;
+    q.id = t.acquisition;
+    q.count = all_available ? UINT32_MAX : want - out.size() / width;
+    const wire::DaqReply r = daq(q);
+    out.insert(out.end(), r.values.begin(), r.values.end());
+    if (all_available || out.size() / width >= want) break;
+    const std::int64_t now = mono_ns();
+    if (now >= deadline) {
+      t.scans_read += out.size() / width;
+      throw Failure{DAQmxErrorSamplesNotYetAvailable,
+                    fmt::format("Some or all of the samples requested have not yet been acquired (timeout {} s).\n"
+                                "Samples requested per channel: {}, acquired and read: {}\nTask Name: {}",
+                                timeout, want, out.size() / width, t.name)};
+    }
+    // Sleep until the missing scans are due, in steps of at most 10 ms.
+    const double due_ns = static_cast<double>(want - out.size() / width) * 1e9 / t.rate;
+    wait_until(std::min(deadline, now + std::clamp(static_cast<std::int64_t>(due_ns), std::int64_t{100'000},
+                                                   std::int64_t{10'000'000})));
+  }
+  scans = out.size() / width;
+  t.scans_read += scans;
+  if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read >= t.samples) {
+    t.done = true;
+    if (t.implicit) stop(t);
+  }
+  return out;
+}
+
+void require_type(const Task& t, ChanType type, const char* what) {
+  if (t.channels.empty())
+    throw Failure{DAQmxErrorCanNotPerformOpWhenNoChansInTask, fmt::format("Task \"{}\" contains no channels.", t.name)};
+  if (t.channels.front().type != type)
+    throw Failure{DAQmxErrorInvalidPhysChanType, fmt::format("{} is not supported by the channels in task \"{}\"", what, t.name)};
+}
+
+double ai_volts(const Channel& c, std::uint32_t raw) {
+  return static_cast<double>(static_cast<std::int32_t>(raw)) * pci6221::lsb(pci6221::kAiRangesV[c.range]);
+}
+
+/// NI string-property convention: size 0 → bytes needed; too small → truncated + warning.
+int32 put_string(const std::string& s, char* data, uInt32 size) {
+  const auto needed = static_cast<int32>(s.size() + 1);
+  if (size == 0 || data == nullptr) return needed;
+  const std::size_t n = std::min<std::size_t>(s.size(), size - 1);
+  std::memcpy(data, s.data(), n);
+  data[n] = '\0';
+  return n < s.size() ? DAQmxWarningCAPIStringTruncatedToFitBuffer : 0;
+}
+
+}  // namespace hil::daqmx

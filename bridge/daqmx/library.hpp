@@ -1,0 +1,167 @@
+// SPDX-License-Identifier: MIT
+// Inside libnidaqmx.so.1: the state of tasks and channels, the emulator connection, channel-name
+// parsing, task start/stop, reads and scaling. The C entry points are in api_tasks.cpp and
+// api_properties.cpp. Internal: nothing here is exported from the library.
+#pragma once
+
+#include <time.h>
+
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "bridge/daqmx/NIDAQmx.h"
+#include "bridge/socket_transport.hpp"
+#include "protocol/emulator_wire.hpp"
+
+namespace hil::daqmx {
+
+namespace wire = hil::protocol::wire;
+
+/// A DAQmx failure: status code and the extended message.
+struct Failure {
+  int32 code;
+  std::string message;
+};
+
+/// DAQmxGetExtendedErrorInfo: the message of the calling thread's last failing call.
+extern thread_local std::string g_extended;
+
+enum class ChanType { kAi, kAo, kCi, kDi, kDo };
+enum class CiKind { kAngular, kLinear, kEdges };
+
+struct Channel {
+  ChanType type = ChanType::kAi;
+  std::string name, physical, device;
+  std::uint8_t index = 0;
+  // AI / AO
+  std::uint8_t terminal = 0, range = 0;
+  int32 terminal_config = DAQmx_Val_Cfg_Default;
+  double min = -10, max = 10;
+  // CI
+  CiKind ci = CiKind::kAngular;
+  int32 decoding = DAQmx_Val_X4, units = DAQmx_Val_Degrees, z_phase = DAQmx_Val_AHighBHigh;
+  bool z_enable = false;
+  double z_value = 0, initial = 0, dist_per_pulse = 0;
+  uInt32 pulses_per_rev = 0, initial_count = 0;
+  int32 edge = DAQmx_Val_Rising, direction = DAQmx_Val_CountUp;
+  std::uint8_t pfi[3] = {8, 10, 9};
+  // DI / DO: lines [line_lo, line_lo + line_count) of port 0, one value bit per line
+  std::uint8_t line_lo = 0, line_count = 8;
+};
+
+struct Task {
+  std::string name;
+  std::vector<Channel> channels;
+  bool timed = false;
+  int32 mode = DAQmx_Val_FiniteSamps;
+  double rate = 0;
+  std::string source;
+  uInt64 samples = 0;
+  bool running = false, implicit = false, done = false;
+  std::uint32_t acquisition = 0;
+  std::uint64_t scans_read = 0;
+  timespec t0{};
+  std::int64_t last_edge = 0;
+};
+
+struct Library {
+  std::mutex mutex;
+  std::unique_ptr<hil::bridge::SocketTransport> transport;
+  std::map<std::uintptr_t, Task> tasks;
+  std::uintptr_t next_handle = 0x1000;
+  std::set<std::pair<std::string, int>> counters_in_use;
+};
+
+/// The process-wide state (never destroyed: calls may come from atexit handlers).
+Library& lib();
+
+std::int64_t mono_ns();
+std::int64_t ns_of(const timespec& t);
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline` (sleep, then spin the last stretch).
+void wait_until(std::int64_t deadline);
+
+/// The emulator's answer to one DAQ request; throws Failure on an error status or a lost link.
+wire::DaqReply daq(wire::DaqRequest request);
+const std::vector<wire::BoardInfo>& boards();
+/// The board named `name`, or Failure −200220 listing the known ones.
+const wire::BoardInfo& board(const std::string& name);
+
+std::vector<std::string> split_list(const std::string& s);
+struct Physical {
+  std::string device, kind;
+  int index = 0;
+};
+/// "Dev1/ai0", "Dev1/ai0:3", comma lists → one entry per channel with `prefix` (ai, ctr, …).
+std::vector<Physical> parse_physical(const char* text, const char* prefix, int count);
+std::uint8_t parse_pfi(const char* terminal, const std::string& device);
+std::string channel_name(const char* assigned, const std::string& physical, std::size_t i, std::size_t n);
+
+Task& task_of(TaskHandle h);
+Channel& channel_of(Task& t, const char* name);
+void add_channel(Task& t, Channel c);
+wire::DaqChannelSpec spec_of(const Channel& c);
+/// Counts → channel units, and back (the Z reload value).
+double scale_counter(const Channel& c, std::uint32_t raw);
+std::uint32_t counts_of(const Channel& c, double value);
+double ai_volts(const Channel& c, std::uint32_t raw);
+void start(Task& t, bool implicit);
+void stop(Task& t);
+/// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
+std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_t& scans);
+void require_type(const Task& t, ChanType type, const char* what);
+/// NI string-property convention: size 0 → bytes needed; too small → truncated + warning.
+int32 put_string(const std::string& s, char* data, uInt32 size);
+
+template <typename T, typename Convert>
+void deliver(Task& t, const std::vector<std::uint32_t>& raw, std::size_t scans, bool group_by_channel, T* array,
+             uInt32 size, int32* read, Convert convert) {
+  const std::size_t width = t.channels.size();
+  if (array == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, "readArray is NULL"};
+  if (static_cast<std::size_t>(size) < scans * width)
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("Buffer is too small to fit read data: {} samples for {} scans of {} channel(s).", size, scans, width)};
+  for (std::size_t s = 0; s < scans; ++s)
+    for (std::size_t c = 0; c < width; ++c) {
+      const std::size_t at = group_by_channel ? c * scans + s : s * width + c;
+      array[at] = convert(t.channels[c], raw[s * width + c]);
+    }
+  if (read != nullptr) *read = static_cast<int32>(scans);
+}
+
+/// Runs `body`, turning failures (and anything unexpected) into a status code; never throws.
+template <typename F>
+int32 guarded(const char* function, F&& body) noexcept {
+  try {
+    std::lock_guard lock(lib().mutex);
+    const int32 status = body();
+    return status;
+  } catch (const Failure& f) {
+    g_extended = fmt::format("{}\nStatus Code: {}\nFunction: {}", f.message, f.code, function);
+    return f.code;
+  } catch (const std::exception& e) {
+    g_extended = fmt::format("hil-bridge NI-DAQmx internal error in {}: {}", function, e.what());
+    return DAQmxErrorDevCannotBeAccessed;
+  } catch (...) {
+    g_extended = fmt::format("hil-bridge NI-DAQmx internal error in {}", function);
+    return DAQmxErrorDevCannotBeAccessed;
+  }
+}
+
+template <typename T>
+T& out(T* p, const char* what) {
+  if (p == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, fmt::format("{} is NULL", what)};
+  return *p;
+}
+
+}  // namespace hil::daqmx
+
+// Every entry point is declared extern "C" by NIDAQmx.h; definitions only add visibility.
+#define HIL_EXPORT extern "C" __attribute__((visibility("default")))
