@@ -7,6 +7,7 @@
 #include <numbers>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -82,32 +83,37 @@ class Mpu9150Node final : public DeviceNode {
   std::array<double, 10> values_{0, 0, Mpu9150::kStandardGravity, 0, 0, 0, 25.0, 0, 0, 0};
 };
 
-/// A PCI-6221 with its analog inputs, encoders and DIO lines wired to the plant.
+/// A PCI-6221 with its analog inputs, encoders and DIO lines wired to the plant. Only counters
+/// the scenario gives an encoder have a `ctrN_encoder` input, so a wire to another is an error.
 class Pci6221Node final : public DeviceNode {
  public:
-  static constexpr std::array<std::string_view, 26> kInputs{
-      "ai0",          "ai1",          "ai2",          "ai3",          "ai4",          "ai5",         "ai6",
-      "ai7",          "ai8",          "ai9",          "ai10",         "ai11",         "ai12",        "ai13",
-      "ai14",         "ai15",         "ctr0_encoder", "ctr1_encoder", "port0_line0",  "port0_line1", "port0_line2",
-      "port0_line3",  "port0_line4",  "port0_line5",  "port0_line6",  "port0_line7"};
+  static constexpr std::array<std::string_view, 16> kAi{"ai0", "ai1", "ai2",  "ai3",  "ai4",  "ai5",  "ai6",  "ai7",
+                                                        "ai8", "ai9", "ai10", "ai11", "ai12", "ai13", "ai14", "ai15"};
+  static constexpr std::array<std::string_view, 2> kEncoders{"ctr0_encoder", "ctr1_encoder"};
   static constexpr std::array<std::string_view, 10> kOutputs{
       "ao0", "ao1", "port0_line0", "port0_line1", "port0_line2", "port0_line3", "port0_line4", "port0_line5",
       "port0_line6", "port0_line7"};
-  static constexpr std::size_t kFirstEncoder = 16, kFirstLine = 18;
   /// TTL input threshold (V_IH) for the DIO lines [D].
   static constexpr double kHighV = 2.0;
 
   Pci6221Node(const Pci6221Options& o, std::array<int, 2> encoder_of_counter, EventSink& events, const std::string& name)
-      : board_(o, events, name), encoder_of_counter_(encoder_of_counter) {}
-  std::span<const std::string_view> input_ports() const override { return kInputs; }
-  std::span<const std::string_view> output_ports() const override { return kOutputs; }
-  void set_input(std::size_t port, double v) override { pending_[port] = v; }
-  void commit_inputs() override {
-    for (int i = 0; i < Pci6221::kAiChannels; ++i) board_.set_ai_input(i, pending_[static_cast<std::size_t>(i)]);
+      : board_(o, events, name) {
+    for (int i = 0; i < Pci6221::kAiChannels; ++i) add_input(kAi[static_cast<std::size_t>(i)], Port::kAi, i);
     for (std::size_t c = 0; c < 2; ++c)
-      if (encoder_of_counter_[c] >= 0)
-        board_.set_encoder_position(static_cast<std::size_t>(encoder_of_counter_[c]), pending_[kFirstEncoder + c]);
-    for (int l = 0; l < Pci6221::kDioLines; ++l) board_.set_dio_input(l, pending_[kFirstLine + static_cast<std::size_t>(l)] >= kHighV);
+      if (encoder_of_counter[c] >= 0) add_input(kEncoders[c], Port::kEncoder, encoder_of_counter[c]);
+    for (int l = 0; l < Pci6221::kDioLines; ++l) add_input(kOutputs[2 + static_cast<std::size_t>(l)], Port::kLine, l);
+  }
+  std::span<const std::string_view> input_ports() const override { return input_names_; }
+  std::span<const std::string_view> output_ports() const override { return kOutputs; }
+  void set_input(std::size_t port, double v) override { inputs_[port].pending = v; }
+  void commit_inputs() override {
+    for (const Input& in : inputs_) {
+      switch (in.kind) {
+        case Port::kAi: board_.set_ai_input(in.index, in.pending); break;
+        case Port::kEncoder: board_.set_encoder_position(static_cast<std::size_t>(in.index), in.pending); break;
+        case Port::kLine: board_.set_dio_input(in.index, in.pending >= kHighV); break;
+      }
+    }
   }
   double output(std::size_t port) const override {
     if (port < 2) return board_.ao_output(static_cast<int>(port));
@@ -117,9 +123,19 @@ class Pci6221Node final : public DeviceNode {
   Pci6221* daq_board() override { return &board_; }
 
  private:
+  enum class Port : std::uint8_t { kAi, kEncoder, kLine };
+  struct Input {
+    Port kind;
+    int index;  // AI channel, encoder (board order), DIO line
+    double pending = 0.0;
+  };
+  void add_input(std::string_view name, Port kind, int index) {
+    input_names_.push_back(name);
+    inputs_.push_back(Input{kind, index});
+  }
   Pci6221 board_;
-  std::array<int, 2> encoder_of_counter_;
-  std::array<double, kInputs.size()> pending_{};
+  std::vector<std::string_view> input_names_;
+  std::vector<Input> inputs_;
 };
 
 /// Dimension Engineering Sabertooth 2x20 in analog mode as a signal-chain element: 0-5 V in,

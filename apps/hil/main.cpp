@@ -83,6 +83,10 @@ int main(int argc, char** argv) {
   serve->add_option("--events", events, "write device events to this JSON-lines file");
   serve->add_option("--bus-timing", bus_timing, "hold replies for the modelled bus time")
       ->check(CLI::IsMember({"on", "off", "scenario"}));
+  int poll_us = 50;
+  serve->add_option("--poll-after-reply-us", poll_us,
+                    "after a reply, poll this long for the client's next request before sleeping (0: off)")
+      ->check(CLI::Range(0, 10'000));
 
   std::string connect;
   std::vector<std::string> command;
@@ -163,6 +167,7 @@ int main(int argc, char** argv) {
       hil::emulator::ServerOptions options;
       options.listen = listen;
       options.bus_timing = bus_timing == "scenario" ? scenario.bus_timing : bus_timing == "on";
+      options.poll_after_reply = std::chrono::microseconds(poll_us);
       if (!pcap.empty()) options.pcap_path = pcap;
       if (!events.empty()) options.events_path = events;
       hil::emulator::Server server(world, options);

@@ -153,14 +153,38 @@ struct Server::Impl {
       auto self = this->shared_from_this();
       socket.async_wait(Socket::wait_read, [self](boost::system::error_code ec) {
         if (ec) return self->closed(ec);
-        if (!self->socket.non_blocking()) self->socket.non_blocking(true, ec);
-        const std::size_t n =
-            self->socket.read_some(asio::buffer(self->inbox.data() + self->filled, self->inbox.size() - self->filled), ec);
-        if (ec == asio::error::would_block || ec == asio::error::try_again) return self->read_more();
-        if (ec) return self->closed(ec);
-        self->filled += n;
+        if (!self->try_read(ec)) return ec ? self->closed(ec) : self->read_more();
         self->serve_buffered();
       });
+    }
+
+    /// One non-blocking read into the inbox: true if bytes arrived; false with `ec` clear if
+    /// none are there yet.
+    bool try_read(boost::system::error_code& ec) {
+      const std::size_t n = socket.read_some(asio::buffer(inbox.data() + filled, inbox.size() - filled), ec);
+      if (ec == asio::error::would_block || ec == asio::error::try_again) {
+        ec.clear();
+        return false;
+      }
+      if (ec) return false;
+      filled += n;
+      return true;
+    }
+
+    // After a reply, a controller's next request of the same control step usually follows within
+    // microseconds (read four counters, write the output). Polling for it for a short while
+    // (`poll_after_reply`) answers it without the server going to sleep in epoll and being woken
+    // again, which costs more than the request itself on a virtual machine. Other clients and
+    // timers wait at most that long.
+    void after_reply() {
+      if (inbox.size() - filled < 4096) inbox.resize(std::max<std::size_t>(inbox.size() * 2, 8192));
+      const auto until = Clock::now() + server.options.poll_after_reply;
+      boost::system::error_code ec;
+      do {
+        if (try_read(ec)) return serve_buffered();
+        if (ec) return closed(ec);
+      } while (Clock::now() < until);
+      read_more();
     }
 
     void serve_buffered() {
@@ -191,7 +215,7 @@ struct Server::Impl {
       auto self = this->shared_from_this();
       asio::async_write(socket, asio::buffer(out), [self](boost::system::error_code ec, std::size_t) {
         if (ec) return self->closed(ec);
-        self->read_more();
+        self->after_reply();
       });
     }
     void reject(const std::string& why) {
@@ -217,6 +241,8 @@ struct Server::Impl {
       } else {
         using Socket = decltype(socket);
         const std::string peer = fmt::format("#{}", ++clients);
+        boost::system::error_code nb;
+        socket.non_blocking(true, nb);
         std::make_shared<Session<Socket>>(*this, std::move(socket), peer)->read_more();
       }
       accept(acceptor);

@@ -3,6 +3,7 @@
 // and answers bridge frames from any number of clients. Device state persists across clients.
 #pragma once
 
+#include <chrono>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -16,6 +17,9 @@ namespace hil::emulator {
 struct ServerOptions {
   std::string listen;  ///< "unix:/path" or "tcp:HOST:PORT".
   bool bus_timing = true;
+  /// How long a session polls for the client's next request after a reply before it waits in
+  /// the event loop (0: never poll).
+  std::chrono::microseconds poll_after_reply{50};
   std::optional<std::filesystem::path> pcap_path;
   std::optional<std::filesystem::path> events_path;
 };

@@ -350,3 +350,20 @@ TEST(DaqServiceTest, ScenarioErrorsNameTheKey) {
 
 }  // namespace
 }  // namespace hil::emulator
+
+namespace hil::emulator {
+namespace {
+
+TEST(DaqServiceTest, AWireToACounterWithoutAnEncoderIsAnErrorNamingThePort) {
+  const std::string text = std::string(kDaqScenario) + "[[wire]]\nfrom = \"plant.shaft_rad\"\nto = \"Dev1.ctr0_encoder\"\n";
+  try {
+    World w(parse_scenario(text, "daq.toml"));
+    FAIL() << "accepted a wire to ctr0_encoder with no ctr0_pulses_per_rev";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("no input port \"ctr0_encoder\""), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ctr1_encoder"), std::string::npos) << e.what();  // the list of inputs
+  }
+}
+
+}  // namespace
+}  // namespace hil::emulator
