@@ -9,8 +9,18 @@ add_library(hil_i2c_session STATIC preload/i2c_session.cpp)
 target_link_libraries(hil_i2c_session PUBLIC hil::bridge_transport)
 set_target_properties(hil_i2c_session PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(hil_preload SHARED preload/preload.cpp)
-target_link_libraries(hil_preload PRIVATE hil_i2c_session ${CMAKE_DL_LIBS})
+add_library(hil_bridge_clock STATIC virtual_clock.cpp)
+target_link_libraries(hil_bridge_clock PUBLIC hil::protocol)
+set_target_properties(hil_bridge_clock PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# The one place a front end meets an engine in the same process (ARCHITECTURE.md).
+add_library(hil_in_process STATIC in_process/in_process_engine.cpp)
+target_include_directories(hil_in_process PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hil_in_process PUBLIC hil::emulator fmt::fmt)
+set_target_properties(hil_in_process PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(hil_preload SHARED preload/preload.cpp preload/runtime.cpp preload/virtual_time.cpp)
+target_link_libraries(hil_preload PRIVATE hil_i2c_session hil_bridge_clock hil_in_process ${CMAKE_DL_LIBS})
 set_target_properties(hil_preload PROPERTIES
   OUTPUT_NAME hil_preload
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
@@ -21,7 +31,7 @@ target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl
 
 # The drop-in NI-DAQmx library: SONAME libnidaqmx.so.1 and a libnidaqmx.so link in build/lib.
 add_library(hil_nidaqmx SHARED daqmx/library.cpp daqmx/api_tasks.cpp daqmx/api_properties.cpp)
-target_link_libraries(hil_nidaqmx PRIVATE hil::bridge_transport fmt::fmt)
+target_link_libraries(hil_nidaqmx PRIVATE hil::protocol fmt::fmt ${CMAKE_DL_LIBS})
 set_target_properties(hil_nidaqmx PROPERTIES
   OUTPUT_NAME nidaqmx VERSION 1.0.0 SOVERSION 1
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "bridge/socket_transport.hpp"
 
+#include "bridge/real_libc.hpp"
+
 #include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -26,11 +28,7 @@ using std::chrono::milliseconds;
 
 namespace {
 
-std::int64_t now_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1000 + ts.tv_nsec / 1'000'000;
-}
+std::int64_t now_ms() { return real::monotonic_ns() / 1'000'000; }
 
 // close() without going through an interposer that may wrap it.
 void raw_close(int fd) { ::syscall(SYS_close, fd); }
@@ -41,7 +39,7 @@ int wait_for(int fd, short events, std::int64_t deadline_ms) {
     const std::int64_t left = deadline_ms - now_ms();
     if (left < 0) return ETIMEDOUT;
     pollfd p{fd, events, 0};
-    const int r = ::poll(&p, 1, static_cast<int>(left));
+    const int r = real::poll(&p, 1, static_cast<int>(left));
     if (r > 0) return 0;
     if (r == 0) return ETIMEDOUT;
     if (errno != EINTR) return errno;
@@ -213,7 +211,7 @@ int SocketTransport::exchange(const wire::Frame& request, wire::Frame& reply, mi
   return 0;
 }
 
-int SocketTransport::call(const wire::Frame& request, wire::Frame& reply, milliseconds timeout,
+int SocketTransport::call(wire::Frame& request, wire::Frame& reply, milliseconds timeout,
                           std::string& error) {
   if (fd_ < 0) {
     if (const int rc = connect(error); rc != 0) return EIO;

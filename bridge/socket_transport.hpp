@@ -27,7 +27,7 @@ class SocketTransport final : public Transport {
   /// Drops the connection without telling the peer (used in a forked child).
   void abandon();
 
-  int call(const protocol::wire::Frame& request, protocol::wire::Frame& reply,
+  int call(protocol::wire::Frame& request, protocol::wire::Frame& reply,
            std::chrono::milliseconds timeout, std::string& error) override;
 
  private:

@@ -19,8 +19,10 @@ class Transport {
 
   /// Sends `request` and waits up to `timeout` for the matching reply. Returns 0, or a positive
   /// errno (EIO when the emulator went away or answered garbage, ETIMEDOUT when it did not
-  /// answer in time); `error` then says what happened in one line.
-  virtual int call(const protocol::wire::Frame& request, protocol::wire::Frame& reply,
+  /// answer in time); `error` then says what happened in one line. The request's contents may
+  /// be consumed (an in-process engine serves I2C messages in place); a caller that needs them
+  /// back takes them from `request` afterwards.
+  virtual int call(protocol::wire::Frame& request, protocol::wire::Frame& reply,
                    std::chrono::milliseconds timeout, std::string& error) = 0;
 };
 

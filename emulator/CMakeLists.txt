@@ -1,6 +1,6 @@
 # emulator: the engine. Depends on protocol and plants.
 add_library(hil_emulator STATIC
-  i2c_bus.cpp register_file.cpp scenario.cpp world.cpp device_nodes.cpp plant_models.cpp recorder.cpp
+  i2c_bus.cpp register_file.cpp scenario.cpp world.cpp device_nodes.cpp plant_models.cpp recorder.cpp engine.cpp
   devices/md25_core.cpp devices/md25_i2c.cpp devices/mpu9150.cpp devices/ak8975.cpp devices/pci6221.cpp daq_service.cpp)
 add_library(hil::emulator ALIAS hil_emulator)
 target_include_directories(hil_emulator PUBLIC ${PROJECT_SOURCE_DIR})
@@ -8,3 +8,5 @@ target_link_libraries(hil_emulator PUBLIC hil::protocol hil::plants fmt::fmt
   nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus Boost::headers)
 
 add_subdirectory(server)
+# Also linked into libhil_preload.so (the in-process engine).
+set_target_properties(hil_emulator PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "emulator/scenario.hpp"
 
+#include <ctime>
+
 #include <climits>
 #include <fstream>
 #include <set>
@@ -267,9 +269,23 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
 
   Options time = top.table("time");
   s.time_mode = time.string("mode", "wall");
-  if (s.time_mode != "wall") time.fail("mode", "only \"wall\" is supported (virtual time: #7)");
+  if (s.time_mode != "wall" && s.time_mode != "virtual")
+    time.fail("mode", fmt::format("\"{}\": expected \"wall\" or \"virtual\"", s.time_mode));
   s.step_s = time.number("step_ms", 1.0, 0.01, 100.0) / 1000.0;
   s.bus_timing = time.boolean("bus_timing", true);
+  const std::string epoch = time.string("epoch_utc", "2026-01-01T00:00:00Z");
+  {
+    std::tm tm{};
+    const char* end = ::strptime(epoch.c_str(), "%Y-%m-%dT%H:%M:%SZ", &tm);
+    if (end == nullptr || *end != '\0' || tm.tm_year < 70)
+      time.fail("epoch_utc", fmt::format("\"{}\": expected a UTC time like \"2026-01-01T00:00:00Z\" (1970 or later)", epoch));
+    s.epoch_ns = static_cast<std::uint64_t>(::timegm(&tm)) * 1'000'000'000ull;
+  }
+  s.cpu_time = time.string("cpu_time", "measured");
+  if (s.cpu_time != "measured" && s.cpu_time != "fixed")
+    time.fail("cpu_time", fmt::format("\"{}\": expected \"measured\" (thread CPU time) or \"fixed\" (a cost per call)", s.cpu_time));
+  s.call_cost_ns = static_cast<std::uint64_t>(std::llround(time.number("call_cost_us", 2.0, 0.0, 1e6) * 1000.0));
+  s.cpu_scale = time.number("cpu_scale", 1.0, 0.0, 1e6);
   time.finish();
 
   Options plant = top.table("plant");

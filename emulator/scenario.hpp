@@ -99,9 +99,14 @@ struct Scenario {
   std::string name;
   std::string description;
   std::filesystem::path path;
-  std::string time_mode = "wall";
+  std::string time_mode = "wall";  ///< "wall" or "virtual" (docs/virtual-time.md)
   double step_s = 0.001;   ///< Plant integration step.
-  bool bus_timing = true;  ///< Hold replies for the modelled bus time (wall mode).
+  bool bus_timing = true;  ///< Hold replies for the modelled bus time (wall) / charge it (virtual).
+  // Virtual time: CLOCK_REALTIME at engine time 0; what a bridge call costs the controller.
+  std::uint64_t epoch_ns = 1'767'225'600'000'000'000ull;  ///< 2026-01-01T00:00:00Z
+  std::string cpu_time = "measured";  ///< "measured" thread CPU time, or "fixed" call_cost_ns per call
+  std::uint64_t call_cost_ns = 2'000;
+  double cpu_scale = 1.0;  ///< charged = cpu_scale × (measured CPU | fixed cost)
   std::string plant_type;
   Options plant_params;
   std::vector<BusSpec> buses;

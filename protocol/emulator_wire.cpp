@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "protocol/emulator_wire.hpp"
 
+#include <bit>
+
 #include <algorithm>
 #include <cstring>
 
@@ -84,6 +86,8 @@ MessageType type_of(const Body& body) {
         else if constexpr (std::is_same_v<T, Ping>) return MessageType::kPing;
         else if constexpr (std::is_same_v<T, DaqRequest>) return MessageType::kDaqRequest;
         else if constexpr (std::is_same_v<T, DaqReply>) return MessageType::kDaqReply;
+        else if constexpr (std::is_same_v<T, Sync>) return MessageType::kSync;
+        else if constexpr (std::is_same_v<T, SyncReply>) return MessageType::kSyncReply;
         else return MessageType::kPong;
       },
       body);
@@ -111,7 +115,17 @@ void encode_body(Writer& w, const Body& body) {
             w.str(board.product_type);
             w.u32(board.serial_number);
           }
+          const TimeConfig& t = b.time;
+          w.u8(t.mode);
+          w.u64(t.now_ns);
+          w.u64(t.epoch_ns);
+          w.u64(t.monotonic_ns);
+          w.u64(t.duration_ns);
+          w.u8(t.cpu_time);
+          w.u64(t.call_cost_ns);
+          w.u64(std::bit_cast<std::uint64_t>(t.cpu_scale));
         } else if constexpr (std::is_same_v<T, I2cTransfer>) {
+          w.u64(b.time_ns);
           w.u8(b.bus);
           w.u8(static_cast<std::uint8_t>(b.messages.size()));
           for (const I2cMessage& m : b.messages) {
@@ -133,6 +147,7 @@ void encode_body(Writer& w, const Body& body) {
           w.u16(b.code);
           w.str(b.message);
         } else if constexpr (std::is_same_v<T, DaqRequest>) {
+          w.u64(b.time_ns);
           w.u8(static_cast<std::uint8_t>(b.op));
           w.str(b.board);
           w.u32(b.id);
@@ -160,6 +175,8 @@ void encode_body(Writer& w, const Body& body) {
           w.u32(static_cast<std::uint32_t>(b.values.size()));
           for (std::uint32_t v : b.values) w.u32(v);
           w.str(b.message);
+        } else if constexpr (std::is_same_v<T, Sync> || std::is_same_v<T, SyncReply>) {
+          w.u64(b.time_ns);
         } else {
           w.bytes(b.payload);
         }
@@ -204,7 +221,7 @@ std::optional<Header> decode_header(std::span<const std::uint8_t> bytes, std::st
     return std::nullopt;
   }
   const std::uint8_t type = bytes[5];
-  if (type < 1 || type > static_cast<std::uint8_t>(MessageType::kDaqReply)) {
+  if (type < 1 || type > kLastMessageType) {
     error = "unknown message type " + std::to_string(type);
     return std::nullopt;
   }
@@ -261,11 +278,29 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
         board.serial_number = r.u32();
         h.boards.push_back(std::move(board));
       }
+      TimeConfig& t = h.time;
+      t.mode = r.u8();
+      t.now_ns = r.u64();
+      t.epoch_ns = r.u64();
+      t.monotonic_ns = r.u64();
+      t.duration_ns = r.u64();
+      t.cpu_time = r.u8();
+      t.call_cost_ns = r.u64();
+      t.cpu_scale = std::bit_cast<double>(r.u64());
+      if (t.mode > 1 || t.cpu_time > 1) {
+        error = "unknown time mode";
+        return std::nullopt;
+      }
+      if (!(t.cpu_scale >= 0.0 && t.cpu_scale <= 1e6)) {
+        error = "cpu_scale out of range";
+        return std::nullopt;
+      }
       body = std::move(h);
       break;
     }
     case MessageType::kI2cTransfer: {
       I2cTransfer t;
+      t.time_ns = r.u64();
       t.bus = r.u8();
       const std::uint8_t n = r.u8();
       if (n == 0 || n > kMaxMessages) {
@@ -329,6 +364,7 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
     }
     case MessageType::kDaqRequest: {
       DaqRequest q;
+      q.time_ns = r.u64();
       const std::uint8_t op = r.u8();
       if (op < 1 || op > kLastDaqOp) {
         error = "unknown DAQ operation " + std::to_string(op);
@@ -376,6 +412,12 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
       body = std::move(rep);
       break;
     }
+    case MessageType::kSync:
+      body = Sync{r.u64()};
+      break;
+    case MessageType::kSyncReply:
+      body = SyncReply{r.u64()};
+      break;
     case MessageType::kPing:
       body = Ping{{payload.begin(), payload.end()}};
       return body;

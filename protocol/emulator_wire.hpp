@@ -17,7 +17,7 @@
 namespace hil::protocol::wire {
 
 inline constexpr std::array<std::uint8_t, 4> kMagic{'H', 'I', 'L', 'B'};
-inline constexpr std::uint8_t kVersion = 2;
+inline constexpr std::uint8_t kVersion = 3;
 inline constexpr std::size_t kHeaderSize = 16;
 /// Largest payload either side accepts: 42 messages of 8192 bytes plus framing fit easily.
 inline constexpr std::uint32_t kMaxPayload = 1u << 20;
@@ -32,7 +32,13 @@ enum class MessageType : std::uint8_t {
   kPong = 7,
   kDaqRequest = 8,
   kDaqReply = 9,
+  kSync = 10,
+  kSyncReply = 11,
 };
+inline constexpr std::uint8_t kLastMessageType = 11;
+
+/// A request's `time_ns` meaning "now, by the server's own clock" (wall-clock mode).
+inline constexpr std::uint64_t kServerClock = ~std::uint64_t{0};
 
 /// Client -> server, first frame on a connection.
 struct Hello {
@@ -60,10 +66,24 @@ struct BoardInfo {
   friend bool operator==(const BoardInfo&, const BoardInfo&) = default;
 };
 
+/// How the engine keeps time (ARCHITECTURE.md "Time"; docs/virtual-time.md).
+struct TimeConfig {
+  std::uint8_t mode = 0;           ///< 0 wall clock, 1 virtual
+  std::uint64_t now_ns = 0;        ///< engine time when the HelloReply was made
+  std::uint64_t epoch_ns = 0;      ///< virtual CLOCK_REALTIME at engine time 0 (ns since 1970)
+  std::uint64_t monotonic_ns = 0;  ///< virtual CLOCK_MONOTONIC at engine time 0
+  std::uint64_t duration_ns = 0;   ///< the run's duration (the bridge stops the controller there)
+  std::uint8_t cpu_time = 0;       ///< 0 measured thread CPU time, 1 a fixed cost per bridge call
+  std::uint64_t call_cost_ns = 0;  ///< the fixed cost (cpu_time 1)
+  double cpu_scale = 1.0;          ///< charged time = cpu_scale × (measured CPU | fixed cost)
+  friend bool operator==(const TimeConfig&, const TimeConfig&) = default;
+};
+
 struct HelloReply {
   std::string server;  ///< Scenario name.
   std::vector<BusInfo> buses;
   std::vector<BoardInfo> boards;
+  TimeConfig time;
   friend bool operator==(const HelloReply&, const HelloReply&) = default;
 };
 
@@ -71,6 +91,7 @@ struct HelloReply {
 struct I2cTransfer {
   std::uint8_t bus = 1;
   std::vector<I2cMessage> messages;
+  std::uint64_t time_ns = kServerClock;  ///< engine time the request is made at (virtual time)
   friend bool operator==(const I2cTransfer&, const I2cTransfer&) = default;
 };
 
@@ -139,6 +160,7 @@ struct DaqRequest {
   std::uint64_t period_ns = 0, count = 0, buffer = 0;
   DaqCounterSetup counter;
   std::vector<DaqChannelSpec> channels;  ///< at most 255
+  std::uint64_t time_ns = kServerClock;  ///< engine time the request is made at (virtual time)
   friend bool operator==(const DaqRequest&, const DaqRequest&) = default;
 };
 
@@ -153,7 +175,19 @@ struct DaqReply {
   friend bool operator==(const DaqReply&, const DaqReply&) = default;
 };
 
-using Body = std::variant<Hello, HelloReply, I2cTransfer, I2cReply, ErrorReply, Ping, Pong, DaqRequest, DaqReply>;
+/// Virtual time: the client's clock reached `time_ns` (it slept, or it is leaving); the server
+/// advances the World to it and answers with SyncReply.
+struct Sync {
+  std::uint64_t time_ns = 0;
+  friend bool operator==(const Sync&, const Sync&) = default;
+};
+struct SyncReply {
+  std::uint64_t time_ns = 0;  ///< engine time after the advance
+  friend bool operator==(const SyncReply&, const SyncReply&) = default;
+};
+
+using Body = std::variant<Hello, HelloReply, I2cTransfer, I2cReply, ErrorReply, Ping, Pong, DaqRequest, DaqReply,
+                          Sync, SyncReply>;
 
 struct Frame {
   std::uint32_t seq = 0;

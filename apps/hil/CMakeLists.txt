@@ -1,5 +1,5 @@
 add_executable(hil main.cpp run.cpp)
-target_link_libraries(hil PRIVATE hil::server CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(hil PRIVATE hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 target_include_directories(hil PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(hil PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 add_dependencies(hil hil_preload hil_nidaqmx)

@@ -17,6 +17,7 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/hil/run.hpp"
+#include "bridge/socket_transport.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/server/server.hpp"
 #include "emulator/world.hpp"
@@ -54,6 +55,13 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   if (const char* old = std::getenv("LD_PRELOAD"); old != nullptr && *old != '\0') ld += std::string(":") + old;
   ::setenv("LD_PRELOAD", ld.c_str(), 1);
   ::setenv("HIL_CONNECT", connect.c_str(), 1);
+  // Ask the engine how it keeps time: a virtual-time engine serves the program's clocks too.
+  {
+    hil::bridge::SocketTransport probe(connect);
+    std::string error;
+    // Unreachable: the program runs anyway and the bridge reports it on first use.
+    if (probe.connect(error) == 0) ::setenv("HIL_TIME", probe.hello()->time.mode == 1 ? "virtual" : "wall", 1);
+  }
   // The drop-in libnidaqmx.so.1 is in the preload's folder: DAQmx programs find it first.
   std::string library_path = preload.parent_path().string();
   if (const char* old = std::getenv("LD_LIBRARY_PATH"); old != nullptr && *old != '\0') library_path += std::string(":") + old;
@@ -83,6 +91,10 @@ int main(int argc, char** argv) {
   serve->add_option("--events", events, "write device events to this JSON-lines file");
   serve->add_option("--bus-timing", bus_timing, "hold replies for the modelled bus time")
       ->check(CLI::IsMember({"on", "off", "scenario"}));
+  std::string serve_time = "scenario", trace;
+  serve->add_option("--time", serve_time, "wall or virtual (default: the scenario's [time] mode)")
+      ->check(CLI::IsMember({"wall", "virtual", "scenario"}));
+  serve->add_option("--trace", trace, "write the scenario's trace (trace.csv format) to this file");
   int poll_us = 50;
   serve->add_option("--poll-after-reply-us", poll_us,
                     "after a reply, poll this long for the client's next request before sleeping (0: off)")
@@ -103,6 +115,11 @@ int main(int argc, char** argv) {
   run->add_option("--out", out_dir, "run directory (default runs/<scenario>-<time>)");
   run->add_option("--bus-timing", run_bus_timing, "hold replies for the modelled bus time")
       ->check(CLI::IsMember({"on", "off", "scenario"}));
+  run->add_option("--time", run_options.time, "wall or virtual (default: the scenario's [time] mode)")
+      ->check(CLI::IsMember({"wall", "virtual", "scenario"}));
+  run->add_option("--engine", run_options.engine,
+                  "in-process (the World inside the controller's process, no IPC) or served (a hil serve socket)")
+      ->check(CLI::IsMember({"in-process", "served"}));
 
   std::string check_path;
   auto* check = app.add_subcommand("check", "load a scenario and report the first error, if any");
@@ -162,15 +179,19 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*serve) {
-      const auto scenario = hil::emulator::load_scenario(scenario_path);
-      hil::emulator::World world(scenario);
+      auto scenario = hil::emulator::load_scenario(scenario_path);
+      if (serve_time != "scenario") scenario.time_mode = serve_time;
+      hil::emulator::EngineOptions eo;
+      eo.bus_timing = bus_timing == "scenario" ? scenario.bus_timing : bus_timing == "on";
+      if (!pcap.empty()) eo.pcap_path = pcap;
+      if (!events.empty()) eo.events_path = events;
+      if (!trace.empty()) eo.trace_path = trace;
+      eo.on_event = hil::emulator::log_event;
+      hil::emulator::Engine engine(scenario, eo);
       hil::emulator::ServerOptions options;
       options.listen = listen;
-      options.bus_timing = bus_timing == "scenario" ? scenario.bus_timing : bus_timing == "on";
       options.poll_after_reply = std::chrono::microseconds(poll_us);
-      if (!pcap.empty()) options.pcap_path = pcap;
-      if (!events.empty()) options.events_path = events;
-      hil::emulator::Server server(world, options);
+      hil::emulator::Server server(engine, options);
       server.run();
       return 0;
     }

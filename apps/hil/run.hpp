@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// `hil run`: World + server + controller + run directory.
+// `hil run`: engine (in-process by default, or `hil serve`'s) + controller + run directory.
 #pragma once
 
 #include <filesystem>
@@ -15,10 +15,21 @@ struct RunOptions {
   std::filesystem::path preload;     ///< libhil_preload.so
   std::filesystem::path bin_dir;     ///< where `hil` and the reference controllers live
   std::string bus_timing = "scenario";
+  std::string time = "scenario";         ///< "wall", "virtual" or the scenario's [time] mode
+  std::string engine = "in-process";     ///< "in-process" (World inside the controller) or "served"
 };
 
-/// Returns the process exit status: 0 all assertions passed, 1 an assertion failed, 2 the run
-/// could not start, 130 interrupted (files still complete).
+/// Returns the process exit status: 0 all assertions passed, 1 an assertion failed or the engine
+/// did not report, 2 the run could not start, 130 interrupted (files still complete).
 int run(const RunOptions& options);
+
+/// Wall-clock timer quality of this machine right now: `samples` absolute sleeps of `period_us`
+/// on CLOCK_MONOTONIC and how late each woke (a short cyclictest-like probe).
+struct TimerProbe {
+  int samples = 0;
+  double period_us = 0;
+  double min_us = 0, p50_us = 0, p99_us = 0, max_us = 0;
+};
+TimerProbe probe_timer(int samples, int period_us);
 
 }  // namespace hil::app

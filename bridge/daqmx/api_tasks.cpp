@@ -74,7 +74,7 @@ HIL_EXPORT int32 DAQmxIsTaskDone(TaskHandle h, bool32* isTaskDone) {
     Task& t = task_of(h);
     bool32& d = out(isTaskDone, "isTaskDone");
     if (t.running && t.timed && t.mode == DAQmx_Val_FiniteSamps && !t.done) {
-      const double elapsed = static_cast<double>(mono_ns() - ns_of(t.t0)) * 1e-9;
+      const double elapsed = static_cast<double>(mono_ns() - t.t0) * 1e-9;
       if (elapsed * t.rate >= static_cast<double>(t.samples)) t.done = true;
     }
     d = (!t.running || t.done) ? 1 : 0;
@@ -86,7 +86,7 @@ HIL_EXPORT int32 DAQmxWaitUntilTaskDone(TaskHandle h, float64 timeToWait) {
   return guarded("DAQmxWaitUntilTaskDone", [&] {
     Task& t = task_of(h);
     if (!t.running || !t.timed || t.mode != DAQmx_Val_FiniteSamps) return 0;
-    const std::int64_t end = ns_of(t.t0) + static_cast<std::int64_t>(std::ceil(static_cast<double>(t.samples) / t.rate * 1e9));
+    const std::int64_t end = t.t0 + static_cast<std::int64_t>(std::ceil(static_cast<double>(t.samples) / t.rate * 1e9));
     if (timeToWait >= 0 && mono_ns() + static_cast<std::int64_t>(timeToWait * 1e9) < end) {
       wait_until(mono_ns() + static_cast<std::int64_t>(timeToWait * 1e9));
       throw Failure{DAQmxErrorOperationTimedOut, fmt::format("Wait Until Done did not indicate that the task was done within the specified timeout.\nTask Name: {}", t.name)};
@@ -332,7 +332,7 @@ HIL_EXPORT int32 DAQmxWaitForNextSampleClock(TaskHandle h, float64 timeout, bool
                     fmt::format("DAQmxWaitForNextSampleClock needs hardware-timed single-point timing.\nTask Name: {}", t.name)};
     start(t, true);
     const double period = 1e9 / t.rate;
-    const std::int64_t t0 = ns_of(t.t0), now = mono_ns();
+    const std::int64_t t0 = t.t0, now = mono_ns();
     const auto current = static_cast<std::int64_t>(std::floor(static_cast<double>(now - t0) / period));
     if (current > t.last_edge) {
       // The next edge passed before this call: the loop missed one or more clocks.

@@ -3,6 +3,7 @@
 // NI's driver; the emulator holds the boards (codes, counters, sample clocks).
 #include "bridge/daqmx/library.hpp"
 
+#include <dlfcn.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,46 +25,53 @@ Library& lib() {
   return *l;
 }
 
+hil::bridge::Runtime* runtime() {
+  // libhil_preload.so (LD_PRELOAD by `hil run` / `hil exec`) owns the engine connection and the
+  // clock, shared with the I2C bridge of the same process.
+  static hil::bridge::Runtime* const rt = [] {
+    using Fn = hil::bridge::Runtime* (*)();
+    const auto fn = reinterpret_cast<Fn>(dlsym(RTLD_DEFAULT, "hil_bridge_runtime_v1"));
+    return fn != nullptr ? fn() : nullptr;
+  }();
+  return rt;
+}
+
+namespace {
+hil::bridge::Runtime& need_runtime() {
+  hil::bridge::Runtime* rt = runtime();
+  if (rt == nullptr)
+    throw Failure{DAQmxErrorDevCannotBeAccessed,
+                  "hil-bridge NI-DAQmx: the hil bridge (libhil_preload.so) is not loaded, so there is no emulator to "
+                  "reach; run the program under `hil run SCENARIO` or `hil exec --connect unix:PATH -- PROGRAM`"};
+  return *rt;
+}
+}  // namespace
+
 std::int64_t mono_ns() {
+  if (hil::bridge::Runtime* rt = runtime()) return rt->monotonic_ns();
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  return ns_of(ts);
 }
 std::int64_t ns_of(const timespec& t) { return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec; }
 
-/// Sleeps until CLOCK_MONOTONIC reaches `deadline` (sleep, then spin the last 200 µs).
-void wait_until(std::int64_t deadline) {
-  for (;;) {
-    const std::int64_t now = mono_ns();
-    if (now >= deadline) return;
-    if (deadline - now > 200'000) {
-      const std::int64_t until = deadline - 150'000;
-      timespec ts{static_cast<time_t>(until / 1'000'000'000), static_cast<long>(until % 1'000'000'000)};
-      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
-    }
-  }
-}
+/// Sleeps until the run's CLOCK_MONOTONIC reaches `deadline` (wall: sleep, then spin the last
+/// 150 µs; virtual: the clock moves there).
+void wait_until(std::int64_t deadline) { need_runtime().wait_until_monotonic(deadline); }
 
 // --- emulator access ----------------------------------------------------------------------
 
-hil::bridge::SocketTransport& transport() {
-  Library& l = lib();
-  if (!l.transport) {
-    const char* connect = std::getenv("HIL_CONNECT");
-    if (connect == nullptr || *connect == '\0')
-      throw Failure{DAQmxErrorDevCannotBeAccessed,
-                    "hil-bridge NI-DAQmx: HIL_CONNECT is not set, so there is no emulator to reach; run the program "
-                    "under `hil run SCENARIO` or `hil exec --connect unix:PATH -- PROGRAM`"};
-    l.transport = std::make_unique<hil::bridge::SocketTransport>(connect);
-  }
+namespace {
+const wire::HelloReply& hello() {
+  hil::bridge::Runtime& rt = need_runtime();
   std::string error;
-  if (l.transport->connect(error) != 0)
-    throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: emulator at {}: {}",
-                                                             l.transport->endpoint(), error)};
-  return *l.transport;
+  const wire::HelloReply* h = rt.hello(error);
+  if (h == nullptr) throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: {}", error)};
+  return *h;
 }
+}  // namespace
 
-const std::vector<wire::BoardInfo>& boards() { return transport().hello()->boards; }
+const std::vector<wire::BoardInfo>& boards() { return hello().boards; }
 
 const wire::BoardInfo& board(const std::string& name) {
   for (const auto& b : boards())
@@ -76,11 +84,13 @@ const wire::BoardInfo& board(const std::string& name) {
 }
 
 wire::DaqReply daq(wire::DaqRequest request) {
-  hil::bridge::SocketTransport& t = transport();
+  hil::bridge::Runtime& rt = need_runtime();
+  hello();
+  wire::Frame frame{0, std::move(request)};
   wire::Frame reply;
   std::string error;
-  if (t.call(wire::Frame{0, std::move(request)}, reply, std::chrono::milliseconds(5000), error) != 0)
-    throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: emulator at {}: {}", t.endpoint(), error)};
+  if (rt.call(frame, reply, std::chrono::milliseconds(5000), error) != 0)
+    throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: {}: {}", rt.describe(), error)};
   if (auto* e = std::get_if<wire::ErrorReply>(&reply.body))
     throw Failure{DAQmxErrorDevCannotBeAccessed, "hil-bridge NI-DAQmx: emulator refused: " + e->message};
   auto* r = std::get_if<wire::DaqReply>(&reply.body);
@@ -335,7 +345,7 @@ void start(Task& t, bool implicit) {
     q.buffer = t.mode == DAQmx_Val_FiniteSamps ? t.samples : std::max<uInt64>(t.samples, 1000);
     t.acquisition = daq(q).id;
   }
-  clock_gettime(CLOCK_MONOTONIC, &t.t0);
+  t.t0 = mono_ns();
   t.last_edge = 0;
   t.scans_read = 0;
   t.running = true;

@@ -18,7 +18,7 @@
 #include <fmt/format.h>
 
 #include "bridge/daqmx/NIDAQmx.h"
-#include "bridge/socket_transport.hpp"
+#include "bridge/runtime.hpp"
 #include "protocol/emulator_wire.hpp"
 
 namespace hil::daqmx {
@@ -68,13 +68,12 @@ struct Task {
   bool running = false, implicit = false, done = false;
   std::uint32_t acquisition = 0;
   std::uint64_t scans_read = 0;
-  timespec t0{};
+  std::int64_t t0 = 0;  ///< the run's CLOCK_MONOTONIC when the task started (ns)
   std::int64_t last_edge = 0;
 };
 
 struct Library {
   std::mutex mutex;
-  std::unique_ptr<hil::bridge::SocketTransport> transport;
   std::map<std::uintptr_t, Task> tasks;
   std::uintptr_t next_handle = 0x1000;
   std::set<std::pair<std::string, int>> counters_in_use;
@@ -83,9 +82,12 @@ struct Library {
 /// The process-wide state (never destroyed: calls may come from atexit handlers).
 Library& lib();
 
+/// The bridge runtime of this process (libhil_preload.so), or nullptr if it is not loaded.
+hil::bridge::Runtime* runtime();
+/// The run's CLOCK_MONOTONIC in ns (virtual in virtual-time mode).
 std::int64_t mono_ns();
 std::int64_t ns_of(const timespec& t);
-/// Sleeps until CLOCK_MONOTONIC reaches `deadline` (sleep, then spin the last stretch).
+/// Sleeps until the run's CLOCK_MONOTONIC reaches `deadline` (virtual: moves the clock there).
 void wait_until(std::int64_t deadline);
 
 /// The emulator's answer to one DAQ request; throws Failure on an error status or a lost link.
@@ -139,6 +141,12 @@ void deliver(Task& t, const std::vector<std::uint32_t>& raw, std::size_t scans, 
 /// Runs `body`, turning failures (and anything unexpected) into a status code; never throws.
 template <typename F>
 int32 guarded(const char* function, F&& body) noexcept {
+  // Stop signals that came due in virtual time are raised once the library's lock is released.
+  struct Deliver {
+    ~Deliver() {
+      if (hil::bridge::Runtime* rt = runtime()) rt->deliver_pending();
+    }
+  } deliver;
   try {
     std::lock_guard lock(lib().mutex);
     const int32 status = body();

@@ -12,6 +12,7 @@
 #include <climits>
 #include <cstring>
 
+#include "bridge/real_libc.hpp"
 #include "protocol/smbus.hpp"
 
 namespace hil::bridge {
@@ -21,26 +22,6 @@ using protocol::I2cMessage;
 using protocol::I2cStatus;
 
 namespace {
-
-std::uint64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
-}
-
-/// Holds the caller until `deadline_ns`: sleep to within 100 µs, then spin (wall-clock bus time).
-void hold_until(std::uint64_t deadline_ns) {
-  constexpr std::uint64_t kSpin = 100'000;
-  std::uint64_t now = monotonic_ns();
-  if (now + kSpin < deadline_ns) {
-    const std::uint64_t wake = deadline_ns - kSpin;
-    timespec ts{static_cast<time_t>(wake / 1'000'000'000ull), static_cast<long>(wake % 1'000'000'000ull)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-  }
-  while (monotonic_ns() < deadline_ns) {
-  }
-}
 
 void report(const std::string& message) {
   const std::string line = "hil-bridge: " + message + "\n";
@@ -52,13 +33,13 @@ void report(const std::string& message) {
 int Link::transfer(std::uint8_t bus, const protocol::AdapterProfile& profile,
                    std::vector<I2cMessage>& messages, std::chrono::milliseconds timeout,
                    I2cStatus* status_out) {
-  const std::uint64_t start = monotonic_ns();
+  const std::int64_t start = real::monotonic_ns();
   wire::Frame reply;
   std::string error;
   int rc = 0;
   {
     std::lock_guard lock(mutex_);
-    wire::Frame request{0, wire::I2cTransfer{bus, std::move(messages)}};
+    wire::Frame request{0, wire::I2cTransfer{bus, std::move(messages), wire::kServerClock}};
     rc = transport_.call(request, reply, timeout, error);
     messages = std::move(std::get<wire::I2cTransfer>(request.body).messages);
     if (rc != 0) {
@@ -76,7 +57,9 @@ int Link::transfer(std::uint8_t bus, const protocol::AdapterProfile& profile,
   }
   const auto* r = std::get_if<wire::I2cReply>(&reply.body);
   if (r == nullptr) return EIO;
-  if (r->hold_ns > 0) hold_until(start + r->hold_ns);
+  // Wall-clock mode: hold the reply until its completion time. (In virtual time the transport
+  // has charged hold_ns to the controller's clock and cleared it.)
+  if (r->hold_ns > 0) real::hold_until(start + static_cast<std::int64_t>(r->hold_ns));
   if (status_out != nullptr) *status_out = r->status;
   if (r->status != I2cStatus::kOk) return profile.to_errno(r->status);
   std::size_t k = 0;

@@ -3,8 +3,9 @@
 // unchanged, dynamically linked program (LD_PRELOAD). Only file descriptors it opened are
 // touched; everything else goes to the next definition (libc) via dlsym(RTLD_NEXT).
 //
-// Environment: HIL_CONNECT=unix:PATH|tcp:HOST:PORT (set by `hil exec`). Without it the library
-// is inert. Each open of /dev/i2c-N returns a real eventfd (so dup, fcntl, poll and close
+// Environment: HIL_CONNECT=unix:PATH|tcp:HOST:PORT (set by `hil exec`), or HIL_SCENARIO (+
+// HIL_RUN_DIR, set by `hil run`) for the in-process engine; HIL_TIME=virtual also serves time
+// (virtual_time.cpp). Without any of them the library is inert. Each open of /dev/i2c-N returns a real eventfd (so dup, fcntl, poll and close
 // behave) that stands for an i2c-dev file; /sys/class/i2c-dev is remapped to a private
 // directory listing the emulated adapters so `i2cdetect -l` finds them.
 #include <dirent.h>
@@ -31,7 +32,7 @@
 #include <unordered_map>
 
 #include "bridge/preload/i2c_session.hpp"
-#include "bridge/socket_transport.hpp"
+#include "bridge/preload/runtime.hpp"
 
 #define HIL_EXPORT extern "C" __attribute__((visibility("default")))
 
@@ -49,16 +50,24 @@ F next_symbol(const char* name) {
 using OpenFn = int (*)(const char*, int, ...);
 using OpenatFn = int (*)(int, const char*, int, ...);
 
+/// The runtime's requests as a Transport, for the I2C sessions' Link.
+class RuntimeTransport final : public Transport {
+ public:
+  int call(protocol::wire::Frame& request, protocol::wire::Frame& reply, std::chrono::milliseconds timeout,
+           std::string& error) override {
+    return PreloadRuntime::get().call(request, reply, timeout, error);
+  }
+};
+
 /// Process-wide state. Leaked on purpose: interposed calls may arrive during exit.
 struct State {
   std::mutex mutex;
-  std::unique_ptr<SocketTransport> transport;
-  std::unique_ptr<Link> link;
+  RuntimeTransport transport;
+  Link link{transport};
   std::unordered_map<int, std::shared_ptr<I2cSession>> sessions;
   std::atomic<int> session_count{0};
   std::string sysfs_root;  // private /sys stand-in, created on first use
   pid_t sysfs_owner = 0;
-  bool reported_unreachable = false;
 };
 
 State& state() {
@@ -66,34 +75,21 @@ State& state() {
   return *s;
 }
 
-const char* endpoint() {
-  const char* e = std::getenv("HIL_CONNECT");
-  return (e != nullptr && *e != '\0') ? e : nullptr;
+/// True if an engine is configured (a `hil serve` socket or an in-process scenario).
+bool configured() {
+  static const bool yes = [] {
+    const char* c = std::getenv("HIL_CONNECT");
+    const char* s = std::getenv("HIL_SCENARIO");
+    return (c != nullptr && *c != '\0') || (s != nullptr && *s != '\0');
+  }();
+  return yes;
 }
 
-void say(const std::string& msg) {
-  const std::string line = "hil-bridge: " + msg + "\n";
-  ::syscall(SYS_write, STDERR_FILENO, line.data(), line.size());  // not through our write()
-}
-
-/// Connects (once per process) and returns the bus list; nullopt and a one-line message on
-/// stderr naming the socket if the emulator is unreachable. Caller holds the state mutex.
-const protocol::wire::HelloReply* hello_locked(State& s) {
-  const char* ep = endpoint();
-  if (ep == nullptr) return nullptr;
-  if (!s.transport) {
-    s.transport = std::make_unique<SocketTransport>(ep);
-    s.link = std::make_unique<Link>(*s.transport);
-  }
-  if (!s.transport->hello()) {
-    std::string error;
-    if (s.transport->connect(error) != 0) {
-      if (!s.reported_unreachable) say(error + " (is `hil serve` running?)");
-      s.reported_unreachable = true;
-      return nullptr;
-    }
-  }
-  return &*s.transport->hello();
+/// The engine's bus and board list, starting it or connecting on first use; nullptr (the
+/// runtime printed why) if there is none.
+const protocol::wire::HelloReply* hello_locked(State&) {
+  std::string error;
+  return PreloadRuntime::get().hello(error);
 }
 
 /// N if `path` is exactly /dev/i2c-N.
@@ -114,7 +110,7 @@ enum : int { kNotOurs = -2 };
 /// Opens an emulated bus: fd >= 0, -1 with errno set, or kNotOurs.
 int open_bus(const char* path, int flags) {
   const auto n = i2c_bus_number(path);
-  if (!n || endpoint() == nullptr) return kNotOurs;
+  if (!n || !configured()) return kNotOurs;
   State& s = state();
   std::lock_guard lock(s.mutex);
   const auto* hello = hello_locked(s);
@@ -130,7 +126,7 @@ int open_bus(const char* path, int flags) {
     // Counter 1: poll() reports the fd readable and writable, as i2c-dev's default poll does.
     const int fd = ::eventfd(1, efd_flags);
     if (fd < 0) return -1;
-    s.sessions[fd] = std::make_shared<I2cSession>(*s.link, bus.number, bus.profile);
+    s.sessions[fd] = std::make_shared<I2cSession>(s.link, bus.number, bus.profile);
     s.session_count.store(static_cast<int>(s.sessions.size()), std::memory_order_release);
     return fd;
   }
@@ -178,7 +174,7 @@ void remove_sysfs() {
 /// Returns the rewritten path, or nullopt to leave `path` alone.
 std::optional<std::string> remap_sysfs(const char* path) {
   static constexpr char kPrefix[] = "/sys/class/i2c-dev";
-  if (path == nullptr || endpoint() == nullptr) return std::nullopt;
+  if (path == nullptr || !configured()) return std::nullopt;
   if (std::strncmp(path, kPrefix, sizeof(kPrefix) - 1) != 0) return std::nullopt;
   const char tail = path[sizeof(kPrefix) - 1];
   if (tail != '\0' && tail != '/') return std::nullopt;
@@ -205,14 +201,18 @@ std::optional<std::string> remap_sysfs(const char* path) {
 }
 
 void after_fork_in_child() {
-  // The child must not share the parent's connection (replies would interleave): drop it
-  // and connect again on first use. Sessions stay: the child inherited the fds.
-  State& s = state();
-  if (s.transport) s.transport->abandon();
-  s.sysfs_owner = 0;
+  // Sessions stay: the child inherited the fds. The runtime drops the parent's connection.
+  PreloadRuntime::get().after_fork_child();
+  state().sysfs_owner = 0;
 }
 
-[[gnu::constructor]] void install() { pthread_atfork(nullptr, nullptr, after_fork_in_child); }
+[[gnu::constructor]] void install() {
+  PreloadRuntime::get();  // reads the environment before the program can change it
+  pthread_atfork(nullptr, nullptr, after_fork_in_child);
+}
+
+/// After every atexit handler (the controller's "motors off" included): end the run.
+[[gnu::destructor]] void finish() { PreloadRuntime::get().finalize(); }
 
 int open_common(const char* path, int flags, mode_t mode, int dirfd, bool at, bool large) {
   const int ours = open_bus(path, flags);
@@ -291,6 +291,7 @@ HIL_EXPORT DIR* opendir(const char* path) {
 HIL_EXPORT int close(int fd) {
   HIL_REAL(close);
   forget(fd);
+  PreloadRuntime::get().timer_forget(fd);
   return real_close(fd);
 }
 
@@ -304,29 +305,38 @@ HIL_EXPORT int ioctl(int fd, unsigned long request, ...) noexcept {
     static const auto real = next_symbol<int (*)(int, unsigned long, ...)>("ioctl");
     return real(fd, request, arg);
   }
+  long r = -EIO;
   try {
-    const long r = session->ioctl(request, arg);
-    if (r >= 0) return static_cast<int>(r);
-    errno = static_cast<int>(-r);
+    r = session->ioctl(request, arg);
   } catch (...) {
-    errno = EIO;  // an exception must never unwind into the caller's C code
+    r = -EIO;  // an exception must never unwind into the caller's C code
   }
+  PreloadRuntime::get().deliver_pending();
+  if (r >= 0) return static_cast<int>(r);
+  errno = static_cast<int>(-r);
   return -1;
 }
 
 HIL_EXPORT ssize_t read(int fd, void* buf, size_t count) {
   const auto session = find_session(fd);
+  long r = -EIO;
   if (!session) {
-    HIL_REAL(read);
-    return real_read(fd, buf, count);
+    PreloadRuntime& rt = PreloadRuntime::get();
+    if (!rt.is_timer(fd)) {
+      HIL_REAL(read);
+      return real_read(fd, buf, count);
+    }
+    r = rt.timer_read(fd, buf, count);  // a virtual-time timerfd
+  } else {
+    try {
+      r = session->read(buf, count);
+    } catch (...) {
+      r = -EIO;
+    }
   }
-  try {
-    const long r = session->read(buf, count);
-    if (r >= 0) return r;
-    errno = static_cast<int>(-r);
-  } catch (...) {
-    errno = EIO;
-  }
+  PreloadRuntime::get().deliver_pending();
+  if (r >= 0) return r;
+  errno = static_cast<int>(-r);
   return -1;
 }
 HIL_EXPORT ssize_t __read_chk(int fd, void* buf, size_t count, size_t buflen) {
@@ -340,13 +350,15 @@ HIL_EXPORT ssize_t write(int fd, const void* buf, size_t count) {
     HIL_REAL(write);
     return real_write(fd, buf, count);
   }
+  long r = -EIO;
   try {
-    const long r = session->write(buf, count);
-    if (r >= 0) return r;
-    errno = static_cast<int>(-r);
+    r = session->write(buf, count);
   } catch (...) {
-    errno = EIO;
+    r = -EIO;
   }
+  PreloadRuntime::get().deliver_pending();
+  if (r >= 0) return r;
+  errno = static_cast<int>(-r);
   return -1;
 }
 
@@ -375,6 +387,15 @@ int fcntl_common(int fd, int cmd, unsigned long arg, const char* name) {
   static const auto real_fcntl = next_symbol<FcntlFn>("fcntl");
   static const auto real_fcntl64 = next_symbol<FcntlFn>("fcntl64");
   const FcntlFn real = (std::strcmp(name, "fcntl64") == 0 && real_fcntl64 != nullptr) ? real_fcntl64 : real_fcntl;
+  PreloadRuntime& rt = PreloadRuntime::get();
+  if (rt.has_timers()) {
+    // A virtual timerfd's eventfd stays non-blocking; its blocking mode is kept by the runtime.
+    if (const auto clear = rt.timer_fcntl(fd, cmd, arg)) {
+      const int flags = real(fd, cmd, arg);
+      return flags < 0 ? flags : flags & ~*clear;
+    }
+    if (cmd == F_SETFL && rt.is_timer(fd)) return real(fd, cmd, arg | O_NONBLOCK);
+  }
   const int r = real(fd, cmd, arg);
   if (r >= 0 && (cmd == F_DUPFD || cmd == F_DUPFD_CLOEXEC) && find_session(fd)) share(fd, r);
   return r;

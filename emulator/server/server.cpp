@@ -15,12 +15,9 @@
 
 #include <boost/asio.hpp>
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
-#include "emulator/daq_service.hpp"
 #include "protocol/emulator_wire.hpp"
-#include "protocol/pcap.hpp"
 
 namespace hil::emulator {
 
@@ -28,30 +25,12 @@ namespace asio = boost::asio;
 namespace wire = protocol::wire;
 using Clock = std::chrono::steady_clock;
 
-namespace {
-
-/// Appends to a file and flushes after every write, so an interrupted run keeps whole records.
-class FlushingFile {
- public:
-  explicit FlushingFile(const std::filesystem::path& path) : file_(std::fopen(path.c_str(), "wb")) {
-    if (file_ == nullptr) throw std::runtime_error(fmt::format("cannot open {} for writing", path.string()));
-  }
-  ~FlushingFile() { std::fclose(file_); }
-  FlushingFile(const FlushingFile&) = delete;
-  FlushingFile& operator=(const FlushingFile&) = delete;
-  void write(const void* data, std::size_t n) {
-    std::fwrite(data, 1, n, file_);
-    std::fflush(file_);
-  }
-
- private:
-  std::FILE* file_;
-};
-
-}  // namespace
+void log_event(const Event& e) {
+  spdlog::info("event t={:.6f}s {} {}: {}", static_cast<double>(e.time.count()) * 1e-9, e.source, e.kind, e.detail);
+}
 
 struct Server::Impl {
-  World& world;
+  Engine& engine;
   ServerOptions options;
   asio::io_context io;
   asio::signal_set signals{io, SIGINT, SIGTERM};
@@ -59,32 +38,22 @@ struct Server::Impl {
   std::optional<asio::local::stream_protocol::acceptor> unix_acceptor;
   std::optional<asio::ip::tcp::acceptor> tcp_acceptor;
   std::string unix_path;
-  Clock::time_point start = Clock::now();
-  std::uint64_t epoch_ns = 0;  // CLOCK_REALTIME at start, for pcap timestamps
-  std::unique_ptr<FlushingFile> pcap;
-  std::unique_ptr<FlushingFile> events;
-  std::vector<std::uint8_t> record;
+  Clock::time_point last_flush = Clock::now();
   std::uint64_t clients = 0;
   std::function<bool()> tick_hook;
   bool interrupted = false;
 
-  Impl(World& w, ServerOptions o) : world(w), options(std::move(o)) {}
-
-  SimTime now() const { return std::chrono::duration_cast<SimTime>(Clock::now() - start); }
-
-  void record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages) {
-    if (!pcap) return;
-    record.clear();
-    const std::uint64_t ts = epoch_ns + static_cast<std::uint64_t>(world.now().count());
-    for (const auto& m : messages) protocol::pcap::append_message(record, ts, bus, m);
-    pcap->write(record.data(), record.size());
-  }
+  Impl(Engine& e, ServerOptions o) : engine(e), options(std::move(o)) {}
 
   void tick() {
     ticker.expires_after(std::chrono::milliseconds(20));
     ticker.async_wait([this](const boost::system::error_code& ec) {
       if (ec) return;
-      world.advance_to(now());
+      engine.tick();
+      if (Clock::now() - last_flush > std::chrono::milliseconds(500)) {
+        engine.flush();
+        last_flush = Clock::now();
+      }
       if (tick_hook && tick_hook()) {
         io.stop();
         return;
@@ -94,43 +63,19 @@ struct Server::Impl {
   }
 
   /// Handles one decoded request; returns the reply frame, or nullopt to close the connection.
-  std::optional<wire::Frame> handle(wire::Frame&& request, const std::string& peer) {
-    return std::visit(
-        [&](auto& body) -> std::optional<wire::Frame> {
-          using T = std::decay_t<decltype(body)>;
-          if constexpr (std::is_same_v<T, wire::Hello>) {
-            spdlog::info("client {} connected: pid {} ({})", peer, body.pid, body.client);
-            return wire::Frame{request.seq, wire::HelloReply{world.scenario().name, world.bus_info(), board_info(world)}};
-          } else if constexpr (std::is_same_v<T, wire::I2cTransfer>) {
-            world.advance_to(now());
-            if (!world.has_bus(body.bus)) {
-              return wire::Frame{request.seq, wire::ErrorReply{ENODEV, fmt::format("no emulated bus {}", body.bus)}};
-            }
-            std::vector<protocol::I2cMessage>& messages = body.messages;  // served in place
-            const TransferResult r = world.transfer(body.bus, messages);
-            const std::uint64_t bus_ns = world.bus(body.bus).bit_time_ns(r.bits);
-            record_transfer(body.bus, messages);
-            wire::I2cReply reply{r.status, bus_ns, options.bus_timing ? bus_ns : 0, {}};
-            if (r.status == protocol::I2cStatus::kOk) {
-              for (auto& m : messages)
-                if (m.is_read()) reply.read_data.push_back(std::move(m.data));
-            }
-            spdlog::trace("bus {} transfer of {} message(s): {}", body.bus, messages.size(),
-                          protocol::to_string(r.status));
-            return wire::Frame{request.seq, std::move(reply)};
-          } else if constexpr (std::is_same_v<T, wire::DaqRequest>) {
-            world.advance_to(now());
-            wire::DaqReply reply = serve_daq(world, body);
-            if (reply.status != 0) spdlog::debug("DAQ request from {}: {} ({})", peer, reply.status, reply.message);
-            return wire::Frame{request.seq, std::move(reply)};
-          } else if constexpr (std::is_same_v<T, wire::Ping>) {
-            return wire::Frame{request.seq, wire::Pong{body.payload}};
-          } else {
-            spdlog::warn("client {} sent a reply-type frame; closing", peer);
-            return std::nullopt;
-          }
-        },
-        request.body);
+  std::optional<wire::Frame> handle(wire::Frame&& request, const std::string& peer, std::uint64_t id) {
+    if (const auto* h = std::get_if<wire::Hello>(&request.body))
+      spdlog::info("client {} connected: pid {} ({})", peer, h->pid, h->client);
+    const bool daq = std::holds_alternative<wire::DaqRequest>(request.body);
+    auto reply = engine.handle(std::move(request), id);
+    if (!reply) {
+      spdlog::warn("client {} sent a reply-type frame; closing", peer);
+    } else if (const auto* e = std::get_if<wire::ErrorReply>(&reply->body)) {
+      spdlog::warn("client {}: {}", peer, e->message);
+    } else if (const auto* d = std::get_if<wire::DaqReply>(&reply->body); daq && d != nullptr && d->status != 0) {
+      spdlog::debug("DAQ request from {}: {} ({})", peer, d->status, d->message);
+    }
+    return reply;
   }
 
   template <typename Socket>
@@ -138,11 +83,14 @@ struct Server::Impl {
     Impl& server;
     Socket socket;
     std::string peer;
+    std::uint64_t id;
     std::vector<std::uint8_t> inbox;  // bytes received, [0, filled) valid
     std::size_t filled = 0;
     std::vector<std::uint8_t> out;
 
-    Session(Impl& s, Socket sock, std::string p) : server(s), socket(std::move(sock)), peer(std::move(p)) {}
+    Session(Impl& s, Socket sock, std::string p, std::uint64_t i)
+        : server(s), socket(std::move(sock)), peer(std::move(p)), id(i) {}
+    ~Session() { server.engine.disconnected(id); }
 
     // Reads whatever has arrived and serves every complete frame in it, so a request costs
     // one read system call on this side.
@@ -200,7 +148,7 @@ struct Server::Impl {
         used += wire::kHeaderSize + h->length;
         std::optional<wire::Frame> reply;
         try {
-          reply = server.handle(wire::Frame{h->seq, std::move(*body)}, peer);
+          reply = server.handle(wire::Frame{h->seq, std::move(*body)}, peer, id);
         } catch (const std::exception& e) {
           // A device or plant must never take the server down; this is our bug, but keep serving.
           spdlog::error("internal error while serving {}: {}", peer, e.what());
@@ -240,22 +188,20 @@ struct Server::Impl {
         if (ec == asio::error::operation_aborted) return;
       } else {
         using Socket = decltype(socket);
-        const std::string peer = fmt::format("#{}", ++clients);
+        const std::uint64_t id = ++clients;
+        const std::string peer = fmt::format("#{}", id);
         boost::system::error_code nb;
         socket.non_blocking(true, nb);
-        std::make_shared<Session<Socket>>(*this, std::move(socket), peer)->read_more();
+        std::make_shared<Session<Socket>>(*this, std::move(socket), peer, id)->read_more();
       }
       accept(acceptor);
     });
   }
 };
 
-Server::Server(World& world, ServerOptions options)
-    : impl_(std::make_unique<Impl>(world, std::move(options))) {
+Server::Server(Engine& engine, ServerOptions options)
+    : impl_(std::make_unique<Impl>(engine, std::move(options))) {
   Impl& s = *impl_;
-  timespec rt{};
-  clock_gettime(CLOCK_REALTIME, &rt);
-  s.epoch_ns = static_cast<std::uint64_t>(rt.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(rt.tv_nsec);
   const std::string& listen = s.options.listen;
   if (listen.starts_with("unix:")) {
     s.unix_path = listen.substr(5);
@@ -283,28 +229,9 @@ Server::Server(World& world, ServerOptions options)
   } else {
     throw std::invalid_argument(fmt::format("--listen \"{}\": expected unix:PATH or tcp:HOST:PORT", listen));
   }
-  if (s.options.pcap_path) {
-    s.pcap = std::make_unique<FlushingFile>(*s.options.pcap_path);
-    const auto header = protocol::pcap::file_header();
-    s.pcap->write(header.data(), header.size());
-  }
-  if (s.options.events_path) s.events = std::make_unique<FlushingFile>(*s.options.events_path);
-  world.on_event([&s](const Event& e) {
-    spdlog::info("event t={:.6f}s {} {}: {}", static_cast<double>(e.time.count()) * 1e-9, e.source, e.kind, e.detail);
-    if (s.events) {
-      const std::string line = nlohmann::json{{"t", static_cast<double>(e.time.count()) * 1e-9},
-                                              {"source", e.source},
-                                              {"kind", e.kind},
-                                              {"detail", e.detail}}
-                                   .dump() +
-                               "\n";
-      s.events->write(line.data(), line.size());
-    }
-  });
 }
 
 Server::~Server() {
-  impl_->world.on_event({});
   if (!impl_->unix_path.empty()) ::unlink(impl_->unix_path.c_str());
 }
 
@@ -319,9 +246,10 @@ void Server::run() {
   if (s.unix_acceptor) s.accept(*s.unix_acceptor);
   if (s.tcp_acceptor) s.accept(*s.tcp_acceptor);
   s.tick();
-  spdlog::info("serving scenario '{}' on {} (bus timing {})", s.world.scenario().name, s.options.listen,
-               s.options.bus_timing ? "on" : "off");
+  spdlog::info("serving scenario '{}' on {} ({} time)", s.engine.world().scenario().name, s.options.listen,
+               s.engine.virtual_time() ? "virtual" : "wall-clock");
   s.io.run();
+  s.engine.flush();
 }
 
 void Server::stop() { asio::post(impl_->io, [this] { impl_->io.stop(); }); }

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// `hil serve`: a Boost.Asio server that runs one World on one thread (so one implicit strand)
+// `hil serve`: a Boost.Asio server that runs one Engine on one thread (so one implicit strand)
 // and answers bridge frames from any number of clients. Device state persists across clients.
 #pragma once
 
@@ -10,34 +10,34 @@
 #include <optional>
 #include <string>
 
-#include "emulator/world.hpp"
+#include "emulator/engine.hpp"
 
 namespace hil::emulator {
 
 struct ServerOptions {
   std::string listen;  ///< "unix:/path" or "tcp:HOST:PORT".
-  bool bus_timing = true;
   /// How long a session polls for the client's next request after a reply before it waits in
   /// the event loop (0: never poll).
   std::chrono::microseconds poll_after_reply{50};
-  std::optional<std::filesystem::path> pcap_path;
-  std::optional<std::filesystem::path> events_path;
 };
+
+/// Logs one event at info level (EngineOptions::on_event of `hil serve` and `hil run`).
+void log_event(const Event& e);
 
 class Server final {
  public:
   /// Binds the listening socket. Throws std::runtime_error naming the address on failure, and
   /// std::invalid_argument for a malformed listen string.
-  Server(World& world, ServerOptions options);
+  Server(Engine& engine, ServerOptions options);
   ~Server();
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;
 
-  /// Serves until SIGINT/SIGTERM or stop(). Flushes the pcap and events files before returning.
+  /// Serves until SIGINT/SIGTERM or stop(). Flushes the engine's files before returning.
   void run();
   /// Thread-safe.
   void stop();
-  /// Called on the server thread every tick (20 ms) after the World is advanced; returning
+  /// Called on the server thread every tick (20 ms) after the World is advanced (wall mode); returning
   /// true stops the server (used by `hil run` for its duration and the controller's exit).
   void set_tick_hook(std::function<bool()> hook);
   /// True if run() returned because of SIGINT or SIGTERM.

@@ -22,7 +22,7 @@ namespace wire = protocol::wire;
 class LoopbackTransport final : public Transport {
  public:
   explicit LoopbackTransport(emulator::World& world) : world_(world) {}
-  int call(const wire::Frame& request, wire::Frame& reply, std::chrono::milliseconds, std::string& error) override {
+  int call(wire::Frame& request, wire::Frame& reply, std::chrono::milliseconds, std::string& error) override {
     if (fail_with != 0) {
       error = "injected failure";
       return fail_with;

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: MIT
-"""`hil run` on the balancing robot with the unchanged balance_pid binary (wall clock)."""
+"""`hil run` on the balancing robot with the unchanged balance_pid binary, in virtual time (the
+scenarios' default) on the in-process engine."""
 import csv
 import json
 import os
@@ -45,7 +46,9 @@ class BalanceRobotTest(unittest.TestCase):
         self.assertLessEqual(summary["metrics"]["max_abs_tilt_after_settle_deg"], 5.0)
         self.assertEqual([a["passed"] for a in summary["assertions"]], [True, True])
         self.assertEqual(summary["controller"]["exit_code"], 0)   # it stopped its motors and exited
-        self.assertLess(summary["emulator_cpu_percent"], 50.0)   # a sanity bound, not a benchmark
+        self.assertEqual(summary["time_mode"], "virtual")
+        self.assertEqual(summary["engine"], "in-process")
+        self.assertIn("the bridge's SIGINT at 10", summary["controller"]["how"])
         rows = read_trace(self.out)
         self.assertEqual(rows[0]["t_s"], "0.000000")
         self.assertAlmostEqual(float(rows[0]["y.tilt_deg"]), 3.0, places=6)
@@ -91,8 +94,11 @@ class BalanceRobotTest(unittest.TestCase):
         self.assertEqual(summary["passed"], r.returncode == 0)
 
     def test_an_interrupted_run_leaves_complete_parseable_files(self):
+        # Ctrl-C needs a run that lasts: wall-clock time (nothing here depends on its timing). The
+        # in-process engine writes its files from the controller's SIGINT.
         p = subprocess.Popen([HIL, "--log-level", "warn", "run", os.path.join(SCENARIOS, "balance_robot.toml"),
-                              "--out", self.out], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              "--out", self.out, "--time", "wall"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
         # Wait until the trace has data, then interrupt as Ctrl-C would.
         deadline = time.monotonic() + 20
         trace = os.path.join(self.out, "trace.csv")

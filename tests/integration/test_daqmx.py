@@ -63,7 +63,7 @@ class DaqmxTest(unittest.TestCase):
         lines = r.stdout.splitlines()
         self.assertEqual(lines[0], "0")  # creating a task needs no device
         self.assertEqual(lines[1], "-201003")
-        self.assertIn("HIL_CONNECT is not set", r.stdout)
+        self.assertIn("the hil bridge (libhil_preload.so) is not loaded", r.stdout)
         self.assertIn("hil run", r.stdout)
 
     def test_an_emulator_that_went_away_gives_an_error_naming_it(self):

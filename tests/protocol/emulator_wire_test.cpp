@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace hil::protocol::wire {
 namespace {
 
@@ -16,13 +18,24 @@ void round_trip(const T& body) {
   EXPECT_EQ(*back, f);
 }
 
+std::string rejection(std::vector<std::uint8_t> bytes) {
+  std::string error;
+  return decode_frame(bytes, error) ? "accepted" : error;
+}
+
 TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
   round_trip(Hello{1234, "balance_pid"});
   round_trip(HelloReply{"md25_bench", {BusInfo{1, {AdapterKind::kBcm2835, 100'000}, "bcm2835 (i2c@7e804000)"},
                                        BusInfo{3, {AdapterKind::kGeneric, 400'000}, "other"}},
-                                      {BoardInfo{"Dev1", "PCI-6221", 0x1234}, BoardInfo{"Dev2", "PCI-6221", 7}}});
+                                      {BoardInfo{"Dev1", "PCI-6221", 0x1234}, BoardInfo{"Dev2", "PCI-6221", 7}}, {}});
+  round_trip(HelloReply{"maglev", {}, {BoardInfo{"Dev1", "PCI-6221", 1}},
+                        TimeConfig{1, 5'000, 1'767'225'600'000'000'000, 100'000'000'000, 1'600'000'000, 1, 2'000, 2.5}});
   I2cTransfer t{1, {{0x68, 0, {0x3B}}, {0x68, msg_flags::kRead, std::vector<std::uint8_t>(14)}}};
   round_trip(t);
+  t.time_ns = 123'456'789;
+  round_trip(t);
+  round_trip(Sync{1'600'000'000});
+  round_trip(SyncReply{1'600'000'000});
   round_trip(I2cReply{I2cStatus::kOk, 1'560'000, 1'560'000, {{1, 2, 3}}});
   round_trip(I2cReply{I2cStatus::kAddressNack, 100'000, 0, {}});
   round_trip(ErrorReply{19, "no emulated bus 4"});
@@ -38,12 +51,14 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
   q.counter = DaqCounterSetup{2, 3, 11, 4, 1, 2, 0, 1, 0xFFFFFFFF, 12};
   q.channels = {{1, 15, 2, 3, 0}, {3, 1, 0, 0, 0xDEADBEEF}};
   round_trip(q);
+  q.time_ns = 2'000'000;
+  round_trip(q);
   round_trip(DaqReply{-200279, 123456789, 9, 77, 1, {0, 0xFFFFFFFF, 3277}, "Dev1/ai0: samples overwritten"});
 }
 
 TEST(EmulatorWireTest, DaqRequestRejectsUnknownOperations) {
   auto bytes = encode(Frame{1, DaqRequest{}});
-  bytes[kHeaderSize] = 0;
+  bytes[kHeaderSize + 8] = 0;  // after u64 time_ns
   std::string error;
   EXPECT_FALSE(decode_frame(bytes, error));
   EXPECT_EQ(error, "unknown DAQ operation 0");
@@ -53,19 +68,33 @@ TEST(EmulatorWireTest, HeaderLayoutIsMagicVersionTypeSeqLength) {
   const auto bytes = encode(Frame{0x01020304, Ping{{0xAA}}});
   ASSERT_EQ(bytes.size(), 17u);
   EXPECT_EQ(std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + 8),
-            (std::vector<std::uint8_t>{'H', 'I', 'L', 'B', 2, 6, 0, 0}));
+            (std::vector<std::uint8_t>{'H', 'I', 'L', 'B', 3, 6, 0, 0}));
   EXPECT_EQ(std::vector<std::uint8_t>(bytes.begin() + 8, bytes.begin() + 16),
             (std::vector<std::uint8_t>{4, 3, 2, 1, 1, 0, 0, 0}));  // little-endian seq, length 1
 }
 
 TEST(EmulatorWireTest, ReadMessagesTravelAsLengthsOnly) {
   const auto bytes = encode(Frame{1, I2cTransfer{1, {{0x68, msg_flags::kRead, std::vector<std::uint8_t>(200)}}}});
-  EXPECT_EQ(bytes.size(), kHeaderSize + 2 + 6);
+  EXPECT_EQ(bytes.size(), kHeaderSize + 8 + 2 + 6);
 }
 
-std::string rejection(std::vector<std::uint8_t> bytes) {
-  std::string error;
-  return decode_frame(bytes, error) ? "accepted" : error;
+TEST(EmulatorWireTest, RequestTimeLeadsThePayloadAndDefaultsToTheServerClock) {
+  const auto bytes = encode(Frame{1, I2cTransfer{1, {{0x58, 0, {0}}}, 0x0102030405060708}});
+  EXPECT_EQ(std::vector<std::uint8_t>(bytes.begin() + kHeaderSize, bytes.begin() + kHeaderSize + 8),
+            (std::vector<std::uint8_t>{8, 7, 6, 5, 4, 3, 2, 1}));
+  EXPECT_EQ(I2cTransfer{}.time_ns, kServerClock);
+  EXPECT_EQ(DaqRequest{}.time_ns, kServerClock);
+}
+
+TEST(EmulatorWireTest, HelloReplyRejectsUnknownTimeModesAndBadScales) {
+  HelloReply h;
+  h.time.mode = 2;
+  EXPECT_EQ(rejection(encode(Frame{1, h})), "unknown time mode");
+  h.time.mode = 1;
+  h.time.cpu_scale = -1.0;
+  EXPECT_EQ(rejection(encode(Frame{1, h})), "cpu_scale out of range");
+  h.time.cpu_scale = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(rejection(encode(Frame{1, h})), "cpu_scale out of range");
 }
 
 TEST(EmulatorWireTest, MalformedFramesAreRejectedWithAReason) {

@@ -1,0 +1,101 @@
+// SPDX-License-Identifier: MIT
+#include "bridge/in_process/in_process_engine.hpp"
+
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <fstream>
+
+#include <fmt/format.h>
+
+#include "bridge/real_libc.hpp"
+#include "emulator/engine.hpp"
+#include "emulator/scenario.hpp"
+
+namespace hil::bridge {
+
+namespace fs = std::filesystem;
+
+namespace {
+void say(const std::string& line) {
+  const std::string text = line + "\n";
+  ::syscall(SYS_write, STDERR_FILENO, text.data(), text.size());
+}
+}  // namespace
+
+InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config) {
+  emulator::Scenario scenario = emulator::load_scenario(config.scenario);
+  if (!config.time.empty()) scenario.time_mode = config.time;
+  emulator::EngineOptions o;
+  o.bus_timing = config.bus_timing.empty() ? scenario.bus_timing : config.bus_timing == "on";
+  if (!config.run_dir.empty()) {
+    const fs::path dir = config.run_dir;
+    o.pcap_path = dir / "bus.pcap";
+    o.events_path = dir / "events.jsonl";
+    o.trace_path = dir / "trace.csv";
+  }
+  o.on_event = [](const emulator::Event& e) {
+    say(fmt::format("hil: event t={:.6f}s {} {}: {}", static_cast<double>(e.time.count()) * 1e-9, e.source, e.kind,
+                    e.detail));
+  };
+  engine_ = std::make_unique<emulator::Engine>(scenario, o);
+  hello_ = engine_->hello();
+}
+
+InProcessEngine::~InProcessEngine() = default;
+
+std::string InProcessEngine::describe() const { return fmt::format("in-process engine ({})", config_.scenario); }
+
+int InProcessEngine::call(protocol::wire::Frame& request, protocol::wire::Frame& reply, std::chrono::milliseconds,
+                          std::string& error) {
+  if (finished_) {
+    error = "the in-process engine has finished its run";
+    return EIO;
+  }
+  // Keep the files current for whoever watches the run directory (and for a SIGKILL): flush
+  // every half second of wall time, checked every 256 requests.
+  if ((++calls_ & 0xFF) == 0) {
+    const std::int64_t now = real::monotonic_ns();
+    if (now - last_flush_ns_ > 500'000'000) {
+      engine_->flush();
+      last_flush_ns_ = now;
+    }
+  }
+  try {
+    auto r = engine_->handle(std::move(request), 1);
+    if (!r) {
+      error = "the in-process engine refused a reply-type frame";
+      return EIO;
+    }
+    reply = std::move(*r);
+    return 0;
+  } catch (const std::exception& e) {
+    error = std::string("in-process engine internal error: ") + e.what();
+    return EIO;
+  }
+}
+
+void InProcessEngine::flush() {
+  if (!finished_) engine_->flush();
+}
+
+void InProcessEngine::finish(std::optional<std::int64_t> end_ns) {
+  if (finished_) return;
+  finished_ = true;
+  try {
+    emulator::World& world = engine_->world();
+    const emulator::SimTime end = end_ns ? emulator::SimTime(*end_ns) : engine_->wall_now();
+    world.advance_to(end);  // as a served engine does on the bridge's final Sync
+    engine_->flush();
+    if (!config_.run_dir.empty()) {
+      const nlohmann::json summary = engine_->summary(nlohmann::json{{"engine", "in-process"}});
+      std::ofstream out(fs::path(config_.run_dir) / "engine.json");
+      out << summary.dump(2) << "\n";
+    }
+  } catch (const std::exception& e) {
+    say(std::string("hil-bridge: in-process engine: finishing the run failed: ") + e.what());
+  }
+}
+
+}  // namespace hil::bridge

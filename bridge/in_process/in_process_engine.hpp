@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+// The one place that joins a bridge front end to an emulator engine in the same process
+// (ARCHITECTURE.md "dependency rule"): a Transport whose call() is a function call into
+// emulator::Engine. Used when HIL_SCENARIO is set and HIL_CONNECT is not (`hil run`).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "bridge/transport.hpp"
+#include "protocol/emulator_wire.hpp"
+
+namespace hil::emulator {
+class Engine;
+}
+
+namespace hil::bridge {
+
+struct InProcessConfig {
+  std::string scenario;  ///< HIL_SCENARIO: the scenario file
+  std::string run_dir;   ///< HIL_RUN_DIR: where trace.csv, bus.pcap, events.jsonl go ("" = none)
+  std::string time;      ///< HIL_TIME: "wall" / "virtual" overrides the scenario ("" = keep)
+  std::string bus_timing;  ///< HIL_BUS_TIMING: "on" / "off" overrides the scenario ("" = keep)
+};
+
+class InProcessEngine final : public Transport {
+ public:
+  /// Loads the scenario and builds the engine; throws with a message naming the file on error.
+  explicit InProcessEngine(const InProcessConfig& config);
+  ~InProcessEngine() override;
+
+  [[nodiscard]] const protocol::wire::HelloReply& hello() const { return hello_; }
+  int call(protocol::wire::Frame& request, protocol::wire::Frame& reply, std::chrono::milliseconds timeout,
+           std::string& error) override;
+  /// Ends the run at engine time `end_ns` (virtual time; wall mode: now): advances the World,
+  /// writes engine.json (summary of assertions, metrics, events, pacing) and flushes every file.
+  /// Idempotent.
+  void finish(std::optional<std::int64_t> end_ns);
+  /// Flushes the files without ending the run (a fatal signal is on its way).
+  void flush();
+  [[nodiscard]] std::string describe() const;
+
+ private:
+  InProcessConfig config_;
+  std::unique_ptr<emulator::Engine> engine_;
+  protocol::wire::HelloReply hello_;
+  bool finished_ = false;
+  std::uint64_t calls_ = 0;
+  std::int64_t last_flush_ns_ = 0;
+};
+
+}  // namespace hil::bridge

@@ -1,0 +1,564 @@
+// SPDX-License-Identifier: MIT
+#include "bridge/preload/runtime.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/eventfd.h>
+#include <sys/syscall.h>
+#include <sys/timerfd.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+
+#include <fmt/format.h>
+
+#include "bridge/in_process/in_process_engine.hpp"
+#include "bridge/real_libc.hpp"
+#include "bridge/socket_transport.hpp"
+
+namespace hil::bridge {
+
+namespace wire = protocol::wire;
+
+thread_local bool t_in_runtime = false;
+
+namespace {
+
+void say(const std::string& msg) {
+  const std::string line = "hil-bridge: " + msg + "\n";
+  ::syscall(SYS_write, STDERR_FILENO, line.data(), line.size());
+}
+
+pid_t this_thread() {
+  static thread_local pid_t tid = static_cast<pid_t>(::syscall(SYS_gettid));
+  return tid;
+}
+
+std::string env(const char* name) {
+  const char* v = std::getenv(name);
+  return v != nullptr ? v : "";
+}
+
+void fatal_handler(int sig);
+
+}  // namespace
+
+PreloadRuntime& PreloadRuntime::get() {
+  static PreloadRuntime* r = new PreloadRuntime;  // leaked: calls may arrive during exit
+  return *r;
+}
+
+PreloadRuntime::PreloadRuntime() {
+  connect_ = env("HIL_CONNECT");
+  scenario_ = env("HIL_SCENARIO");
+  run_dir_ = env("HIL_RUN_DIR");
+  time_ = env("HIL_TIME");
+  bus_timing_ = env("HIL_BUS_TIMING");
+  want_virtual_ = time_ == "virtual" && (!connect_.empty() || !scenario_.empty());
+}
+
+std::string PreloadRuntime::describe() {
+  std::lock_guard lock(mutex_);
+  if (in_process_) return in_process_->describe();
+  return connect_.empty() ? std::string("no engine (HIL_CONNECT and HIL_SCENARIO unset)") : connect_;
+}
+
+bool PreloadRuntime::activate() {
+  std::lock_guard lock(mutex_);
+  return activate_locked();
+}
+
+bool PreloadRuntime::activate_locked() {
+  if (foreign_) return false;
+  if (activated_ && base_ != nullptr && (in_process_ || socket_->hello())) return true;
+  if (activation_failed_) return false;
+  InRuntime guard;
+  if (connect_.empty() && !scenario_.empty()) {
+    if (!in_process_) {
+      try {
+        in_process_ = std::make_unique<InProcessEngine>(InProcessConfig{scenario_, run_dir_, time_, bus_timing_});
+      } catch (const std::exception& e) {
+        say(fmt::format("cannot start the in-process engine: {}", e.what()));
+        activation_failed_ = true;
+        want_virtual_ = false;
+        return false;
+      }
+      // This process hosts the run; programs it starts must not start another one.
+      ::unsetenv("HIL_SCENARIO");
+      ::unsetenv("HIL_RUN_DIR");
+      owner_pid_ = ::getpid();
+      base_ = in_process_.get();
+      hello_ = in_process_->hello();
+      install_fatal_handlers();
+    }
+  } else if (!connect_.empty()) {
+    if (!socket_) socket_ = std::make_unique<SocketTransport>(connect_);
+    if (!socket_->hello()) {
+      std::string error;
+      if (socket_->connect(error) != 0) {
+        if (!reported_unreachable_) say(error + " (is `hil serve` running?)");
+        reported_unreachable_ = true;
+        if (want_virtual_) {
+          // A virtual clock with no engine behind it would leave the controller in wall time.
+          say("virtual time needs the emulator; stopping");
+          ::_exit(2);
+        }
+        return false;
+      }
+      hello_ = *socket_->hello();
+      base_ = socket_.get();
+      if (owner_pid_ == 0) owner_pid_ = ::getpid();
+    }
+  } else {
+    return false;
+  }
+  activated_ = true;
+  const bool engine_virtual = hello_->time.mode == 1;
+  if (engine_virtual && !clock_) clock_.emplace(hello_->time);
+  want_virtual_ = engine_virtual;
+  return true;
+}
+
+const wire::HelloReply* PreloadRuntime::hello(std::string& error) {
+  std::lock_guard lock(mutex_);
+  if (!activate_locked()) {
+    error = foreign_ ? "the in-process engine belongs to the parent process (this one was forked from it)"
+                     : "no emulator to reach (" + describe() + ")";
+    return nullptr;
+  }
+  return &*hello_;
+}
+
+bool PreloadRuntime::virtual_time() {
+  std::lock_guard lock(mutex_);
+  return activate_locked() && clock_.has_value();
+}
+
+// --- bridge-call bookkeeping ----------------------------------------------------------------
+
+void PreloadRuntime::enter(const char* what) {
+  const pid_t tid = this_thread();
+  if (owner_tid_ == 0) owner_tid_ = tid;
+  if (tid != owner_tid_) refuse(what, tid);
+  if (clock_->fixed_cost()) {
+    clock_->charge_call();
+  } else {
+    const std::int64_t cpu = real::thread_cpu_ns();
+    if (last_cpu_ >= 0) clock_->charge_cpu(cpu - last_cpu_);
+    last_cpu_ = cpu;
+  }
+  collect_due();
+}
+
+void PreloadRuntime::leave() {
+  if (!clock_->fixed_cost()) last_cpu_ = real::thread_cpu_ns();
+}
+
+void PreloadRuntime::collect_due() {
+  while (const int sig = clock_->take_due_signal()) pending_.push_back(sig);
+}
+
+void PreloadRuntime::refuse(const char* what, pid_t tid) {
+  say(fmt::format("virtual time: thread {} called {}, but thread {} owns this process's virtual clock. Virtual "
+                  "time serves one controller thread; keep every bridge call (sleeps, waits, device I/O) on one "
+                  "thread, or run with --time wall. Stopping the controller.",
+                  tid, what, owner_tid_));
+  finalize();
+  ::_exit(70);
+}
+
+bool PreloadRuntime::deliver(int sig, bool* restart) {
+  if (restart != nullptr) *restart = false;
+  if (sig == SIGKILL) {
+    say("virtual time: the controller ignored SIGINT and SIGTERM; killing it");
+    finalize();
+    ::raise(SIGKILL);
+  }
+  struct sigaction sa {};
+  ::sigaction(sig, nullptr, &sa);
+  sigset_t blocked;
+  ::pthread_sigmask(SIG_BLOCK, nullptr, &blocked);
+  const bool is_blocked = sigismember(&blocked, sig) == 1;
+  if ((sa.sa_flags & SA_SIGINFO) == 0 && sa.sa_handler == SIG_IGN) return false;
+  const bool ours = (sa.sa_flags & SA_SIGINFO) == 0 && (sa.sa_handler == SIG_DFL || sa.sa_handler == fatal_handler);
+  if (ours && !is_blocked) finalize();  // the default action ends the process: write the files first
+  ::raise(sig);
+  if (restart != nullptr) *restart = (sa.sa_flags & SA_RESTART) != 0;
+  return !is_blocked;
+}
+
+void PreloadRuntime::deliver_pending() {
+  if (!clock_) return;
+  for (;;) {
+    int sig = 0;
+    {
+      std::lock_guard lock(mutex_);
+      if (pending_.empty()) return;
+      sig = pending_.front();
+      pending_.erase(pending_.begin());
+    }
+    deliver(sig, nullptr);
+  }
+}
+
+// --- clock -----------------------------------------------------------------------------------
+
+std::int64_t PreloadRuntime::now() {
+  std::lock_guard lock(mutex_);
+  return clock_ ? clock_->now() : 0;
+}
+
+std::int64_t PreloadRuntime::engine_time(ClockKind kind, std::int64_t value) {
+  std::lock_guard lock(mutex_);
+  return clock_->engine_time(kind, value);
+}
+
+std::int64_t PreloadRuntime::read_clock(ClockKind kind) {
+  std::int64_t value = 0;
+  {
+    std::lock_guard lock(mutex_);
+    if (this_thread() == owner_tid_ || owner_tid_ == 0) {
+      enter("clock_gettime");
+      leave();
+    }
+    value = clock_->reading(kind, clock_->now());
+  }
+  deliver_pending();
+  return value;
+}
+
+std::int64_t PreloadRuntime::monotonic_ns() {
+  if (!virtual_time()) return real::monotonic_ns();
+  std::lock_guard lock(mutex_);
+  return clock_->reading(ClockKind::kMonotonic, clock_->now());
+}
+
+int PreloadRuntime::advance(std::int64_t deadline, bool restartable) {
+  for (;;) {
+    int sig = 0;
+    {
+      std::lock_guard lock(mutex_);
+      const std::int64_t stop = clock_->next_stop();
+      if (deadline <= stop) {
+        clock_->advance_to(deadline);
+        return 0;
+      }
+      clock_->advance_to(stop);
+      sig = clock_->take_due_signal();
+    }
+    bool restart = false;
+    if (sig != 0 && deliver(sig, &restart) && !(restartable && restart)) return EINTR;
+  }
+}
+
+int PreloadRuntime::sleep_until(std::int64_t deadline, const char* what, bool restartable) {
+  {
+    std::lock_guard lock(mutex_);
+    enter(what);
+  }
+  deliver_pending();
+  const int rc = advance(deadline, restartable);
+  std::lock_guard lock(mutex_);
+  leave();
+  return rc;
+}
+
+int PreloadRuntime::sleep_for(std::int64_t ns, std::int64_t* left, const char* what) {
+  std::int64_t deadline = 0;
+  {
+    std::lock_guard lock(mutex_);
+    enter(what);
+    deadline = clock_->now() + ns;
+  }
+  deliver_pending();
+  const int rc = advance(deadline, false);
+  std::lock_guard lock(mutex_);
+  if (left != nullptr) *left = std::max<std::int64_t>(0, deadline - clock_->now());
+  leave();
+  return rc;
+}
+
+void PreloadRuntime::wait_until_monotonic(std::int64_t deadline_ns) {
+  if (!virtual_time()) {
+    real::hold_until(deadline_ns, 150'000);
+    return;
+  }
+  // Called with the DAQmx library's lock held: stop signals wait for deliver_pending().
+  std::lock_guard lock(mutex_);
+  enter("DAQmx wait");
+  const std::int64_t deadline = clock_->engine_time(ClockKind::kMonotonic, deadline_ns);
+  clock_->advance_to(deadline);
+  collect_due();
+  leave();
+}
+
+// --- requests ----------------------------------------------------------------------------------
+
+int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply, std::chrono::milliseconds timeout,
+                         std::string& error) {
+  std::lock_guard lock(mutex_);
+  if (!activate_locked()) {
+    error = foreign_ ? "the in-process engine belongs to the parent process (this one was forked from it)"
+                     : "no emulator to reach (" + describe() + ")";
+    return EIO;
+  }
+  if (!clock_) {
+    InRuntime guard;
+    return base_->call(request, reply, timeout, error);
+  }
+  const char* what = std::holds_alternative<wire::DaqRequest>(request.body) ? "a DAQmx function" : "an I2C transfer";
+  enter(what);
+  const auto t = static_cast<std::uint64_t>(clock_->now());
+  if (auto* i2c = std::get_if<wire::I2cTransfer>(&request.body)) i2c->time_ns = t;
+  if (auto* daq = std::get_if<wire::DaqRequest>(&request.body)) daq->time_ns = t;
+  int rc = 0;
+  {
+    InRuntime guard;
+    rc = base_->call(request, reply, timeout, error);
+  }
+  if (rc == 0) {
+    if (auto* r = std::get_if<wire::I2cReply>(&reply.body)) {
+      clock_->advance_by(static_cast<std::int64_t>(r->hold_ns));  // the bus time, on the controller's clock
+      r->hold_ns = 0;
+    }
+  }
+  collect_due();
+  leave();
+  return rc;
+}
+
+// --- timers ------------------------------------------------------------------------------------
+
+int PreloadRuntime::timer_create(clockid_t id, int flags) {
+  const ClockKind kind = classify(id);
+  if (kind == ClockKind::kReal || kind == ClockKind::kTai || (flags & ~(TFD_NONBLOCK | TFD_CLOEXEC)) != 0) {
+    errno = EINVAL;
+    return -1;
+  }
+  const int fd = ::eventfd(0, EFD_NONBLOCK | ((flags & TFD_CLOEXEC) != 0 ? EFD_CLOEXEC : 0));
+  if (fd < 0) return -1;
+  std::lock_guard lock(mutex_);
+  enter("timerfd_create");
+  Timer t;
+  t.kind = kind;
+  t.nonblock = (flags & TFD_NONBLOCK) != 0;
+  timers_[fd] = t;
+  timer_count_.store(static_cast<int>(timers_.size()), std::memory_order_release);
+  leave();
+  return fd;
+}
+
+bool PreloadRuntime::is_timer(int fd) {
+  if (!has_timers()) return false;
+  std::lock_guard lock(mutex_);
+  return timers_.contains(fd);
+}
+
+void PreloadRuntime::timer_forget(int fd) {
+  if (!has_timers()) return;
+  std::lock_guard lock(mutex_);
+  timers_.erase(fd);
+  timer_count_.store(static_cast<int>(timers_.size()), std::memory_order_release);
+}
+
+std::uint64_t PreloadRuntime::expirations(Timer& t) {
+  const std::int64_t now = clock_->now();
+  if (t.next == kNever || now < t.next) return 0;
+  std::uint64_t n = 1;
+  if (t.interval > 0) {
+    n += static_cast<std::uint64_t>((now - t.next) / t.interval);
+    t.next += static_cast<std::int64_t>(n) * t.interval;
+  } else {
+    t.next = kNever;
+  }
+  return n;
+}
+
+void PreloadRuntime::sync_timers() {
+  const std::int64_t now = clock_->now();
+  for (auto& [fd, t] : timers_) {
+    if (!t.signalled && t.next != kNever && t.next <= now) {
+      ::eventfd_write(fd, 1);  // the kernel now reports it readable to poll/select/epoll
+      t.signalled = true;
+    }
+  }
+}
+
+std::int64_t PreloadRuntime::earliest_timer() {
+  std::int64_t e = kNever;
+  for (const auto& [fd, t] : timers_)
+    if (t.next > clock_->now()) e = std::min(e, t.next);
+  return e;
+}
+
+namespace {
+void clear_eventfd(int fd) {
+  eventfd_t v = 0;
+  ::eventfd_read(fd, &v);
+}
+itimerspec remaining_of(std::int64_t next, std::int64_t interval, std::int64_t now) {
+  itimerspec out{};
+  out.it_interval = to_timespec(interval);
+  if (next == kNever) return out;
+  std::int64_t left = next - now;
+  if (left <= 0) left = interval > 0 ? interval - ((now - next) % interval) : 0;
+  if (left == 0 && interval == 0) left = 1;  // expired, not yet read: the kernel reports 1 ns
+  out.it_value = to_timespec(left);
+  return out;
+}
+}  // namespace
+
+int PreloadRuntime::timer_gettime(int fd, itimerspec* value) {
+  std::lock_guard lock(mutex_);
+  const auto it = timers_.find(fd);
+  if (it == timers_.end()) {
+    errno = EBADF;
+    return -1;
+  }
+  if (value == nullptr) {
+    errno = EFAULT;
+    return -1;
+  }
+  enter("timerfd_gettime");
+  *value = remaining_of(it->second.next, it->second.interval, clock_->now());
+  leave();
+  return 0;
+}
+
+int PreloadRuntime::timer_settime(int fd, int flags, const itimerspec* value, itimerspec* old) {
+  std::lock_guard lock(mutex_);
+  const auto it = timers_.find(fd);
+  if (it == timers_.end()) {
+    errno = EBADF;
+    return -1;
+  }
+  if (value == nullptr) {
+    errno = EFAULT;
+    return -1;
+  }
+  if ((flags & ~(TFD_TIMER_ABSTIME | TFD_TIMER_CANCEL_ON_SET)) != 0 || !valid_interval(value->it_value) ||
+      !valid_interval(value->it_interval)) {
+    errno = EINVAL;
+    return -1;
+  }
+  enter("timerfd_settime");
+  Timer& t = it->second;
+  if (old != nullptr) *old = remaining_of(t.next, t.interval, clock_->now());
+  const std::int64_t v = to_ns(value->it_value);
+  if (v == 0) t.next = kNever;
+  else if ((flags & TFD_TIMER_ABSTIME) != 0) t.next = std::max(clock_->engine_time(t.kind, v), std::int64_t{0});
+  else t.next = clock_->now() + v;
+  t.interval = to_ns(value->it_interval);
+  if (t.signalled) clear_eventfd(fd);
+  t.signalled = false;
+  leave();
+  return 0;
+}
+
+long PreloadRuntime::timer_read(int fd, void* buf, std::size_t count) {
+  if (count < sizeof(std::uint64_t)) return -EINVAL;
+  {
+    std::lock_guard lock(mutex_);
+    enter("read(timerfd)");
+  }
+  deliver_pending();
+  for (;;) {
+    std::int64_t next = kNever;
+    {
+      std::lock_guard lock(mutex_);
+      const auto it = timers_.find(fd);
+      if (it == timers_.end()) return -EBADF;
+      Timer& t = it->second;
+      if (const std::uint64_t n = expirations(t); n > 0) {
+        if (t.signalled) clear_eventfd(fd);
+        t.signalled = false;
+        std::memcpy(buf, &n, sizeof n);
+        leave();
+        return sizeof n;
+      }
+      if (t.nonblock) {
+        leave();
+        return -EAGAIN;
+      }
+      next = t.next;
+    }
+    if (next == kNever) {
+      // A disarmed timer never expires: block as the kernel would, until a signal.
+      pollfd p{fd, POLLIN, 0};
+      real::poll(&p, 1, -1);
+      return -EINTR;
+    }
+    if (advance(next, true) == EINTR) return -EINTR;
+  }
+}
+
+std::optional<int> PreloadRuntime::timer_fcntl(int fd, int cmd, unsigned long arg) {
+  if (cmd != F_SETFL && cmd != F_GETFL) return std::nullopt;
+  std::lock_guard lock(mutex_);
+  const auto it = timers_.find(fd);
+  if (it == timers_.end()) return std::nullopt;
+  if (cmd == F_SETFL) {
+    it->second.nonblock = (arg & O_NONBLOCK) != 0;
+    return std::nullopt;  // the caller sets the flags with O_NONBLOCK kept on the eventfd
+  }
+  return it->second.nonblock ? 0 : O_NONBLOCK;  // bits to clear from the real F_GETFL result
+}
+
+// --- end of run ----------------------------------------------------------------------------------
+
+void PreloadRuntime::finalize() {
+  std::lock_guard lock(mutex_);
+  if (finalized_ || foreign_ || owner_pid_ != ::getpid() || base_ == nullptr) return;
+  finalized_ = true;
+  InRuntime guard;
+  if (in_process_) {
+    in_process_->finish(clock_ ? std::optional<std::int64_t>(clock_->now()) : std::nullopt);
+  } else if (socket_ && clock_ && socket_->hello()) {
+    wire::Frame request{0, wire::Sync{static_cast<std::uint64_t>(clock_->now())}};
+    wire::Frame reply;
+    std::string error;
+    socket_->call(request, reply, std::chrono::milliseconds(2000), error);
+  }
+}
+
+void PreloadRuntime::after_fork_child() {
+  // The child must not share the parent's connection (replies would interleave), and it must not
+  // drive the parent's in-process engine (the run directory is the parent's).
+  if (socket_) socket_->abandon();
+  if (in_process_) foreign_ = true;
+  owner_tid_ = 0;
+}
+
+namespace {
+
+void fatal_handler(int sig) {
+  PreloadRuntime::get().finalize();
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
+
+}  // namespace
+
+void PreloadRuntime::install_fatal_handlers() {
+  // Signals whose default action ends the process: write the run's files first. A handler the
+  // program installs later replaces ours (its own exit path then ends the run normally).
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGPIPE, SIGALRM, SIGUSR1, SIGUSR2, SIGABRT, SIGSEGV, SIGBUS,
+                  SIGFPE, SIGILL}) {
+    struct sigaction old {};
+    if (::sigaction(sig, nullptr, &old) != 0) continue;
+    if ((old.sa_flags & SA_SIGINFO) != 0 || old.sa_handler != SIG_DFL) continue;
+    struct sigaction sa {};
+    sa.sa_handler = fatal_handler;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    ::sigaction(sig, &sa, nullptr);
+  }
+}
+
+}  // namespace hil::bridge
+
+extern "C" __attribute__((visibility("default"))) hil::bridge::Runtime* hil_bridge_runtime_v1() {
+  return &hil::bridge::PreloadRuntime::get();
+}

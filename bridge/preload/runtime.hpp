@@ -1,0 +1,176 @@
+// SPDX-License-Identifier: MIT
+// libhil_preload.so's Runtime (bridge/runtime.hpp): the engine connection of this process, the
+// virtual clock, bridge-call bookkeeping (ownership by one thread, CPU-time charging, stop
+// signals) and virtual timerfds. Internal to the preload; the interposers are in preload.cpp
+// (devices) and virtual_time.cpp (time).
+#pragma once
+
+#include <sys/types.h>
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bridge/runtime.hpp"
+#include "bridge/virtual_clock.hpp"
+
+namespace hil::bridge {
+
+class SocketTransport;
+class InProcessEngine;
+
+/// Set while the runtime itself runs (building the engine, serving a request): interposed calls
+/// made from inside go straight to libc.
+extern thread_local bool t_in_runtime;
+
+struct InRuntime {
+  bool was = t_in_runtime;
+  InRuntime() { t_in_runtime = true; }
+  ~InRuntime() { t_in_runtime = was; }
+  InRuntime(const InRuntime&) = delete;
+  InRuntime& operator=(const InRuntime&) = delete;
+};
+
+class PreloadRuntime final : public Runtime {
+ public:
+  static PreloadRuntime& get();
+
+  // Runtime
+  const protocol::wire::HelloReply* hello(std::string& error) override;
+  int call(protocol::wire::Frame& request, protocol::wire::Frame& reply, std::chrono::milliseconds timeout,
+           std::string& error) override;
+  bool virtual_time() override;
+  std::int64_t monotonic_ns() override;
+  void wait_until_monotonic(std::int64_t deadline_ns) override;
+  void deliver_pending() override;
+  std::string describe() override;
+
+  /// True if this process's time calls are to be served virtually (HIL_TIME=virtual with an
+  /// engine configured); cheap, read on every interposed time call.
+  [[nodiscard]] bool time_is_virtual() const { return want_virtual_.load(std::memory_order_relaxed); }
+  /// Starts the engine / connects if not yet done. False (with a message printed) if there is none.
+  bool activate();
+
+  // --- virtual clock, for the interposers (each is a whole bridge call) -------------------
+  /// Clock `kind` now; charges the caller if it owns the clock (reads from other threads are free).
+  std::int64_t read_clock(ClockKind kind);
+  /// Sleeps until engine time `deadline` (clamped at the stop times, where stop signals are
+  /// raised). 0, or EINTR if a handler ran and the call is not restarted.
+  int sleep_until(std::int64_t deadline, const char* what, bool restartable = false);
+  /// A relative sleep of `ns` from the moment of the call (after its charge): 0, or EINTR with
+  /// the time not slept in `left`.
+  int sleep_for(std::int64_t ns, std::int64_t* left, const char* what);
+  [[nodiscard]] std::int64_t engine_time(ClockKind kind, std::int64_t value);
+  [[nodiscard]] std::int64_t now();
+  /// poll/select/epoll in virtual time: `try_now` makes the real call with a zero timeout; it is
+  /// repeated as timers expire until something is ready or `timeout_ns` (< 0: none) passes.
+  /// `block` makes the real call without a timeout (nothing virtual left to wait for).
+  template <typename Try, typename Block>
+  int wait(std::int64_t timeout_ns, const char* what, Try try_now, Block block, std::int64_t* left_ns = nullptr);
+
+  // --- virtual timerfds ----------------------------------------------------------------------
+  int timer_create(clockid_t id, int flags);
+  int timer_settime(int fd, int flags, const struct itimerspec* value, struct itimerspec* old);
+  int timer_gettime(int fd, struct itimerspec* value);
+  [[nodiscard]] bool is_timer(int fd);
+  long timer_read(int fd, void* buf, std::size_t count);
+  void timer_forget(int fd);
+  /// F_SETFL / F_GETFL on a timer fd (its backing eventfd stays non-blocking).
+  std::optional<int> timer_fcntl(int fd, int cmd, unsigned long arg);
+  [[nodiscard]] bool has_timers() const { return timer_count_.load(std::memory_order_acquire) > 0; }
+
+  /// Ends the run for this process: the in-process engine writes its files; a served virtual
+  /// clock sends its final Sync. Idempotent; only in the process that started the engine.
+  void finalize();
+  void after_fork_child();
+
+ private:
+  PreloadRuntime();
+  struct Timer {
+    ClockKind kind = ClockKind::kMonotonic;
+    std::int64_t next = kNever;  // engine time of the next expiry
+    std::int64_t interval = 0;
+    bool signalled = false;  // the backing eventfd holds a count
+    bool nonblock = false;
+  };
+  bool activate_locked();
+  /// Moves the clock to `deadline` through the stop times, raising their signals (no charge).
+  int advance(std::int64_t deadline, bool restartable);
+  void enter(const char* what);  // mutex held
+  void leave();                  // mutex held
+  void collect_due();            // mutex held
+  [[noreturn]] void refuse(const char* what, pid_t tid);
+  /// Raises `sig` now; true if a handler ran (the interrupted call reports EINTR).
+  bool deliver(int sig, bool* restart);
+  std::uint64_t expirations(Timer& t);
+  void sync_timers();
+  std::int64_t earliest_timer();
+  void install_fatal_handlers();
+
+  std::recursive_mutex mutex_;
+  std::string connect_, scenario_, run_dir_, time_, bus_timing_;
+  std::atomic<bool> want_virtual_{false};
+  bool activated_ = false, activation_failed_ = false, foreign_ = false, finalized_ = false;
+  bool reported_unreachable_ = false;
+  pid_t owner_pid_ = 0;
+  std::unique_ptr<SocketTransport> socket_;
+  std::unique_ptr<InProcessEngine> in_process_;
+  Transport* base_ = nullptr;
+  std::optional<protocol::wire::HelloReply> hello_;
+  std::optional<VirtualClock> clock_;
+  pid_t owner_tid_ = 0;
+  std::int64_t last_cpu_ = -1;
+  std::vector<int> pending_;
+  std::map<int, Timer> timers_;
+  std::atomic<int> timer_count_{0};
+};
+
+// --- template ------------------------------------------------------------------------------
+
+template <typename Try, typename Block>
+int PreloadRuntime::wait(std::int64_t timeout_ns, const char* what, Try try_now, Block block, std::int64_t* left_ns) {
+  std::int64_t deadline = kNever;
+  {
+    std::lock_guard lock(mutex_);
+    enter(what);
+    if (timeout_ns >= 0) deadline = clock_->now() + timeout_ns;
+    leave();
+  }
+  deliver_pending();
+  auto remaining = [&] {
+    if (left_ns != nullptr) *left_ns = deadline == kNever ? -1 : std::max<std::int64_t>(0, deadline - now());
+  };
+  for (;;) {
+    {
+      std::lock_guard lock(mutex_);
+      sync_timers();
+    }
+    const int r = try_now();
+    if (r != 0) {
+      remaining();
+      return r;
+    }
+    std::int64_t next = kNever;
+    {
+      std::lock_guard lock(mutex_);
+      if (clock_->now() >= deadline) {
+        remaining();
+        return 0;
+      }
+      next = std::min(deadline, earliest_timer());
+    }
+    if (next == kNever) return block();  // only real I/O left: virtual time stands still meanwhile
+    if (advance(next, false) == EINTR) {
+      remaining();
+      errno = EINTR;
+      return -1;
+    }
+  }
+}
+
+}  // namespace hil::bridge

@@ -1,0 +1,250 @@
+// SPDX-License-Identifier: MIT
+#include "emulator/engine.hpp"
+
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "emulator/daq_service.hpp"
+#include "emulator/recorder.hpp"
+#include "protocol/pcap.hpp"
+
+namespace hil::emulator {
+
+namespace wire = protocol::wire;
+
+namespace {
+
+std::FILE* open_for_writing(const std::filesystem::path& path) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr) throw std::runtime_error(fmt::format("cannot open {} for writing", path.string()));
+  return f;
+}
+
+double seconds(SimTime t) { return static_cast<double>(t.count()) * 1e-9; }
+
+}  // namespace
+
+// --- pacing -------------------------------------------------------------------------------
+
+void PacingStats::note(std::uint64_t key, SimTime t, const std::function<std::string()>& describe) {
+  Series& s = series_[key];
+  if (s.times.empty()) s.what = describe();
+  if (s.times.size() < (1u << 22)) s.times.push_back(t.count());
+}
+
+nlohmann::json PacingStats::summary() const {
+  const Series* loop = nullptr;
+  for (const auto& [key, s] : series_)
+    if (loop == nullptr || s.times.size() > loop->times.size()) loop = &s;
+  if (loop == nullptr || loop->times.size() < 3) return nlohmann::json::object();
+  std::vector<double> periods;
+  periods.reserve(loop->times.size() - 1);
+  for (std::size_t i = 1; i < loop->times.size(); ++i)
+    periods.push_back(static_cast<double>(loop->times[i] - loop->times[i - 1]) * 1e-6);
+  std::vector<double> sorted = periods;
+  std::sort(sorted.begin(), sorted.end());
+  auto pct = [&](double p) {
+    const auto i = static_cast<std::size_t>(std::llround(p * static_cast<double>(sorted.size() - 1)));
+    return sorted[std::min(i, sorted.size() - 1)];
+  };
+  const double median = pct(0.5);
+  std::size_t late = 0;
+  double sum = 0;
+  for (double p : periods) {
+    sum += p;
+    if (p > 1.5 * median) ++late;
+  }
+  return nlohmann::json{{"loop_request", loop->what},
+                        {"loops", periods.size()},
+                        {"period_ms",
+                         {{"min", sorted.front()},
+                          {"p50", median},
+                          {"p90", pct(0.9)},
+                          {"p99", pct(0.99)},
+                          {"max", sorted.back()},
+                          {"mean", sum / static_cast<double>(periods.size())}}},
+                        {"late", late},
+                        {"late_rule", "a period longer than 1.5 x the median period"}};
+}
+
+// --- engine -------------------------------------------------------------------------------
+
+Engine::Engine(const Scenario& scenario, EngineOptions options)
+    : scenario_(scenario), options_(std::move(options)), start_(std::chrono::steady_clock::now()) {
+  world_ = std::make_unique<World>(scenario_);
+  virtual_ = scenario_.time_mode == "virtual";
+  duration_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.duration_s * 1e9)));
+  if (virtual_) {
+    epoch_ns_ = scenario_.epoch_ns;
+  } else {
+    timespec rt{};
+    clock_gettime(CLOCK_REALTIME, &rt);
+    epoch_ns_ = static_cast<std::uint64_t>(rt.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(rt.tv_nsec);
+  }
+  if (options_.pcap_path) {
+    pcap_ = open_for_writing(*options_.pcap_path);
+    const auto header = protocol::pcap::file_header();
+    std::fwrite(header.data(), 1, header.size(), pcap_);
+  }
+  if (options_.events_path) events_ = open_for_writing(*options_.events_path);
+  world_->on_event([this](const Event& e) { write_event(e); });
+  if (options_.trace_path) {
+    recorder_ = std::make_unique<Recorder>(*world_, *options_.trace_path);
+    recorder_->set_end(duration_);
+  }
+}
+
+Engine::~Engine() {
+  flush();
+  world_->on_event({});
+  recorder_.reset();
+  if (pcap_ != nullptr) std::fclose(pcap_);
+  if (events_ != nullptr) std::fclose(events_);
+}
+
+SimTime Engine::wall_now() const {
+  return std::chrono::duration_cast<SimTime>(std::chrono::steady_clock::now() - start_);
+}
+
+wire::HelloReply Engine::hello() const {
+  wire::HelloReply h{scenario_.name, world_->bus_info(), board_info(*world_), {}};
+  wire::TimeConfig& t = h.time;
+  t.mode = virtual_ ? 1 : 0;
+  t.now_ns = static_cast<std::uint64_t>(virtual_ ? world_->now().count() : wall_now().count());
+  t.epoch_ns = epoch_ns_;
+  t.monotonic_ns = kVirtualMonotonicBaseNs;
+  t.duration_ns = static_cast<std::uint64_t>(duration_.count());
+  t.cpu_time = scenario_.cpu_time == "fixed" ? 1 : 0;
+  t.call_cost_ns = scenario_.call_cost_ns;
+  t.cpu_scale = scenario_.cpu_scale;
+  return h;
+}
+
+SimTime Engine::request_time(std::uint64_t time_ns) const {
+  if (!virtual_) return wall_now();
+  if (time_ns == wire::kServerClock) return world_->now();
+  return SimTime(static_cast<std::int64_t>(std::min<std::uint64_t>(time_ns, std::numeric_limits<std::int64_t>::max())));
+}
+
+void Engine::tick() {
+  if (!virtual_) world_->advance_to(wall_now());
+}
+
+void Engine::record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages) {
+  if (pcap_ == nullptr) return;
+  record_.clear();
+  const std::uint64_t ts = epoch_ns_ + static_cast<std::uint64_t>(world_->now().count());
+  for (const auto& m : messages) protocol::pcap::append_message(record_, ts, bus, m);
+  std::fwrite(record_.data(), 1, record_.size(), pcap_);
+}
+
+void Engine::write_event(const Event& e) {
+  if (events_ != nullptr) {
+    const std::string line =
+        nlohmann::json{{"t", seconds(e.time)}, {"source", e.source}, {"kind", e.kind}, {"detail", e.detail}}.dump() + "\n";
+    std::fwrite(line.data(), 1, line.size(), events_);
+    std::fflush(events_);  // rare, and the record a user looks for first
+  }
+  if (options_.on_event) options_.on_event(e);
+}
+
+void Engine::flush() {
+  if (recorder_) recorder_->flush();
+  if (pcap_ != nullptr) std::fflush(pcap_);
+  if (events_ != nullptr) std::fflush(events_);
+}
+
+void Engine::disconnected(std::uint64_t client) {
+  if (clock_owner_ == client) clock_owner_.reset();
+}
+
+std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t client) {
+  return std::visit(
+      [&](auto& body) -> std::optional<wire::Frame> {
+        using T = std::decay_t<decltype(body)>;
+        if constexpr (std::is_same_v<T, wire::I2cTransfer> || std::is_same_v<T, wire::DaqRequest> ||
+                      std::is_same_v<T, wire::Sync>) {
+          // Virtual time: the first client to make a timed request owns the clock until it leaves.
+          if (virtual_ && body.time_ns != wire::kServerClock) {
+            if (clock_owner_ && *clock_owner_ != client)
+              return wire::Frame{request.seq,
+                                 wire::ErrorReply{EBUSY, "virtual time: another process owns the engine's clock; "
+                                                         "one controller process at a time (use wall time for several)"}};
+            clock_owner_ = client;
+          }
+        }
+        if constexpr (std::is_same_v<T, wire::Hello>) {
+          return wire::Frame{request.seq, hello()};
+        } else if constexpr (std::is_same_v<T, wire::I2cTransfer>) {
+          world_->advance_to(request_time(body.time_ns));
+          if (!world_->has_bus(body.bus))
+            return wire::Frame{request.seq, wire::ErrorReply{ENODEV, fmt::format("no emulated bus {}", body.bus)}};
+          std::vector<protocol::I2cMessage>& messages = body.messages;  // served in place
+          if (!messages.empty()) {
+            const auto& m = messages.front();
+            const int reg = !m.is_read() && !m.data.empty() ? m.data[0] : -1;
+            const std::uint64_t key = (std::uint64_t{body.bus} << 40) | (std::uint64_t{m.address} << 24) |
+                                      (std::uint64_t(reg + 1) << 8) | (m.is_read() ? 1u : 0u);
+            pacing_.note(key, world_->now(), [&] {
+              return reg >= 0 ? fmt::format("I2C bus {} address 0x{:02x} register 0x{:02x}", body.bus, m.address, reg)
+                              : fmt::format("I2C bus {} address 0x{:02x} read", body.bus, m.address);
+            });
+          }
+          const TransferResult r = world_->transfer(body.bus, messages);
+          const std::uint64_t bus_ns = world_->bus(body.bus).bit_time_ns(r.bits);
+          record_transfer(body.bus, messages);
+          wire::I2cReply reply{r.status, bus_ns, options_.bus_timing ? bus_ns : 0, {}};
+          if (r.status == protocol::I2cStatus::kOk) {
+            for (auto& m : messages)
+              if (m.is_read()) reply.read_data.push_back(std::move(m.data));
+          }
+          return wire::Frame{request.seq, std::move(reply)};
+        } else if constexpr (std::is_same_v<T, wire::DaqRequest>) {
+          world_->advance_to(request_time(body.time_ns));
+          const std::uint64_t first = body.channels.empty() ? 0 : (body.channels[0].kind << 8) | body.channels[0].index;
+          const std::uint64_t key = (std::uint64_t{1} << 63) | (std::uint64_t(body.op) << 48) | (first << 32) |
+                                    (std::hash<std::string>{}(body.board) & 0xFFFFFFFFull);
+          pacing_.note(key, world_->now(), [&] {
+            static constexpr const char* kOps[] = {"?", "sample", "write", "arm counter", "disarm counter",
+                                                   "start clock", "fetch", "stop clock", "reset", "set DIO"};
+            const auto op = static_cast<std::size_t>(body.op);
+            static constexpr const char* kKinds[] = {"?", "ai", "ao", "ctr", "port"};
+            std::string what = fmt::format("DAQ {} {}", body.board, op < std::size(kOps) ? kOps[op] : "?");
+            if (!body.channels.empty() && body.channels[0].kind < std::size(kKinds))
+              what += fmt::format(" {}{}", kKinds[body.channels[0].kind], body.channels[0].index);
+            return what;
+          });
+          return wire::Frame{request.seq, serve_daq(*world_, body)};
+        } else if constexpr (std::is_same_v<T, wire::Sync>) {
+          world_->advance_to(request_time(body.time_ns));
+          return wire::Frame{request.seq, wire::SyncReply{static_cast<std::uint64_t>(world_->now().count())}};
+        } else if constexpr (std::is_same_v<T, wire::Ping>) {
+          return wire::Frame{request.seq, wire::Pong{body.payload}};
+        } else {
+          return std::nullopt;  // a reply-type frame from a client
+        }
+      },
+      request.body);
+}
+
+nlohmann::json Engine::summary(const nlohmann::json& extra) const {
+  nlohmann::json out = recorder_ ? recorder_->summary(extra) : extra;
+  out["time_mode"] = virtual_ ? "virtual" : "wall";
+  if (virtual_) {
+    out["virtual_time"] = {{"cpu_time", scenario_.cpu_time},
+                           {"cpu_scale", scenario_.cpu_scale},
+                           {"call_cost_us", static_cast<double>(scenario_.call_cost_ns) * 1e-3},
+                           {"epoch_utc_ns", scenario_.epoch_ns}};
+  }
+  out["pacing"] = pacing_.summary();
+  return out;
+}
+
+}  // namespace hil::emulator

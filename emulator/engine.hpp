@@ -1,0 +1,103 @@
+// SPDX-License-Identifier: MIT
+// The Engine: a World plus what a run records (bus.pcap, events.jsonl, trace.csv, loop pacing),
+// answering bridge frames. One class behind both front doors: `hil serve` (frames from sockets)
+// and the in-process engine (frames from a function call inside the controller's process), so
+// the two give identical run directories for the same virtual-time scenario.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "emulator/world.hpp"
+#include "protocol/emulator_wire.hpp"
+
+namespace hil::emulator {
+
+class Recorder;
+
+/// Virtual CLOCK_MONOTONIC at engine time 0 (as if the machine had booted 100 s earlier).
+inline constexpr std::uint64_t kVirtualMonotonicBaseNs = 100'000'000'000ull;
+
+struct EngineOptions {
+  bool bus_timing = true;
+  std::optional<std::filesystem::path> pcap_path, events_path, trace_path;
+  /// Called for every device/plant event as it happens (the server logs them).
+  std::function<void(const Event&)> on_event;
+};
+
+/// The controller's loop as the engine sees it: the request it repeats most often (its first
+/// read of each control step, typically) and the intervals between repeats.
+class PacingStats {
+ public:
+  /// A request of kind `key` at engine time `t`; `describe` names the kind (called once per key).
+  void note(std::uint64_t key, SimTime t, const std::function<std::string()>& describe);
+  /// {loop_request, loops, period_ms{min,p50,p90,p99,max,mean}, late, late_rule}; {} if fewer than 3 repeats.
+  [[nodiscard]] nlohmann::json summary() const;
+
+ private:
+  struct Series {
+    std::string what;
+    std::vector<std::int64_t> times;
+  };
+  std::map<std::uint64_t, Series> series_;
+};
+
+class Engine final {
+ public:
+  /// Builds the World. Throws ScenarioError (bad scenario) or std::runtime_error (files).
+  Engine(const Scenario& scenario, EngineOptions options);
+  ~Engine();
+  Engine(const Engine&) = delete;
+  Engine& operator=(const Engine&) = delete;
+
+  [[nodiscard]] World& world() { return *world_; }
+  [[nodiscard]] bool virtual_time() const { return virtual_; }
+  [[nodiscard]] SimTime duration() const { return duration_; }
+  /// Engine time by the wall clock: CLOCK_MONOTONIC since the engine was made.
+  [[nodiscard]] SimTime wall_now() const;
+  [[nodiscard]] protocol::wire::HelloReply hello() const;
+
+  /// Serves one request from connection `client`. In wall mode at `wall_now()`; in virtual time
+  /// at the request's own time_ns (never backwards). std::nullopt: close that connection.
+  std::optional<protocol::wire::Frame> handle(protocol::wire::Frame&& request, std::uint64_t client);
+  /// The connection `client` closed (it no longer owns the virtual clock).
+  void disconnected(std::uint64_t client);
+  /// Wall mode: advance the World to the wall clock (the server's periodic tick).
+  void tick();
+
+  /// Recorder summary (assertions, metrics, events) plus loop pacing, merged into `extra`.
+  [[nodiscard]] nlohmann::json summary(const nlohmann::json& extra) const;
+  [[nodiscard]] Recorder* recorder() { return recorder_.get(); }
+  /// Flushes every file (trace, pcap, events are written as they happen; the trace is buffered).
+  void flush();
+
+ private:
+  SimTime request_time(std::uint64_t time_ns) const;
+  void record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages);
+  void write_event(const Event& e);
+
+  Scenario scenario_;
+  EngineOptions options_;
+  std::unique_ptr<World> world_;
+  std::unique_ptr<Recorder> recorder_;
+  bool virtual_ = false;
+  SimTime duration_{0};
+  std::chrono::steady_clock::time_point start_;
+  std::uint64_t epoch_ns_ = 0;  ///< CLOCK_REALTIME at engine time 0 (pcap timestamps)
+  std::FILE* pcap_ = nullptr;
+  std::FILE* events_ = nullptr;
+  std::vector<std::uint8_t> record_;
+  std::optional<std::uint64_t> clock_owner_;
+  PacingStats pacing_;
+};
+
+}  // namespace hil::emulator
