@@ -11,3 +11,6 @@ add_executable(daqmx_bench daqmx_bench.c)
 target_include_directories(daqmx_bench PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
 target_link_libraries(daqmx_bench PRIVATE hil_nidaqmx)
 set_target_properties(daqmx_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin SKIP_BUILD_RPATH ON)
+
+add_executable(register_read_bench register_read_bench.c)
+set_target_properties(register_read_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -17,11 +17,11 @@ target_link_libraries(plants_test PRIVATE hil::plants Boost::headers)
 hil_unit_test(emulator_test emulator/i2c_bus_test.cpp emulator/md25_test.cpp
   emulator/mpu9150_test.cpp emulator/ak8975_test.cpp emulator/scenario_test.cpp
   emulator/world_test.cpp emulator/recorder_test.cpp emulator/mpu9150_fifo_test.cpp emulator/mpu9150_signal_test.cpp
-  emulator/pci6221_test.cpp)
+  emulator/pci6221_test.cpp emulator/engine_test.cpp)
 target_link_libraries(emulator_test PRIVATE hil::emulator)
 
 add_subdirectory(integration)
 
 # The bridge session over a loopback transport into a World (joins emulator and bridge).
-hil_unit_test(bridge_test bridge/i2c_session_test.cpp)
-target_link_libraries(bridge_test PRIVATE hil_i2c_session hil::emulator)
+hil_unit_test(bridge_test bridge/i2c_session_test.cpp bridge/virtual_clock_test.cpp)
+target_link_libraries(bridge_test PRIVATE hil_i2c_session hil_bridge_clock hil::emulator)

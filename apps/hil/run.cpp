@@ -4,6 +4,8 @@
 #include <signal.h>
 #include <spawn.h>
 #include <sys/resource.h>
+#include <poll.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -254,7 +256,17 @@ int run(const RunOptions& o) {
     g_interrupt = 0;
     ::sigaction(SIGINT, &sa, &old_int);
     ::sigaction(SIGTERM, &sa, &old_term);
-    while (!poll_child()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    // Wake as soon as the controller exits (a pidfd is readable then), else every 20 ms.
+    const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, stopper.pid, 0));
+    while (!poll_child()) {
+      if (pidfd >= 0) {
+        pollfd p{pidfd, POLLIN, 0};
+        ::poll(&p, 1, 20);
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+    }
+    if (pidfd >= 0) ::close(pidfd);
     ::sigaction(SIGINT, &old_int, nullptr);
     ::sigaction(SIGTERM, &old_term, nullptr);
   }

@@ -1,0 +1,119 @@
+// SPDX-License-Identifier: MIT
+// The Engine behind both front doors: request times in virtual mode, clock ownership, Sync,
+// the HelloReply's time configuration, loop pacing statistics.
+#include "emulator/engine.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cerrno>
+
+#include "emulator/scenario.hpp"
+
+namespace hil::emulator {
+namespace {
+
+namespace wire = protocol::wire;
+
+Scenario virtual_bench() {
+  Scenario s = load_scenario(HIL_SOURCE_DIR "/scenarios/md25_bench.toml");
+  s.time_mode = "virtual";
+  s.cpu_time = "fixed";
+  s.call_cost_ns = 1'500;
+  s.cpu_scale = 2.0;
+  s.duration_s = 4.0;
+  return s;
+}
+
+wire::Frame read_version(std::uint64_t t) {
+  // MD25 register 13 (software revision): write the register number, read one byte.
+  return wire::Frame{1, wire::I2cTransfer{1, {{0x58, 0, {13}}, {0x58, protocol::msg_flags::kRead, {0}}}, t}};
+}
+
+TEST(EngineTest, HelloCarriesTheTimeConfiguration) {
+  Engine e(virtual_bench(), {});
+  const wire::HelloReply h = e.hello();
+  EXPECT_EQ(h.time.mode, 1);
+  EXPECT_EQ(h.time.epoch_ns, 1'767'225'600'000'000'000ull);
+  EXPECT_EQ(h.time.monotonic_ns, kVirtualMonotonicBaseNs);
+  EXPECT_EQ(h.time.duration_ns, 4'000'000'000ull);
+  EXPECT_EQ(h.time.cpu_time, 1);
+  EXPECT_EQ(h.time.call_cost_ns, 1'500u);
+  EXPECT_EQ(h.time.cpu_scale, 2.0);
+  EXPECT_EQ(h.time.now_ns, 0u);
+  ASSERT_EQ(h.buses.size(), 1u);
+}
+
+TEST(EngineTest, VirtualRequestsAreServedAtTheirOwnTimeNeverBackwards) {
+  Engine e(virtual_bench(), {});
+  auto r = e.handle(read_version(250'000'000), 1);
+  ASSERT_TRUE(r);
+  const auto& rep = std::get<wire::I2cReply>(r->body);
+  EXPECT_EQ(rep.status, protocol::I2cStatus::kOk);
+  EXPECT_GT(rep.hold_ns, 0u);  // the bus time, for the client to add to its clock
+  EXPECT_EQ(e.world().now(), SimTime(250'000'000));
+  e.handle(read_version(100'000'000), 1);
+  EXPECT_EQ(e.world().now(), SimTime(250'000'000));
+  e.handle(read_version(wire::kServerClock), 1);  // no time: the engine's own
+  EXPECT_EQ(e.world().now(), SimTime(250'000'000));
+  auto s = e.handle(wire::Frame{2, wire::Sync{3'000'000'000}}, 1);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(std::get<wire::SyncReply>(s->body).time_ns, 3'000'000'000u);
+  EXPECT_EQ(e.world().now(), SimTime(3'000'000'000));
+}
+
+TEST(EngineTest, OneClientAtATimeOwnsTheVirtualClock) {
+  Engine e(virtual_bench(), {});
+  ASSERT_TRUE(e.handle(read_version(1'000), 1));
+  EXPECT_TRUE(std::holds_alternative<wire::HelloReply>(e.handle(wire::Frame{1, wire::Hello{2, "other"}}, 2)->body));
+  const auto refused = e.handle(read_version(2'000), 2);
+  ASSERT_TRUE(refused);
+  const auto* err = std::get_if<wire::ErrorReply>(&refused->body);
+  ASSERT_NE(err, nullptr);
+  EXPECT_EQ(err->code, EBUSY);
+  EXPECT_NE(err->message.find("another process owns"), std::string::npos);
+  e.disconnected(1);
+  EXPECT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(3'000), 2)->body));
+}
+
+TEST(EngineTest, WallModeIgnoresRequestTimes) {
+  Scenario s = load_scenario(HIL_SOURCE_DIR "/scenarios/md25_bench.toml");
+  Engine e(s, {});
+  EXPECT_EQ(e.hello().time.mode, 0);
+  e.handle(read_version(5'000'000'000), 1);
+  EXPECT_LT(e.world().now(), SimTime(1'000'000'000));  // the wall clock since the engine started
+}
+
+TEST(EngineTest, ReplyTypeFramesCloseTheConnection) {
+  Engine e(virtual_bench(), {});
+  EXPECT_FALSE(e.handle(wire::Frame{1, wire::Pong{}}, 1));
+  EXPECT_FALSE(e.handle(wire::Frame{1, wire::SyncReply{}}, 1));
+}
+
+TEST(PacingStatsTest, TheMostRepeatedRequestIsTheLoopAndLongPeriodsAreLate) {
+  PacingStats p;
+  const auto name = [] { return std::string("loop"); };
+  const auto other = [] { return std::string("other"); };
+  std::int64_t t = 0;
+  for (int i = 0; i < 100; ++i) {
+    t += (i == 50) ? 31'000'000 : (i == 70 ? 29'000'000 : 20'000'000);  // one 31 ms (late), one 29 ms (not)
+    p.note(7, SimTime(t), name);
+    if (i % 10 == 0) p.note(8, SimTime(t + 1000), other);
+  }
+  const auto j = p.summary();
+  EXPECT_EQ(j["loop_request"], "loop");
+  EXPECT_EQ(j["loops"], 99);
+  EXPECT_DOUBLE_EQ(j["period_ms"]["p50"].get<double>(), 20.0);
+  EXPECT_DOUBLE_EQ(j["period_ms"]["max"].get<double>(), 31.0);
+  EXPECT_DOUBLE_EQ(j["period_ms"]["min"].get<double>(), 20.0);
+  EXPECT_EQ(j["late"], 1);
+}
+
+TEST(PacingStatsTest, TooFewRepeatsGiveNoReport) {
+  PacingStats p;
+  p.note(1, SimTime(0), [] { return std::string("x"); });
+  p.note(1, SimTime(10), [] { return std::string("x"); });
+  EXPECT_TRUE(p.summary().empty());
+}
+
+}  // namespace
+}  // namespace hil::emulator
