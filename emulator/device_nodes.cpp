@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "emulator/device_nodes.hpp"
 
+#include <random>
+
 #include <array>
 #include <algorithm>
 #include <climits>
@@ -164,10 +166,76 @@ class SabertoothNode final : public DeviceNode {
   double pending_ = 2.5, input_ = 2.5;
 };
 
+/// A signal-chain element: the optical gap sensor (gap_m → volts).
+class OpticalSensorNode final : public DeviceNode {
+ public:
+  static constexpr std::array<std::string_view, 1> kInputs{"gap_m"};
+  static constexpr std::array<std::string_view, 1> kOutputs{"volts"};
+  OpticalSensorNode(OpticalSensorOptions o, std::uint64_t seed) : o_(o), rng_(seed) {}
+  std::span<const std::string_view> input_ports() const override { return kInputs; }
+  std::span<const std::string_view> output_ports() const override { return kOutputs; }
+  void set_input(std::size_t, double v) override { pending_ = v; }
+  void commit_inputs() override {
+    gap_ = pending_;
+    // A new noise sample with every plant step (white at the step rate, seeded, replayable).
+    noise_ = o_.noise_v_rms > 0.0 ? o_.noise_v_rms * gaussian() : 0.0;
+  }
+  double output(std::size_t) const override {
+    return std::clamp(optical_sensor_volts(o_, gap_) + noise_, o_.min_v, o_.max_v);
+  }
+  void advance(SimTime) override {}
+
+ private:
+  double gaussian() {
+    // Box-Muller on the generator's raw 53-bit output, so replays match across standard libraries.
+    const double u1 = (static_cast<double>(rng_() >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+  }
+  OpticalSensorOptions o_;
+  std::mt19937_64 rng_;
+  double pending_ = 0.0, gap_ = 0.0, noise_ = 0.0;
+};
+
+/// A signal-chain element: the coil's power amplifier (input_v → coil_v).
+class CoilAmplifierNode final : public DeviceNode {
+ public:
+  static constexpr std::array<std::string_view, 1> kInputs{"input_v"};
+  static constexpr std::array<std::string_view, 1> kOutputs{"coil_v"};
+  explicit CoilAmplifierNode(CoilAmplifierOptions o) : o_(o), out_(coil_amplifier_volts(o, 0.0)) {}
+  std::span<const std::string_view> input_ports() const override { return kInputs; }
+  std::span<const std::string_view> output_ports() const override { return kOutputs; }
+  void set_input(std::size_t, double v) override { pending_ = v; }
+  void commit_inputs() override { input_ = pending_; }
+  double output(std::size_t) const override { return o_.slew_v_per_s > 0.0 ? out_ : coil_amplifier_volts(o_, input_); }
+  void advance(SimTime now) override {
+    const double dt = std::chrono::duration<double>(now - last_).count();
+    last_ = now;
+    if (o_.slew_v_per_s <= 0.0 || dt <= 0.0) return;
+    const double target = coil_amplifier_volts(o_, input_), step = o_.slew_v_per_s * dt;
+    out_ += std::clamp(target - out_, -step, step);
+  }
+
+ private:
+  CoilAmplifierOptions o_;
+  double pending_ = 0.0, input_ = 0.0, out_ = 0.0;
+  SimTime last_{0};
+};
+
 }  // namespace
 
 double sabertooth_transfer(double in, double stop_v, double deadband_v) {
   return SabertoothNode::transfer(in, stop_v, deadband_v);
+}
+
+double optical_sensor_volts(const OpticalSensorOptions& o, double gap_m) {
+  if (!std::isfinite(gap_m)) return o.min_v;
+  return std::clamp(o.offset_v + o.gain_v_per_m * (o.reference_gap_m - gap_m), o.min_v, o.max_v);
+}
+
+double coil_amplifier_volts(const CoilAmplifierOptions& o, double input_v) {
+  if (!std::isfinite(input_v)) return o.min_v;
+  return std::clamp(o.gain * input_v, o.min_v, o.max_v);
 }
 
 std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, EventSink& events, std::uint64_t seed) {
@@ -209,6 +277,29 @@ std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, Event
       const double deadband = o.number("deadband_v", 0.0, 0.0, 2.5);
       o.finish();
       return std::make_unique<SabertoothNode>(stop, deadband);
+    }
+    if (spec.type == "optical_gap_sensor") {
+      OpticalSensorOptions so;
+      so.gain_v_per_m = o.number("gain_v_per_mm", so.gain_v_per_m / 1000.0, -1e4, 1e4) * 1000.0;
+      so.reference_gap_m = o.number("reference_gap_mm", so.reference_gap_m * 1000.0, 0.0, 1000.0) / 1000.0;
+      so.offset_v = o.number("offset_v", so.offset_v, -100.0, 100.0);
+      so.min_v = o.number("min_v", so.min_v, -100.0, 100.0);
+      so.max_v = o.number("max_v", so.max_v, -100.0, 100.0);
+      if (!(so.max_v > so.min_v)) o.fail("max_v", "must be greater than min_v");
+      so.noise_v_rms = o.number("noise_v_rms", so.noise_v_rms, 0.0, 10.0);
+      const auto s_seed = static_cast<std::uint64_t>(o.integer("seed", static_cast<std::int64_t>(seed), 0, INT64_MAX));
+      o.finish();
+      return std::make_unique<OpticalSensorNode>(so, s_seed);
+    }
+    if (spec.type == "coil_amplifier") {
+      CoilAmplifierOptions ao;
+      ao.gain = o.number("gain", ao.gain, -1e3, 1e3);
+      ao.min_v = o.number("min_v", ao.min_v, -1e3, 1e3);
+      ao.max_v = o.number("max_v", ao.max_v, -1e3, 1e3);
+      if (!(ao.max_v > ao.min_v)) o.fail("max_v", "must be greater than min_v");
+      ao.slew_v_per_s = o.number("slew_v_per_us", 0.0, 0.0, 1e6) * 1e6;
+      o.finish();
+      return std::make_unique<CoilAmplifierNode>(ao);
     }
     if (bus_ptr == nullptr) throw ScenarioError(fmt::format("device \"{}\": a {} needs an I2C bus", spec.name, spec.type));
     I2cBus& bus = *bus_ptr;

@@ -120,7 +120,7 @@ wire::HelloReply Engine::hello() const {
   t.now_ns = static_cast<std::uint64_t>(virtual_ ? world_->now().count() : wall_now().count());
   t.epoch_ns = epoch_ns_;
   t.monotonic_ns = kVirtualMonotonicBaseNs;
-  t.duration_ns = static_cast<std::uint64_t>(duration_.count());
+  t.duration_ns = options_.stop_at_duration ? static_cast<std::uint64_t>(duration_.count()) : 0;
   t.cpu_time = scenario_.cpu_time == "fixed" ? 1 : 0;
   t.call_cost_ns = scenario_.call_cost_ns;
   t.cpu_scale = scenario_.cpu_scale;
@@ -173,6 +173,13 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
                       std::is_same_v<T, wire::Sync>) {
           // Virtual time: the first client to make a timed request owns the clock until it leaves.
           if (virtual_ && body.time_ns != wire::kServerClock) {
+            const SimTime t = request_time(body.time_ns);
+            if (t - world_->now() > kMaxVirtualJump)
+              return wire::Frame{request.seq,
+                                 wire::ErrorReply{EINVAL, fmt::format("virtual time: a request at t = {:.3f} s is more than "
+                                                                      "{} s ahead of the engine (t = {:.3f} s); refused",
+                                                                      seconds(t), kMaxVirtualJump.count() / 1'000'000'000,
+                                                                      seconds(world_->now()))}};
             if (clock_owner_ && *clock_owner_ != client)
               return wire::Frame{request.seq,
                                  wire::ErrorReply{EBUSY, "virtual time: another process owns the engine's clock; "

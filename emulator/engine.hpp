@@ -32,7 +32,14 @@ struct EngineOptions {
   std::optional<std::filesystem::path> pcap_path, events_path, trace_path;
   /// Called for every device/plant event as it happens (the server logs them).
   std::function<void(const Event&)> on_event;
+  /// Virtual time: tell clients the run's duration, so their bridge stops them there (`hil run`).
+  /// A plain `hil serve` has no end: its clients are never stopped by the clock.
+  bool stop_at_duration = true;
 };
+
+/// The furthest one virtual-time request may move the World ahead (a client cannot make the
+/// engine integrate for hours of wall time in one call); a request beyond it is refused.
+inline constexpr SimTime kMaxVirtualJump{std::chrono::hours(1)};
 
 /// The controller's loop as the engine sees it: the request it repeats most often (its first
 /// read of each control step, typically) and the intervals between repeats.

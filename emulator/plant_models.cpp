@@ -14,6 +14,7 @@
 #include "plants/balance_robot.hpp"
 #include "plants/bench.hpp"
 #include "plants/double_pendulum.hpp"
+#include "plants/maglev.hpp"
 
 namespace hil::emulator {
 namespace {
@@ -250,6 +251,65 @@ class DoublePendulumModel final : public PlantModel {
   double hold_s_;
 };
 
+/// seed-systems.md rig 3 behind the World interface: the ball reaching the magnet face or the
+/// stand is a "lost" event (once per arrival); outputs are what the sensor and a current probe see.
+class MaglevModel final : public PlantModel {
+ public:
+  using Mag = plants::Maglev;
+  using S = Mag::State<double>;
+  static constexpr std::array<std::string_view, 1> kInputs{"coil_v"};
+  static constexpr std::array<std::string_view, 3> kOutputs{"gap_m", "current_a", "force_n"};
+  static constexpr std::array<std::string_view, 5> kStates{"gap_m", "gap_rate_mps", "current_a", "contact", "held_s"};
+  enum : std::size_t { kContact = 3, kHeld = 4 };
+  /// `hold_s`: the ball is held at its initial gap until then (the coil current evolves).
+  MaglevModel(plants::MaglevParams p, S initial, double hold_s) : mag_(p), initial_(initial), hold_s_(hold_s) {}
+
+  std::span<const std::string_view> input_names() const override { return kInputs; }
+  std::span<const std::string_view> output_names() const override { return kOutputs; }
+  std::span<const std::string_view> state_names() const override { return kStates; }
+  std::vector<double> initial_state() const override {
+    return {initial_(0), initial_(1), initial_(2), 0.0, hold_s_};
+  }
+  void step(std::vector<double>& x, const std::vector<double>& u, double h) const override {
+    const Mag::Input<double> in(u[0]);
+    S s = Eigen::Map<const S>(x.data());
+    rk4_step(s, h, [&](const S& v) { return mag_.derivative(v, in); });
+    if (x[kHeld] > 0.0) {
+      x[kHeld] = std::max(0.0, x[kHeld] - h);
+      s(Mag::kGap) = x[Mag::kGap];  // held: only the coil moves
+      s(Mag::kGapRate) = 0.0;
+    }
+    Eigen::Map<S>(x.data()) = s;
+  }
+  std::vector<ConstraintEvent> constrain(std::vector<double>& x) const override {
+    S s = Eigen::Map<const S>(x.data());
+    const Mag::Contact c = mag_.contact(s);
+    Eigen::Map<S>(x.data()) = s;
+    const double before = x[kContact];
+    x[kContact] = static_cast<double>(c);
+    if (c == Mag::Contact::kNone || before == static_cast<double>(c)) return {};
+    const auto& p = mag_.params();
+    return {{"lost", c == Mag::Contact::kMagnet
+                         ? fmt::format("the ball hit the magnet face (gap {:.1f} mm, coil current {:.3f} A)",
+                                       p.min_gap_m * 1e3, s(Mag::kCurrent))
+                         : fmt::format("the ball fell onto the stand (gap {:.1f} mm, coil current {:.3f} A)",
+                                       p.max_gap_m * 1e3, s(Mag::kCurrent))}};
+  }
+  void measure(const std::vector<double>& x, const std::vector<double>&, std::vector<double>& y) const override {
+    y = {x[Mag::kGap], x[Mag::kCurrent], mag_.force(x[Mag::kGap], x[Mag::kCurrent])};
+  }
+  std::optional<Jacobians> jacobians() const override {
+    const plants::Linearization lin = mag_.linearize();
+    const S e = mag_.equilibrium();
+    return Jacobians{{e(0), e(1), e(2)}, {mag_.equilibrium_voltage()}, rows(lin.A), rows(lin.B)};
+  }
+
+ private:
+  Mag mag_;
+  S initial_;
+  double hold_s_;
+};
+
 /// ẋ = A x + B u, y = C x + D u, every matrix and name from the scenario.
 class LinearStateSpaceModel final : public PlantModel {
  public:
@@ -414,18 +474,38 @@ std::unique_ptr<PlantModel> make_double_pendulum(Options& params) {
   return std::make_unique<DoublePendulumModel>(p, x0, hold_s);
 }
 
+std::unique_ptr<PlantModel> make_maglev(Options& params) {
+  plants::MaglevParams p;
+  p.mass_kg = params.number("mass_kg", p.mass_kg, 1e-6, 1e3);
+  p.coil_resistance_ohm = params.number("coil_resistance_ohm", p.coil_resistance_ohm, 1e-6, 1e6);
+  p.coil_inductance_h = params.number("coil_inductance_h", p.coil_inductance_h, 1e-9, 1e3);
+  p.force_constant_nm2_per_a2 = params.number("force_constant_nm2_per_a2", p.force_constant_nm2_per_a2, 1e-12, 1.0);
+  p.gravity_mps2 = params.number("gravity_mps2", p.gravity_mps2, 0.1, 100.0);
+  p.equilibrium_gap_m = params.number("equilibrium_gap_m", p.equilibrium_gap_m, 1e-5, 1.0);
+  p.equilibrium_current_a = params.number("equilibrium_current_a", p.equilibrium_current_a, 1e-6, 1e3);
+  p.min_gap_m = params.number("min_gap_m", p.min_gap_m, 1e-5, 1.0);
+  p.max_gap_m = params.number("max_gap_m", p.max_gap_m, 1e-5, 1.0);
+  p.validate();
+  plants::Maglev::State<double> x0(params.number("initial_gap_m", p.equilibrium_gap_m, p.min_gap_m, p.max_gap_m), 0.0,
+                                   params.number("initial_current_a", p.equilibrium_current_a, 0.0, 1e3));
+  const double hold_s = params.number("hold_s", 0.0, 0.0, 1e6);
+  params.finish();
+  return std::make_unique<MaglevModel>(p, x0, hold_s);
+}
+
 std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params) {
   try {
     if (type == "bench") return make_bench(params);
     if (type == "balance_robot") return make_balance_robot(params);
     if (type == "double_pendulum") return make_double_pendulum(params);
+    if (type == "maglev") return make_maglev(params);
     if (type == "linear_state_space") return make_linear(params);
   } catch (const ScenarioError&) {
     throw;
   } catch (const std::invalid_argument& e) {
     throw ScenarioError(fmt::format("plant \"{}\": {}", type, e.what()));
   }
-  throw ScenarioError(fmt::format("unknown plant type \"{}\" (bench, balance_robot, double_pendulum, linear_state_space)", type));
+  throw ScenarioError(fmt::format("unknown plant type \"{}\" (bench, balance_robot, double_pendulum, maglev, linear_state_space)", type));
 }
 
 PlantLinearization linearize_plant(const PlantModel& plant, const std::string& type) {

@@ -56,6 +56,14 @@ void Recorder::sample(SimTime t) {
   for (Check& c : checks_) {
     const AssertionSpec& a = *c.spec;
     if (ts < a.from_s - 1e-9 || ts > a.to_s + 1e-9) continue;
+    if (a.step_to) {
+      const double v = world_.read(c.ref), size = *a.step_to - *a.step_from;
+      const double beyond = std::isfinite(v) ? (v - *a.step_to) / size : 1e300;  // > 0: past the target
+      if (c.evaluated++ == 0 || beyond > c.overshoot) c.overshoot = std::max(beyond, 0.0);
+      if (!(std::abs(v - *a.step_to) <= a.settle_band * std::abs(size))) c.last_outside_t = ts;
+      c.last_t = ts;
+      continue;
+    }
     double v = world_.read(c.ref);
     if (a.abs) v = std::abs(v);
     const bool ok = (!a.min || v >= *a.min) && (!a.max || v <= *a.max) && std::isfinite(v);
@@ -84,9 +92,22 @@ bool Recorder::event_check_passed(const AssertionSpec& a) const {
   return true;
 }
 
+bool Recorder::step_passed(const Check& c) {
+  const AssertionSpec& a = *c.spec;
+  if (c.evaluated == 0 || c.overshoot > a.max_overshoot) return false;
+  if (c.last_outside_t && (*c.last_outside_t >= c.last_t - 1e-12 || *c.last_outside_t - a.from_s > a.max_settle_s))
+    return false;  // still outside the band at the end of the window, or settled too late
+  return true;
+}
+
 bool Recorder::passed() const {
-  for (const Check& c : checks_)
+  for (const Check& c : checks_) {
+    if (c.spec->step_to) {
+      if (!step_passed(c)) return false;
+      continue;
+    }
     if (c.first_violation_t || c.evaluated == 0) return false;
+  }
   for (const AssertionSpec& a : world_.scenario().assertions)
     if (!a.no_event.empty() && !event_check_passed(a)) return false;
   return true;
@@ -115,6 +136,21 @@ nlohmann::json Recorder::summary(const nlohmann::json& extra) const {
     } else {
       for (const Check& c : checks_) {
         if (c.spec != &a) continue;
+        if (a.step_to) {
+          const bool ok = step_passed(c);
+          const bool settled = c.evaluated > 0 && !(c.last_outside_t && *c.last_outside_t >= c.last_t - 1e-12);
+          const double settle = c.last_outside_t ? *c.last_outside_t - a.from_s : 0.0;
+          j["passed"] = ok;
+          j["samples"] = c.evaluated;
+          j["overshoot_pct"] = c.overshoot * 100.0;
+          if (settled) j["settling_s"] = settle;
+          j["detail"] = c.evaluated == 0 ? std::string("no samples in the window (run ended before it)")
+                        : settled ? fmt::format("overshoot {:.2f} %, {}% settling {:.3f} s", c.overshoot * 100.0,
+                                                a.settle_band * 100.0, settle)
+                                  : fmt::format("overshoot {:.2f} %, never settled within {}% by t = {:.3f} s",
+                                                c.overshoot * 100.0, a.settle_band * 100.0, c.last_t);
+          continue;
+        }
         const bool ok = !c.first_violation_t && c.evaluated > 0;
         j["passed"] = ok;
         j["samples"] = c.evaluated;

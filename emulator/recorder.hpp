@@ -40,7 +40,13 @@ class Recorder final {
     std::size_t evaluated = 0;
     std::optional<double> first_violation_t, first_violation_value;
     double worst = 0.0;  // the value furthest outside, or the extreme inside
+    // Step responses: the largest excursion beyond the target (fraction of the step) and the
+    // last sample outside the settling band.
+    double overshoot = 0.0;
+    std::optional<double> last_outside_t;
+    double last_t = 0.0;
   };
+  [[nodiscard]] static bool step_passed(const Check& c);
   void sample(SimTime t);
   [[nodiscard]] bool event_check_passed(const AssertionSpec& a) const;
 

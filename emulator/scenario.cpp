@@ -341,8 +341,11 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
       if (d.name.empty()) o.fail("name", "every device needs a name");
       if (!names.insert(d.name).second) o.fail("name", fmt::format("name \"{}\" used twice", d.name));
       d.type = o.string("type", "");
-      if (d.type != "md25" && d.type != "mpu9150" && d.type != "pci6221" && d.type != "sabertooth")
-        o.fail("type", fmt::format("unknown device type \"{}\" (md25, mpu9150, pci6221, sabertooth)", d.type));
+      static const std::set<std::string> kTypes{"md25",       "mpu9150",           "pci6221",
+                                                "sabertooth", "optical_gap_sensor", "coil_amplifier"};
+      if (!kTypes.contains(d.type))
+        o.fail("type", fmt::format("unknown device type \"{}\" (md25, mpu9150, pci6221, sabertooth, "
+                                   "optical_gap_sensor, coil_amplifier)", d.type));
       d.on_i2c = d.type == "md25" || d.type == "mpu9150";
       if (d.on_i2c) {
         d.bus = static_cast<std::uint8_t>(o.integer("bus", 1, 0, 127));
@@ -401,7 +404,18 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
       a.signal = o.has("signal") || a.no_event.empty() ? o.string("signal", "") : "";
       if (a.signal.empty() == a.no_event.empty())
         o.fail(a.no_event.empty() ? "signal" : "no_event", "an assertion names either a 'signal' or a 'no_event'");
-      if (!a.signal.empty()) {
+      if (!a.signal.empty() && (o.has("step_to") || o.has("step_from"))) {
+        a.step_from = o.number("step_from", 0.0, -1e300, 1e300);
+        a.step_to = o.number("step_to", 0.0, -1e300, 1e300);
+        if (*a.step_to == *a.step_from) o.fail("step_to", "a step needs step_to different from step_from");
+        a.max_overshoot = o.number("max_overshoot", 0.05, 0.0, 1e6);
+        a.settle_band = o.number("settle_band", 0.02, 1e-9, 1.0);
+        a.max_settle_s = o.number("max_settle_s", 1e300, 0.0, 1e300);
+        if (!o.has("from_s")) o.fail("from_s", "a step assertion needs from_s (the time of the step)");
+        a.from_s = o.number("from_s", 0.0, 0.0, 1e300);
+        a.to_s = o.number("to_s", 1e300, 0.0, 1e300);
+        if (a.to_s <= a.from_s) o.fail("to_s", "window ends before it starts");
+      } else if (!a.signal.empty()) {
         a.abs = o.boolean("abs", false);
         if (o.has("min")) a.min = o.number("min", 0.0, -1e300, 1e300);
         if (o.has("max")) a.max = o.number("max", 0.0, -1e300, 1e300);
@@ -410,7 +424,10 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
         a.to_s = o.number("to_s", 1e300, 0.0, 1e300);
         if (a.to_s < a.from_s) o.fail("to_s", "window ends before it starts");
       }
-      if (a.name.empty()) {
+      if (a.name.empty() && a.step_to) {
+        a.name = fmt::format("{} step {} -> {} at {} s: overshoot <= {}%, {}% settling <= {} s", a.signal, *a.step_from,
+                             *a.step_to, a.from_s, a.max_overshoot * 100, a.settle_band * 100, a.max_settle_s);
+      } else if (a.name.empty()) {
         a.name = a.signal.empty() ? fmt::format("no \"{}\" event", a.no_event)
                                   : fmt::format("{}{}{}{} for {} <= t{}", a.min ? fmt::format("{} <= ", *a.min) : "",
                                                 a.abs ? "|" + a.signal + "|" : a.signal, a.max ? " <= " : "",

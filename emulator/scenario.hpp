@@ -92,6 +92,11 @@ struct AssertionSpec {
   double from_s = 0.0;     ///< window start (engine time)
   double to_s = 1e300;     ///< window end
   std::string no_event;    ///< "fell": passes if no event of this kind occurs
+  /// A step response: `signal` steps from `step_from` to `step_to` at from_s; over [from_s,
+  /// to_s] it must not overshoot by more than max_overshoot × |step|, and must stay within
+  /// settle_band × |step| of step_to from from_s + max_settle_s on.
+  std::optional<double> step_from, step_to;
+  double max_overshoot = 0.05, settle_band = 0.02, max_settle_s = 1e300;
   std::string where;       ///< FILE:LINE
 };
 

@@ -17,3 +17,9 @@ target_include_directories(double_pendulum_lqr PRIVATE ${PROJECT_SOURCE_DIR}/bri
 target_link_libraries(double_pendulum_lqr PRIVATE hil_nidaqmx m)
 set_target_properties(double_pendulum_lqr PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
   SKIP_BUILD_RPATH ON)
+
+add_executable(maglev_posicast controllers/maglev_posicast/maglev_posicast.c)
+target_include_directories(maglev_posicast PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
+target_link_libraries(maglev_posicast PRIVATE hil_nidaqmx m)
+set_target_properties(maglev_posicast PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
+  SKIP_BUILD_RPATH ON)

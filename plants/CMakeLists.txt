@@ -1,5 +1,5 @@
 # plants: stateless Eigen models. Depends on Eigen only.
-add_library(hil_plants STATIC bench.cpp balance_robot.cpp double_pendulum.cpp)
+add_library(hil_plants STATIC bench.cpp balance_robot.cpp double_pendulum.cpp maglev.cpp)
 add_library(hil::plants ALIAS hil_plants)
 target_include_directories(hil_plants PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hil_plants PUBLIC Eigen3::Eigen)

@@ -11,13 +11,14 @@ hil_unit_test(protocol_test protocol/adapter_profile_test.cpp protocol/smbus_tes
   protocol/emulator_wire_test.cpp protocol/pcap_test.cpp)
 target_link_libraries(protocol_test PRIVATE hil::protocol)
 
-hil_unit_test(plants_test plants/bench_test.cpp plants/balance_robot_test.cpp plants/double_pendulum_test.cpp)
+hil_unit_test(plants_test plants/bench_test.cpp plants/balance_robot_test.cpp plants/double_pendulum_test.cpp
+  plants/maglev_test.cpp)
 target_link_libraries(plants_test PRIVATE hil::plants Boost::headers)
 
 hil_unit_test(emulator_test emulator/i2c_bus_test.cpp emulator/md25_test.cpp
   emulator/mpu9150_test.cpp emulator/ak8975_test.cpp emulator/scenario_test.cpp
   emulator/world_test.cpp emulator/recorder_test.cpp emulator/mpu9150_fifo_test.cpp emulator/mpu9150_signal_test.cpp
-  emulator/pci6221_test.cpp emulator/engine_test.cpp)
+  emulator/pci6221_test.cpp emulator/engine_test.cpp emulator/maglev_chain_test.cpp)
 target_link_libraries(emulator_test PRIVATE hil::emulator)
 
 add_subdirectory(integration)

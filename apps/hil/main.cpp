@@ -187,6 +187,7 @@ int main(int argc, char** argv) {
       if (!events.empty()) eo.events_path = events;
       if (!trace.empty()) eo.trace_path = trace;
       eo.on_event = hil::emulator::log_event;
+      eo.stop_at_duration = false;  // serves until stopped; clients come and go
       hil::emulator::Engine engine(scenario, eo);
       hil::emulator::ServerOptions options;
       options.listen = listen;

@@ -75,6 +75,25 @@ TEST(EngineTest, OneClientAtATimeOwnsTheVirtualClock) {
   EXPECT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(3'000), 2)->body));
 }
 
+TEST(EngineTest, ARequestMoreThanAnHourAheadIsRefusedNotIntegrated) {
+  Engine e(virtual_bench(), {});
+  const auto r = e.handle(read_version(3'600'000'000'001), 1);
+  ASSERT_TRUE(r);
+  const auto* err = std::get_if<wire::ErrorReply>(&r->body);
+  ASSERT_NE(err, nullptr);
+  EXPECT_EQ(err->code, EINVAL);
+  EXPECT_NE(err->message.find("more than 3600 s ahead"), std::string::npos) << err->message;
+  EXPECT_EQ(e.world().now(), SimTime(0));
+  ASSERT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(10'000'000'000), 1)->body));
+}
+
+TEST(EngineTest, APlainServerTellsClientsNoDuration) {
+  EngineOptions o;
+  o.stop_at_duration = false;
+  Engine e(virtual_bench(), o);
+  EXPECT_EQ(e.hello().time.duration_ns, 0u);
+}
+
 TEST(EngineTest, WallModeIgnoresRequestTimes) {
   Scenario s = load_scenario(HIL_SOURCE_DIR "/scenarios/md25_bench.toml");
   Engine e(s, {});

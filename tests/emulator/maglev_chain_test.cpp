@@ -1,0 +1,124 @@
+// SPDX-License-Identifier: MIT
+// The maglev signal chain: optical gap sensor → PCI-6221 AI, AO → coil amplifier → plant, with
+// hand-computed volts, clipping and the DAQ's quantisation on the chosen ranges.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "emulator/daq_service.hpp"
+#include "emulator/device_nodes.hpp"
+#include "emulator/devices/pci6221.hpp"
+#include "emulator/scenario.hpp"
+#include "emulator/world.hpp"
+
+namespace hil::emulator {
+namespace {
+
+namespace wire = protocol::wire;
+using namespace std::chrono_literals;
+
+TEST(OpticalSensorTest, VoltsRiseAsTheGapShrinks) {
+  const OpticalSensorOptions o;  // B = 1.14 V/mm, 5 V at 8 mm, 0-10 V
+  EXPECT_DOUBLE_EQ(optical_sensor_volts(o, 0.008), 5.0);
+  EXPECT_NEAR(optical_sensor_volts(o, 0.007), 6.14, 1e-12);   // 1 mm closer: +1.14 V
+  EXPECT_NEAR(optical_sensor_volts(o, 0.012), 0.44, 1e-12);   // 4 mm further: −4.56 V
+  EXPECT_DOUBLE_EQ(optical_sensor_volts(o, 0.002), 10.0);     // 5 + 6.84 clipped at 10 V
+  EXPECT_DOUBLE_EQ(optical_sensor_volts(o, 0.020), 0.0);      // 5 − 13.68 clipped at 0 V
+  EXPECT_DOUBLE_EQ(optical_sensor_volts(o, NAN), 0.0);
+}
+
+TEST(CoilAmplifierTest, GainOfFourClippedToTheSupply) {
+  const CoilAmplifierOptions o;  // 4 V/V, 0-40 V
+  EXPECT_NEAR(coil_amplifier_volts(o, 5.32), 21.28, 1e-12);  // R i0: the equilibrium
+  EXPECT_DOUBLE_EQ(coil_amplifier_volts(o, 12.0), 40.0);
+  EXPECT_DOUBLE_EQ(coil_amplifier_volts(o, -1.0), 0.0);
+  EXPECT_DOUBLE_EQ(coil_amplifier_volts(o, NAN), 0.0);
+}
+
+const char* kChain = R"(
+[time]
+step_ms = 0.1
+[plant]
+type = "maglev"
+[plant.params]
+initial_gap_m = 0.0075
+hold_s = 100.0
+[[device]]
+name = "Dev1"
+type = "pci6221"
+[[device]]
+name = "sensor"
+type = "optical_gap_sensor"
+[[device]]
+name = "amp"
+type = "coil_amplifier"
+[device.options]
+slew_v_per_us = 0.01
+[[wire]]
+from = "plant.gap_m"
+to = "sensor.gap_m"
+[[wire]]
+from = "sensor.volts"
+to = "Dev1.ai0"
+[[wire]]
+from = "Dev1.ao0"
+to = "amp.input_v"
+[[wire]]
+from = "amp.coil_v"
+to = "plant.coil_v"
+)";
+
+wire::DaqRequest request(wire::DaqOp op, std::vector<wire::DaqChannelSpec> channels) {
+  wire::DaqRequest q;
+  q.op = op;
+  q.board = "Dev1";
+  q.channels = std::move(channels);
+  return q;
+}
+
+TEST(MaglevChainTest, SensorVoltsReachTheAiQuantisedOnTheChosenRange) {
+  World world(parse_scenario(kChain, "chain.toml"));
+  world.advance_to(1ms);
+  // Ball held at 7.5 mm: 5 + 1.14 × 0.5 = 5.57 V.
+  EXPECT_NEAR(world.signal("sensor.volts"), 5.57, 1e-12);
+  // ±10 V range, 20 V / 65536 = 305.18 µV per code: 5.57 V → code round(18251.78) = 18252.
+  auto q = request(wire::DaqOp::kSample, {{1, 0, 0, 0, 0}});
+  auto r = serve_daq(world, q);
+  ASSERT_EQ(r.status, 0) << r.message;
+  EXPECT_EQ(static_cast<std::int32_t>(r.values.at(0)), 18252);
+  // ±5 V range: 5.57 V is beyond full scale, the ADC saturates at +32767.
+  q.channels[0].range = 1;
+  r = serve_daq(world, q);
+  EXPECT_EQ(static_cast<std::int32_t>(r.values.at(0)), 32767);
+}
+
+TEST(MaglevChainTest, AoCodeThroughTheAmplifierWithItsSlewLimit) {
+  World world(parse_scenario(kChain, "chain.toml"));
+  world.advance_to(1ms);
+  // 5.32 V on the ±10 V DAC: code round(5.32 / 305.18 µV) = 17433 → 5.320129 V → ×4 = 21.2805 V.
+  const std::int32_t code = Pci6221::ao_code_for(5.32);
+  EXPECT_EQ(code, 17433);
+  auto r = serve_daq(world, request(wire::DaqOp::kWrite, {{2, 0, 0, 0, static_cast<std::uint32_t>(code)}}));
+  ASSERT_EQ(r.status, 0) << r.message;
+  const double target = 4.0 * 17433 * 20.0 / 65536.0;
+  // 0.01 V/µs = 10 V/ms: from 0 V the output needs 2.128 ms to reach 21.28 V.
+  world.advance_to(2ms);  // ≈ 1 ms of slewing (the write takes effect at the next plant step)
+  EXPECT_NEAR(world.signal("amp.coil_v"), 10.0, 1.01);
+  world.advance_to(5ms);
+  EXPECT_NEAR(world.signal("amp.coil_v"), target, 1e-9);
+  EXPECT_NEAR(target, 21.2805, 1e-4);
+}
+
+TEST(MaglevChainTest, ScenarioErrorsNameTheOption) {
+  std::string text = kChain;
+  text.replace(text.find("slew_v_per_us = 0.01"), 20, "max_v = -5.0");
+  try {
+    World world(parse_scenario(text, "chain.toml"));
+    FAIL();
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_v"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace hil::emulator
