@@ -7,9 +7,9 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-60}
 BUILD=build-fuzz
 CC=clang CXX=clang++ cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIL_FUZZ=ON -DHIL_BENCH=OFF >/dev/null
-cmake --build "$BUILD" -j"$(nproc)" --target wire_fuzz world_fuzz daq_fuzz
-mkdir -p "$BUILD/corpus/wire" "$BUILD/corpus/world" "$BUILD/corpus/daq"
-for target in wire world daq; do
+cmake --build "$BUILD" -j"$(nproc)" --target wire_fuzz world_fuzz daq_fuzz engine_fuzz
+mkdir -p "$BUILD/corpus/wire" "$BUILD/corpus/world" "$BUILD/corpus/daq" "$BUILD/corpus/engine"
+for target in wire world daq engine; do
   echo "fuzz: ${target}_fuzz for ${SECONDS_PER_TARGET} s"
   "$BUILD/fuzz/${target}_fuzz" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
     -max_len=4096 "$BUILD/corpus/$target" 2>&1 | tail -n 12
