@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "emulator/devices/md25_core.hpp"
+#include "emulator/random.hpp"
 #include "emulator/devices/md25_i2c.hpp"
 #include "emulator/devices/mpu9150.hpp"
 #include "emulator/devices/pci6221.hpp"
@@ -178,7 +179,7 @@ class OpticalSensorNode final : public DeviceNode {
   void commit_inputs() override {
     gap_ = pending_;
     // A new noise sample with every plant step (white at the step rate, seeded, replayable).
-    noise_ = o_.noise_v_rms > 0.0 ? o_.noise_v_rms * gaussian() : 0.0;
+    noise_ = o_.noise_v_rms > 0.0 ? o_.noise_v_rms * standard_normal(rng_) : 0.0;
   }
   double output(std::size_t) const override {
     return std::clamp(optical_sensor_volts(o_, gap_) + noise_, o_.min_v, o_.max_v);
@@ -186,12 +187,6 @@ class OpticalSensorNode final : public DeviceNode {
   void advance(SimTime) override {}
 
  private:
-  double gaussian() {
-    // Box-Muller on the generator's raw 53-bit output, so replays match across standard libraries.
-    const double u1 = (static_cast<double>(rng_() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-  }
   OpticalSensorOptions o_;
   std::mt19937_64 rng_;
   double pending_ = 0.0, gap_ = 0.0, noise_ = 0.0;

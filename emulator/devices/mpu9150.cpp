@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "emulator/devices/mpu9150.hpp"
 
+#include "emulator/random.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -164,12 +166,7 @@ void Mpu9150::advance(SimTime now) {
   mag_.advance(now);
 }
 
-double Mpu9150::gaussian() {
-  // Box-Muller on the generator's raw 53-bit output, so replays match across standard libraries.
-  const double u1 = (static_cast<double>(rng_() >> 11) + 0.5) * 0x1.0p-53;
-  const double u2 = static_cast<double>(rng_() >> 11) * 0x1.0p-53;
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-}
+double Mpu9150::gaussian() { return standard_normal(rng_); }
 
 void Mpu9150::internal_tick(bool accel_tick) {
   // Physical values after sensitivity, cross-axis and offset errors, in g and °/s.

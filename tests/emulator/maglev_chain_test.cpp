@@ -109,6 +109,33 @@ TEST(MaglevChainTest, AoCodeThroughTheAmplifierWithItsSlewLimit) {
   EXPECT_NEAR(target, 21.2805, 1e-4);
 }
 
+TEST(MaglevChainTest, SensorNoiseIsSeededWhiteNoiseOfTheGivenRms) {
+  std::string text = kChain;
+  const std::string type_line = "type = \"optical_gap_sensor\"";
+  text.replace(text.find(type_line), type_line.size(), type_line + "\n[device.options]\nnoise_v_rms = 0.01\nseed = 7");
+  auto samples = [&] {
+    World world(parse_scenario(text, "chain.toml"));
+    std::vector<double> v;
+    for (int k = 1; k <= 20000; ++k) {
+      world.advance_to(SimTime(k * 100'000));  // one plant step (0.1 ms) each
+      v.push_back(world.signal("sensor.volts") - 5.57);
+    }
+    return v;
+  };
+  const auto a = samples(), b = samples();
+  EXPECT_EQ(a, b);  // same seed, same noise, bit for bit
+  double sum = 0, sq = 0, lag = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    sum += a[i];
+    sq += a[i] * a[i];
+    if (i > 0) lag += a[i] * a[i - 1];
+  }
+  const double n = static_cast<double>(a.size());
+  EXPECT_NEAR(sum / n, 0.0, 3 * 0.01 / std::sqrt(n) + 1e-6);
+  EXPECT_NEAR(std::sqrt(sq / n), 0.01, 0.0005);
+  EXPECT_NEAR(lag / sq, 0.0, 0.03);  // white: successive samples uncorrelated
+}
+
 TEST(MaglevChainTest, ScenarioErrorsNameTheOption) {
   std::string text = kChain;
   text.replace(text.find("slew_v_per_us = 0.01"), 20, "max_v = -5.0");
