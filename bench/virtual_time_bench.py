@@ -37,7 +37,7 @@ def rtf(name, scenario, engine, target):
         values.append(s["real_time_factor"])
     med = statistics.median(values)
     print(f"{name:34s} {engine:10s} RTF median {med:7.0f}x  (min {min(values):.0f}, max {max(values):.0f}; "
-          f"{s['engine_time_s']:.1f} s simulated)  target >= {target}x: {'met' if med >= target else 'NOT met'}")
+          f"{1000.0 / med:.2f} ms wall per simulated s)  target >= {target}x: {'met' if med >= target else 'NOT met'}")
 
 
 def register_read(label, scenario, *extra):

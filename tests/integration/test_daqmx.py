@@ -30,11 +30,15 @@ print('Dev2', kind.value.decode(), category.value)
 
 class DaqmxTest(unittest.TestCase):
     def test_c_conformance_program_passes_every_check(self):
-        with Emulator(DAQ_BENCH) as emu:
+        # In virtual time (`hil serve --time virtual`): the program's sample clocks, timeouts and
+        # late-sample checks run on the engine's clock, so they are exact and not at the mercy
+        # of a shared CI machine.
+        with Emulator(DAQ_BENCH, extra=["--time", "virtual"]) as emu:
             r = emu.run([os.path.join(BIN, "daqmx_conformance")], timeout=120)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertRegex(r.stdout, r"\n\d+ checks, 0 failed\n")
         self.assertGreater(int(r.stdout.split(" checks")[0].split("\n")[-1]), 250)
+        self.assertIn("hwtsp 20 periods in 0.1000 s, 0 late", r.stdout)
 
     def test_python_ctypes_finds_the_library_and_lists_devices(self):
         with Emulator(DAQ_BENCH) as emu:

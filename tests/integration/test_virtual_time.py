@@ -141,6 +141,9 @@ class DeterminismTest(unittest.TestCase):
     def test_double_pendulum_runs_are_identical(self):
         self.check("double_pendulum.toml")
 
+    def test_maglev_runs_are_identical(self):
+        self.check("maglev.toml")
+
 
 class WallPacingTest(unittest.TestCase):
     def test_a_wall_clock_run_reports_loop_periods_late_samples_and_the_timer_baseline(self):
