@@ -463,6 +463,13 @@ long PreloadRuntime::timer_read(int fd, void* buf, std::size_t count) {
     std::lock_guard lock(mutex_);
     enter("read(timerfd)");
   }
+  struct Leave {
+    PreloadRuntime& rt;
+    ~Leave() {
+      std::lock_guard lock(rt.mutex_);
+      rt.leave();
+    }
+  } leave_on_return{*this};
   deliver_pending();
   for (;;) {
     std::int64_t next = kNever;
@@ -475,13 +482,9 @@ long PreloadRuntime::timer_read(int fd, void* buf, std::size_t count) {
         if (t.signalled) clear_eventfd(fd);
         t.signalled = false;
         std::memcpy(buf, &n, sizeof n);
-        leave();
         return sizeof n;
       }
-      if (t.nonblock) {
-        leave();
-        return -EAGAIN;
-      }
+      if (t.nonblock) return -EAGAIN;
       next = t.next;
     }
     if (next == kNever) {

@@ -139,8 +139,15 @@ int PreloadRuntime::wait(std::int64_t timeout_ns, const char* what, Try try_now,
     std::lock_guard lock(mutex_);
     enter(what);
     if (timeout_ns >= 0) deadline = clock_->now() + timeout_ns;
-    leave();
   }
+  // The call's own work (the zero-timeout kernel checks) is not the controller's CPU time.
+  struct Leave {
+    PreloadRuntime& rt;
+    ~Leave() {
+      std::lock_guard lock(rt.mutex_);
+      rt.leave();
+    }
+  } leave_on_return{*this};
   deliver_pending();
   auto remaining = [&] {
     if (left_ns != nullptr) *left_ns = deadline == kNever ? -1 : std::max<std::int64_t>(0, deadline - now());
