@@ -97,7 +97,7 @@ Engine::Engine(const Scenario& scenario, EngineOptions options)
   world_->on_event([this](const Event& e) { write_event(e); });
   if (options_.trace_path) {
     recorder_ = std::make_unique<Recorder>(*world_, *options_.trace_path);
-    recorder_->set_end(duration_);
+    if (options_.stop_at_duration) recorder_->set_end(duration_);  // a plain server traces until stopped
   }
 }
 

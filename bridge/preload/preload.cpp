@@ -75,15 +75,9 @@ State& state() {
   return *s;
 }
 
-/// True if an engine is configured (a `hil serve` socket or an in-process scenario).
-bool configured() {
-  static const bool yes = [] {
-    const char* c = std::getenv("HIL_CONNECT");
-    const char* s = std::getenv("HIL_SCENARIO");
-    return (c != nullptr && *c != '\0') || (s != nullptr && *s != '\0');
-  }();
-  return yes;
-}
+/// True if an engine is configured (a `hil serve` socket or an in-process scenario), as the
+/// environment said when the library loaded (the in-process engine removes HIL_SCENARIO).
+bool configured() { return PreloadRuntime::get().configured(); }
 
 /// The engine's bus and board list, starting it or connecting on first use; nullptr (the
 /// runtime printed why) if there is none.

@@ -53,6 +53,8 @@ class PreloadRuntime final : public Runtime {
   /// True if this process's time calls are to be served virtually (HIL_TIME=virtual with an
   /// engine configured); cheap, read on every interposed time call.
   [[nodiscard]] bool time_is_virtual() const { return want_virtual_.load(std::memory_order_relaxed); }
+  /// An engine is configured: HIL_CONNECT or HIL_SCENARIO was set when the library loaded.
+  [[nodiscard]] bool configured() const { return !connect_.empty() || !scenario_.empty(); }
   /// Starts the engine / connects if not yet done. False (with a message printed) if there is none.
   bool activate();
 

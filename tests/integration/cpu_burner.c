@@ -2,7 +2,8 @@
 // A controller that burns a known amount of CPU per loop (libc only): each loop writes the MD25's
 // SPEED1 register on /dev/i2c-1, then spins until its thread CPU clock has advanced --burn-us µs.
 // It never sleeps, so in virtual time its loop period is cpu_scale × (burn + its own overhead)
-// plus the bus time of the write, which the test reads back from bus.pcap.
+// plus the bus time of the write, which the test reads back from bus.pcap. It reads the clock
+// before it opens the bus (the order matters to the in-process engine's start-up).
 //   cpu_burner --burn-us N --loops M
 #include <fcntl.h>
 #include <linux/i2c-dev.h>
@@ -32,6 +33,10 @@ int main(int argc, char** argv) {
     if (strcmp(argv[i], "--burn-us") == 0) burn_us = atol(argv[i + 1]);
     else if (strcmp(argv[i], "--loops") == 0) loops = atol(argv[i + 1]);
   }
+  // Read the clock before opening the bus: in virtual time the first time call starts the
+  // in-process engine, and the bus must still be found afterwards.
+  struct timespec start;
+  clock_gettime(CLOCK_MONOTONIC, &start);
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);
   sa.sa_handler = on_signal;
