@@ -9,5 +9,5 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 echo "build: configuring and building (build/)"
 scripts/build.sh build >/dev/null
-echo "run: scenarios/balance_robot.toml with the unchanged build/bin/balance_pid (10 s, wall clock)"
+echo "run: scenarios/balance_robot.toml with the unchanged build/bin/balance_pid (10 s of virtual time; --time wall for the wall clock)"
 exec build/bin/hil --log-level warn run scenarios/balance_robot.toml "$@"
