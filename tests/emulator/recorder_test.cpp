@@ -65,3 +65,79 @@ no_event = "fell"
 
 }  // namespace
 }  // namespace hil::emulator
+
+namespace hil::emulator {
+namespace {
+
+// y'' + 2ζω y' + ω² y = ω² from rest: a unit step response with overshoot exp(−πζ/√(1−ζ²)) =
+// 16.30 % for ζ = 0.5, and a first-order lag (τ = 0.1 s) whose 2 % settling time is τ ln 50 =
+// 0.391 s.
+TEST(RecorderTest, StepResponseAssertionsMeasureOvershootAndSettling) {
+  const std::string plant = R"(
+[time]
+step_ms = 0.1
+[plant]
+type = "linear_state_space"
+[plant.params]
+states = ["y", "v", "one", "lag"]
+inputs = ["u"]
+outputs = ["y", "lag"]
+A = [[0, 1, 0, 0], [-400, -20, 400, 0], [0, 0, 0, 0], [0, 0, 10, -10]]
+B = [[0], [0], [0], [0]]
+C = [[1, 0, 0, 0], [0, 0, 0, 1]]
+initial_state = [0, 0, 1, 0]
+[[bus]]
+number = 1
+[trace]
+rate_hz = 1000
+[[assert]]
+signal = "plant.y"
+step_from = 0.0
+step_to = 1.0
+from_s = 0.0
+max_overshoot = 0.20
+[[assert]]
+signal = "plant.y"
+step_from = 0.0
+step_to = 1.0
+from_s = 0.0
+max_overshoot = 0.10
+[[assert]]
+signal = "plant.lag"
+step_from = 0.0
+step_to = 1.0
+from_s = 0.0
+max_settle_s = 0.40
+[[assert]]
+signal = "plant.lag"
+step_from = 0.0
+step_to = 1.0
+from_s = 0.0
+max_settle_s = 0.35
+[[assert]]
+signal = "plant.lag"
+step_from = 0.0
+step_to = 1.0
+from_s = 0.0
+to_s = 0.3
+)";
+  World world(parse_scenario(plant, "step.toml"));
+  const auto path = std::filesystem::temp_directory_path() / "hil_recorder_step_test.csv";
+  Recorder rec(world, path);
+  world.advance_to(std::chrono::seconds(1));
+  const auto s = rec.summary({});
+  const auto& a = s["assertions"];
+  EXPECT_NEAR(a[0]["overshoot_pct"].get<double>(), 16.30, 0.05) << a[0].dump();
+  EXPECT_TRUE(a[0]["passed"].get<bool>());
+  EXPECT_FALSE(a[1]["passed"].get<bool>());
+  EXPECT_NEAR(a[2]["settling_s"].get<double>(), 0.391, 0.0015) << a[2].dump();
+  EXPECT_DOUBLE_EQ(a[2]["overshoot_pct"].get<double>(), 0.0);
+  EXPECT_TRUE(a[2]["passed"].get<bool>());
+  EXPECT_FALSE(a[3]["passed"].get<bool>());
+  EXPECT_FALSE(a[4]["passed"].get<bool>());  // still outside the band when its window ends
+  EXPECT_NE(a[4]["detail"].get<std::string>().find("never settled"), std::string::npos) << a[4].dump();
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace hil::emulator

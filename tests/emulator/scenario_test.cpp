@@ -59,6 +59,45 @@ TEST(ScenarioTest, WrongTypeNamesTheFullKey) {
   EXPECT_NE(e.find("'bus[0].adapter'"), std::string::npos) << e;
 }
 
+TEST(ScenarioTest, VirtualTimeKeysAreReadAndBadValuesNamed) {
+  const Scenario s = parse_scenario(std::string("[time]\nmode = \"virtual\"\nepoch_utc = \"2030-06-01T12:00:00Z\"\n"
+                                                "cpu_time = \"fixed\"\ncall_cost_us = 3.5\ncpu_scale = 2.0\n") +
+                                        kMinimal,
+                                    "t.toml");
+  EXPECT_EQ(s.time_mode, "virtual");
+  EXPECT_EQ(s.epoch_ns, 1'906'545'600'000'000'000ull);  // 2030-06-01T12:00:00Z
+  EXPECT_EQ(s.cpu_time, "fixed");
+  EXPECT_EQ(s.call_cost_ns, 3'500u);
+  EXPECT_EQ(s.cpu_scale, 2.0);
+  const Scenario d = parse_scenario(kMinimal, "d.toml");
+  EXPECT_EQ(d.time_mode, "wall");
+  EXPECT_EQ(d.epoch_ns, 1'767'225'600'000'000'000ull);  // 2026-01-01T00:00:00Z
+  EXPECT_EQ(d.cpu_time, "measured");
+  std::string e = error_of(std::string("[time]\nmode = \"fast\"\n") + kMinimal);
+  EXPECT_NE(e.find("'time.mode'"), std::string::npos) << e;
+  EXPECT_NE(e.find("\"wall\" or \"virtual\""), std::string::npos) << e;
+  e = error_of(std::string("[time]\nepoch_utc = \"yesterday\"\n") + kMinimal);
+  EXPECT_NE(e.find("'time.epoch_utc'"), std::string::npos) << e;
+  e = error_of(std::string("[time]\ncpu_time = \"guess\"\n") + kMinimal);
+  EXPECT_NE(e.find("'time.cpu_time'"), std::string::npos) << e;
+  e = error_of(std::string("[time]\ncpu_scale = -1.0\n") + kMinimal);
+  EXPECT_NE(e.find("'time.cpu_scale'"), std::string::npos) << e;
+}
+
+TEST(ScenarioTest, StepAssertionsNeedATimeAndTwoDifferentLevels) {
+  const std::string base = std::string(kMinimal) + "[[assert]]\nsignal = \"plant.left_angle_rad\"\n";
+  std::string e = error_of(base + "step_from = 1.0\nstep_to = 1.0\nfrom_s = 0.5\n");
+  EXPECT_NE(e.find("'assert[0].step_to'"), std::string::npos) << e;
+  e = error_of(base + "step_from = 0.0\nstep_to = 1.0\n");
+  EXPECT_NE(e.find("'assert[0].from_s'"), std::string::npos) << e;
+  const Scenario s = parse_scenario(base + "step_from = 0.0\nstep_to = 2.0\nfrom_s = 0.5\nmax_settle_s = 0.2\n", "s.toml");
+  ASSERT_EQ(s.assertions.size(), 1u);
+  EXPECT_EQ(*s.assertions[0].step_to, 2.0);
+  EXPECT_EQ(s.assertions[0].max_overshoot, 0.05);
+  EXPECT_EQ(s.assertions[0].settle_band, 0.02);
+  EXPECT_EQ(s.assertions[0].max_settle_s, 0.2);
+}
+
 TEST(ScenarioTest, OutOfRangeDeviceOptionNamesTheKey) {
   const std::string e = error_of(std::string(kMinimal) + R"(
 [[device]]
