@@ -250,7 +250,10 @@ int run(const RunOptions& o) {
   sigemptyset(&sa.sa_mask);
   if (served) {
     server->set_tick_hook([&] { return poll_child(); });
+    const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, stopper.pid, 0));
+    if (pidfd >= 0) server->watch(pidfd);  // stop as soon as the controller exits
     server->run();
+    if (pidfd >= 0) ::close(pidfd);
     interrupted = interrupted || server->interrupted();
   } else {
     g_interrupt = 0;

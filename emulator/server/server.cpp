@@ -41,7 +41,19 @@ struct Server::Impl {
   Clock::time_point last_flush = Clock::now();
   std::uint64_t clients = 0;
   std::function<bool()> tick_hook;
+  std::optional<asio::posix::stream_descriptor> watched;
   bool interrupted = false;
+
+  void watch_next() {
+    watched->async_wait(asio::posix::stream_descriptor::wait_read, [this](const boost::system::error_code& ec) {
+      if (ec) return;
+      if (tick_hook && tick_hook()) {
+        io.stop();
+        return;
+      }
+      watch_next();
+    });
+  }
 
   Impl(Engine& e, ServerOptions o) : engine(e), options(std::move(o)) {}
 
@@ -254,6 +266,12 @@ void Server::run() {
 
 void Server::stop() { asio::post(impl_->io, [this] { impl_->io.stop(); }); }
 void Server::set_tick_hook(std::function<bool()> hook) { impl_->tick_hook = std::move(hook); }
+void Server::watch(int fd) {
+  const int copy = ::dup(fd);  // the descriptor object closes its own copy
+  if (copy < 0) return;
+  impl_->watched.emplace(impl_->io, copy);
+  impl_->watch_next();
+}
 bool Server::interrupted() const { return impl_->interrupted; }
 
 }  // namespace hil::emulator

@@ -40,6 +40,9 @@ class Server final {
   /// Called on the server thread every tick (20 ms) after the World is advanced (wall mode); returning
   /// true stops the server (used by `hil run` for its duration and the controller's exit).
   void set_tick_hook(std::function<bool()> hook);
+  /// Also runs the tick hook as soon as `fd` becomes readable (a pidfd: the controller exited),
+  /// instead of at the next tick. The fd stays owned by the caller.
+  void watch(int fd);
   /// True if run() returned because of SIGINT or SIGTERM.
   [[nodiscard]] bool interrupted() const;
 
