@@ -169,6 +169,14 @@ void PreloadRuntime::refuse(const char* what, pid_t tid) {
   ::_exit(70);
 }
 
+void PreloadRuntime::warn_blocking(const char* what) {
+  std::lock_guard lock(mutex_);
+  if (warned_blocking_) return;
+  warned_blocking_ = true;
+  say(fmt::format("virtual time: {} waits for real I/O with no timeout; virtual time stands still until it arrives",
+                  what));
+}
+
 bool PreloadRuntime::deliver(int sig, bool* restart) {
   if (restart != nullptr) *restart = false;
   if (sig == SIGKILL) {

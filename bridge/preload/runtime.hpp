@@ -107,6 +107,9 @@ class PreloadRuntime final : public Runtime {
   void leave();                  // mutex held
   void collect_due();            // mutex held
   [[noreturn]] void refuse(const char* what, pid_t tid);
+  /// Says once that a wait blocks on real I/O with no virtual deadline.
+  void warn_blocking(const char* what);
+  bool warned_blocking_ = false;
   /// Raises `sig` now; true if a handler ran (the interrupted call reports EINTR).
   bool deliver(int sig, bool* restart);
   std::uint64_t expirations(Timer& t);
@@ -173,7 +176,10 @@ int PreloadRuntime::wait(std::int64_t timeout_ns, const char* what, Try try_now,
       }
       next = std::min(deadline, earliest_timer());
     }
-    if (next == kNever) return block();  // only real I/O left: virtual time stands still meanwhile
+    if (next == kNever) {  // only real I/O left: virtual time stands still meanwhile
+      warn_blocking(what);
+      return block();
+    }
     if (advance(next, false) == EINTR) {
       remaining();
       errno = EINTR;

@@ -12,7 +12,11 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <sys/syscall.h>
+
+#include <atomic>
 #include <cstring>
+#include <string>
 
 #include "bridge/preload/runtime.hpp"
 #include "bridge/real_libc.hpp"
@@ -30,6 +34,14 @@ PreloadRuntime* virtual_runtime() {
   if (!rt.activate() || !rt.time_is_virtual()) return nullptr;
   return &rt;
 }
+
+/// Says once per process that something breaks determinism (docs/virtual-time.md).
+void warn_once(std::atomic<bool>& said, const char* what) {
+  if (said.exchange(true)) return;
+  const std::string line = std::string("hil-bridge: virtual time: ") + what + "\n";
+  ::syscall(SYS_write, STDERR_FILENO, line.data(), line.size());
+}
+std::atomic<bool> g_said_cpu_clock{false}, g_said_real_io{false};
 
 std::int64_t ms_to_ns(int timeout_ms) { return timeout_ms < 0 ? -1 : std::int64_t{timeout_ms} * 1'000'000; }
 
@@ -51,7 +63,12 @@ using namespace hil::bridge;
 HIL_EXPORT int clock_gettime(clockid_t id, timespec* ts) {
   PreloadRuntime* rt = virtual_runtime();
   const ClockKind kind = classify(id);
-  if (rt == nullptr || kind == ClockKind::kReal) return real::clock_gettime(id, ts);
+  if (rt == nullptr) return real::clock_gettime(id, ts);
+  if (kind == ClockKind::kReal) {
+    warn_once(g_said_cpu_clock, "the program reads a CPU-time clock, which stays real: what it does with it depends "
+                                "on this host");
+    return real::clock_gettime(id, ts);
+  }
   *ts = to_timespec(rt->read_clock(kind));
   return 0;
 }

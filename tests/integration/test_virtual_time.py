@@ -68,6 +68,8 @@ class VirtualClockTest(unittest.TestCase):
             self.assertIn("0 failure(s)", r.stdout, r.stdout + r.stderr)
             self.assertGreaterEqual(r.stdout.count("\nok "), 50, r.stdout)
             self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+            # Reading a CPU-time clock (check 7) is named once as host-dependent.
+            self.assertEqual(r.stderr.count("reads a CPU-time clock, which stays real"), 1, r.stderr)
             with open(os.path.join(tmp, "run", "summary.json")) as f:
                 summary = json.load(f)
             self.assertEqual(summary["time_mode"], "virtual")
