@@ -366,16 +366,23 @@ HIL_EXPORT int32 DAQmxReadAnalogF64(TaskHandle h, int32 numSampsPerChan, float64
   });
 }
 
+namespace {
+/// One value from a single-channel task of `type` (the scalar reads), converted to channel units.
+template <typename T, typename Convert>
+void read_scalar(TaskHandle h, ChanType type, const char* what, float64 timeout, T* value, Convert convert) {
+  Task& t = task_of(h);
+  require_type(t, type, what);
+  T& v = out(value, "value");
+  if (t.channels.size() != 1)
+    throw Failure{DAQmxErrorOneChanReadForMultiChanTask, fmt::format("Task \"{}\" has {} channels.", t.name, t.channels.size())};
+  std::size_t scans = 0;
+  v = static_cast<T>(convert(t.channels[0], read_raw(t, 1, timeout, scans).at(0)));
+}
+}  // namespace
+
 HIL_EXPORT int32 DAQmxReadAnalogScalarF64(TaskHandle h, float64 timeout, float64* value, bool32*) {
   return guarded("DAQmxReadAnalogScalarF64", [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kAi, "DAQmxReadAnalogScalarF64");
-    double& v = out(value, "value");
-    if (t.channels.size() != 1)
-      throw Failure{DAQmxErrorOneChanReadForMultiChanTask, fmt::format("Task \"{}\" has {} channels.", t.name, t.channels.size())};
-    std::size_t scans = 0;
-    const auto raw = read_raw(t, 1, timeout, scans);
-    v = ai_volts(t.channels[0], raw.at(0));
+    read_scalar(h, ChanType::kAi, "DAQmxReadAnalogScalarF64", timeout, value, ai_volts);
     return 0;
   });
 }
@@ -395,14 +402,7 @@ HIL_EXPORT int32 DAQmxReadCounterF64(TaskHandle h, int32 numSampsPerChan, float6
 
 HIL_EXPORT int32 DAQmxReadCounterScalarF64(TaskHandle h, float64 timeout, float64* value, bool32*) {
   return guarded("DAQmxReadCounterScalarF64", [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kCi, "DAQmxReadCounterScalarF64");
-    double& v = out(value, "value");
-    if (t.channels.size() != 1)
-      throw Failure{DAQmxErrorOneChanReadForMultiChanTask, fmt::format("Task \"{}\" has {} channels.", t.name, t.channels.size())};
-    std::size_t scans = 0;
-    const auto raw = read_raw(t, 1, timeout, scans);
-    v = scale_counter(t.channels[0], raw.at(0));
+    read_scalar(h, ChanType::kCi, "DAQmxReadCounterScalarF64", timeout, value, scale_counter);
     return 0;
   });
 }
@@ -423,13 +423,8 @@ HIL_EXPORT int32 DAQmxReadCounterU32(TaskHandle h, int32 numSampsPerChan, float6
 
 HIL_EXPORT int32 DAQmxReadCounterScalarU32(TaskHandle h, float64 timeout, uInt32* value, bool32*) {
   return guarded("DAQmxReadCounterScalarU32", [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kCi, "DAQmxReadCounterScalarU32");
-    uInt32& v = out(value, "value");
-    if (t.channels.size() != 1)
-      throw Failure{DAQmxErrorOneChanReadForMultiChanTask, fmt::format("Task \"{}\" has {} channels.", t.name, t.channels.size())};
-    std::size_t scans = 0;
-    v = read_raw(t, 1, timeout, scans).at(0);
+    read_scalar(h, ChanType::kCi, "DAQmxReadCounterScalarU32", timeout, value,
+                [](const Channel&, std::uint32_t raw) { return raw; });
     return 0;
   });
 }

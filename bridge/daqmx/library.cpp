@@ -85,7 +85,6 @@ const wire::BoardInfo& board(const std::string& name) {
 
 wire::DaqReply daq(wire::DaqRequest request) {
   hil::bridge::Runtime& rt = need_runtime();
-  hello();
   wire::Frame frame{0, std::move(request)};
   wire::Frame reply;
   std::string error;

@@ -81,7 +81,7 @@ bool configured() { return PreloadRuntime::get().configured(); }
 
 /// The engine's bus and board list, starting it or connecting on first use; nullptr (the
 /// runtime printed why) if there is none.
-const protocol::wire::HelloReply* hello_locked(State&) {
+const protocol::wire::HelloReply* engine_hello() {
   std::string error;
   return PreloadRuntime::get().hello(error);
 }
@@ -107,7 +107,7 @@ int open_bus(const char* path, int flags) {
   if (!n || !configured()) return kNotOurs;
   State& s = state();
   std::lock_guard lock(s.mutex);
-  const auto* hello = hello_locked(s);
+  const auto* hello = engine_hello();
   if (hello == nullptr) {
     errno = ENODEV;
     return -1;
@@ -175,7 +175,7 @@ std::optional<std::string> remap_sysfs(const char* path) {
   State& s = state();
   std::lock_guard lock(s.mutex);
   if (s.sysfs_root.empty()) {
-    const auto* hello = hello_locked(s);
+    const auto* hello = engine_hello();
     if (hello == nullptr) return std::nullopt;
     const char* tmp = std::getenv("TMPDIR");
     std::string templ = std::string(tmp != nullptr && *tmp != '\0' ? tmp : "/tmp") + "/hil-sysfs-XXXXXX";

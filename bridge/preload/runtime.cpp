@@ -261,13 +261,13 @@ int PreloadRuntime::advance(std::int64_t deadline, bool restartable) {
   }
 }
 
-int PreloadRuntime::sleep_until(std::int64_t deadline, const char* what, bool restartable) {
+int PreloadRuntime::sleep_until(std::int64_t deadline, const char* what) {
   {
     std::lock_guard lock(mutex_);
     enter(what);
   }
   deliver_pending();
-  const int rc = advance(deadline, restartable);
+  const int rc = advance(deadline, false);
   std::lock_guard lock(mutex_);
   leave();
   return rc;

@@ -61,9 +61,9 @@ class PreloadRuntime final : public Runtime {
   // --- virtual clock, for the interposers (each is a whole bridge call) -------------------
   /// Clock `kind` now; charges the caller if it owns the clock (reads from other threads are free).
   std::int64_t read_clock(ClockKind kind);
-  /// Sleeps until engine time `deadline` (clamped at the stop times, where stop signals are
-  /// raised). 0, or EINTR if a handler ran and the call is not restarted.
-  int sleep_until(std::int64_t deadline, const char* what, bool restartable = false);
+  /// Sleeps until engine time `deadline` (through the stop times, where stop signals are
+  /// raised). 0, or EINTR if a handler ran (sleeps are never restarted).
+  int sleep_until(std::int64_t deadline, const char* what);
   /// A relative sleep of `ns` from the moment of the call (after its charge): 0, or EINTR with
   /// the time not slept in `left`.
   int sleep_for(std::int64_t ns, std::int64_t* left, const char* what);

@@ -3,11 +3,8 @@
 
 #include <unistd.h>
 
-#include <array>
 #include <chrono>
-#include <cstdio>
 #include <cstring>
-#include <ctime>
 #include <stdexcept>
 #include <vector>
 

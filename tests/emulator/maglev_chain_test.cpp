@@ -10,6 +10,7 @@
 #include "emulator/devices/pci6221.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/world.hpp"
+#include "test_support.hpp"
 
 namespace hil::emulator {
 namespace {
@@ -68,13 +69,7 @@ from = "amp.coil_v"
 to = "plant.coil_v"
 )";
 
-wire::DaqRequest request(wire::DaqOp op, std::vector<wire::DaqChannelSpec> channels) {
-  wire::DaqRequest q;
-  q.op = op;
-  q.board = "Dev1";
-  q.channels = std::move(channels);
-  return q;
-}
+constexpr auto request = test::daq_request;
 
 TEST(MaglevChainTest, SensorVoltsReachTheAiQuantisedOnTheChosenRange) {
   World world(parse_scenario(kChain, "chain.toml"));

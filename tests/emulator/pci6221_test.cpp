@@ -227,6 +227,7 @@ TEST(Pci6221Test, Port0LinesAreInputsUntilDrivenAsOutputs) {
 #include "emulator/device_nodes.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/world.hpp"
+#include "test_support.hpp"
 
 namespace hil::emulator {
 namespace {
@@ -277,13 +278,7 @@ from = "plant.shaft_rad"
 to = "Dev1.ctr1_encoder"
 )";
 
-wire::DaqRequest request(wire::DaqOp op, std::vector<wire::DaqChannelSpec> channels) {
-  wire::DaqRequest q;
-  q.op = op;
-  q.board = "Dev1";
-  q.channels = std::move(channels);
-  return q;
-}
+constexpr auto request = test::daq_request;
 
 TEST(DaqServiceTest, AoThroughTheSabertoothTurnsAShaftThatCtr1Counts) {
   World world(parse_scenario(kDaqScenario, "daq.toml"));

@@ -7,6 +7,7 @@
 
 #include "emulator/event_sink.hpp"
 #include "emulator/i2c_bus.hpp"
+#include "protocol/emulator_wire.hpp"
 #include "protocol/i2c_message.hpp"
 
 namespace hil::test {
@@ -30,6 +31,16 @@ class RecordingSink final : public emulator::EventSink {
   }
   std::vector<Entry> entries;
 };
+
+/// A DAQ request to board Dev1 (the DAQ service tests).
+inline protocol::wire::DaqRequest daq_request(protocol::wire::DaqOp op,
+                                              std::vector<protocol::wire::DaqChannelSpec> channels) {
+  protocol::wire::DaqRequest q;
+  q.op = op;
+  q.board = "Dev1";
+  q.channels = std::move(channels);
+  return q;
+}
 
 /// Register read: write pointer, repeated START, read n bytes.
 inline std::vector<std::uint8_t> read_regs(emulator::I2cBus& bus, std::uint8_t addr, std::uint8_t reg,
