@@ -46,6 +46,11 @@ class Md25Node final : public DeviceNode {
     return port < 2 ? o.motor_voltage_v[port] : o.battery_v;
   }
   void advance(SimTime now) override { core_.advance(now); }
+  std::vector<std::string_view> event_kinds() const override {
+    std::vector<std::string_view> k(Md25Core::kEventKinds.begin(), Md25Core::kEventKinds.end());
+    k.insert(k.end(), Md25I2c::kEventKinds.begin(), Md25I2c::kEventKinds.end());
+    return k;
+  }
 
  private:
   Md25Core core_;
@@ -80,6 +85,12 @@ class Mpu9150Node final : public DeviceNode {
   }
   double output(std::size_t) const override { return 0.0; }
   void advance(SimTime now) override { mpu_.advance(now); }
+  std::vector<std::string_view> event_kinds() const override {
+    std::vector<std::string_view> k(Mpu9150::kEventKinds.begin(), Mpu9150::kEventKinds.end());
+    for (std::string_view a : Ak8975::kEventKinds)
+      if (std::find(k.begin(), k.end(), a) == k.end()) k.push_back(a);
+    return k;
+  }
 
  private:
   Mpu9150 mpu_;
@@ -123,6 +134,9 @@ class Pci6221Node final : public DeviceNode {
     return board_.dio_output(static_cast<int>(port - 2)) ? 5.0 : 0.0;
   }
   void advance(SimTime now) override { board_.advance(now); }
+  std::vector<std::string_view> event_kinds() const override {
+    return {Pci6221::kEventKinds.begin(), Pci6221::kEventKinds.end()};
+  }
   Pci6221* daq_board() override { return &board_; }
 
  private:
@@ -155,6 +169,7 @@ class SabertoothNode final : public DeviceNode {
   void commit_inputs() override { input_ = pending_; }
   double output(std::size_t) const override { return transfer(input_, stop_v_, deadband_v_); }
   void advance(SimTime) override {}
+  std::vector<std::string_view> event_kinds() const override { return {}; }
 
   /// The analog-mode transfer: clip to 0-5 V, subtract the stop point, zero inside the deadband.
   static double transfer(double in, double stop_v, double deadband_v) {
@@ -185,6 +200,7 @@ class OpticalSensorNode final : public DeviceNode {
     return std::clamp(optical_sensor_volts(o_, gap_) + noise_, o_.min_v, o_.max_v);
   }
   void advance(SimTime) override {}
+  std::vector<std::string_view> event_kinds() const override { return {}; }
 
  private:
   OpticalSensorOptions o_;
@@ -203,6 +219,7 @@ class CoilAmplifierNode final : public DeviceNode {
   void set_input(std::size_t, double v) override { pending_ = v; }
   void commit_inputs() override { input_ = pending_; }
   double output(std::size_t) const override { return o_.slew_v_per_s > 0.0 ? out_ : coil_amplifier_volts(o_, input_); }
+  std::vector<std::string_view> event_kinds() const override { return {}; }
   void advance(SimTime now) override {
     const double dt = std::chrono::duration<double>(now - last_).count();
     last_ = now;
@@ -231,6 +248,20 @@ double optical_sensor_volts(const OpticalSensorOptions& o, double gap_m) {
 double coil_amplifier_volts(const CoilAmplifierOptions& o, double input_v) {
   if (!std::isfinite(input_v)) return o.min_v;
   return std::clamp(o.gain * input_v, o.min_v, o.max_v);
+}
+
+std::span<const DeviceTypeInfo> device_types() {
+  // MD25: the address is set in 0x58..0x5F by the register-16 command sequence (MD25 datasheet).
+  // MPU-9150: AD0 selects 0x68 or 0x69 (PS-MPU-9150A §7, register map WHO_AM_I).
+  static constexpr std::array<DeviceTypeInfo, 6> kTypes{{
+      {"md25", true, 0x58, 0x58, 0x5F, "0x58..0x5F (set by the register-16 command sequence)"},
+      {"mpu9150", true, 0x68, 0x68, 0x69, "0x68 or 0x69 (AD0 low or high)"},
+      {"pci6221", false, 0, 0, 0, ""},
+      {"sabertooth", false, 0, 0, 0, ""},
+      {"optical_gap_sensor", false, 0, 0, 0, ""},
+      {"coil_amplifier", false, 0, 0, 0, ""},
+  }};
+  return kTypes;
 }
 
 std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, EventSink& events, std::uint64_t seed) {
@@ -282,7 +313,7 @@ std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, Event
       so.max_v = o.number("max_v", so.max_v, -100.0, 100.0);
       if (!(so.max_v > so.min_v)) o.fail("max_v", "must be greater than min_v");
       so.noise_v_rms = o.number("noise_v_rms", so.noise_v_rms, 0.0, 10.0);
-      const auto s_seed = static_cast<std::uint64_t>(o.integer("seed", static_cast<std::int64_t>(seed), 0, INT64_MAX));
+      const auto s_seed = static_cast<std::uint64_t>(o.integer("seed", static_cast<std::int64_t>(seed), INT64_MIN, INT64_MAX));
       o.finish();
       return std::make_unique<OpticalSensorNode>(so, s_seed);
     }
@@ -296,7 +327,7 @@ std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, Event
       o.finish();
       return std::make_unique<CoilAmplifierNode>(ao);
     }
-    if (bus_ptr == nullptr) throw ScenarioError(fmt::format("device \"{}\": a {} needs an I2C bus", spec.name, spec.type));
+    if (bus_ptr == nullptr) throw ScenarioError(fmt::format("{}: device \"{}\": a {} needs an I2C bus", spec.where, spec.name, spec.type));
     I2cBus& bus = *bus_ptr;
     if (spec.type == "md25") {
       Md25Options m;
@@ -310,9 +341,6 @@ std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, Event
       m.regulation_kp = o.number("regulation_kp", m.regulation_kp, 0.0, 100.0);
       m.regulation_ki = o.number("regulation_ki", m.regulation_ki, 0.0, 1000.0);
       o.finish();
-      if (spec.address < 0x58 || spec.address > 0x5F)
-        throw ScenarioError(fmt::format("device \"{}\": an MD25 answers only at 0x58..0x5F, not 0x{:02x}",
-                                        spec.name, spec.address));
       return std::make_unique<Md25Node>(m, events, spec.name, bus, spec.address);
     }
     if (spec.type == "mpu9150") {
@@ -341,19 +369,16 @@ std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus_ptr, Event
       vec3("accel_sensitivity_error_pct", m.accel_sensitivity_error_pct, 50.0);
       m.cross_axis_pct = o.number("cross_axis_pct", m.cross_axis_pct, -50.0, 50.0);
       m.factory_trims = o.boolean("factory_trims", m.factory_trims);
-      m.seed = static_cast<std::uint64_t>(o.integer("seed", static_cast<std::int64_t>(seed), 0, INT64_MAX));
+      m.seed = static_cast<std::uint64_t>(o.integer("seed", static_cast<std::int64_t>(seed), INT64_MIN, INT64_MAX));
       o.finish();
-      if (spec.address != 0x68 && spec.address != 0x69)
-        throw ScenarioError(fmt::format("device \"{}\": an MPU-9150 answers only at 0x68 or 0x69 (AD0), not 0x{:02x}",
-                                        spec.name, spec.address));
       return std::make_unique<Mpu9150Node>(m, a, events, spec.name, bus, spec.address);
     }
   } catch (const ScenarioError&) {
     throw;
   } catch (const std::invalid_argument& e) {
-    throw ScenarioError(fmt::format("device \"{}\": {}", spec.name, e.what()));
+    throw ScenarioError(fmt::format("{}: device \"{}\": {}", spec.where, spec.name, e.what()));
   }
-  throw ScenarioError(fmt::format("device \"{}\": unknown type \"{}\"", spec.name, spec.type));
+  throw ScenarioError(fmt::format("{}: device \"{}\": unknown type \"{}\"", spec.where, spec.name, spec.type));
 }
 
 }  // namespace hil::emulator

@@ -21,12 +21,6 @@ namespace wire = protocol::wire;
 
 namespace {
 
-std::FILE* open_for_writing(const std::filesystem::path& path) {
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) throw std::runtime_error(fmt::format("cannot open {} for writing", path.string()));
-  return f;
-}
-
 double seconds(SimTime t) { return static_cast<double>(t.count()) * 1e-9; }
 
 }  // namespace
@@ -89,11 +83,16 @@ Engine::Engine(const Scenario& scenario, EngineOptions options)
     epoch_ns_ = static_cast<std::uint64_t>(rt.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(rt.tv_nsec);
   }
   if (options_.pcap_path) {
-    pcap_ = open_for_writing(*options_.pcap_path);
-    const auto header = protocol::pcap::file_header();
-    std::fwrite(header.data(), 1, header.size(), pcap_);
+    pcap_.emplace(*options_.pcap_path);
+    // The epoch in the file: a reader (hil run after a crash) can turn timestamps into engine time.
+    const auto header = protocol::pcap::file_header(
+        "hil-bridge", "emulated I2C buses",
+        fmt::format("hil-bridge run {}: timestamps are CLOCK_REALTIME of the run; engine time 0 is epoch_ns={}",
+                    scenario_.name, epoch_ns_));
+    pcap_->append(std::string_view(reinterpret_cast<const char*>(header.data()), header.size()), 0.0);
+    pcap_->flush();
   }
-  if (options_.events_path) events_ = open_for_writing(*options_.events_path);
+  if (options_.events_path) events_.emplace(*options_.events_path);
   world_->on_event([this](const Event& e) { write_event(e); });
   if (options_.trace_path) {
     recorder_ = std::make_unique<Recorder>(*world_, *options_.trace_path);
@@ -105,8 +104,6 @@ Engine::~Engine() {
   flush();
   world_->on_event({});
   recorder_.reset();
-  if (pcap_ != nullptr) std::fclose(pcap_);
-  if (events_ != nullptr) std::fclose(events_);
 }
 
 SimTime Engine::wall_now() const {
@@ -137,28 +134,104 @@ void Engine::tick() {
   if (!virtual_) world_->advance_to(wall_now());
 }
 
-void Engine::record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages) {
-  if (pcap_ == nullptr) return;
-  record_.clear();
-  const std::uint64_t ts = epoch_ns_ + static_cast<std::uint64_t>(world_->now().count());
-  for (const auto& m : messages) protocol::pcap::append_message(record_, ts, bus, m);
-  std::fwrite(record_.data(), 1, record_.size(), pcap_);
+void Engine::record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages,
+                             const TransferResult& result) {
+  using protocol::I2cStatus;
+  const bool ok = result.status == I2cStatus::kOk;
+  if (pcap_ && result.on_wire) {
+    record_.clear();
+    const std::uint64_t ts = epoch_ns_ + static_cast<std::uint64_t>(world_->now().count());
+    // What went on the wire: every message up to the one that failed, that one cut where the
+    // wire stopped (no read data that was never returned), with what happened as its comment.
+    const std::size_t last = ok ? messages.size() : std::min(result.failed_message + 1, messages.size());
+    for (std::size_t i = 0; i < last; ++i) {
+      const auto& m = messages[i];
+      if (ok || i < result.failed_message) {
+        protocol::pcap::append_message(record_, ts, bus, m);
+        continue;
+      }
+      std::string comment;
+      switch (result.status) {
+        case I2cStatus::kAddressNack:
+          comment = fmt::format("address NACK: nothing acknowledged 0x{:02x} ({}); STOP", m.address,
+                                m.is_read() ? "read" : "write");
+          break;
+        case I2cStatus::kDataNack:
+          comment = fmt::format("data NACK: byte {} of {} refused by 0x{:02x}; STOP", result.failed_bytes, m.data.size(),
+                                m.address);
+          break;
+        case I2cStatus::kBadLength:
+          comment = fmt::format("SMBus block count {} is outside 1..32; the adapter stopped", m.data.empty() ? 0 : m.data[0]);
+          break;
+        default:
+          comment = fmt::format("transfer failed: {}", protocol::to_string(result.status));
+          break;
+      }
+      protocol::pcap::append_message(record_, ts, bus, m, result.failed_bytes, comment);
+    }
+    pcap_->append(std::string_view(reinterpret_cast<const char*>(record_.data()), record_.size()),
+                  seconds(world_->now()));
+  }
+  if (!ok && !messages.empty()) {
+    const auto& m = messages[std::min(result.failed_message, messages.size() - 1)];
+    const bool nack = result.status == I2cStatus::kAddressNack || result.status == I2cStatus::kDataNack;
+    const std::uint64_t key = (std::uint64_t{m.address} << 8) | static_cast<std::uint8_t>(result.status);
+    std::string detail =
+        fmt::format("{} at 0x{:02x} ({} of {} byte(s), message {} of {})", protocol::to_string(result.status), m.address,
+                    m.is_read() ? "read" : "write", m.data.size(), result.failed_message + 1, messages.size());
+    note_failure(fmt::format("i2c-{}", bus), nack ? "i2c_nack" : "i2c_error", key, std::move(detail));
+  }
+}
+
+void Engine::note_failure(const std::string& source, std::string_view kind, std::uint64_t key, std::string detail) {
+  // The summary's per-source totals, keyed by what failed (one entry per address and status).
+  ++failure_totals_[source + ": " + detail.substr(0, detail.find(" ("))];
+  FailureCount& c = failures_[{source, key}];
+  ++c.count;
+  const SimTime now = world_->now();
+  if (c.count > 10 && c.last_event.count() >= 0 && now - c.last_event < std::chrono::seconds(1)) return;
+  c.last_event = now;
+  if (c.count > 10) detail += fmt::format(" [{} so far; after 10, one event per second]", c.count);
+  world_->emit(source, kind, std::move(detail));
 }
 
 void Engine::write_event(const Event& e) {
-  if (events_ != nullptr) {
+  if (events_) {
     const std::string line =
         nlohmann::json{{"t", seconds(e.time)}, {"source", e.source}, {"kind", e.kind}, {"detail", e.detail}}.dump() + "\n";
-    std::fwrite(line.data(), 1, line.size(), events_);
-    std::fflush(events_);  // rare, and the record a user looks for first
+    events_->append(line, seconds(e.time));
+    events_->flush();  // rare, and the record a user looks for first
   }
   if (options_.on_event) options_.on_event(e);
 }
 
 void Engine::flush() {
   if (recorder_) recorder_->flush();
-  if (pcap_ != nullptr) std::fflush(pcap_);
-  if (events_ != nullptr) std::fflush(events_);
+  if (pcap_) pcap_->flush();
+  if (events_) events_->flush();
+}
+
+nlohmann::json Engine::files() const {
+  nlohmann::json out = nlohmann::json::object();
+  auto describe = [&](const RecordFile& f) {
+    nlohmann::json j{{"records", f.records_written()}, {"complete_until_s", std::max(0.0, f.complete_until())}};
+    if (!f.error().empty()) {
+      j["error"] = f.error();
+      j["records_lost"] = f.records_lost();
+    }
+    out[f.path().filename().string()] = j;
+  };
+  if (recorder_) describe(recorder_->trace());
+  if (pcap_) describe(*pcap_);
+  if (events_) describe(*events_);
+  return out;
+}
+
+std::string Engine::write_error() const {
+  if (recorder_ && !recorder_->trace().error().empty()) return recorder_->trace().error();
+  if (pcap_ && !pcap_->error().empty()) return pcap_->error();
+  if (events_ && !events_->error().empty()) return events_->error();
+  return "";
 }
 
 void Engine::disconnected(std::uint64_t client) {
@@ -206,7 +279,7 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
           }
           const TransferResult r = world_->transfer(body.bus, messages);
           const std::uint64_t bus_ns = world_->bus(body.bus).bit_time_ns(r.bits);
-          record_transfer(body.bus, messages);
+          record_transfer(body.bus, messages, r);
           wire::I2cReply reply{r.status, bus_ns, options_.bus_timing ? bus_ns : 0, {}};
           if (r.status == protocol::I2cStatus::kOk) {
             for (auto& m : messages)
@@ -228,7 +301,14 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
               what += fmt::format(" {}{}", kKinds[body.channels[0].kind], body.channels[0].index);
             return what;
           });
-          return wire::Frame{request.seq, serve_daq(*world_, body)};
+          wire::DaqReply reply = serve_daq(*world_, body);
+          if (reply.status != 0 && world_->daq_board(body.board) != nullptr) {
+            note_failure(body.board, "daq_error", static_cast<std::uint32_t>(reply.status),
+                         fmt::format("DAQmx error {} ({})", reply.status, reply.message));
+          } else if (reply.status != 0) {
+            ++failure_totals_[fmt::format("DAQmx error {} (no such board)", reply.status)];
+          }
+          return wire::Frame{request.seq, std::move(reply)};
         } else if constexpr (std::is_same_v<T, wire::Sync>) {
           world_->advance_to(request_time(body.time_ns));
           return wire::Frame{request.seq, wire::SyncReply{static_cast<std::uint64_t>(world_->now().count())}};
@@ -251,6 +331,9 @@ nlohmann::json Engine::summary(const nlohmann::json& extra) const {
                            {"epoch_utc_ns", scenario_.epoch_ns}};
   }
   out["pacing"] = pacing_.summary();
+  out["failures"] = failure_totals_;
+  out["files"] = files();
+  if (const std::string e = write_error(); !e.empty()) out["write_error"] = e;
   return out;
 }
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The Engine: a World plus what a run records (bus.pcap, events.jsonl, trace.csv, loop pacing),
+// The Engine: a World plus what a run records (bus.pcapng, events.jsonl, trace.csv, loop pacing),
 // answering bridge frames. One class behind both front doors: `hil serve` (frames from sockets)
 // and the in-process engine (frames from a function call inside the controller's process), so
 // the two give identical run directories for the same virtual-time scenario.
@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "emulator/record_file.hpp"
 #include "emulator/world.hpp"
 #include "protocol/emulator_wire.hpp"
 
@@ -86,10 +87,17 @@ class Engine final {
   [[nodiscard]] Recorder* recorder() { return recorder_.get(); }
   /// Flushes every file (trace, pcap, events are written as they happen; the trace is buffered).
   void flush();
+  /// Every run file's state: {"trace.csv": {"records", "complete_until_s", "error"?}, …}.
+  [[nodiscard]] nlohmann::json files() const;
+  /// The first write error of any run file ("" if none).
+  [[nodiscard]] std::string write_error() const;
 
  private:
   SimTime request_time(std::uint64_t time_ns) const;
-  void record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages);
+  void record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages, const TransferResult& result);
+  /// A failed transfer or DAQ request as an event, at most 10 per (source, address or code) and
+  /// then one per second of engine time (each one says how many there were).
+  void note_failure(const std::string& source, std::string_view kind, std::uint64_t key, std::string detail);
   void write_event(const Event& e);
 
   Scenario scenario_;
@@ -100,9 +108,14 @@ class Engine final {
   SimTime duration_{0};
   std::chrono::steady_clock::time_point start_;
   std::uint64_t epoch_ns_ = 0;  ///< CLOCK_REALTIME at engine time 0 (pcap timestamps)
-  std::FILE* pcap_ = nullptr;
-  std::FILE* events_ = nullptr;
+  std::optional<RecordFile> pcap_, events_;
   std::vector<std::uint8_t> record_;
+  struct FailureCount {
+    std::uint64_t count = 0;
+    SimTime last_event{-1};
+  };
+  std::map<std::pair<std::string, std::uint64_t>, FailureCount> failures_;
+  std::map<std::string, std::uint64_t> failure_totals_;  ///< "i2c-1 0x50 address NACK" → count
   std::optional<std::uint64_t> clock_owner_;
   PacingStats pacing_;
 };

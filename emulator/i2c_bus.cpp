@@ -46,6 +46,7 @@ std::uint64_t I2cBus::bit_time_ns(std::uint32_t bits) const {
 TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages) {
   TransferResult result;
   result.status = profile_.check(messages);
+  if (result.status != I2cStatus::kOk) result.on_wire = false;
   if (result.status != I2cStatus::kOk || messages.empty()) return result;
 
   std::array<I2cTarget*, protocol::kMaxMessages> touched{};
@@ -58,6 +59,8 @@ TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages) {
   };
 
   for (protocol::I2cMessage& m : messages) {
+    result.failed_message = static_cast<std::size_t>(&m - messages.data());
+    result.failed_bytes = 0;
     result.bits += 1 + 9;  // (repeated) START, then address byte + ACK
     I2cTarget* const target = m.address < targets_.size() ? targets_[m.address] : nullptr;
     const Direction dir = m.is_read() ? Direction::kRead : Direction::kWrite;
@@ -80,6 +83,7 @@ TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages) {
         m.data.assign(1, count);
         if (count == 0 || count > protocol::kSmbusBlockMax) {
           result.status = I2cStatus::kBadLength;
+          result.failed_bytes = 1;
           break;
         }
         for (std::size_t i = 0; i < count + extra; ++i) {
@@ -96,6 +100,7 @@ TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages) {
       bool nacked = false;
       for (const std::uint8_t b : m.data) {
         result.bits += 9;
+        ++result.failed_bytes;
         if (target->on_write(b) == Ack::kNack) {
           nacked = true;
           break;

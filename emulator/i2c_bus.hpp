@@ -15,6 +15,11 @@ namespace hil::emulator {
 struct TransferResult {
   protocol::I2cStatus status = protocol::I2cStatus::kOk;
   std::uint32_t bits = 0;  ///< SCL periods the transaction occupied (START/Sr/STOP count 1 each).
+  /// false: the adapter refused the transfer before any traffic (kUnsupported).
+  bool on_wire = true;
+  /// On failure, the message where it stopped and how many of its data bytes were on the wire
+  /// (a NACKed byte counts: it was sent); messages after it never went out.
+  std::size_t failed_message = 0, failed_bytes = 0;
 };
 
 /// A bus with 7-bit addresses. Sequencing is the bus's job: repeated START between messages,

@@ -63,6 +63,7 @@ class BenchModel final : public PlantModel {
   std::span<const std::string_view> input_names() const override { return kInputs; }
   std::span<const std::string_view> output_names() const override { return kOutputs; }
   std::span<const std::string_view> state_names() const override { return kStates; }
+  std::span<const std::string_view> event_kinds() const override { return {}; }
   std::vector<double> initial_state() const override { return std::vector<double>(4, 0.0); }
 
   void step(std::vector<double>& x, const std::vector<double>& u, double h) const override {
@@ -114,6 +115,10 @@ class BalanceRobotModel final : public PlantModel {
   std::span<const std::string_view> input_names() const override { return kInputs; }
   std::span<const std::string_view> output_names() const override { return kOutputs; }
   std::span<const std::string_view> state_names() const override { return kStates; }
+  std::span<const std::string_view> event_kinds() const override {
+    static constexpr std::array<std::string_view, 1> kKinds{"fell"};
+    return kKinds;
+  }
   std::vector<double> initial_state() const override {
     std::vector<double> x(c_.initial.data(), c_.initial.data() + 6);
     x.push_back(0.0);       // fallen: 0 upright, ±1 on the floor
@@ -206,6 +211,10 @@ class DoublePendulumModel final : public PlantModel {
   std::span<const std::string_view> input_names() const override { return kInputs; }
   std::span<const std::string_view> output_names() const override { return kOutputs; }
   std::span<const std::string_view> state_names() const override { return kStates; }
+  std::span<const std::string_view> event_kinds() const override {
+    static constexpr std::array<std::string_view, 1> kKinds{"end_stop"};
+    return kKinds;
+  }
   std::vector<double> initial_state() const override {
     std::vector<double> x(initial_.data(), initial_.data() + 6);
     x.push_back(hold_s_);
@@ -267,6 +276,10 @@ class MaglevModel final : public PlantModel {
   std::span<const std::string_view> input_names() const override { return kInputs; }
   std::span<const std::string_view> output_names() const override { return kOutputs; }
   std::span<const std::string_view> state_names() const override { return kStates; }
+  std::span<const std::string_view> event_kinds() const override {
+    static constexpr std::array<std::string_view, 1> kKinds{"lost"};
+    return kKinds;
+  }
   std::vector<double> initial_state() const override {
     return {initial_(0), initial_(1), initial_(2), 0.0, hold_s_};
   }
@@ -327,6 +340,7 @@ class LinearStateSpaceModel final : public PlantModel {
   std::span<const std::string_view> input_names() const override { return input_views_; }
   std::span<const std::string_view> output_names() const override { return output_views_; }
   std::span<const std::string_view> state_names() const override { return state_views_; }
+  std::span<const std::string_view> event_kinds() const override { return {}; }
   std::vector<double> initial_state() const override {
     return std::vector<double>(c_.initial.data(), c_.initial.data() + c_.initial.size());
   }
@@ -493,6 +507,12 @@ std::unique_ptr<PlantModel> make_maglev(Options& params) {
   return std::make_unique<MaglevModel>(p, x0, hold_s);
 }
 
+std::span<const std::string_view> plant_types() {
+  static constexpr std::array<std::string_view, 5> kTypes{"balance_robot", "bench", "double_pendulum", "maglev",
+                                                          "linear_state_space"};
+  return kTypes;
+}
+
 std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params) {
   try {
     if (type == "bench") return make_bench(params);
@@ -503,9 +523,10 @@ std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params) 
   } catch (const ScenarioError&) {
     throw;
   } catch (const std::invalid_argument& e) {
-    throw ScenarioError(fmt::format("plant \"{}\": {}", type, e.what()));
+    // A Params::validate() that found the parameters non-physical: point at the parameter table.
+    throw ScenarioError(fmt::format("{}: plant \"{}\": {}", params.where(""), type, e.what()));
   }
-  throw ScenarioError(fmt::format("unknown plant type \"{}\" (bench, balance_robot, double_pendulum, maglev, linear_state_space)", type));
+  throw ScenarioError(fmt::format("{}: unknown plant type \"{}\"", params.where(""), type));
 }
 
 PlantLinearization linearize_plant(const PlantModel& plant, const std::string& type) {

@@ -12,7 +12,7 @@ namespace {
 double seconds(SimTime t) { return static_cast<double>(t.count()) * 1e-9; }
 }  // namespace
 
-Recorder::Recorder(World& world, const std::filesystem::path& trace_csv) : world_(world) {
+Recorder::Recorder(World& world, const std::filesystem::path& trace_csv) : world_(world), trace_(trace_csv) {
   const Scenario& s = world.scenario();
   period_ = SimTime(static_cast<std::int64_t>(std::llround(1e9 / s.trace_rate_hz)));
   columns_ = world.all_signals();
@@ -26,22 +26,17 @@ Recorder::Recorder(World& world, const std::filesystem::path& trace_csv) : world
     checks_.push_back(c);
   }
   tilt_ = world.resolve("plant.tilt_deg");
-  trace_ = std::fopen(trace_csv.c_str(), "w");
-  if (trace_ == nullptr) throw std::runtime_error(fmt::format("cannot write {}", trace_csv.string()));
   std::string header = "t_s";
   for (const auto& [name, ref] : columns_) header += "," + name;
   header += "\n";
-  std::fputs(header.c_str(), trace_);
+  trace_.append(header, -1.0);
   sample(world.now());
   world.on_step([this](SimTime t) { sample(t); });
 }
 
-Recorder::~Recorder() {
-  world_.on_step({});
-  if (trace_ != nullptr) std::fclose(trace_);
-}
+Recorder::~Recorder() { world_.on_step({}); }
 
-void Recorder::flush() { std::fflush(trace_); }
+void Recorder::flush() { trace_.flush(); }
 
 void Recorder::sample(SimTime t) {
   if (t < next_ || t > end_) return;
@@ -51,7 +46,7 @@ void Recorder::sample(SimTime t) {
   line_ = fmt::format("{:.6f}", ts);
   for (const auto& [name, ref] : columns_) fmt::format_to(std::back_inserter(line_), ",{:.9g}", world_.read(ref));
   line_ += '\n';
-  std::fputs(line_.c_str(), trace_);
+  trace_.append(line_, ts);
 
   for (Check& c : checks_) {
     const AssertionSpec& a = *c.spec;

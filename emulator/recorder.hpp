@@ -4,7 +4,6 @@
 // trace period whatever the host's timing.
 #pragma once
 
-#include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -12,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "emulator/record_file.hpp"
 #include "emulator/world.hpp"
 
 namespace hil::emulator {
@@ -26,6 +26,7 @@ class Recorder final {
 
   /// Flushes the trace file (called periodically and at the end).
   void flush();
+  [[nodiscard]] const RecordFile& trace() const { return trace_; }
   /// Evaluates assertions and metrics up to now; `extra` is merged into the summary object.
   [[nodiscard]] nlohmann::json summary(const nlohmann::json& extra) const;
   [[nodiscard]] bool passed() const;
@@ -51,7 +52,7 @@ class Recorder final {
   [[nodiscard]] bool event_check_passed(const AssertionSpec& a) const;
 
   World& world_;
-  std::FILE* trace_ = nullptr;
+  RecordFile trace_;
   std::vector<std::pair<std::string, World::SignalRef>> columns_;
   std::vector<Check> checks_;
   SimTime period_;

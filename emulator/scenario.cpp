@@ -1,10 +1,16 @@
 // SPDX-License-Identifier: MIT
 #include "emulator/scenario.hpp"
 
-#include <ctime>
+#include <sys/stat.h>
 
+#include <algorithm>
 #include <climits>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <ctime>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -13,11 +19,76 @@
 
 namespace hil::emulator {
 
+namespace fs = std::filesystem;
+
+// --- names -----------------------------------------------------------------------------------
+
+namespace {
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+}  // namespace
+
+std::string did_you_mean(std::string_view word, const std::vector<std::string>& candidates) {
+  const std::string* best = nullptr;
+  std::size_t best_d = SIZE_MAX;
+  for (const std::string& c : candidates) {
+    const std::size_t d = edit_distance(word, c);
+    if (d < best_d) {
+      best_d = d;
+      best = &c;
+    }
+  }
+  // A word that is the start of exactly one candidate lacks its unit suffix ("left_angle").
+  const std::string* prefix_of = nullptr;
+  std::size_t starts = 0;
+  for (const std::string& c : candidates)
+    if (word.size() >= 3 && c.size() > word.size() && c.starts_with(word)) {
+      prefix_of = &c;
+      ++starts;
+    }
+  if (starts == 1 && (best == nullptr || best_d > 1)) return fmt::format(" (did you mean \"{}\"?)", *prefix_of);
+  // A misspelling: a few edits, and fewer than half the word (so "x" does not suggest "y").
+  if (best == nullptr || best_d == 0 || best_d > std::max<std::size_t>(2, word.size() / 3) || 2 * best_d >= word.size() + 1)
+    return "";
+  return fmt::format(" (did you mean \"{}\"?)", *best);
+}
+
+std::string name_list(const std::vector<std::string>& names, std::size_t most) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size() && i < most; ++i) out += (i == 0 ? "" : ", ") + names[i];
+  if (names.size() > most) out += fmt::format(", … ({} in all)", names.size());
+  return out;
+}
+
+// --- locations -------------------------------------------------------------------------------
+
+namespace {
+std::string where(const std::string& file, const toml::source_region& src) {
+  // A value inherited through `extends` points into the file it came from.
+  const std::string& in = (src.path && !src.path->empty()) ? *src.path : file;
+  if (src.begin.line == 0) return fmt::format("{}:1:1", in);
+  return fmt::format("{}:{}:{}", in, src.begin.line, src.begin.column);
+}
+}  // namespace
+
 struct Options::Impl {
   std::shared_ptr<const toml::table> root;  // keeps the parsed document alive
   const toml::table* table = nullptr;
   std::string file;
   std::string prefix;
+  std::string fallback_where;  // where the table would be, if the file has none
   mutable std::set<std::string> used;
   std::shared_ptr<toml::table> out_root;  // resolved tree, shared by every Options of a scenario
   toml::table* out = nullptr;
@@ -35,53 +106,6 @@ struct Options::Impl {
   }
 };
 
-namespace {
-std::string where(const std::string& file, const toml::source_region& src) {
-  if (src.begin.line == 0) return file;
-  // A key inherited through `extends` points into the base file.
-  const std::string& in = (src.path && !src.path->empty()) ? *src.path : file;
-  return fmt::format("{}:{}:{}", in, src.begin.line, src.begin.column);
-}
-
-/// Child values replace base values; tables merge key by key.
-void merge_into(toml::table& base, const toml::table& child) {
-  for (const auto& [k, v] : child) {
-    toml::node* b = base.get(k);
-    if (b != nullptr && b->is_table() && v.is_table()) {
-      merge_into(*b->as_table(), *v.as_table());
-    } else {
-      base.insert_or_assign(k, v);
-    }
-  }
-}
-
-toml::table parse_with_extends(const std::string& text, const std::string& file_name, int depth) {
-  toml::table t;
-  try {
-    t = toml::parse(text, file_name);
-  } catch (const toml::parse_error& e) {
-    throw ScenarioError(fmt::format("{}:{}:{}: {}", file_name, e.source().begin.line, e.source().begin.column,
-                                    e.description()));
-  }
-  const toml::node* ext = t.get("extends");
-  if (ext == nullptr) return t;
-  if (!ext->is_string())
-    throw ScenarioError(fmt::format("{}: key 'extends': expected the path of a base scenario", where(file_name, ext->source())));
-  if (depth > 4) throw ScenarioError(fmt::format("{}: key 'extends': nested too deeply", where(file_name, ext->source())));
-  const std::filesystem::path base_path =
-      std::filesystem::path(file_name).parent_path() / ext->as_string()->get();
-  std::ifstream in(base_path);
-  if (!in)
-    throw ScenarioError(fmt::format("{}: key 'extends': cannot open {}", where(file_name, ext->source()), base_path.string()));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  toml::table base = parse_with_extends(ss.str(), base_path.string(), depth + 1);
-  t.erase("extends");
-  merge_into(base, t);
-  return base;
-}
-}  // namespace
-
 Options::Options() : impl_(std::make_unique<Impl>()) {}
 Options::Options(std::shared_ptr<const toml::table> table, std::string file, std::string prefix)
     : impl_(std::make_unique<Impl>()) {
@@ -97,29 +121,41 @@ Options& Options::operator=(const Options& o) {
   return *this;
 }
 
-void Options::fail(const std::string& key, const std::string& message) const {
+const std::string& Options::prefix() const { return impl_->prefix; }
+
+std::string Options::where(const std::string& key) const {
   const toml::node* node = impl_->table != nullptr ? impl_->table->get(key) : nullptr;
-  const std::string loc = node != nullptr ? where(impl_->file, node->source())
-                          : impl_->table != nullptr ? where(impl_->file, impl_->table->source())
-                                                    : impl_->file;
-  throw ScenarioError(fmt::format("{}: key '{}{}': {}", loc, impl_->prefix, key, message));
+  if (node != nullptr) return hil::emulator::where(impl_->file, node->source());
+  if (impl_->table != nullptr) return hil::emulator::where(impl_->file, impl_->table->source());
+  return impl_->fallback_where.empty() ? impl_->file + ":1:1" : impl_->fallback_where;
+}
+
+void Options::fail(const std::string& key, const std::string& message) const {
+  throw ScenarioError(fmt::format("{}: key '{}{}': {}", where(key), impl_->prefix, key, message));
 }
 
 bool Options::has(const std::string& key) const {
   return impl_->table != nullptr && impl_->table->contains(key);
 }
 
+namespace {
+/// A TOML number as a double; nullopt for anything else.
+std::optional<double> as_number(const toml::node& n) {
+  if (const auto* f = n.as_floating_point()) return f->get();
+  if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
+  return std::nullopt;
+}
+}  // namespace
+
 double Options::number(const std::string& key, double fallback, double min, double max) {
   const toml::node* node = impl_->lookup(key, fallback);
   if (node == nullptr) return fallback;
-  const toml::node& n = *node;
-  double v = 0;
-  if (const auto* f = n.as_floating_point()) v = f->get();
-  else if (const auto* i = n.as_integer()) v = static_cast<double>(i->get());
-  else fail(key, "expected a number");
-  if (!(v >= min && v <= max)) fail(key, fmt::format("{} is outside {}..{}", v, min, max));
-  impl_->record(key, v);
-  return v;
+  const auto v = as_number(*node);
+  if (!v) fail(key, "expected a number");
+  if (!std::isfinite(*v)) fail(key, fmt::format("{} is not a finite number", *v));
+  if (!(*v >= min && *v <= max)) fail(key, fmt::format("{} is outside {}..{}", *v, min, max));
+  impl_->record(key, *v);
+  return *v;
 }
 
 std::int64_t Options::integer(const std::string& key, std::int64_t fallback, std::int64_t min,
@@ -160,9 +196,10 @@ std::vector<double> Options::numbers(const std::string& key, const std::vector<d
     if (a == nullptr || a->size() != count) fail(key, fmt::format("expected an array of {} numbers", count));
     out.clear();
     for (const toml::node& n : *a) {
-      if (const auto* f = n.as_floating_point()) out.push_back(f->get());
-      else if (const auto* i = n.as_integer()) out.push_back(static_cast<double>(i->get()));
-      else fail(key, "expected numbers in the array");
+      const auto v = as_number(n);
+      if (!v) fail(key, "expected numbers in the array");
+      if (!std::isfinite(*v)) fail(key, fmt::format("entry {} is {}, not a finite number", out.size(), *v));
+      out.push_back(*v);
     }
   }
   toml::array arr;
@@ -199,9 +236,11 @@ std::vector<std::vector<double>> Options::matrix(const std::string& key) {
     if (r == nullptr) fail(key, "expected an array of rows, e.g. [[1, 0], [0, 1]]");
     std::vector<double> v;
     for (const toml::node& x : *r) {
-      if (const auto* f = x.as_floating_point()) v.push_back(f->get());
-      else if (const auto* i = x.as_integer()) v.push_back(static_cast<double>(i->get()));
-      else fail(key, "matrix entries must be numbers");
+      const auto value = as_number(x);
+      if (!value) fail(key, "matrix entries must be numbers");
+      if (!std::isfinite(*value))
+        fail(key, fmt::format("entry [{}][{}] is {}, not a finite number", out.size(), v.size(), *value));
+      v.push_back(*value);
     }
     out.push_back(std::move(v));
   }
@@ -221,6 +260,7 @@ Options Options::table(const std::string& key) {
   sub.impl_->root = impl_->root;
   sub.impl_->file = impl_->file;
   sub.impl_->prefix = impl_->prefix + key + ".";
+  sub.impl_->fallback_where = where(key);
   if (impl_->out != nullptr) {
     impl_->out->insert_or_assign(key, toml::table{});
     sub.impl_->out_root = impl_->out_root;
@@ -240,16 +280,227 @@ void Options::record_into(std::shared_ptr<toml::table> keep_alive, toml::table* 
 
 void Options::finish() const {
   if (impl_->table == nullptr) return;
+  const std::vector<std::string> known(impl_->used.begin(), impl_->used.end());
   for (const auto& [k, v] : *impl_->table) {
     const std::string key(k.str());
-    if (!impl_->used.contains(key)) fail(key, "unknown key (misspelled?)");
+    if (!impl_->used.contains(key)) fail(key, "unknown key" + did_you_mean(key, known));
   }
 }
 
+// --- files and `extends` ---------------------------------------------------------------------
+
+namespace {
+
+/// A scenario file is at most this large (a guard against reading a device or a huge file).
+constexpr std::uintmax_t kMaxScenarioBytes = 4u << 20;
+
+/// The text of a scenario file; `at` prefixes the error (the `extends` key that named it).
+std::string read_scenario_file(const fs::path& path, const std::string& at) {
+  struct stat st {};
+  const std::string prefix = at.empty() ? path.string() : at;
+  if (::stat(path.c_str(), &st) != 0)
+    throw ScenarioError(fmt::format("{}: cannot open {}: {}", prefix, path.string(), std::strerror(errno)));
+  if (!S_ISREG(st.st_mode))
+    throw ScenarioError(fmt::format("{}: {} is not a regular file", prefix, path.string()));
+  if (static_cast<std::uintmax_t>(st.st_size) > kMaxScenarioBytes)
+    throw ScenarioError(fmt::format("{}: {} is {} bytes; a scenario is at most {} bytes", prefix, path.string(),
+                                    st.st_size, kMaxScenarioBytes));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(fmt::format("{}: cannot open {}", prefix, path.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+toml::table parse_toml(const std::string& text, const std::string& file_name) {
+  try {
+    return toml::parse(std::string_view(text), std::string_view(file_name));
+  } catch (const toml::parse_error& e) {
+    throw ScenarioError(fmt::format("{}:{}:{}: {}", file_name, e.source().begin.line, e.source().begin.column,
+                                    e.description()));
+  }
+}
+
+/// The arrays of tables whose entries a child scenario merges into its base's by identity.
+struct MergedArray {
+  const char* array;
+  const char* key;  ///< the identity of an entry
+};
+constexpr MergedArray kMergedArrays[] = {{"bus", "number"}, {"device", "name"}, {"wire", "to"}, {"assert", "name"}};
+
+const MergedArray* merged_array(std::string_view key) {
+  for (const auto& m : kMergedArrays)
+    if (key == m.array) return &m;
+  return nullptr;
+}
+
+bool same_identity(const toml::node& a, const toml::node& b) {
+  if (const auto* x = a.as_string(); x != nullptr && b.as_string() != nullptr) return x->get() == b.as_string()->get();
+  if (const auto* x = a.as_integer(); x != nullptr && b.as_integer() != nullptr) return x->get() == b.as_integer()->get();
+  return false;
+}
+
+std::string identity_text(const toml::node& n) {
+  if (const auto* s = n.as_string()) return fmt::format("\"{}\"", s->get());
+  if (const auto* i = n.as_integer()) return fmt::format("{}", i->get());
+  return "?";
+}
+
+/// A `remove`/`replace` flag of an entry (erased from it); false if absent.
+bool take_flag(toml::table& entry, const char* flag, const std::string& file, const std::string& where_prefix) {
+  const toml::node* n = entry.get(flag);
+  if (n == nullptr) return false;
+  if (!n->is_boolean())
+    throw ScenarioError(fmt::format("{}: key '{}{}': expected true or false", where(file, n->source()), where_prefix, flag));
+  const bool v = n->as_boolean()->get();
+  entry.erase(flag);
+  return v;
+}
+
+void merge_tables(toml::table& base, toml::table& child);
+
+/// Child entries of [[array]]: same identity → merged into (or replacing, or removing) the
+/// base's entry; new identity or none → appended.
+void merge_array(toml::array& base, toml::array& child, const MergedArray& m, const std::string& file) {
+  for (std::size_t i = 0; i < child.size(); ++i) {
+    toml::table* entry = child[i].as_table();
+    const std::string prefix = fmt::format("{}[{}] (in {}).", m.array, i, file);
+    if (entry == nullptr) {
+      base.push_back(std::move(child[i]));
+      continue;
+    }
+    const std::string at = where(file, entry->source());
+    const bool remove = take_flag(*entry, "remove", file, prefix);
+    const bool replace = take_flag(*entry, "replace", file, prefix);
+    const toml::node* id = entry->get(m.key);
+    if ((remove || replace) && id == nullptr)
+      throw ScenarioError(fmt::format("{}: [[{}]] with {} = true needs the '{}' of the base's entry", at, m.array,
+                                      remove ? "remove" : "replace", m.key));
+    std::size_t found = base.size();
+    if (id != nullptr)
+      for (std::size_t j = 0; j < base.size(); ++j) {
+        const toml::table* b = base[j].as_table();
+        const toml::node* bid = b != nullptr ? b->get(m.key) : nullptr;
+        if (bid != nullptr && same_identity(*bid, *id)) {
+          found = j;
+          break;
+        }
+      }
+    if (remove) {
+      if (found == base.size())
+        throw ScenarioError(fmt::format("{}: remove = true: the base has no [[{}]] with {} = {}", at, m.array, m.key,
+                                        identity_text(*id)));
+      if (entry->size() != 1)
+        throw ScenarioError(fmt::format("{}: an entry with remove = true has only its '{}'", at, m.key));
+      base.erase(base.begin() + static_cast<std::ptrdiff_t>(found));
+      continue;
+    }
+    if (replace && found == base.size())
+      throw ScenarioError(fmt::format("{}: replace = true: the base has no [[{}]] with {} = {}", at, m.array, m.key,
+                                      identity_text(*id)));
+    if (found == base.size()) {
+      base.push_back(std::move(*entry));
+    } else if (replace) {
+      base.replace(base.begin() + static_cast<std::ptrdiff_t>(found), std::move(*entry));
+    } else {
+      merge_tables(*base[found].as_table(), *entry);
+    }
+  }
+}
+
+/// Child values replace base values (moved, so they keep their file and line); tables merge key
+/// by key.
+void merge_tables(toml::table& base, toml::table& child) {
+  for (auto&& [k, v] : child) {
+    toml::node* b = base.get(k);
+    if (b != nullptr && b->is_table() && v.is_table()) {
+      merge_tables(*b->as_table(), *v.as_table());
+    } else {
+      base.insert_or_assign(k, std::move(v));
+    }
+  }
+}
+
+/// `remove`/`replace` have a meaning only where an entry can match a base's.
+void reject_merge_flags(const toml::table& t, const std::string& file) {
+  for (const auto& m : kMergedArrays) {
+    const toml::array* a = t.get_as<toml::array>(m.array);
+    if (a == nullptr) continue;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const toml::table* e = (*a)[i].as_table();
+      if (e == nullptr) continue;
+      for (const char* flag : {"remove", "replace"})
+        if (const toml::node* n = e->get(flag))
+          throw ScenarioError(fmt::format("{}: key '{}[{}].{}': only a scenario that extends another can {} a base's "
+                                          "entry",
+                                          where(file, n->source()), m.array, i, flag, flag));
+    }
+  }
+}
+
+/// Parses `text` and, if it extends a base, the chain of bases, merged. `chain` holds the
+/// canonical paths of the files on the way (a file that extends itself is an error).
+toml::table parse_with_extends(const std::string& text, const std::string& file_name, std::vector<fs::path>& chain,
+                               std::vector<fs::path>& files) {
+  toml::table t = parse_toml(text, file_name);
+  const toml::node* ext = t.get("extends");
+  if (ext == nullptr) {
+    reject_merge_flags(t, file_name);
+    return t;
+  }
+  const std::string at = where(file_name, ext->source());
+  if (!ext->is_string()) throw ScenarioError(fmt::format("{}: key 'extends': expected the path of a base scenario", at));
+  const fs::path base_path = fs::path(file_name).parent_path() / ext->as_string()->get();
+  const std::string base_text = read_scenario_file(base_path, at + ": key 'extends'");
+  std::error_code ec;
+  const fs::path canonical = fs::weakly_canonical(base_path, ec);
+  for (const fs::path& p : chain)
+    if (p == canonical)
+      throw ScenarioError(fmt::format("{}: key 'extends': {} extends itself (through {} file(s))", at, base_path.string(),
+                                      chain.size()));
+  if (chain.size() > 16) throw ScenarioError(fmt::format("{}: key 'extends': nested more than 16 deep", at));
+  chain.push_back(canonical);
+  files.push_back(base_path);
+  toml::table base = parse_with_extends(base_text, base_path.string(), chain, files);
+  chain.pop_back();
+  t.erase("extends");
+  for (auto&& [k, v] : t) {
+    const MergedArray* m = merged_array(k.str());
+    toml::node* b = base.get(k);
+    if (m != nullptr && v.is_array() && b != nullptr && b->is_array()) {
+      merge_array(*b->as_array(), *v.as_array(), *m, file_name);
+    } else if (m != nullptr && v.is_array()) {
+      // Nothing to merge with: flags still have to match something.
+      toml::array empty;
+      merge_array(empty, *v.as_array(), *m, file_name);
+      base.insert_or_assign(k, std::move(empty));
+    } else if (b != nullptr && b->is_table() && v.is_table()) {
+      merge_tables(*b->as_table(), *v.as_table());
+    } else {
+      base.insert_or_assign(k, std::move(v));
+    }
+  }
+  return base;
+}
+
+/// The furthest CLOCK_REALTIME may be set: engine times are int64 nanoseconds, which end in
+/// 2262; 2200 leaves room for any run's duration.
+constexpr std::int64_t kLatestEpochS = 7'258'118'400;  // 2200-01-01T00:00:00Z
+
+}  // namespace
+
+// --- the scenario ----------------------------------------------------------------------------
+
 Scenario parse_scenario(const std::string& text, const std::string& file_name) {
-  auto root = std::make_shared<toml::table>(parse_with_extends(text, file_name, 0));
   Scenario s;
   s.path = file_name;
+  s.files.push_back(file_name);
+  std::vector<fs::path> chain;
+  {
+    std::error_code ec;
+    chain.push_back(fs::weakly_canonical(file_name, ec));
+  }
+  auto root = std::make_shared<toml::table>(parse_with_extends(text, file_name, chain, s.files));
   s.resolved = std::make_shared<toml::table>();
   Options top(root, file_name, "");
   top.record_into(s.resolved, s.resolved.get());
@@ -277,9 +528,14 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
   {
     std::tm tm{};
     const char* end = ::strptime(epoch.c_str(), "%Y-%m-%dT%H:%M:%SZ", &tm);
-    if (end == nullptr || *end != '\0' || tm.tm_year < 70)
-      time.fail("epoch_utc", fmt::format("\"{}\": expected a UTC time like \"2026-01-01T00:00:00Z\" (1970 or later)", epoch));
-    s.epoch_ns = static_cast<std::uint64_t>(::timegm(&tm)) * 1'000'000'000ull;
+    if (end == nullptr || *end != '\0')
+      time.fail("epoch_utc", fmt::format("\"{}\": expected a UTC time like \"2026-01-01T00:00:00Z\"", epoch));
+    const std::int64_t seconds = ::timegm(&tm);
+    if (tm.tm_year < 70 || seconds < 0 || seconds >= kLatestEpochS)
+      time.fail("epoch_utc", fmt::format("\"{}\" is outside 1970-01-01 .. 2199-12-31: the virtual clocks count "
+                                         "nanoseconds in 64 bits, which end in 2262",
+                                         epoch));
+    s.epoch_ns = static_cast<std::uint64_t>(seconds) * 1'000'000'000ull;
   }
   s.cpu_time = time.string("cpu_time", "measured");
   if (s.cpu_time != "measured" && s.cpu_time != "fixed")
@@ -291,6 +547,15 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
   Options plant = top.table("plant");
   if (!plant.has("type")) top.fail("plant", "a [plant] table with a 'type' is required");
   s.plant_type = plant.string("type", "");
+  s.plant_where = plant.where("type");
+  {
+    const auto types = plant_types();
+    if (std::find(types.begin(), types.end(), s.plant_type) == types.end()) {
+      const std::vector<std::string> names(types.begin(), types.end());
+      plant.fail("type", fmt::format("unknown plant type \"{}\"{} (plant types: {})", s.plant_type,
+                                     did_you_mean(s.plant_type, names), name_list(names)));
+    }
+  }
   s.plant_params = plant.table("params");
   plant.finish();
 
@@ -316,7 +581,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
       if (!bus_numbers.insert(b.number).second) o.fail("number", fmt::format("bus {} declared twice", b.number));
       const std::string adapter = o.string("adapter", "bcm2835");
       const auto kind = protocol::AdapterProfile::parse_kind(adapter);
-      if (!kind) o.fail("adapter", fmt::format("unknown adapter \"{}\" (generic, bcm2835)", adapter));
+      if (!kind) o.fail("adapter", fmt::format("unknown adapter \"{}\"{} (generic, bcm2835)", adapter,
+                                               did_you_mean(adapter, {"generic", "bcm2835"})));
       b.profile.kind = *kind;
       b.profile.clock_hz = static_cast<std::uint32_t>(o.integer("clock_hz", 100'000, 1'000, 3'400'000));
       b.name = o.string("name", b.profile.kind == protocol::AdapterKind::kBcm2835
@@ -331,27 +597,34 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
   std::set<std::pair<int, int>> addresses;
   if (const auto* devices = array_of_tables("device")) {
     std::size_t i = 0;
+    std::vector<std::string> type_names;
+    for (const DeviceTypeInfo& t : device_types()) type_names.emplace_back(t.name);
     for (const toml::node& n : *devices) {
       const auto prefix = fmt::format("device[{}].", i++);
       auto t = std::shared_ptr<const toml::table>(root, n.as_table());
       Options o(t, file_name, prefix);
       record_element(o, "device");
       DeviceSpec d;
+      d.where = where(file_name, n.source());
       d.name = o.string("name", "");
       if (d.name.empty()) o.fail("name", "every device needs a name");
+      if (d.name.find('.') != std::string::npos || d.name.find(' ') != std::string::npos)
+        o.fail("name", fmt::format("\"{}\": a device name has no dots or spaces (it is the first part of "
+                                   "\"DEVICE.PORT\")", d.name));
       if (!names.insert(d.name).second) o.fail("name", fmt::format("name \"{}\" used twice", d.name));
       d.type = o.string("type", "");
-      static const std::set<std::string> kTypes{"md25",       "mpu9150",           "pci6221",
-                                                "sabertooth", "optical_gap_sensor", "coil_amplifier"};
-      if (!kTypes.contains(d.type))
-        o.fail("type", fmt::format("unknown device type \"{}\" (md25, mpu9150, pci6221, sabertooth, "
-                                   "optical_gap_sensor, coil_amplifier)", d.type));
-      d.on_i2c = d.type == "md25" || d.type == "mpu9150";
+      const auto types = device_types();
+      const auto info = std::find_if(types.begin(), types.end(), [&](const DeviceTypeInfo& t) { return t.name == d.type; });
+      if (info == types.end())
+        o.fail("type", fmt::format("unknown device type \"{}\"{} (device types: {})", d.type,
+                                   did_you_mean(d.type, type_names), name_list(type_names)));
+      d.on_i2c = info->on_i2c;
       if (d.on_i2c) {
         d.bus = static_cast<std::uint8_t>(o.integer("bus", 1, 0, 127));
-        if (!bus_numbers.contains(d.bus)) o.fail("bus", fmt::format("bus {} is not declared", d.bus));
-        const std::int64_t def = d.type == "md25" ? 0x58 : 0x68;
-        d.address = static_cast<std::uint8_t>(o.integer("address", def, 0x08, 0x77));
+        if (!bus_numbers.contains(d.bus)) o.fail("bus", fmt::format("bus {} is not declared in a [[bus]]", d.bus));
+        d.address = static_cast<std::uint8_t>(o.integer("address", info->default_address, 0x08, 0x77));
+        if (d.address < info->min_address || d.address > info->max_address)
+          o.fail("address", fmt::format("a {} answers only at {}, not 0x{:02x}", d.type, info->address_rule, d.address));
         if (!addresses.insert({d.bus, d.address}).second)
           o.fail("address", fmt::format("address 0x{:02x} on bus {} used twice", d.address, d.bus));
       } else {
@@ -366,6 +639,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
 
   if (const auto* wires = array_of_tables("wire")) {
     std::size_t i = 0;
+    std::map<std::string, std::string> inputs;  // `to` → where its wire is
     for (const toml::node& n : *wires) {
       const auto prefix = fmt::format("wire[{}].", i++);
       auto t = std::shared_ptr<const toml::table>(root, n.as_table());
@@ -375,7 +649,12 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
       w.from = o.string("from", "");
       w.to = o.string("to", "");
       w.where = where(file_name, n.source());
-      if (w.from.empty() || w.to.empty()) o.fail("from", "a wire needs 'from' and 'to'");
+      w.from_where = o.where("from");
+      w.to_where = o.where("to");
+      if (w.from.empty()) o.fail("from", "a wire needs 'from' and 'to'");
+      if (w.to.empty()) o.fail("to", "a wire needs 'from' and 'to'");
+      if (const auto [it, fresh] = inputs.emplace(w.to, w.where); !fresh)
+        o.fail("to", fmt::format("\"{}\" already has a wire (at {}); an input takes one wire", w.to, it->second));
       o.finish();
       s.wires.push_back(std::move(w));
     }
@@ -385,6 +664,15 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
   s.settle_s = run.number("settle_s", 2.0, 0.0, 1e6);
   s.command = run.strings("command");
   s.seed = static_cast<std::uint64_t>(run.integer("seed", 1, 0, INT64_MAX));
+  {
+    const std::string ends = run.string("ends", "at_duration");
+    if (ends == "at_duration") s.ends = RunEnds::kAtDuration;
+    else if (ends == "by_itself") s.ends = RunEnds::kByItself;
+    else run.fail("ends", fmt::format("\"{}\": expected \"at_duration\" (the controller runs until duration_s) or "
+                                      "\"by_itself\" (a one-shot program that exits before it){}",
+                                      ends, did_you_mean(ends, {"at_duration", "by_itself"})));
+  }
+  s.expect_exit = static_cast<int>(run.integer("expect_exit", 0, 0, 255));
   run.finish();
   Options trace = top.table("trace");
   s.trace_rate_hz = trace.number("rate_hz", 100.0, 0.1, 10000.0);
@@ -392,6 +680,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
 
   if (const auto* asserts = array_of_tables("assert")) {
     std::size_t i = 0;
+    std::set<std::string> assertion_names;
     for (const toml::node& n : *asserts) {
       const auto prefix = fmt::format("assert[{}].", i++);
       auto t = std::shared_ptr<const toml::table>(root, n.as_table());
@@ -402,6 +691,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
       a.name = o.string("name", "");
       a.no_event = o.string("no_event", "");
       a.signal = o.has("signal") || a.no_event.empty() ? o.string("signal", "") : "";
+      a.signal_where = o.where("signal");
+      a.event_where = o.where("no_event");
       if (a.signal.empty() == a.no_event.empty())
         o.fail(a.no_event.empty() ? "signal" : "no_event", "an assertion names either a 'signal' or a 'no_event'");
       if (!a.signal.empty() && (o.has("step_to") || o.has("step_from"))) {
@@ -420,6 +711,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
         if (o.has("min")) a.min = o.number("min", 0.0, -1e300, 1e300);
         if (o.has("max")) a.max = o.number("max", 0.0, -1e300, 1e300);
         if (!a.min && !a.max) o.fail("signal", "a signal assertion needs 'min' and/or 'max'");
+        if (a.min && a.max && *a.min > *a.max) o.fail("min", fmt::format("min {} is above max {}", *a.min, *a.max));
         a.from_s = o.number("from_s", 0.0, 0.0, 1e300);
         a.to_s = o.number("to_s", 1e300, 0.0, 1e300);
         if (a.to_s < a.from_s) o.fail("to_s", "window ends before it starts");
@@ -434,17 +726,20 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
                                                 a.max ? fmt::format("{}", *a.max) : "", a.from_s,
                                                 a.to_s < 1e300 ? fmt::format(" <= {}", a.to_s) : "");
       }
+      if (!assertion_names.insert(a.name).second)
+        o.fail("name", fmt::format("assertion name \"{}\" used twice", a.name));
       o.finish();
       s.assertions.push_back(std::move(a));
     }
   }
   {
-    static const std::set<std::string> kKnown{"name", "description", "time", "plant", "bus", "device", "wire",
-                                              "run", "trace", "assert"};
+    static const std::vector<std::string> kKnown{"name", "description", "time", "plant", "bus", "device", "wire",
+                                                 "run", "trace", "assert"};
     for (const auto& [k, v] : *root) {
-      if (!kKnown.contains(std::string(k.str())))
-        throw ScenarioError(fmt::format("{}: key '{}': unknown key (misspelled?)",
-                                        where(file_name, v.source()), k.str()));
+      const std::string key(k.str());
+      if (std::find(kKnown.begin(), kKnown.end(), key) == kKnown.end())
+        throw ScenarioError(fmt::format("{}: key '{}': unknown key{} (top-level keys: {})", where(file_name, v.source()),
+                                        key, did_you_mean(key, kKnown), name_list(kKnown)));
     }
   }
   return s;
@@ -457,17 +752,15 @@ std::string resolved_toml(const Scenario& scenario) {
   return out.str();
 }
 
-Scenario load_scenario(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw ScenarioError(fmt::format("{}: cannot open scenario file", path.string()));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_scenario(ss.str(), path.string());
+std::string resolved_json(const Scenario& scenario) {
+  std::stringstream out;
+  if (scenario.resolved) out << toml::json_formatter(*scenario.resolved);
+  return out.str();
 }
 
-}  // namespace hil::emulator
-
-namespace hil::emulator {
+Scenario load_scenario(const std::filesystem::path& path) {
+  return parse_scenario(read_scenario_file(path, ""), path.string());
+}
 
 Options options_from_assignments(const std::vector<std::string>& assignments) {
   auto table = std::make_shared<toml::table>();
@@ -483,7 +776,7 @@ Options options_from_assignments(const std::vector<std::string>& assignments) {
     } catch (const toml::parse_error&) {
       one.insert_or_assign("v", value);  // a bare word is a string
     }
-    table->insert_or_assign(key, *one.get("v"));
+    table->insert_or_assign(key, std::move(*one.get("v")));
   }
   return Options(table, "--set", "");
 }

@@ -7,8 +7,10 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "protocol/adapter_profile.hpp"
@@ -56,6 +58,10 @@ class Options {
   /// scenario can be saved "as resolved". `keep_alive` owns the tree `node` belongs to.
   void record_into(std::shared_ptr<toml::table> keep_alive, toml::table* node);
   [[noreturn]] void fail(const std::string& key, const std::string& message) const;
+  /// "FILE:LINE:COL" of `key` if the file has it, else of the table (or of where it would be).
+  [[nodiscard]] std::string where(const std::string& key) const;
+  /// The full key prefix of this table ("device[0].options.").
+  [[nodiscard]] const std::string& prefix() const;
 
  private:
   struct Impl;
@@ -70,17 +76,20 @@ struct BusSpec {
 
 struct DeviceSpec {
   std::string name;  ///< Unique in the scenario; used in wiring and events.
-  std::string type;  ///< "md25", "mpu9150", "pci6221", "sabertooth".
+  std::string type;  ///< One of device_types() ("md25", "mpu9150", "pci6221", ...).
   bool on_i2c = true;  ///< false for DAQ boards and signal-chain elements (no bus, no address)
   std::uint8_t bus = 1;
   std::uint8_t address = 0;
   Options options;
+  std::string where;  ///< "FILE:LINE:COL" of the [[device]] entry.
 };
 
 struct WireSpec {
   std::string from;  ///< "plant.SIGNAL" or "DEVICE.PORT"
   std::string to;
-  std::string where;  ///< "FILE:LINE" for error messages.
+  std::string where;       ///< "FILE:LINE:COL" of the [[wire]] entry.
+  std::string from_where;  ///< of its `from` key
+  std::string to_where;    ///< of its `to` key
 };
 
 /// A pass/fail check on a traced signal over a time window, or on the absence of an event.
@@ -97,7 +106,14 @@ struct AssertionSpec {
   /// settle_band × |step| of step_to from from_s + max_settle_s on.
   std::optional<double> step_from, step_to;
   double max_overshoot = 0.05, settle_band = 0.02, max_settle_s = 1e300;
-  std::string where;       ///< FILE:LINE
+  std::string where;       ///< FILE:LINE:COL of the [[assert]] entry
+  std::string signal_where, event_where;  ///< of its `signal` / `no_event` key
+};
+
+/// How a controller is expected to end (the run verdict rules, docs/verdict.md).
+enum class RunEnds : std::uint8_t {
+  kAtDuration,  ///< runs until duration_s, is then stopped (SIGINT); ending earlier fails the run
+  kByItself,    ///< a one-shot program: exits by itself before duration_s with `expect_exit`
 };
 
 struct Scenario {
@@ -122,12 +138,35 @@ struct Scenario {
   double settle_s = 2.0;             ///< metrics "after settling" start here
   std::uint64_t seed = 1;            ///< every random choice of the run derives from it
   std::vector<std::string> command;  ///< controller to launch; the command line overrides
+  RunEnds ends = RunEnds::kAtDuration;
+  int expect_exit = 0;               ///< the exit status the controller must end with
   // [trace]
   double trace_rate_hz = 100.0;
   std::vector<AssertionSpec> assertions;
   /// Every value as read, defaults filled in (grows as the World reads plant/device options).
   std::shared_ptr<toml::table> resolved;
+  /// Every file read, the scenario first and then each base it extends (provenance).
+  std::vector<std::filesystem::path> files;
+  std::string plant_where;  ///< FILE:LINE:COL of [plant] type
 };
+
+/// A device type a scenario may name, and where it may sit (the one list of device types).
+struct DeviceTypeInfo {
+  std::string_view name;
+  bool on_i2c = false;
+  std::uint8_t default_address = 0, min_address = 0, max_address = 0;
+  std::string_view address_rule;  ///< why only those addresses ("AD0 selects 0x68 or 0x69")
+};
+/// Every device type, in the order the docs list them (defined with the device factory).
+std::span<const DeviceTypeInfo> device_types();
+/// Every plant type (defined with the plant factory).
+std::span<const std::string_view> plant_types();
+
+/// " (did you mean \"x\"?)" for the candidate nearest to `word` by edit distance, or "" if none
+/// is near enough to be a likely misspelling.
+std::string did_you_mean(std::string_view word, const std::vector<std::string>& candidates);
+/// "a, b, c" (at most `most` names, then "… (N in all)").
+std::string name_list(const std::vector<std::string>& names, std::size_t most = 40);
 
 /// Options from command-line assignments "key=value" (value in TOML syntax; a bare word is taken
 /// as a string), e.g. `hil plant linearize double_pendulum --set rod2_mass_kg=0.4`.
@@ -135,9 +174,14 @@ Options options_from_assignments(const std::vector<std::string>& assignments);
 
 /// The resolved scenario as TOML text.
 std::string resolved_toml(const Scenario& scenario);
+/// The resolved scenario as JSON text (toml++'s JSON formatter).
+std::string resolved_json(const Scenario& scenario);
 
-/// Parses a scenario file. Throws ScenarioError on syntax errors, wrong types, out-of-range
-/// values, unknown keys, duplicate names/addresses.
+/// Parses a scenario file. Throws ScenarioError on syntax errors, wrong types, out-of-range or
+/// non-finite values, unknown keys, duplicate names/addresses/wires, a base that is not a
+/// regular file or that extends itself. `extends` merges (docs/scenarios.md): tables key by key;
+/// [[bus]] by `number`, [[device]] and [[assert]] by `name`, [[wire]] by `to`; an entry with
+/// `remove = true` drops the base's entry, `replace = true` replaces it whole.
 Scenario load_scenario(const std::filesystem::path& path);
 Scenario parse_scenario(const std::string& text, const std::string& file_name);
 

@@ -2,7 +2,9 @@
 #include "emulator/world.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
+#include <set>
 #include <tuple>
 
 #include <fmt/format.h>
@@ -23,6 +25,7 @@ World::World(const Scenario& scenario) : scenario_(scenario) {
 
   for (DeviceSpec d : scenario_.devices) {
     // Each device's default seed is derived from the scenario's: same scenario, same noise.
+    // (a 64-bit pattern; the resolved scenario writes it as a signed integer, which reads back the same)
     const std::uint64_t seed = scenario_.seed * 0x9E3779B97F4A7C15ull + nodes_.size() + 1;
     I2cBus* bus = d.on_i2c ? buses_.at(d.bus).get() : nullptr;
     nodes_.push_back(make_device(d, bus, *this, seed));
@@ -35,52 +38,133 @@ World::World(const Scenario& scenario) : scenario_(scenario) {
     if (it == names.end()) return std::nullopt;
     return static_cast<std::size_t>(it - names.begin());
   };
-  auto list = [](std::span<const std::string_view> names) {
-    std::string s;
-    for (auto n : names) s += (s.empty() ? "" : ", ") + std::string(n);
-    return s;
-  };
   for (const WireSpec& w : scenario_.wires) {
     Wire wire;
-    auto split = [&](const std::string& end) {
+    auto split = [&](const std::string& end, const std::string& at, const char* key) {
       const auto dot = end.find('.');
-      if (dot == std::string::npos)
-        throw ScenarioError(fmt::format("{}: wire end \"{}\" must be \"plant.SIGNAL\" or \"DEVICE.PORT\"", w.where, end));
+      if (dot == std::string::npos || dot == 0 || dot + 1 == end.size())
+        throw ScenarioError(fmt::format("{}: key '{}': wire end \"{}\" must be \"plant.SIGNAL\" or \"DEVICE.PORT\"", at,
+                                        key, end));
       return std::pair{end.substr(0, dot), end.substr(dot + 1)};
     };
-    const auto [from_obj, from_sig] = split(w.from);
-    const auto [to_obj, to_sig] = split(w.to);
     // One end of a wire: the plant's outputs (sources) or inputs (sinks), or a device's
     // output or input ports. Returns {is_plant, node, port}.
-    auto resolve = [&](const std::string& obj, const std::string& sig, bool source) {
+    auto resolve_end = [&](const std::string& end, bool source) {
+      const std::string& at = source ? w.from_where : w.to_where;
+      const char* key = source ? "from" : "to";
+      const auto [obj, sig] = split(end, at, key);
       const char* dir = source ? "output" : "input";
+      auto choices = [&](std::span<const std::string_view> names) {
+        std::vector<std::string> v(names.begin(), names.end());
+        return fmt::format("\"{}\"{} ({}s: {})", sig, did_you_mean(sig, v), dir, v.empty() ? "none" : name_list(v));
+      };
       if (obj == "plant") {
         const auto names = source ? plant_->output_names() : plant_->input_names();
         const auto i = find(names, sig);
-        if (!i) throw ScenarioError(fmt::format("{}: plant '{}' has no {} \"{}\" ({}s: {})", w.where,
-                                                scenario_.plant_type, dir, sig, dir, list(names)));
+        if (!i)
+          throw ScenarioError(fmt::format("{}: key '{}': plant '{}' has no {} {}", at, key, scenario_.plant_type, dir,
+                                          choices(names)));
         return std::tuple{true, std::size_t{0}, *i};
       }
       const auto n = std::find(node_names_.begin(), node_names_.end(), obj);
-      if (n == node_names_.end()) throw ScenarioError(fmt::format("{}: no device named \"{}\"", w.where, obj));
+      if (n == node_names_.end()) {
+        std::vector<std::string> objects{"plant"};
+        objects.insert(objects.end(), node_names_.begin(), node_names_.end());
+        throw ScenarioError(fmt::format("{}: key '{}': no device named \"{}\"{} (devices: {})", at, key, obj,
+                                        did_you_mean(obj, objects), node_names_.empty() ? "none" : name_list(node_names_)));
+      }
       const auto node = static_cast<std::size_t>(n - node_names_.begin());
       const auto names = source ? nodes_[node]->output_ports() : nodes_[node]->input_ports();
       const auto i = find(names, sig);
-      if (!i) throw ScenarioError(fmt::format("{}: device \"{}\" has no {} port \"{}\" ({}s: {})", w.where, obj,
-                                              dir, sig, dir, list(names)));
+      if (!i)
+        throw ScenarioError(
+            fmt::format("{}: key '{}': device \"{}\" has no {} port {}", at, key, obj, dir, choices(names)));
       return std::tuple{false, node, *i};
     };
-    std::tie(wire.from_plant, wire.from_node, wire.from_port) = resolve(from_obj, from_sig, true);
-    std::tie(wire.to_plant, wire.to_node, wire.to_port) = resolve(to_obj, to_sig, false);
+    std::tie(wire.from_plant, wire.from_node, wire.from_port) = resolve_end(w.from, true);
+    std::tie(wire.to_plant, wire.to_node, wire.to_port) = resolve_end(w.to, false);
     if (wire.from_plant == wire.to_plant && wire.from_plant)
       throw ScenarioError(fmt::format("{}: a wire from the plant to the plant does nothing", w.where));
     wires_.push_back(wire);
   }
+  check_assertions();
   scatter_outputs();
   for (auto& n : nodes_) n->advance(now_);
 }
 
 World::~World() = default;
+
+void World::check_assertions() const {
+  const std::vector<std::string> signals = signal_names();
+  const std::vector<std::string> kinds = event_kinds();
+  for (const AssertionSpec& a : scenario_.assertions) {
+    if (!a.signal.empty() && !resolve(a.signal)) {
+      const auto dot = a.signal.find('.');
+      const std::string obj = dot == std::string::npos ? a.signal : a.signal.substr(0, dot);
+      std::vector<std::string> of_obj;  // the same object's signals first: the likely intent
+      for (const auto& n : signals)
+        if (n.starts_with(obj + ".")) of_obj.push_back(n);
+      throw ScenarioError(fmt::format("{}: key 'signal': no signal \"{}\" in this scenario{}; {}: {}", a.signal_where,
+                                      a.signal, did_you_mean(a.signal, signals),
+                                      of_obj.empty() ? "signals" : "signals of " + obj,
+                                      name_list(of_obj.empty() ? signals : of_obj)));
+    }
+    if (!a.no_event.empty() && std::find(kinds.begin(), kinds.end(), a.no_event) == kinds.end())
+      throw ScenarioError(fmt::format("{}: key 'no_event': nothing in this scenario can emit a \"{}\" event{}, so the "
+                                      "assertion could never fail; event kinds here: {}",
+                                      a.event_where, a.no_event, did_you_mean(a.no_event, kinds),
+                                      kinds.empty() ? "none" : name_list(kinds)));
+  }
+}
+
+std::vector<std::string> World::signal_names() const {
+  std::vector<std::string> out;
+  auto add = [&](std::string name) {
+    if (std::find(out.begin(), out.end(), name) == out.end()) out.push_back(std::move(name));
+  };
+  for (auto n : plant_->output_names()) add("plant." + std::string(n));
+  for (auto n : plant_->input_names()) add("plant." + std::string(n));
+  for (auto n : plant_->state_names()) add("plant." + std::string(n));
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    for (auto p : nodes_[i]->output_ports()) add(node_names_[i] + "." + std::string(p));
+  return out;
+}
+
+std::vector<World::EventSource> World::event_sources() const {
+  std::vector<EventSource> out;
+  const auto pk = plant_->event_kinds();
+  out.push_back({"plant", "plant " + scenario_.plant_type, {pk.begin(), pk.end()}});
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    out.push_back({node_names_[i], fmt::format("device {} ({})", node_names_[i], scenario_.devices[i].type),
+                   nodes_[i]->event_kinds()});
+  for (const auto& [number, bus] : buses_)
+    out.push_back({fmt::format("i2c-{}", number), fmt::format("I2C bus {}", number),
+                   {kBusEventKinds.begin(), kBusEventKinds.end()}});
+  return out;
+}
+
+std::vector<std::string> World::event_kinds() const {
+  std::set<std::string> kinds;
+  for (const EventSource& e : event_sources())
+    for (auto k : e.kinds) kinds.emplace(k);
+  return {kinds.begin(), kinds.end()};
+}
+
+std::string unit_of(std::string_view signal) {
+  // Longest suffix first ("_mps2" before "_s"); the project's unit-suffix convention (STYLE.md).
+  static constexpr std::pair<std::string_view, std::string_view> kSuffixes[] = {
+      {"_mps2", "m/s^2"}, {"_radps", "rad/s"}, {"_dps", "deg/s"}, {"_mps", "m/s"}, {"_deg", "deg"},
+      {"_rad", "rad"},    {"_ut", "uT"},       {"_m", "m"},       {"_v", "V"},     {"_a", "A"},
+      {"_c", "degC"},     {"_s", "s"},         {"_n", "N"},       {"_hz", "Hz"}};
+  const auto dot = signal.rfind('.');
+  const std::string_view name = dot == std::string_view::npos ? signal : signal.substr(dot + 1);
+  for (const auto& [suffix, unit] : kSuffixes)
+    if (name.size() > suffix.size() && name.ends_with(suffix)) return std::string(unit);
+  // Names that are a unit or a channel of volts.
+  if (name == "v" || name == "volts" || name.starts_with("ao") || name.starts_with("port0_line")) return "V";
+  if (name == "fallen") return "flag";
+  return "";
+}
 
 void World::scatter_outputs() {
   plant_->measure(x_, u_, y_);
@@ -195,6 +279,14 @@ std::vector<std::pair<std::string, World::SignalRef>> World::all_signals() const
 std::span<const std::string_view> World::plant_state_names() const { return plant_->state_names(); }
 
 void World::emit(std::string_view source, std::string_view kind, std::string detail) {
+#ifndef NDEBUG
+  // Every kind must be declared by its source, or an assertion on it could not be checked at load.
+  bool declared = false;
+  const std::string_view owner = source.substr(0, source.find('.'));
+  for (const EventSource& e : event_sources())
+    if (e.source == owner) declared = std::find(e.kinds.begin(), e.kinds.end(), kind) != e.kinds.end();
+  assert(declared && "an event kind its source does not declare");
+#endif
   events_.push_back(Event{now_, std::string(source), std::string(kind), std::move(detail)});
   if (event_listener_) event_listener_(events_.back());
 }

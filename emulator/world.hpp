@@ -3,6 +3,7 @@
 // and devices meet. Single-threaded: the server calls it from one strand.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -43,6 +44,8 @@ class DeviceNode {
   virtual void commit_inputs() = 0;
   [[nodiscard]] virtual double output(std::size_t port) const = 0;
   virtual void advance(SimTime now) = 0;
+  /// Every event kind this device emits (under its name or "name.part"); World::emit checks.
+  [[nodiscard]] virtual std::vector<std::string_view> event_kinds() const = 0;
   /// The DAQ board behind this node, if it is one (the DAQ front end addresses boards by name).
   [[nodiscard]] virtual Pci6221* daq_board() { return nullptr; }
 };
@@ -67,6 +70,8 @@ class PlantModel {
     std::string kind;
     std::string detail;
   };
+  /// Every event kind constrain() can report ("fell", "end_stop", "lost").
+  [[nodiscard]] virtual std::span<const std::string_view> event_kinds() const = 0;
   /// Applies constraints after a step (may change x); returns what newly happened.
   virtual std::vector<ConstraintEvent> constrain(std::vector<double>& x) const {
     (void)x;
@@ -126,6 +131,18 @@ class World final : public EventSink {
   [[nodiscard]] double read(const SignalRef& ref) const;
   /// Every signal a trace may carry, in a stable order: plant states, inputs, outputs, device outputs.
   [[nodiscard]] std::vector<std::pair<std::string, SignalRef>> all_signals() const;
+  /// Every name resolve() accepts, in the order it tries them ("plant.tilt_deg", "md25.battery_v").
+  [[nodiscard]] std::vector<std::string> signal_names() const;
+  /// Who can emit events in this World and which kinds: "plant", each device, each I2C bus
+  /// ("i2c-1": failed transfers).
+  struct EventSource {
+    std::string source;
+    std::string what;  ///< "plant balance_robot", "device md25 (md25)", "I2C bus 1"
+    std::vector<std::string_view> kinds;
+  };
+  [[nodiscard]] std::vector<EventSource> event_sources() const;
+  /// Every kind any source can emit (sorted, unique).
+  [[nodiscard]] std::vector<std::string> event_kinds() const;
   /// Called after every plant step with the new time (the recorder samples here).
   void on_step(std::function<void(SimTime)> fn) { step_listener_ = std::move(fn); }
   [[nodiscard]] const std::vector<double>& plant_state() const { return x_; }
@@ -145,6 +162,7 @@ class World final : public EventSink {
   };
   void step_plant(double h);
   void scatter_outputs();
+  void check_assertions() const;
 
   Scenario scenario_;
   std::map<std::uint8_t, std::unique_ptr<I2cBus>> buses_;
@@ -161,6 +179,13 @@ class World final : public EventSink {
   std::function<void(const Event&)> event_listener_;
   std::function<void(SimTime)> step_listener_;
 };
+
+/// The unit of a signal, from its name's unit suffix (STYLE.md: "tilt_deg", "rate_radps"); "" if
+/// the name carries none (a linear_state_space signal named by the user).
+std::string unit_of(std::string_view signal);
+
+/// Event kinds of an I2C bus (source "i2c-N"): a transfer that failed on the wire.
+inline constexpr std::array<std::string_view, 2> kBusEventKinds{"i2c_nack", "i2c_error"};
 
 /// Builds the plant named by a scenario (the one factory map of plant types).
 std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params);

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "protocol/pcap.hpp"
 
+#include <algorithm>
+
 #include "protocol/smbus.hpp"
 
 namespace hil::protocol::pcap {
@@ -12,33 +14,109 @@ void le16(std::vector<std::uint8_t>& out, std::uint16_t v) {
   out.push_back(static_cast<std::uint8_t>(v));
   out.push_back(static_cast<std::uint8_t>(v >> 8));
 }
+void pad32(std::vector<std::uint8_t>& out) {
+  while (out.size() % 4 != 0) out.push_back(0);
+}
+std::uint32_t read_le32(const std::vector<std::uint8_t>& b, std::size_t at) {
+  return static_cast<std::uint32_t>(b[at]) | static_cast<std::uint32_t>(b[at + 1]) << 8 |
+         static_cast<std::uint32_t>(b[at + 2]) << 16 | static_cast<std::uint32_t>(b[at + 3]) << 24;
+}
+/// One option: code, length, value padded to 32 bits (§3.5).
+void option(std::vector<std::uint8_t>& out, std::uint16_t code, std::string_view value) {
+  le16(out, code);
+  le16(out, static_cast<std::uint16_t>(value.size()));
+  out.insert(out.end(), value.begin(), value.end());
+  pad32(out);
+}
+void end_of_options(std::vector<std::uint8_t>& out) { le32(out, 0); }
+/// Fills in the total length at `start` + 4 and appends it again at the end (§3.1).
+void close_block(std::vector<std::uint8_t>& out, std::size_t start) {
+  const auto total = static_cast<std::uint32_t>(out.size() - start + 4);
+  for (int i = 0; i < 4; ++i) out[start + 4 + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(total >> (8 * i));
+  le32(out, total);
+}
+constexpr std::uint16_t kOptComment = 1, kShbUserAppl = 4, kIfName = 2, kIfTsresol = 9;
 }  // namespace
 
-std::vector<std::uint8_t> file_header() {
+std::vector<std::uint8_t> file_header(std::string_view application, std::string_view interface_name,
+                                      std::string_view comment) {
   std::vector<std::uint8_t> out;
-  le32(out, kMagicNanoseconds);
-  le16(out, 2);  // version 2.4
-  le16(out, 4);
-  le32(out, 0);  // thiszone
-  le32(out, 0);  // sigfigs
-  le32(out, 65535);
-  le32(out, kLinkTypeI2cLinux);
+  le32(out, kSectionHeaderBlock);
+  le32(out, 0);  // total length, filled in
+  le32(out, kByteOrderMagic);
+  le16(out, 1);  // major version
+  le16(out, 0);  // minor version
+  le32(out, 0xFFFFFFFF);  // section length: not specified
+  le32(out, 0xFFFFFFFF);
+  if (!comment.empty()) option(out, kOptComment, comment);
+  option(out, kShbUserAppl, application);
+  end_of_options(out);
+  close_block(out, 0);
+
+  const std::size_t idb = out.size();
+  le32(out, kInterfaceDescriptionBlock);
+  le32(out, 0);
+  le16(out, static_cast<std::uint16_t>(kLinkTypeI2cLinux));
+  le16(out, 0);       // reserved
+  le32(out, 65535);   // snap length
+  option(out, kIfName, interface_name);
+  const char resolution = 9;  // 10^-9 s: timestamps in nanoseconds
+  option(out, kIfTsresol, std::string_view(&resolution, 1));
+  end_of_options(out);
+  close_block(out, idb);
   return out;
 }
 
 void append_message(std::vector<std::uint8_t>& out, std::uint64_t timestamp_ns, std::uint8_t bus,
-                    const I2cMessage& message) {
-  const auto length =
-      static_cast<std::uint32_t>(kPseudoHeaderSize + 1 + message.data.size());  // incl. pseudo-hdr
-  le32(out, static_cast<std::uint32_t>(timestamp_ns / 1'000'000'000u));
-  le32(out, static_cast<std::uint32_t>(timestamp_ns % 1'000'000'000u));
-  le32(out, length);
-  le32(out, length);
+                    const I2cMessage& message, std::size_t data_bytes, std::string_view comment) {
+  const std::size_t n = std::min(data_bytes, message.data.size());
+  const auto length = static_cast<std::uint32_t>(kPseudoHeaderSize + 1 + n);  // incl. pseudo-header
+  const std::size_t start = out.size();
+  le32(out, kEnhancedPacketBlock);
+  le32(out, 0);
+  le32(out, 0);  // interface 0
+  le32(out, static_cast<std::uint32_t>(timestamp_ns >> 32));
+  le32(out, static_cast<std::uint32_t>(timestamp_ns));
+  le32(out, length);  // captured
+  le32(out, length);  // original
   out.push_back(static_cast<std::uint8_t>(bus & 0x7F));  // bit 7 = 0: a data record
   const std::uint32_t flags = message.flags;
   for (int i = 3; i >= 0; --i) out.push_back(static_cast<std::uint8_t>(flags >> (8 * i)));
   out.push_back(address_byte(message));
-  out.insert(out.end(), message.data.begin(), message.data.end());
+  out.insert(out.end(), message.data.begin(), message.data.begin() + static_cast<std::ptrdiff_t>(n));
+  pad32(out);
+  if (!comment.empty()) {
+    option(out, kOptComment, comment);
+    end_of_options(out);
+  }
+  close_block(out, start);
+}
+
+std::string section_comment(const std::vector<std::uint8_t>& bytes) {
+  if (bytes.size() < 28 || read_le32(bytes, 0) != kSectionHeaderBlock || read_le32(bytes, 8) != kByteOrderMagic) return "";
+  const std::uint32_t total = read_le32(bytes, 4);
+  if (total > bytes.size() || total < 28) return "";
+  for (std::size_t at = 24; at + 4 <= total - 4;) {
+    const std::uint16_t code = static_cast<std::uint16_t>(bytes[at] | bytes[at + 1] << 8);
+    const std::uint16_t length = static_cast<std::uint16_t>(bytes[at + 2] | bytes[at + 3] << 8);
+    if (code == 0 || at + 4 + length > total - 4) break;
+    if (code == kOptComment) return std::string(bytes.begin() + static_cast<std::ptrdiff_t>(at + 4),
+                                                bytes.begin() + static_cast<std::ptrdiff_t>(at + 4 + length));
+    at += 4 + (length + 3u) / 4u * 4u;
+  }
+  return "";
+}
+
+std::size_t complete_prefix(const std::vector<std::uint8_t>& bytes) {
+  if (bytes.size() < 12 || read_le32(bytes, 0) != kSectionHeaderBlock || read_le32(bytes, 8) != kByteOrderMagic) return 0;
+  std::size_t at = 0;
+  while (bytes.size() - at >= 12) {
+    const std::uint32_t total = read_le32(bytes, at + 4);
+    if (total < 12 || total % 4 != 0 || total > bytes.size() - at) break;
+    if (read_le32(bytes, at + total - 4) != total) break;
+    at += total;
+  }
+  return at;
 }
 
 }  // namespace hil::protocol::pcap

@@ -16,6 +16,8 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "apps/hil/inspect.hpp"
+#include "apps/hil/provenance.hpp"
 #include "apps/hil/run.hpp"
 #include "bridge/socket_transport.hpp"
 #include "emulator/scenario.hpp"
@@ -112,7 +114,8 @@ int main(int argc, char** argv) {
   auto* run = app.add_subcommand("run", "run a controller against a scenario and write a run directory");
   run->add_option("scenario", run_options.scenario, "scenario TOML file")->required();
   run->add_option("command", run_command, "controller and arguments (after --); default: the scenario's [run] command");
-  run->add_option("--out", out_dir, "run directory (default runs/<scenario>-<time>)");
+  run->add_option("--out", out_dir, "run directory (default runs/<scenario>-<time>[-N], always a new one)");
+  run->add_flag("--force", run_options.force, "with --out: replace the run files of a directory that holds a run");
   run->add_option("--bus-timing", run_bus_timing, "hold replies for the modelled bus time")
       ->check(CLI::IsMember({"on", "off", "scenario"}));
   run->add_option("--time", run_options.time, "wall or virtual (default: the scenario's [time] mode)")
@@ -122,8 +125,14 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"in-process", "served"}));
 
   std::string check_path;
-  auto* check = app.add_subcommand("check", "load a scenario and report the first error, if any");
+  auto* check = app.add_subcommand("check", "load a scenario: its first error, or what it resolves to");
   check->add_option("scenario", check_path, "scenario TOML file")->required();
+
+  std::string signals_path;
+  bool signals_as_json = false;
+  auto* signals = app.add_subcommand("signals", "every signal (with unit) and event kind a scenario can produce");
+  signals->add_option("scenario", signals_path, "scenario TOML file")->required();
+  signals->add_flag("--json", signals_as_json, "as one JSON object");
 
   std::string plant_name;
   std::vector<std::string> plant_sets;
@@ -132,6 +141,8 @@ int main(int argc, char** argv) {
   auto* linearize = plant->add_subcommand("linearize", "A, B, C, D and eigenvalues at the operating point, as JSON");
   linearize->add_option("name", plant_name, "plant type (balance_robot, double_pendulum, ...)")->required();
   linearize->add_option("--set", plant_sets, "override a parameter: key=value (repeatable)");
+
+  app.set_version_flag("--version", hil::app::version_line());
 
   CLI11_PARSE(app, argc, argv);
 
@@ -172,10 +183,14 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*check) {
-      const auto scenario = hil::emulator::load_scenario(check_path);
-      hil::emulator::World world(scenario);
-      std::cout << fmt::format("{}: ok ({} bus(es), {} device(s), {} wire(s))\n", check_path,
-                               scenario.buses.size(), scenario.devices.size(), scenario.wires.size());
+      const hil::emulator::World world(hil::emulator::load_scenario(check_path));
+      std::cout << hil::app::describe_scenario(world);
+      return 0;
+    }
+    if (*signals) {
+      const hil::emulator::World world(hil::emulator::load_scenario(signals_path));
+      if (signals_as_json) std::cout << hil::app::signals_json(world).dump(2) << "\n";
+      else std::cout << hil::app::signals_text(world);
       return 0;
     }
     if (*serve) {
@@ -196,9 +211,15 @@ int main(int argc, char** argv) {
       server.run();
       return 0;
     }
+  } catch (const hil::emulator::ScenarioError& e) {
+    std::cerr << "hil: " << e.what() << "\n";
+    return 2;  // invalid input (docs/verdict.md exit codes)
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hil: " << e.what() << "\n";
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "hil: " << e.what() << "\n";
-    return 1;
+    return 3;
   }
   return 0;
 }

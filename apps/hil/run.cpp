@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT
 #include "apps/hil/run.hpp"
 
-#include <signal.h>
-#include <spawn.h>
-#include <sys/resource.h>
+#include <fcntl.h>
 #include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -21,9 +22,11 @@
 #include <thread>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "apps/hil/provenance.hpp"
+#include "apps/hil/run_dir.hpp"
+#include "apps/hil/verdict.hpp"
 #include "emulator/engine.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/server/server.hpp"
@@ -40,31 +43,28 @@ namespace {
 std::atomic<int> g_interrupt{0};
 void on_interrupt(int sig) { g_interrupt = sig; }
 
-std::string timestamp() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  localtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y%m%d-%H%M%S", &tm);
-  return buf;
-}
-
 std::string describe_status(int status) {
   if (WIFEXITED(status)) return fmt::format("exited with status {}", WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return fmt::format("killed by signal {} ({})", WTERMSIG(status), strsignal(WTERMSIG(status)));
+  if (WIFSIGNALED(status)) return fmt::format("killed by {} ({})", signal_name(WTERMSIG(status)), strsignal(WTERMSIG(status)));
   return "ended";
-}
-
-void write_file(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  if (!out) throw std::runtime_error(fmt::format("cannot write {}", path.string()));
 }
 
 double cpu_seconds(const rusage& u) {
   return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
          static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
 }
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+int pidfd_open(pid_t pid) { return static_cast<int>(::syscall(SYS_pidfd_open, pid, 0)); }
+int pidfd_signal(int pidfd, int sig) { return static_cast<int>(::syscall(SYS_pidfd_send_signal, pidfd, sig, nullptr, 0)); }
 
 /// Stops the controller in stages (SIGINT so its shutdown path runs, then SIGTERM, then SIGKILL),
 /// driven by the wall clock. In virtual time the bridge itself sends the signals at the run's
@@ -74,9 +74,11 @@ struct Stopper {
   pid_t pid = -1;
   int stage = 0;
   Clock::time_point since{};
-  std::string how = "exited by itself";
+  std::string how = "ended on its own";
+  std::vector<int> sent;
   void escalate(int next, int sig, std::string text) {
     ::kill(pid, sig);
+    sent.push_back(sig);
     stage = next;
     since = Clock::now();
     how = std::move(text);
@@ -93,6 +95,86 @@ nlohmann::json probe_json(const TimerProbe& p) {
   return {{"samples", p.samples},
           {"period_us", p.period_us},
           {"wake_latency_us", {{"min", p.min_us}, {"p50", p.p50_us}, {"p99", p.p99_us}, {"max", p.max_us}}}};
+}
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  if (!in) return nullptr;
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  return j.is_discarded() ? nlohmann::json(nullptr) : j;
+}
+
+/// What the files of the run directory say, and which of them are not whole: {files json,
+/// problems}. `finished`: the engine wrote its results (then every file is complete).
+std::pair<nlohmann::json, std::vector<std::string>> files_report(const fs::path& dir, const nlohmann::json& engine,
+                                                                 bool finished) {
+  nlohmann::json files = check_run_files(dir);
+  std::vector<std::string> problems;
+  const nlohmann::json from_engine = engine.is_object() && engine.contains("files") ? engine["files"] : nlohmann::json();
+  for (auto& [name, f] : files.items()) {
+    if (!f.value("exists", false)) {
+      f["complete"] = false;
+      continue;
+    }
+    const bool cut = f.contains("cut_bytes");
+    const bool failed = from_engine.is_object() && from_engine.contains(name) && from_engine[name].contains("error");
+    f["complete"] = finished && !cut && !failed;
+    if (failed) {
+      f["error"] = from_engine[name]["error"];
+      problems.push_back(fmt::format("{}: {}", name, from_engine[name]["error"].get<std::string>()));
+    }
+    if (!f["complete"].get<bool>())
+      f["note"] = fmt::format("whole up to t = {:.6f} s{}", f.value("until_s", 0.0),
+                              cut ? fmt::format("; a partial last record ({} bytes) was cut off", f["cut_bytes"].get<std::size_t>())
+                                  : "");
+  }
+  return {files, problems};
+}
+
+/// The screen a person reads at the end.
+void print_summary(const nlohmann::json& summary, const std::string& scenario_name, const std::string& time_mode,
+                   double wall_s, bool virtual_time, const std::string& program, const std::string& how,
+                   const std::string& status) {
+  const double engine_s = summary.value("engine_time_s", 0.0);
+  std::cout << fmt::format("\nhil run: {} ({:.2f} s of {} time in {:.2f} s wall{})\n", scenario_name, engine_s, time_mode,
+                           wall_s, virtual_time && wall_s > 0 ? fmt::format(", {:.0f}x real time", engine_s / wall_s) : "");
+  if (!program.empty()) std::cout << fmt::format("  controller: {} — {}, {}\n", program, how, status);
+  const auto& m = summary.contains("metrics") ? summary["metrics"] : nlohmann::json::object();
+  if (m.contains("max_abs_tilt_deg")) {
+    std::cout << fmt::format("  tilt: max |tilt| {:.2f} deg", m["max_abs_tilt_deg"].get<double>());
+    if (m.contains("max_abs_tilt_after_settle_deg"))
+      std::cout << fmt::format(", after {:.1f} s: max {:.2f} deg, RMS {:.2f} deg", m["settle_s"].get<double>(),
+                               m["max_abs_tilt_after_settle_deg"].get<double>(),
+                               m["rms_tilt_after_settle_deg"].get<double>());
+    std::cout << (m["time_to_fall_s"].is_null() ? ", no fall event\n"
+                                                 : fmt::format(", FELL at t = {:.2f} s\n", m["time_to_fall_s"].get<double>()));
+  }
+  if (summary.contains("pacing") && summary["pacing"].is_object() && summary["pacing"].contains("period_ms")) {
+    const auto& p = summary["pacing"];
+    std::cout << fmt::format("  loop: {} periods of {}: median {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms, {} late\n",
+                             p["loops"].get<std::size_t>(), p["loop_request"].get<std::string>(),
+                             p["period_ms"]["p50"].get<double>(), p["period_ms"]["p99"].get<double>(),
+                             p["period_ms"]["max"].get<double>(), p["late"].get<std::size_t>());
+  }
+  if (summary.contains("timer_baseline")) {
+    const auto& t = summary["timer_baseline"];
+    std::cout << fmt::format("  timer baseline: {} sleeps of 1 ms woke {:.0f} µs late (median), {:.0f} µs (p99)\n",
+                             t["samples"].get<int>(), t["wake_latency_us"]["p50"].get<double>(),
+                             t["wake_latency_us"]["p99"].get<double>());
+  }
+  if (summary.contains("assertions"))
+    for (const auto& a : summary["assertions"])
+      std::cout << fmt::format("  {}  {}{}\n", a.value("passed", false) ? "PASS" : "FAIL", a.value("name", std::string()),
+                               a.contains("detail") ? " — " + a["detail"].get<std::string>() : "");
+  std::size_t events = 0;
+  if (summary.contains("events") && summary["events"].is_object())
+    for (const auto& [k, v] : summary["events"].items()) events += v.get<std::size_t>();
+  std::cout << fmt::format("  {} trace samples, {} event(s); run directory: {}\n", summary.value("samples", std::size_t{0}),
+                           events, summary.value("run_directory", std::string()));
+  const auto& v = summary["verdict"];
+  std::cout << fmt::format("result: {}{}\n", v["result"].get<std::string>(),
+                           v.contains("how") ? fmt::format(" ({}: {})", v["how"].get<std::string>(), v["why"].get<std::string>())
+                                             : "");
 }
 
 }  // namespace
@@ -127,64 +209,258 @@ TimerProbe probe_timer(int samples, int period_us) {
   return p;
 }
 
+nlohmann::json provenance(const emulator::Scenario& scenario, const std::string& resolved,
+                          const std::vector<std::string>& command, const nlohmann::json& overrides) {
+  nlohmann::json files = nlohmann::json::array();
+  for (const fs::path& f : scenario.files) {
+    std::error_code ec;
+    files.push_back({{"path", fs::absolute(f, ec).string()}, {"sha256", sha256_file(f)}});
+  }
+  nlohmann::json seeds{{"run", scenario.seed}};
+  const nlohmann::json r = nlohmann::json::parse(emulator::resolved_json(scenario), nullptr, false);
+  if (r.is_object() && r.contains("device"))
+    for (const auto& d : r["device"])
+      if (d.contains("options") && d["options"].contains("seed")) seeds[d.value("name", std::string("?"))] = d["options"]["seed"];
+  nlohmann::json controller{{"command", command}};
+  if (!command.empty()) {
+    if (const auto program = find_program(command[0])) {
+      std::error_code ec;
+      controller["path"] = fs::canonical(*program, ec).string();
+      controller["sha256"] = sha256_file(*program);
+    }
+  }
+  return {{"hil_version", kVersion},
+          {"hil_commit", kCommit},
+          {"scenario_files", files},
+          {"scenario_sha256", sha256_text(resolved)},
+          {"controller", controller},
+          {"seeds", seeds},
+          {"overrides", overrides},
+          {"host", host_json()},
+          {"started_utc", now_utc()}};
+}
+
 int run(const RunOptions& o) {
-  emulator::Scenario scenario = emulator::load_scenario(o.scenario);
-  if (o.time != "scenario") scenario.time_mode = o.time;
-  if (o.bus_timing != "scenario") scenario.bus_timing = o.bus_timing == "on";
+  // --- what to run -------------------------------------------------------------------------
+  emulator::Scenario scenario;
+  nlohmann::json overrides = nlohmann::json::object();
+  std::string resolved;
+  try {
+    scenario = emulator::load_scenario(o.scenario);
+    if (o.time != "scenario") overrides["time.mode"] = scenario.time_mode = o.time;
+    if (o.bus_timing != "scenario") overrides["time.bus_timing"] = scenario.bus_timing = o.bus_timing == "on";
+    const emulator::World check(scenario);  // the whole rig, as `hil check` builds it
+    resolved = emulator::resolved_toml(check.scenario());
+    scenario = check.scenario();
+  } catch (const emulator::ScenarioError& e) {
+    std::cerr << "hil run: " << e.what() << "\n";
+    return kExitInvalid;
+  }
+  if (o.engine != "in-process") overrides["engine"] = o.engine;
   const bool virtual_time = scenario.time_mode == "virtual";
   const bool served = o.engine == "served";
   std::vector<std::string> command = o.command.empty() ? scenario.command : o.command;
+  if (!o.command.empty()) overrides["run.command"] = o.command;
   if (command.empty()) {
     std::cerr << fmt::format("hil run: {}: no controller to run: give one after -- or set [run] command\n",
                              o.scenario.string());
-    return 2;
+    return kExitInvalid;
   }
   // A bare program name is looked up next to `hil` first (where the reference controllers are
   // built), then on PATH.
-  if (command[0].find('/') == std::string::npos && fs::exists(o.bin_dir / command[0])) {
+  if (command[0].find('/') == std::string::npos && fs::exists(o.bin_dir / command[0]))
     command[0] = (o.bin_dir / command[0]).string();
+  const auto program = find_program(command[0]);
+  if (!program) {
+    std::cerr << fmt::format("hil run: cannot find the controller program \"{}\" (not a path, not next to hil, not on "
+                             "PATH)\n",
+                             command[0]);
+    return kExitInvalid;
+  }
+  {
+    std::string warning;
+    if (const auto why = unreachable_reason(*program, warning)) {
+      std::cerr << "hil run: the bridge cannot reach this controller: " << *why << ".\n";
+      return kExitInvalid;
+    }
+    if (!warning.empty()) std::cerr << "hil run: warning: " << warning << "\n";
   }
 
-  const fs::path dir = fs::absolute(o.out.empty() ? fs::path("runs") / (scenario.name + "-" + timestamp()) : o.out);
-  fs::create_directories(dir);
-  for (const char* stale : {"engine.json", "summary.json", "trace.csv", "bus.pcap", "events.jsonl"}) fs::remove(dir / stale);
+  // --- the run directory ---------------------------------------------------------------------
+  std::optional<RunDir> run_dir;
+  try {
+    run_dir.emplace(o.out, scenario.name, o.force);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hil run: " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "hil run: " << e.what() << "\n";
+    return kExitError;
+  }
+  const fs::path dir = run_dir->path();
+  const nlohmann::json prov = provenance(scenario, resolved, command, overrides);
+  nlohmann::json base{{"scenario", scenario.name},
+                      {"run_directory", dir.string()},
+                      {"engine", served ? "served" : "in-process"},
+                      {"time_mode", scenario.time_mode},
+                      {"duration_s", scenario.duration_s},
+                      {"provenance", prov},
+                      {"controller", {{"command", command}}}};
+  auto write_summary = [&](const nlohmann::json& summary) -> bool {
+    std::error_code ec;
+    fs::remove(dir / ".hil-reserve", ec);  // the space held back for this write
+    try {
+      write_atomically(dir / "summary.json", summary.dump(2) + "\n");
+      return true;
+    } catch (const std::exception& e) {
+      std::cerr << "hil run: " << e.what() << "\n";
+      return false;
+    }
+  };
+  try {
+    write_atomically(dir / "scenario.toml", resolved);
+    nlohmann::json placeholder = base;
+    placeholder["passed"] = false;
+    placeholder["verdict"] = {{"result", "INCOMPLETE"},
+                              {"why", fmt::format("hil run (pid {}) started this run at {} and has not written its verdict: "
+                                                  "if this stays, it was killed",
+                                                  ::getpid(), prov["started_utc"].get<std::string>())}};
+    write_atomically(dir / "summary.json", placeholder.dump(2) + "\n");
+    reserve_space(dir / ".hil-reserve", 256 * 1024);
+  } catch (const std::exception& e) {
+    std::cerr << "hil run: " << e.what() << "\n";
+    return kExitError;
+  }
 
-  // The served engine lives here; the in-process one in the controller. Either way the scenario
-  // is checked (and resolved) before the controller starts.
+  // --- the guardian: if hil run is killed, it stops the controller and writes the verdict ----
+  int guard[2] = {-1, -1};
+  if (::pipe2(guard, O_CLOEXEC) != 0) {
+    std::cerr << "hil run: cannot create the guardian's pipe\n";
+    return kExitError;
+  }
+  const pid_t guardian = ::fork();
+  if (guardian == 0) {
+    ::close(guard[1]);
+    ::signal(SIGINT, SIG_IGN);  // a Ctrl-C is hil run's to handle
+    ::signal(SIGTERM, SIG_IGN);
+    ::signal(SIGHUP, SIG_IGN);
+    pid_t controller = -1;
+    std::string said;
+    char buf[64];
+    for (;;) {
+      const ssize_t n = ::read(guard[0], buf, sizeof buf);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      said.append(buf, static_cast<std::size_t>(n));
+      if (said.find("done") != std::string::npos) ::_exit(0);
+      if (const auto at = said.find("pid "); at != std::string::npos && said.find('\n', at) != std::string::npos)
+        controller = static_cast<pid_t>(std::atoi(said.c_str() + at + 4));
+    }
+    // hil run is gone without saying "done": stop the controller as hil run would have.
+    ControllerEnd end;
+    end.runner_killed = true;
+    end.status_known = false;
+    end.started = controller > 0;
+    if (controller > 0) {
+      const int pidfd = pidfd_open(controller);
+      if (pidfd >= 0) {
+        for (const auto& [sig, wait_ms] : {std::pair{SIGINT, 2000}, std::pair{SIGTERM, 1000}, std::pair{SIGKILL, 2000}}) {
+          if (pidfd_signal(pidfd, sig) != 0) break;  // already gone
+          end.stop_signals.push_back(sig);
+          pollfd p{pidfd, POLLIN, 0};
+          if (::poll(&p, 1, wait_ms) > 0) break;
+        }
+        ::close(pidfd);
+      }
+    }
+    nlohmann::json summary = base;
+    const nlohmann::json engine = served ? nlohmann::json(nullptr) : read_json(dir / "engine.json");
+    if (engine.is_object()) summary.update(engine);
+    summary.update(base);
+    const nlohmann::json bridge = read_json(dir / "bridge.json");
+    if (!bridge.is_null()) summary["bridge"] = bridge;
+    auto [files, problems] = files_report(dir, engine, false);
+    summary["files"] = files;
+    Inputs in;
+    in.scenario = &scenario;
+    in.controller = end;
+    in.engine = engine;
+    in.bridge = bridge;
+    in.end_s = engine.is_object() ? engine.value("engine_time_s", -1.0) : files["trace.csv"].value("until_s", -1.0);
+    const Verdict v = decide(in);
+    summary["verdict"] = v.to_json();
+    summary["passed"] = false;
+    summary["controller"]["how"] = fmt::format("hil run was killed; its guardian sent {}", [&] {
+      std::string s;
+      for (int sig : end.stop_signals) s += (s.empty() ? "" : ", ") + signal_name(sig);
+      return s.empty() ? std::string("nothing (the controller had ended)") : s;
+    }());
+    std::error_code ec;
+    fs::remove(dir / "engine.json", ec);
+    fs::remove(dir / "bridge.json", ec);
+    fs::remove(dir / ".hil-reserve", ec);
+    write_atomically(dir / "summary.json", summary.dump(2) + "\n");
+    ::_exit(0);
+  }
+  ::close(guard[0]);
+  auto tell_guardian = [&](const std::string& what) {
+    if (guard[1] >= 0 && ::write(guard[1], what.data(), what.size()) < 0) {
+    }
+  };
+  struct GuardianDone {  // however this function returns, the guardian is told and reaped
+    int& fd;
+    pid_t pid;
+    ~GuardianDone() {
+      if (fd >= 0) {
+        if (::write(fd, "done\n", 5) < 0) {
+        }
+        ::close(fd);
+        fd = -1;
+      }
+      if (pid > 0) ::waitpid(pid, nullptr, 0);
+    }
+  } guardian_done{guard[1], guardian};
+
+  // --- the served engine ------------------------------------------------------------------------
   std::optional<emulator::Engine> engine;
   std::optional<emulator::Server> server;
   fs::path sock_dir;
   std::string listen;
   if (served) {
     char sock_dir_template[] = "/tmp/hil-run-XXXXXX";
-    if (::mkdtemp(sock_dir_template) == nullptr) throw std::runtime_error("cannot create a socket directory in /tmp");
+    if (::mkdtemp(sock_dir_template) == nullptr) {
+      std::cerr << "hil run: cannot create a socket directory in /tmp\n";
+      return kExitError;
+    }
     sock_dir = sock_dir_template;
     listen = "unix:" + (sock_dir / "hil.sock").string();
     emulator::EngineOptions eo;
     eo.bus_timing = scenario.bus_timing;
-    eo.pcap_path = dir / "bus.pcap";
+    eo.pcap_path = dir / "bus.pcapng";
     eo.events_path = dir / "events.jsonl";
     eo.trace_path = dir / "trace.csv";
     eo.on_event = emulator::log_event;
-    engine.emplace(scenario, eo);
-    server.emplace(*engine, emulator::ServerOptions{listen, std::chrono::microseconds(50)});
-    write_file(dir / "scenario.toml", emulator::resolved_toml(engine->world().scenario()));
-  } else {
-    emulator::World check(scenario);
-    write_file(dir / "scenario.toml", emulator::resolved_toml(check.scenario()));
+    try {
+      engine.emplace(scenario, eo);
+      server.emplace(*engine, emulator::ServerOptions{listen, std::chrono::microseconds(50)});
+    } catch (const std::exception& e) {
+      std::cerr << "hil run: " << e.what() << "\n";
+      fs::remove_all(sock_dir);
+      return kExitError;
+    }
   }
 
   // Wall-clock runs record how well this machine keeps time before the controller starts.
   std::optional<TimerProbe> probe;
   if (!virtual_time) probe = probe_timer(200, 1000);
 
-  // Launch the controller with the bridge in its environment.
+  // --- the controller ----------------------------------------------------------------------------
   std::vector<std::string> env_strings;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string kv = *e;
     bool drop = false;
     for (const char* k : {"LD_PRELOAD=", "HIL_CONNECT=", "LD_LIBRARY_PATH=", "HIL_SCENARIO=", "HIL_RUN_DIR=", "HIL_TIME=",
-                          "HIL_BUS_TIMING="})
+                          "HIL_BUS_TIMING=", "HIL_REPORT=", "HIL_PARENT_PID="})
       drop = drop || kv.starts_with(k);
     if (!drop) env_strings.push_back(kv);
   }
@@ -192,6 +468,8 @@ int run(const RunOptions& o) {
   if (const char* old = std::getenv("LD_PRELOAD"); old != nullptr && *old != '\0') preload += std::string(":") + old;
   env_strings.push_back("LD_PRELOAD=" + preload);
   env_strings.push_back("HIL_TIME=" + scenario.time_mode);
+  env_strings.push_back("HIL_REPORT=" + (dir / "bridge.json").string());
+  env_strings.push_back(fmt::format("HIL_PARENT_PID={}", ::getpid()));
   if (served) {
     env_strings.push_back("HIL_CONNECT=" + listen);
   } else {
@@ -208,14 +486,44 @@ int run(const RunOptions& o) {
   envp.push_back(nullptr);
   for (auto& a : command) argv.push_back(a.data());
   argv.push_back(nullptr);
+  const std::string program_path = program->string();
 
   Stopper stopper;
   const auto wall_start = Clock::now();
-  if (const int rc = ::posix_spawnp(&stopper.pid, argv[0], nullptr, nullptr, argv.data(), envp.data()); rc != 0) {
-    std::cerr << fmt::format("hil run: cannot start {}: {}\n", command[0], std::strerror(rc));
-    if (!sock_dir.empty()) fs::remove_all(sock_dir);
-    return 2;
+  {
+    int exec_error[2];
+    if (::pipe2(exec_error, O_CLOEXEC) != 0) return kExitError;
+    const pid_t parent = ::getpid();
+    stopper.pid = ::fork();
+    if (stopper.pid == 0) {
+      // The controller must not outlive hil run: SIGTERM (its files are written) when hil run
+      // dies; the guardian escalates if it ignores that.
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+      if (::getppid() != parent) ::_exit(127);
+      ::execve(program_path.c_str(), argv.data(), envp.data());
+      const int e = errno;
+      if (::write(exec_error[1], &e, sizeof e) < 0) {
+      }
+      ::_exit(127);
+    }
+    ::close(exec_error[1]);
+    int e = 0;
+    const bool failed = stopper.pid < 0 || ::read(exec_error[0], &e, sizeof e) == sizeof e;
+    ::close(exec_error[0]);
+    if (failed) {
+      if (stopper.pid > 0) ::waitpid(stopper.pid, nullptr, 0);
+      const std::string why = fmt::format("cannot start {}: {}", program_path, std::strerror(stopper.pid < 0 ? errno : e));
+      std::cerr << "hil run: " << why << "\n";
+      nlohmann::json summary = base;
+      summary["passed"] = false;
+      summary["verdict"] = {{"result", "INVALID"}, {"exit_code", kExitInvalid}, {"how", "cannot_start"}, {"why", why},
+                            {"causes", nlohmann::json::array({{{"class", "invalid"}, {"how", "cannot_start"}, {"why", why}}})}};
+      write_summary(summary);
+      if (!sock_dir.empty()) fs::remove_all(sock_dir);
+      return kExitInvalid;
+    }
   }
+  tell_guardian(fmt::format("pid {}\n", stopper.pid));
   spdlog::info("controller {} started (pid {}) for {} s of {} time, {} engine", command[0], stopper.pid,
                scenario.duration_s, scenario.time_mode, served ? "served" : "in-process");
 
@@ -226,6 +534,7 @@ int run(const RunOptions& o) {
   int status = 0;
   bool exited = false;
   bool interrupted = false;
+  bool watchdog_fired = false;
   auto poll_child = [&]() -> bool {  // true: stop waiting
     if (::waitpid(stopper.pid, &status, WNOHANG) == stopper.pid) {
       exited = true;
@@ -237,10 +546,12 @@ int run(const RunOptions& o) {
     }
     const auto elapsed = Clock::now() - wall_start;
     if (stopper.stage == 0) {
-      if (!virtual_time && elapsed >= duration_wall) stopper.escalate(1, SIGINT, "stopped by hil (SIGINT)");
-      if (virtual_time && elapsed >= watchdog)
+      if (!virtual_time && elapsed >= duration_wall) stopper.escalate(1, SIGINT, "stopped by hil at the end of the run (SIGINT)");
+      if (virtual_time && elapsed >= watchdog) {
+        watchdog_fired = true;
         stopper.escalate(1, SIGINT, fmt::format("stopped by hil's watchdog after {:.0f} s of wall time (SIGINT)",
                                                 watchdog.count()));
+      }
     }
     stopper.follow_up();
     return false;
@@ -250,7 +561,7 @@ int run(const RunOptions& o) {
   sigemptyset(&sa.sa_mask);
   if (served) {
     server->set_tick_hook([&] { return poll_child(); });
-    const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, stopper.pid, 0));
+    const int pidfd = pidfd_open(stopper.pid);
     if (pidfd >= 0) server->watch(pidfd);  // stop as soon as the controller exits
     server->run();
     if (pidfd >= 0) ::close(pidfd);
@@ -260,7 +571,7 @@ int run(const RunOptions& o) {
     ::sigaction(SIGINT, &sa, &old_int);
     ::sigaction(SIGTERM, &sa, &old_term);
     // Wake as soon as the controller exits (a pidfd is readable then), else every 20 ms.
-    const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, stopper.pid, 0));
+    const int pidfd = pidfd_open(stopper.pid);
     while (!poll_child()) {
       if (pidfd >= 0) {
         pollfd p{pidfd, POLLIN, 0};
@@ -278,6 +589,7 @@ int run(const RunOptions& o) {
     // gets one now; it has 2 s to stop (and, in-process, to write the run's files).
     if (stopper.stage == 0) stopper.how = "stopped by hil (run interrupted)";
     ::kill(stopper.pid, SIGINT);
+    stopper.sent.push_back(SIGINT);
     const auto deadline = Clock::now() + std::chrono::seconds(2);
     while (Clock::now() < deadline && !exited) {
       if (::waitpid(stopper.pid, &status, WNOHANG) == stopper.pid) exited = true;
@@ -285,6 +597,7 @@ int run(const RunOptions& o) {
     }
     if (!exited) {
       ::kill(stopper.pid, SIGKILL);
+      stopper.sent.push_back(SIGKILL);
       ::waitpid(stopper.pid, &status, 0);
       stopper.how = "killed by hil (SIGKILL)";
     }
@@ -293,101 +606,94 @@ int run(const RunOptions& o) {
   rusage self{}, children{};
   ::getrusage(RUSAGE_SELF, &self);
   ::getrusage(RUSAGE_CHILDREN, &children);
-  if (virtual_time && WIFSIGNALED(status) && stopper.stage == 0) {
-    const int sig = WTERMSIG(status);
-    if (sig == SIGINT) stopper.how = "stopped by the bridge at the end of the run (SIGINT)";
-    else if (sig == SIGTERM) stopper.how = "stopped by the bridge (SIGTERM after SIGINT was ignored)";
-    else if (sig == SIGKILL) stopper.how = "killed by the bridge (SIGKILL)";
+
+  // --- what happened --------------------------------------------------------------------------
+  const nlohmann::json bridge = read_json(dir / "bridge.json");
+  ControllerEnd end;
+  end.exited = WIFEXITED(status);
+  end.exit_code = end.exited ? WEXITSTATUS(status) : -1;
+  end.signal = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+  end.watchdog = watchdog_fired;
+  end.stop_signals = stopper.sent;
+  if (bridge.is_object() && bridge.contains("stop_signals"))
+    for (const auto& s : bridge["stop_signals"]) end.stop_signals.push_back(s["number"].get<int>());
+  if (virtual_time && stopper.stage == 0 && !end.stop_signals.empty()) {
+    const std::string first = signal_name(end.stop_signals.front());
+    stopper.how = end.stop_signals.size() == 1
+                      ? fmt::format("stopped by the bridge at the end of the run ({} at {} s of virtual time)", first,
+                                    scenario.duration_s)
+                      : fmt::format("stopped by the bridge at the end of the run ({}; it ignored the first)", [&] {
+                          std::string s;
+                          for (int sig : end.stop_signals) s += (s.empty() ? "" : ", ") + signal_name(sig);
+                          return s;
+                        }());
   }
 
-  nlohmann::json extra{{"run_directory", dir.string()},
-                       {"engine", served ? "served" : "in-process"},
-                       {"wall_time_s", wall_s},
-                       {"duration_s", scenario.duration_s},
-                       {"interrupted", interrupted},
-                       {"controller",
-                        {{"command", command}, {"how", stopper.how}, {"status", describe_status(status)},
-                         {"exit_code", WIFEXITED(status) ? WEXITSTATUS(status) : -1},
-                         {"cpu_s", cpu_seconds(children)}}}};
+  nlohmann::json extra = base;
+  extra["wall_time_s"] = wall_s;
+  extra["interrupted"] = interrupted;
+  extra["controller"] = {{"command", command},
+                         {"pid", stopper.pid},
+                         {"how", stopper.how},
+                         {"status", describe_status(status)},
+                         {"exit_code", end.exit_code},
+                         {"signal", end.signal != 0 ? nlohmann::json(signal_name(end.signal)) : nlohmann::json(nullptr)},
+                         {"cpu_s", cpu_seconds(children)}};
   if (probe) extra["timer_baseline"] = probe_json(*probe);
+  nlohmann::json engine_summary;
+  bool engine_started = true;
   nlohmann::json summary;
   if (served) {
     extra["emulator_cpu_s"] = cpu_seconds(self);
     extra["emulator_cpu_percent"] = wall_s > 0 ? 100.0 * cpu_seconds(self) / wall_s : 0.0;
-    summary = engine->summary(extra);
+    engine->flush();
+    engine_summary = engine->summary(nlohmann::json::object());
     engine.reset();  // flushes and closes the files
+    summary = engine_summary;
   } else {
-    std::ifstream in(dir / "engine.json");
-    nlohmann::json part = nlohmann::json::parse(in, nullptr, false);
-    if (!in || part.is_discarded() || !part.is_object()) {
-      summary = extra;
-      summary["scenario"] = scenario.name;
-      summary["passed"] = false;
-      summary["engine_time_s"] = 0.0;
-      summary["samples"] = 0;
-      summary["assertions"] = nlohmann::json::array();
-      summary["metrics"] = nlohmann::json::object();
-      summary["error"] = fmt::format("the in-process engine wrote no results: the controller {} before the engine "
-                                     "could finish (files in the run directory are complete up to then)",
-                                     describe_status(status));
-    } else {
-      summary = part;
-      summary.update(extra);
-    }
-    fs::remove(dir / "engine.json");
+    engine_summary = read_json(dir / "engine.json");
+    engine_started = fs::exists(dir / "trace.csv") || fs::exists(dir / "bus.pcapng");
+    if (engine_summary.is_object()) summary = engine_summary;
+    else summary = nlohmann::json::object();
   }
-  if (virtual_time && exited && stopper.stage == 0 && WIFEXITED(status) &&
-      summary.value("engine_time_s", 0.0) >= scenario.duration_s - 1e-9)
-    summary["controller"]["how"] = stopper.how = fmt::format(
-        "stopped at the end of the run (the bridge's SIGINT at {} s of virtual time)", scenario.duration_s);
+  summary.update(extra);
+  if (!bridge.is_null()) summary["bridge"] = bridge;
+  const bool finished = engine_summary.is_object() && engine_summary.contains("assertions");
+  auto [files, problems] = files_report(dir, engine_summary, finished);
+  summary["files"] = files;
+  if (!finished) {
+    // Recovered from the files: how far the run got.
+    summary["samples"] = files["trace.csv"].value("records", 0);
+    summary["engine_time_s"] =
+        bridge.is_object() && bridge.contains("end_s") ? bridge["end_s"].get<double>() : files["trace.csv"].value("until_s", 0.0);
+  }
+  Inputs in;
+  in.scenario = &scenario;
+  in.controller = end;
+  in.engine = engine_summary;
+  in.engine_started = engine_started;
+  in.end_s = summary.value("engine_time_s", -1.0);
+  in.bridge = bridge;
+  in.interrupted = interrupted;
+  in.file_problems = problems;
+  const Verdict verdict = decide(in);
+  summary["verdict"] = verdict.to_json();
+  summary["passed"] = verdict.result == "PASS";
   if (summary.contains("engine_time_s") && wall_s > 0)
     summary["real_time_factor"] = summary["engine_time_s"].get<double>() / wall_s;
-  write_file(dir / "summary.json", summary.dump(2) + "\n");
+  std::error_code ec;
+  fs::remove(dir / "engine.json", ec);
+  fs::remove(dir / "bridge.json", ec);
+  const bool summary_written = write_summary(summary);
   if (!sock_dir.empty()) fs::remove_all(sock_dir);
 
-  // One screen for the person who ran it.
-  const double engine_s = summary.value("engine_time_s", 0.0);
-  std::cout << fmt::format("\nhil run: {} ({:.2f} s of {} time in {:.2f} s wall{})\n", scenario.name, engine_s,
-                           scenario.time_mode, wall_s,
-                           virtual_time && wall_s > 0 ? fmt::format(", {:.0f}x real time", engine_s / wall_s) : "");
-  std::cout << fmt::format("  controller: {} — {}, {}\n", fs::path(command[0]).filename().string(), stopper.how,
-                           describe_status(status));
-  if (summary.contains("error")) std::cout << "  error: " << summary["error"].get<std::string>() << "\n";
-  const auto& m = summary["metrics"];
-  if (m.contains("max_abs_tilt_deg")) {
-    std::cout << fmt::format("  tilt: max |tilt| {:.2f} deg", m["max_abs_tilt_deg"].get<double>());
-    if (m.contains("max_abs_tilt_after_settle_deg"))
-      std::cout << fmt::format(", after {:.1f} s: max {:.2f} deg, RMS {:.2f} deg", m["settle_s"].get<double>(),
-                               m["max_abs_tilt_after_settle_deg"].get<double>(),
-                               m["rms_tilt_after_settle_deg"].get<double>());
-    std::cout << (m["time_to_fall_s"].is_null() ? ", no fall event\n"
-                                                 : fmt::format(", FELL at t = {:.2f} s\n", m["time_to_fall_s"].get<double>()));
+  print_summary(summary, scenario.name, scenario.time_mode, wall_s, virtual_time, fs::path(command[0]).filename().string(),
+                stopper.how, describe_status(status));
+  if (!summary_written) {
+    std::cout << "result: ERROR (summary.json could not be written; the verdict above is not on disk)\n";
+    return kExitError;
   }
-  if (const auto& p = summary["pacing"]; p.is_object() && p.contains("period_ms")) {
-    std::cout << fmt::format("  loop: {} periods of {}: median {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms, {} late\n",
-                             p["loops"].get<std::size_t>(), p["loop_request"].get<std::string>(),
-                             p["period_ms"]["p50"].get<double>(), p["period_ms"]["p99"].get<double>(),
-                             p["period_ms"]["max"].get<double>(), p["late"].get<std::size_t>());
-  }
-  if (probe)
-    std::cout << fmt::format("  timer baseline: {} sleeps of 1 ms woke {:.0f} µs late (median), {:.0f} µs (p99)\n",
-                             probe->samples, probe->p50_us, probe->p99_us);
-  for (const auto& a : summary["assertions"]) {
-    std::cout << fmt::format("  {}  {}{}\n", a["passed"].get<bool>() ? "PASS" : "FAIL", a["name"].get<std::string>(),
-                             a.contains("detail") ? " — " + a["detail"].get<std::string>() : "");
-  }
-  std::size_t events = 0;
-  if (summary.contains("events"))
-    for (const auto& [k, v] : summary["events"].items()) events += v.get<std::size_t>();
-  std::cout << fmt::format("  {} trace samples, {} event(s); run directory: {}\n", summary.value("samples", std::size_t{0}),
-                           events, dir.string());
-  if (interrupted) {
-    std::cout << "result: INTERRUPTED (files are complete up to the interruption)\n";
-    return 130;
-  }
-  const bool passed = summary.value("passed", false);
-  std::cout << "result: " << (passed ? "PASS" : "FAIL") << "\n";
-  return passed ? 0 : 1;
+  return verdict.exit_code;
 }
 
 }  // namespace hil::app

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "bridge/in_process/in_process_engine.hpp"
 
+#include <fcntl.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 
 #include "bridge/real_libc.hpp"
 #include "emulator/engine.hpp"
+#include "emulator/record_file.hpp"
 #include "emulator/scenario.hpp"
 
 namespace hil::bridge {
@@ -31,7 +33,7 @@ InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config
   o.bus_timing = config.bus_timing.empty() ? scenario.bus_timing : config.bus_timing == "on";
   if (!config.run_dir.empty()) {
     const fs::path dir = config.run_dir;
-    o.pcap_path = dir / "bus.pcap";
+    o.pcap_path = dir / "bus.pcapng";
     o.events_path = dir / "events.jsonl";
     o.trace_path = dir / "trace.csv";
   }
@@ -41,6 +43,17 @@ InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config
   };
   engine_ = std::make_unique<emulator::Engine>(scenario, o);
   hello_ = engine_->hello();
+  if (!config.run_dir.empty()) {
+    // Space for engine.json, removed just before it is written: a disk that fills during the run
+    // still gets the engine's results (and its report of which write failed).
+    const fs::path reserve = fs::path(config.run_dir) / ".engine-reserve";
+    const int fd = ::open(reserve.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd >= 0) {
+      if (::posix_fallocate(fd, 0, 128 * 1024) != 0) {
+      }
+      ::close(fd);
+    }
+  }
 }
 
 InProcessEngine::~InProcessEngine() = default;
@@ -54,8 +67,8 @@ int InProcessEngine::call(protocol::wire::Frame& request, protocol::wire::Frame&
     return EIO;
   }
   // Keep the files current for whoever watches the run directory (and for a SIGKILL): flush
-  // every half second of wall time, checked every 256 requests.
-  if ((++calls_ & 0xFF) == 0) {
+  // every half second of wall time, checked every 16 requests.
+  if ((++calls_ & 0xF) == 0) {
     const std::int64_t now = real::monotonic_ns();
     if (now - last_flush_ns_ > 500'000'000) {
       engine_->flush();
@@ -89,9 +102,23 @@ void InProcessEngine::finish(std::optional<std::int64_t> end_ns) {
     world.advance_to(end);  // as a served engine does on the bridge's final Sync
     engine_->flush();
     if (!config_.run_dir.empty()) {
-      const nlohmann::json summary = engine_->summary(nlohmann::json{{"engine", "in-process"}});
-      std::ofstream out(fs::path(config_.run_dir) / "engine.json");
-      out << summary.dump(2) << "\n";
+      const fs::path dir = config_.run_dir;
+      const std::string text = engine_->summary(nlohmann::json{{"engine", "in-process"}}).dump(2) + "\n";
+      ::unlink((dir / ".engine-reserve").c_str());
+      const fs::path tmp = dir / "engine.json.tmp";
+      const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+      bool ok = fd >= 0;
+      for (std::size_t done = 0; ok && done < text.size();) {
+        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+        if (n < 0 && errno == EINTR) continue;
+        ok = n > 0;
+        if (ok) done += static_cast<std::size_t>(n);
+      }
+      if (fd >= 0 && ::close(fd) != 0) ok = false;
+      if (ok && ::rename(tmp.c_str(), (dir / "engine.json").c_str()) == 0) return;
+      say(fmt::format("hil-bridge: in-process engine: cannot write {}: {}", (dir / "engine.json").string(),
+                      emulator::describe_errno(errno)));
+      ::unlink(tmp.c_str());
     }
   } catch (const std::exception& e) {
     say(std::string("hil-bridge: in-process engine: finishing the run failed: ") + e.what());

@@ -20,7 +20,7 @@ namespace hil::bridge {
 
 struct InProcessConfig {
   std::string scenario;  ///< HIL_SCENARIO: the scenario file
-  std::string run_dir;   ///< HIL_RUN_DIR: where trace.csv, bus.pcap, events.jsonl go ("" = none)
+  std::string run_dir;   ///< HIL_RUN_DIR: where trace.csv, bus.pcapng, events.jsonl go ("" = none)
   std::string time;      ///< HIL_TIME: "wall" / "virtual" overrides the scenario ("" = keep)
   std::string bus_timing;  ///< HIL_BUS_TIMING: "on" / "off" overrides the scenario ("" = keep)
 };

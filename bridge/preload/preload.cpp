@@ -410,3 +410,13 @@ HIL_EXPORT int fcntl64(int fd, int cmd, ...) {
   va_end(ap);
   return fcntl_common(fd, cmd, arg, "fcntl64");
 }
+
+// A program that ends with _exit()/_Exit() skips atexit handlers and destructors, where the run
+// is finalised: finalise it here first (the in-process engine's results, the bridge report).
+HIL_EXPORT void _exit(int status) {
+  static const auto real = next_symbol<void (*)(int)>("_exit");
+  PreloadRuntime::get().finalize();
+  real(status);
+  __builtin_unreachable();
+}
+HIL_EXPORT void _Exit(int status) { _exit(status); }

@@ -8,11 +8,13 @@
 #include <sys/timerfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "bridge/in_process/in_process_engine.hpp"
 #include "bridge/real_libc.hpp"
@@ -56,6 +58,8 @@ PreloadRuntime::PreloadRuntime() {
   run_dir_ = env("HIL_RUN_DIR");
   time_ = env("HIL_TIME");
   bus_timing_ = env("HIL_BUS_TIMING");
+  report_path_ = env("HIL_REPORT");
+  parent_pid_ = static_cast<pid_t>(std::atoi(env("HIL_PARENT_PID").c_str()));
   want_virtual_ = time_ == "virtual" && (!connect_.empty() || !scenario_.empty());
 }
 
@@ -156,25 +160,69 @@ void PreloadRuntime::leave() {
   if (!clock_->fixed_cost()) last_cpu_ = real::thread_cpu_ns();
 }
 
+int PreloadRuntime::take_stop() {
+  const int sig = clock_->take_due_signal();
+  if (sig != 0) stops_.emplace_back(sig, clock_->now());
+  return sig;
+}
+
 void PreloadRuntime::collect_due() {
-  while (const int sig = clock_->take_due_signal()) pending_.push_back(sig);
+  while (const int sig = take_stop()) pending_.push_back(sig);
 }
 
 void PreloadRuntime::refuse(const char* what, pid_t tid) {
-  say(fmt::format("virtual time: thread {} called {}, but thread {} owns this process's virtual clock. Virtual "
-                  "time serves one controller thread; keep every bridge call (sleeps, waits, device I/O) on one "
-                  "thread, or run with --time wall. Stopping the controller.",
-                  tid, what, owner_tid_));
+  refused_ = fmt::format("virtual time: thread {} called {}, but thread {} owns this process's virtual clock. Virtual "
+                         "time serves one controller thread; keep every bridge call (sleeps, waits, device I/O) on one "
+                         "thread, or run with --time wall",
+                         tid, what, owner_tid_);
+  say(refused_ + ". Stopping the controller.");
   finalize();
   ::_exit(70);
 }
 
-void PreloadRuntime::warn_blocking(const char* what) {
+void PreloadRuntime::note(const std::string& text) {
   std::lock_guard lock(mutex_);
-  if (warned_blocking_) return;
-  warned_blocking_ = true;
-  say(fmt::format("virtual time: {} waits for real I/O with no timeout; virtual time stands still until it arrives",
-                  what));
+  if (std::find(notes_.begin(), notes_.end(), text) != notes_.end()) return;
+  notes_.push_back(text);
+  say(text);
+}
+
+void PreloadRuntime::warn_blocking(const char* what) {
+  note(fmt::format("virtual time: {} waits for real I/O with no timeout; virtual time stands still until it arrives",
+                   what));
+}
+
+void PreloadRuntime::check_parent() {
+  if (parent_pid_ <= 0 || (++calls_ & 0xFF) != 0) return;
+  const std::int64_t now = real::monotonic_ns();
+  if (now - last_parent_check_ns_ < 500'000'000) return;
+  last_parent_check_ns_ = now;
+  if (::getppid() == parent_pid_) return;
+  say(fmt::format("hil run (pid {}) is gone; ending the run here", parent_pid_));
+  finalize();
+  ::_exit(3);
+}
+
+void PreloadRuntime::write_report() {
+  if (report_path_.empty()) return;
+  nlohmann::json j{{"pid", ::getpid()}, {"engine", describe()}, {"virtual_time", clock_.has_value()}};
+  nlohmann::json stops = nlohmann::json::array();
+  for (const auto& [sig, t] : stops_) {
+    const char* abbrev = ::sigabbrev_np(sig);
+    stops.push_back({{"signal", std::string("SIG") + (abbrev != nullptr ? abbrev : "?")}, {"number", sig},
+                     {"t_s", static_cast<double>(t) * 1e-9}});
+  }
+  j["stop_signals"] = stops;
+  j["notes"] = notes_;
+  j["refused"] = refused_.empty() ? nlohmann::json(nullptr) : nlohmann::json(refused_);
+  if (clock_) j["end_s"] = static_cast<double>(clock_->now()) * 1e-9;
+  const std::string text = j.dump(2) + "\n", tmp = report_path_ + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+  ::close(fd);
+  if (ok) ::rename(tmp.c_str(), report_path_.c_str());
+  else ::unlink(tmp.c_str());
 }
 
 bool PreloadRuntime::deliver(int sig, bool* restart) {
@@ -254,7 +302,7 @@ int PreloadRuntime::advance(std::int64_t deadline, bool restartable) {
         return 0;
       }
       clock_->advance_to(stop);
-      sig = clock_->take_due_signal();
+      sig = take_stop();
     }
     bool restart = false;
     if (sig != 0 && deliver(sig, &restart) && !(restartable && restart)) return EINTR;
@@ -312,6 +360,7 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply, std::chrono::
                      : "no emulator to reach (" + describe() + ")";
     return EIO;
   }
+  check_parent();
   if (!clock_) {
     InRuntime guard;
     return base_->call(request, reply, timeout, error);
@@ -532,6 +581,7 @@ void PreloadRuntime::finalize() {
     std::string error;
     socket_->call(request, reply, std::chrono::milliseconds(2000), error);
   }
+  write_report();
 }
 
 void PreloadRuntime::after_fork_child() {

@@ -87,8 +87,11 @@ class PreloadRuntime final : public Runtime {
   [[nodiscard]] bool has_timers() const { return timer_count_.load(std::memory_order_acquire) > 0; }
 
   /// Ends the run for this process: the in-process engine writes its files; a served virtual
-  /// clock sends its final Sync. Idempotent; only in the process that started the engine.
+  /// clock sends its final Sync; the bridge report (HIL_REPORT) is written. Idempotent; only in
+  /// the process that started the engine.
   void finalize();
+  /// Says `text` on stderr once per process and records it in the bridge report's notes.
+  void note(const std::string& text);
   void after_fork_child();
 
  private:
@@ -107,6 +110,13 @@ class PreloadRuntime final : public Runtime {
   void leave();                  // mutex held
   void collect_due();            // mutex held
   [[noreturn]] void refuse(const char* what, pid_t tid);
+  /// The stop signal due now (recorded for the report), or 0.
+  int take_stop();
+  /// HIL_REPORT: what the bridge did for the run (refusal, stop signals, notes), as JSON.
+  void write_report();
+  /// Every 0.5 s of wall time (checked every 256 calls): if `hil run` (HIL_PARENT_PID) is gone,
+  /// end the run here rather than outlive it.
+  void check_parent();
   /// Says once that a wait blocks on real I/O with no virtual deadline.
   void warn_blocking(const char* what);
   bool warned_blocking_ = false;
@@ -118,7 +128,13 @@ class PreloadRuntime final : public Runtime {
   void install_fatal_handlers();
 
   std::recursive_mutex mutex_;
-  std::string connect_, scenario_, run_dir_, time_, bus_timing_;
+  std::string connect_, scenario_, run_dir_, time_, bus_timing_, report_path_;
+  pid_t parent_pid_ = 0;
+  std::uint64_t calls_ = 0;
+  std::int64_t last_parent_check_ns_ = 0;
+  std::vector<std::string> notes_;
+  std::vector<std::pair<int, std::int64_t>> stops_;  // signal, engine time
+  std::string refused_;
   std::atomic<bool> want_virtual_{false};
   bool activated_ = false, activation_failed_ = false, foreign_ = false, finalized_ = false;
   bool reported_unreachable_ = false;

@@ -38,10 +38,9 @@ PreloadRuntime* virtual_runtime() {
 /// Says once per process that something breaks determinism (docs/virtual-time.md).
 void warn_once(std::atomic<bool>& said, const char* what) {
   if (said.exchange(true)) return;
-  const std::string line = std::string("hil-bridge: virtual time: ") + what + "\n";
-  ::syscall(SYS_write, STDERR_FILENO, line.data(), line.size());
+  PreloadRuntime::get().note(std::string("virtual time: ") + what);
 }
-std::atomic<bool> g_said_cpu_clock{false}, g_said_real_io{false};
+std::atomic<bool> g_said_cpu_clock{false};
 
 std::int64_t ms_to_ns(int timeout_ms) { return timeout_ms < 0 ? -1 : std::int64_t{timeout_ms} * 1'000'000; }
 

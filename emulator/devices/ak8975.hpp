@@ -61,6 +61,9 @@ struct Ak8975Options {
 
 class Ak8975 final : public I2cTarget {
  public:
+  /// Every event kind the AK8975 emits (under "<imu>.mag").
+  static constexpr std::array<std::string_view, 3> kEventKinds{"write_read_only", "invalid_mode",
+                                                               "mode_change_without_power_down"};
   explicit Ak8975(Ak8975Options options = {}, EventSink& events = NullEventSink::instance(),
                   std::string name = "ak8975");
 

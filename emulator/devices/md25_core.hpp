@@ -43,6 +43,8 @@ struct Md25Inputs {
 
 class Md25Core final {
  public:
+  /// Every event kind this core emits (World checks each emitted kind against it).
+  static constexpr std::array<std::string_view, 3> kEventKinds{"invalid_acceleration", "invalid_mode", "watchdog_stop"};
   static constexpr SimTime kTick = std::chrono::milliseconds(25);     ///< Ramp step period.
   static constexpr SimTime kWatchdog = std::chrono::seconds(2);       ///< Comms timeout.
 

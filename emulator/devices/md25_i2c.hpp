@@ -49,6 +49,10 @@ inline constexpr std::array kRegisters{
 /// ignored and logged.
 class Md25I2c final : public I2cTarget {
  public:
+  /// Every event kind the I2C front end emits (the core's are Md25Core::kEventKinds).
+  static constexpr std::array<std::string_view, 7> kEventKinds{
+      "write_unmapped",         "write_read_only", "address_change_broken", "address_change_invalid",
+      "address_change_refused", "address_changed", "unknown_command"};
   /// Called with the new 7-bit address after a completed address-change sequence;
   /// returns false if the bus refused it (address taken).
   using ReaddressFn = std::function<bool(std::uint8_t new_address)>;

@@ -47,6 +47,10 @@ struct Mpu9150Options {
 
 class Mpu9150 final : public I2cTarget {
  public:
+  /// Every event kind the MPU-9150 emits under its own name (its AK8975 adds Ak8975::kEventKinds).
+  static constexpr std::array<std::string_view, 8> kEventKinds{"write_read_only", "write_unmapped", "device_reset",
+                                                               "sleep",           "wake",           "bypass_conflict",
+                                                               "bypass_on",       "bypass_off"};
   static constexpr std::uint8_t kDefaultAddress = 0x68;
   static constexpr double kStandardGravity = 9.80665;  ///< 1 g [m/s²] for LSB/g scaling.
 

@@ -75,6 +75,9 @@ struct DaqChannel {
 
 class Pci6221 final {
  public:
+  /// Every event kind emitted under the board's name: the board's own, and those of the DAQ
+  /// service for requests to it (a reset, a request refused with a DAQmx error).
+  static constexpr std::array<std::string_view, 3> kEventKinds{"daq_overwrite", "daq_reset", "daq_error"};
   static constexpr int kAiChannels = protocol::pci6221::kAiChannels, kAoChannels = protocol::pci6221::kAoChannels,
                        kCounters = protocol::pci6221::kCounters, kDioLines = protocol::pci6221::kDioLines,
                        kPfiLines = protocol::pci6221::kPfiLines;

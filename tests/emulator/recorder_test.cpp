@@ -36,7 +36,7 @@ name = "below 0.55 for ever"
 signal = "plant.y"
 max = 0.55
 [[assert]]
-no_event = "fell"
+no_event = "i2c_nack"
 )";
   World world(parse_scenario(clock, "clock.toml"));
   const auto path = std::filesystem::temp_directory_path() / "hil_recorder_test.csv";

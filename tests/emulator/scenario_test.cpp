@@ -138,7 +138,7 @@ type = "md25"
 from = "plant.left_angle"
 to = "md25.encoder1_angle_rad"
 )");
-  EXPECT_NE(e.find("bad.toml:10:"), std::string::npos) << e;
+  EXPECT_NE(e.find("bad.toml:11:8:"), std::string::npos) << e;
   EXPECT_NE(e.find("no output \"left_angle\""), std::string::npos) << e;
   EXPECT_NE(e.find("left_angle_rad"), std::string::npos) << e;
 }

@@ -6,11 +6,15 @@ add_executable(i2c_loop_probe i2c_loop_probe.c)
 add_executable(vtime_probe vtime_probe.c)
 target_link_libraries(vtime_probe PRIVATE pthread)
 add_executable(cpu_burner cpu_burner.c)
-set_target_properties(i2c_errno_probe i2c_loop_probe vtime_probe cpu_burner PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+add_executable(verdict_probe verdict_probe.c)
+# The same program linked statically: LD_PRELOAD cannot reach it (hil run must say so).
+add_executable(verdict_probe_static verdict_probe.c)
+target_link_options(verdict_probe_static PRIVATE -static)
+set_target_properties(i2c_errno_probe i2c_loop_probe vtime_probe cpu_burner verdict_probe verdict_probe_static PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 if(NOT HIL_SANITIZE)
   foreach(module test_i2c_tools test_python_clients test_faults test_pcap test_balance_robot test_imu_driver
-                 test_daqmx test_double_pendulum test_virtual_time test_maglev)
+                 test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 -m unittest -v ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

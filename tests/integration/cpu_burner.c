@@ -2,7 +2,7 @@
 // A controller that burns a known amount of CPU per loop (libc only): each loop writes the MD25's
 // SPEED1 register on /dev/i2c-1, then spins until its thread CPU clock has advanced --burn-us µs.
 // It never sleeps, so in virtual time its loop period is cpu_scale × (burn + its own overhead)
-// plus the bus time of the write, which the test reads back from bus.pcap. It reads the clock
+// plus the bus time of the write, which the test reads back from bus.pcapng. It reads the clock
 // before it opens the bus (the order matters to the in-process engine's start-up).
 //   cpu_burner --burn-us N --loops M
 #include <fcntl.h>

@@ -12,6 +12,7 @@ import time
 import tomllib
 import unittest
 
+import pcapng
 from hil_harness import HIL, SRC
 
 SCENARIOS = os.path.join(SRC, "scenarios")
@@ -48,7 +49,7 @@ class BalanceRobotTest(unittest.TestCase):
         self.assertEqual(summary["controller"]["exit_code"], 0)   # it stopped its motors and exited
         self.assertEqual(summary["time_mode"], "virtual")
         self.assertEqual(summary["engine"], "in-process")
-        self.assertIn("the bridge's SIGINT at 10", summary["controller"]["how"])
+        self.assertIn("stopped by the bridge at the end of the run (SIGINT at 10", summary["controller"]["how"])
         rows = read_trace(self.out)
         self.assertEqual(rows[0]["t_s"], "0.000000")
         self.assertAlmostEqual(float(rows[0]["y.tilt_deg"]), 3.0, places=6)
@@ -68,7 +69,7 @@ class BalanceRobotTest(unittest.TestCase):
     def test_bus_pcap_shows_transfers_to_the_md25_and_the_mpu(self):
         r = hil_run("balance_robot.toml", self.out, "--", "balance_pid", "--duration", "1")
         self.assertIn(r.returncode, (0, 1), r.stderr)
-        out = subprocess.run(["tshark", "-r", os.path.join(self.out, "bus.pcap"), "-T", "fields", "-e", "i2c.addr"],
+        out = subprocess.run(["tshark", "-r", os.path.join(self.out, "bus.pcapng"), "-T", "fields", "-e", "i2c.addr"],
                              capture_output=True, text=True, timeout=60).stdout.split()
         self.assertGreater(out.count("0x58"), 50)
         self.assertGreater(out.count("0x68"), 50)
@@ -117,8 +118,7 @@ class BalanceRobotTest(unittest.TestCase):
         with open(os.path.join(self.out, "events.jsonl")) as f:
             for line in f:
                 json.loads(line)
-        with open(os.path.join(self.out, "bus.pcap"), "rb") as f:
-            self.assertEqual(f.read(4), b"\x4d\x3c\xb2\xa1")
+        self.assertGreater(len(pcapng.records(os.path.join(self.out, "bus.pcapng"))), 10)  # whole blocks only
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from hil_harness import Emulator
 class PcapTest(unittest.TestCase):
     def test_tshark_decodes_every_message(self):
         with tempfile.TemporaryDirectory() as d:
-            pcap = os.path.join(d, "bus.pcap")
+            pcap = os.path.join(d, "bus.pcapng")
             with Emulator(extra=["--pcap", pcap]) as emu:
                 r = emu.run(["i2ctransfer", "-y", "1", "w1@0x68", "0x75", "r1"])
                 self.assertEqual(r.stdout.strip(), "0x68")

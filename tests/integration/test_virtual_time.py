@@ -12,6 +12,7 @@ import subprocess
 import tempfile
 import unittest
 
+import pcapng
 from hil_harness import BIN, HIL, SRC
 
 SCENARIOS = os.path.join(SRC, "scenarios")
@@ -37,23 +38,15 @@ def hil_run(scenario, out, *args, timeout=120):
 
 def digests(out):
     result = {}
-    for name in ("trace.csv", "bus.pcap", "events.jsonl"):
+    for name in ("trace.csv", "bus.pcapng", "events.jsonl"):
         with open(os.path.join(out, name), "rb") as f:
             result[name] = hashlib.sha256(f.read()).hexdigest()
     return result
 
 
 def pcap_times_ns(path):
-    """Record timestamps of a nanosecond pcap (LINKTYPE_I2C_LINUX)."""
-    with open(path, "rb") as f:
-        data = f.read()
-    assert struct.unpack("<I", data[:4])[0] == 0xA1B23C4D, "not a nanosecond pcap"
-    off, times = 24, []
-    while off + 16 <= len(data):
-        sec, nsec, incl, _ = struct.unpack("<IIII", data[off:off + 16])
-        times.append(sec * 1_000_000_000 + nsec)
-        off += 16 + incl
-    return times
+    """Record timestamps of the run's bus.pcapng."""
+    return [r["t_ns"] for r in pcapng.records(path)]
 
 
 class VirtualClockTest(unittest.TestCase):
@@ -75,7 +68,7 @@ class VirtualClockTest(unittest.TestCase):
             self.assertEqual(summary["time_mode"], "virtual")
             self.assertEqual(summary["engine_time_s"], 3.0)
             self.assertEqual(summary["controller"]["exit_code"], 0)
-            self.assertIn("the bridge's SIGINT at 3", summary["controller"]["how"])
+            self.assertIn("stopped by the bridge at the end of the run (SIGINT at 3", summary["controller"]["how"])
 
     def test_clocks_sleeps_waits_and_timerfds_are_exact_in_process(self):
         self.run_probe('mode = "virtual"\ncpu_time = "fixed"\ncall_cost_us = 0.0', 0, "in-process")
@@ -104,7 +97,7 @@ class CpuScaleTest(unittest.TestCase):
         out = os.path.join(tmp, f"run-{scale}")
         r = hil_run(scenario, out, "--", os.path.join(BIN, "cpu_burner"), "--burn-us", "2000", "--loops", "40")
         self.assertIn("cpu_burner: 40 loops", r.stdout, r.stdout + r.stderr)
-        times = pcap_times_ns(os.path.join(out, "bus.pcap"))
+        times = pcap_times_ns(os.path.join(out, "bus.pcapng"))
         self.assertEqual(len(times), 40)
         return statistics.median(b - a for a, b in zip(times, times[1:])) / 1e6
 
@@ -120,7 +113,7 @@ class CpuScaleTest(unittest.TestCase):
 
 
 class DeterminismTest(unittest.TestCase):
-    """Same scenario + seed → byte-identical trace.csv, bus.pcap, events.jsonl, in-process twice
+    """Same scenario + seed → byte-identical trace.csv, bus.pcapng, events.jsonl, in-process twice
     and through `hil serve`."""
 
     def check(self, scenario):

@@ -1,0 +1,40 @@
+// SPDX-License-Identifier: MIT
+// Where a run came from (version, commit, scenario and controller hashes, host), and whether the
+// bridge can reach a controller binary at all (LD_PRELOAD does not reach static or setuid ones).
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace hil {
+extern const char* const kVersion;  ///< the project version (CMake)
+extern const char* const kCommit;   ///< git commit it was built from, "-dirty" if modified; "unknown"
+}  // namespace hil
+
+namespace hil::app {
+
+/// "hil-bridge 0.1.0 (commit 1234abcd…)".
+std::string version_line();
+
+/// SHA-256 of a file's bytes as lower-case hex; "" if it cannot be read.
+std::string sha256_file(const std::filesystem::path& path);
+std::string sha256_text(const std::string& text);
+
+/// {hostname, kernel, machine, cpus, cpu}.
+nlohmann::json host_json();
+
+/// The program `name` would run as (execvp's PATH search); nullopt if there is none.
+std::optional<std::filesystem::path> find_program(const std::string& name);
+
+/// Why LD_PRELOAD cannot serve `program`, or nullopt if it can: a statically linked ELF (no
+/// PT_INTERP), a set-user-ID / set-group-ID program for another user, file capabilities (the
+/// dynamic loader ignores LD_PRELOAD in secure-execution mode). Scripts are judged by their
+/// interpreter. `warning` gets what may not work although the program is reachable (a Go
+/// program makes its own system calls).
+std::optional<std::string> unreachable_reason(const std::filesystem::path& program, std::string& warning);
+
+}  // namespace hil::app

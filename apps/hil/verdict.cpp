@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: MIT
+#include "apps/hil/verdict.hpp"
+
+#include <signal.h>
+#include <string.h>
+
+#include <algorithm>
+
+#include <fmt/format.h>
+
+namespace hil::app {
+
+std::string signal_name(int sig) {
+  const char* abbrev = ::sigabbrev_np(sig);
+  return abbrev != nullptr ? fmt::format("SIG{}", abbrev) : fmt::format("signal {}", sig);
+}
+
+nlohmann::json Verdict::to_json() const {
+  nlohmann::json j{{"result", result}, {"exit_code", exit_code}, {"causes", causes}};
+  if (!how.empty()) j["how"] = how;
+  j["why"] = why;
+  return j;
+}
+
+namespace {
+
+/// Severity of a cause class: the headline is the most severe, then the first found.
+int rank(const std::string& cls) {
+  if (cls == "interrupted") return 4;
+  if (cls == "error") return 3;
+  if (cls == "invalid") return 2;
+  return 1;  // fail
+}
+
+std::string at_time(double t, double duration) {
+  return t >= 0 ? fmt::format(" at t = {:.3f} s of {} s", t, duration) : std::string();
+}
+
+}  // namespace
+
+Verdict decide(const Inputs& in) {
+  const emulator::Scenario& s = *in.scenario;
+  Verdict v;
+  auto cause = [&](const char* cls, const char* how, std::string why) {
+    v.causes.push_back({{"class", cls}, {"how", how}, {"why", std::move(why)}});
+  };
+  const ControllerEnd& c = in.controller;
+
+  if (in.interrupted) cause("interrupted", "interrupted", "the run was interrupted (Ctrl-C or SIGTERM to hil)");
+  if (c.runner_killed)
+    cause("error", "runner_killed",
+          "hil run was killed before the end of the run; its guardian stopped the controller (exit status unknown)");
+
+  // What the bridge refused to do: the run cannot be evaluated as asked.
+  if (in.bridge.is_object() && in.bridge.contains("refused") && in.bridge["refused"].is_string())
+    cause("invalid", "refused", "the bridge refused a call: " + in.bridge["refused"].get<std::string>());
+
+  // The engine and its files.
+  if (in.engine.is_object() && in.engine.contains("write_error"))
+    cause("error", "write_failed",
+          fmt::format("a run file could not be written: {}", in.engine["write_error"].get<std::string>()));
+  for (const std::string& p : in.file_problems) cause("error", "write_failed", p);
+
+  // The controller's end against the scenario's rule.
+  const bool reached_end = !c.stop_signals.empty() || (in.end_s >= 0 && in.end_s >= s.duration_s - 1e-9);
+  const double t = in.end_s;
+  if (c.started && c.status_known && !c.runner_killed) {
+    const bool ours = std::find(c.stop_signals.begin(), c.stop_signals.end(), c.signal) != c.stop_signals.end();
+    const std::string status =
+        c.exited ? fmt::format("exited with status {}", c.exit_code) : fmt::format("was killed by {}", signal_name(c.signal));
+    if (c.watchdog) {
+      cause("fail", "hung",
+            fmt::format("the controller stopped making bridge calls{} and was stopped by hil's wall-clock watchdog (a "
+                        "busy loop, or blocked on real I/O)",
+                        at_time(t, s.duration_s)));
+    } else if (s.ends == emulator::RunEnds::kAtDuration) {
+      if (!reached_end) {
+        if (c.exited && c.exit_code == s.expect_exit)
+          cause("fail", "ended_early",
+                fmt::format("the controller {}{}: it must run until duration_s (or set [run] ends = \"by_itself\")",
+                            status, at_time(t, s.duration_s)));
+        else if (c.exited)
+          cause("fail", "controller_failed", fmt::format("the controller {}{}", status, at_time(t, s.duration_s)));
+        else
+          cause("fail", "controller_killed", fmt::format("the controller {}{}", status, at_time(t, s.duration_s)));
+      } else if (c.exited && c.exit_code != s.expect_exit) {
+        cause("fail", "controller_failed",
+              fmt::format("stopped at the end of the run, the controller {} (expected {})", status, s.expect_exit));
+      } else if (!c.exited && !ours) {
+        cause("fail", "controller_killed", fmt::format("at the end of the run the controller {}", status));
+      } else if (!c.exited && c.signal == SIGKILL) {
+        cause("fail", "did_not_stop",
+              "the controller ignored SIGINT and SIGTERM at the end of the run and was killed (SIGKILL): its shutdown "
+              "path never ran");
+      }
+    } else {  // by_itself
+      if (reached_end && c.stop_signals.size() > 0)
+        cause("fail", "did_not_end",
+              fmt::format("the controller was still running at duration_s = {} s and was stopped with {}", s.duration_s,
+                          signal_name(c.stop_signals.front())));
+      else if (c.exited && c.exit_code != s.expect_exit)
+        cause("fail", "controller_failed",
+              fmt::format("the controller {}{} (expected {})", status, at_time(t, s.duration_s), s.expect_exit));
+      else if (!c.exited)
+        cause("fail", "controller_killed", fmt::format("the controller {}{}", status, at_time(t, s.duration_s)));
+    }
+  }
+
+  // The engine's results: missing although it ran is the engine's failure, unless the controller
+  // was killed (then the loss is a consequence, already a cause).
+  const bool have_results = in.engine.is_object() && in.engine.contains("assertions");
+  if (!have_results && in.engine_started && !c.runner_killed) {
+    const bool killed = c.started && c.status_known && !c.exited;
+    if (!killed)
+      cause("error", "engine_failed",
+            "the engine wrote no results (engine.json missing): assertions could not be evaluated");
+  }
+  if (have_results) {
+    std::vector<std::string> failed;
+    for (const auto& a : in.engine["assertions"])
+      if (!a.value("passed", false))
+        failed.push_back(a.value("name", std::string("?")) +
+                         (a.contains("detail") ? " (" + a["detail"].get<std::string>() + ")" : std::string()));
+    if (!failed.empty()) {
+      std::string list;
+      for (const auto& f : failed) list += (list.empty() ? "" : "; ") + f;
+      cause("fail", "assertion_failed",
+            fmt::format("{} of {} assertion(s) failed: {}", failed.size(), in.engine["assertions"].size(), list));
+    }
+  } else if (!s.assertions.empty()) {
+    cause(in.engine_started ? "fail" : "fail", "not_evaluated",
+          in.engine_started ? "the assertions were not evaluated (no engine results)"
+                            : "the controller made no bridge call, so nothing was emulated and no assertion evaluated");
+  }
+
+  if (v.causes.empty()) {
+    v.result = "PASS";
+    v.exit_code = kExitPass;
+    v.why = s.assertions.empty() ? "the controller ran as the scenario expects (no assertions)"
+                                 : fmt::format("every assertion held ({}) and the controller ended as expected",
+                                               s.assertions.size());
+    return v;
+  }
+  const nlohmann::json* head = &v.causes[0];
+  for (const auto& c2 : v.causes)
+    if (rank(c2["class"]) > rank((*head)["class"])) head = &c2;
+  const std::string cls = (*head)["class"];
+  v.how = (*head)["how"];
+  v.why = (*head)["why"];
+  if (cls == "interrupted") {
+    v.result = "INTERRUPTED";
+    v.exit_code = kExitInterrupted;
+  } else if (cls == "error") {
+    v.result = "ERROR";
+    v.exit_code = kExitError;
+  } else if (cls == "invalid") {
+    v.result = "INVALID";
+    v.exit_code = kExitInvalid;
+  } else {
+    v.result = "FAIL";
+    v.exit_code = kExitFail;
+  }
+  return v;
+}
+
+}  // namespace hil::app

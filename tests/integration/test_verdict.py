@@ -1,0 +1,375 @@
+# SPDX-License-Identifier: MIT
+"""The run verdict (docs/verdict.md): every false PASS of issue #12 now fails with its cause, the
+exit codes, one-shot programs, unique run directories, binaries the bridge cannot reach."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+import unittest
+
+import pcapng
+
+from hil_harness import BIN, HIL, SRC
+
+SCENARIOS = os.path.join(SRC, "scenarios")
+PROBE = os.path.join(os.path.dirname(__file__), "scenarios", "probe.toml")
+ONE_SHOT = os.path.join(os.path.dirname(__file__), "scenarios", "probe_one_shot.toml")
+
+
+def hil(*args, cwd=None, timeout=120):
+    return subprocess.run([HIL, "--log-level", "warn", *args], capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+def summary_of(out):
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+class VerdictTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="hil-verdict-")
+        self.out = os.path.join(self.tmp.name, "run")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def write(self, name, text):
+        path = os.path.join(self.tmp.name, name)
+        with open(path, "w") as f:
+            f.write(text)
+        return path
+
+    def run_probe(self, *probe_args, scenario=PROBE, engine="in-process", time="scenario", out=None):
+        out = out or self.out
+        r = hil("run", scenario, "--out", out, "--engine", engine, "--time", time, "--",
+                os.path.join(BIN, "verdict_probe"), *probe_args)
+        return r, summary_of(out)
+
+    def assert_verdict(self, r, s, result, how, code):
+        self.assertEqual(s["verdict"]["result"], result, json.dumps(s["verdict"], indent=1) + r.stdout + r.stderr)
+        self.assertEqual(s["verdict"].get("how"), how, json.dumps(s["verdict"], indent=1))
+        self.assertEqual(r.returncode, code, r.stdout + r.stderr)
+        self.assertEqual(s["verdict"]["exit_code"], code)
+        self.assertEqual(s["passed"], result == "PASS")
+        self.assertIn("result: " + result, r.stdout)
+
+    # --- the false PASSes of issue #12 -------------------------------------------------------
+
+    def test_extending_the_published_pid_with_one_assertion_keeps_the_base_assertions_and_fails(self):
+        child = self.write("e.toml", f'extends = "{SCENARIOS}/balance_robot_published_pid.toml"\n'
+                                     '[[assert]]\nname = "stays near"\nsignal = "plant.x_m"\nabs = true\nmax = 100.0\n')
+        r = hil("run", child, "--out", self.out)
+        s = summary_of(self.out)
+        self.assertEqual([a["name"] for a in s["assertions"]], ["never falls", "|tilt| <= 5 deg for t >= 2 s", "stays near"])
+        self.assert_verdict(r, s, "FAIL", "assertion_failed", 1)
+        self.assertIn("never falls", s["verdict"]["why"])
+        self.assertIn("fell", s["assertions"][0]["detail"])
+
+    def test_a_misspelled_event_kind_is_an_invalid_scenario(self):
+        child = self.write("e.toml", f'extends = "{SCENARIOS}/balance_robot.toml"\n'
+                                     '[[assert]]\nname = "x"\nno_event = "falls"\n')
+        for cmd in (["check", child], ["run", child, "--out", self.out]):
+            r = hil(*cmd)
+            self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+            self.assertIn(f"{child}:4:12: key 'no_event'", r.stderr)
+            self.assertIn('did you mean "fell"?', r.stderr)
+        self.assertFalse(os.path.exists(self.out))  # nothing was run
+
+    def test_fell_on_a_plant_that_cannot_fall_is_an_invalid_scenario(self):
+        child = self.write("e.toml", f'extends = "{SCENARIOS}/balance_robot_linear_thesis.toml"\n'
+                                     '[[assert]]\nname = "x"\nno_event = "fell"\n')
+        r = hil("check", child)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("could never fail", r.stderr)
+
+    def test_an_unknown_signal_is_found_by_hil_check(self):
+        child = self.write("e.toml", f'extends = "{SCENARIOS}/balance_robot.toml"\n'
+                                     '[[assert]]\nname = "x"\nsignal = "plant.tilt_dg"\nmax = 1.0\n')
+        r = hil("check", child)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn(f"{child}:4:10: key 'signal': no signal \"plant.tilt_dg\"", r.stderr)
+        self.assertIn('did you mean "plant.tilt_deg"?', r.stderr)
+
+    def test_a_controller_exiting_3_early_fails_in_both_engines(self):
+        for engine in ("in-process", "served"):
+            with self.subTest(engine=engine):
+                r, s = self.run_probe("--until", "1.1", "--then", "exit:3", engine=engine,
+                                      out=os.path.join(self.tmp.name, engine))
+                self.assert_verdict(r, s, "FAIL", "controller_failed", 1)
+                self.assertIn("exited with status 3 at t = 1.1", s["verdict"]["why"])
+                self.assertEqual(s["controller"]["exit_code"], 3)
+
+    def test_a_controller_killed_by_sigsegv_fails_in_both_engines_and_both_time_modes(self):
+        for engine in ("in-process", "served"):
+            for time in ("virtual", "wall"):
+                with self.subTest(engine=engine, time=time):
+                    r, s = self.run_probe("--until", "0.5", "--then", "segv", engine=engine, time=time,
+                                          out=os.path.join(self.tmp.name, engine + time))
+                    self.assert_verdict(r, s, "FAIL", "controller_killed", 1)
+                    self.assertIn("was killed by SIGSEGV", s["verdict"]["why"])
+                    self.assertEqual(s["controller"]["signal"], "SIGSEGV")
+
+    def test_a_controller_that_exits_0_before_the_end_ended_early(self):
+        r, s = self.run_probe("--until", "2.5", "--then", "exit:0")
+        self.assert_verdict(r, s, "FAIL", "ended_early", 1)
+        self.assertIn("at t = 2.5", s["verdict"]["why"])
+
+    def test_a_controller_that_ends_with__exit_still_leaves_the_engines_results(self):
+        r, s = self.run_probe("--until", "1.0", "--then", "_exit:0")
+        self.assert_verdict(r, s, "FAIL", "ended_early", 1)
+        self.assertTrue(s["files"]["trace.csv"]["complete"], s["files"])  # finalised before _exit
+        self.assertIn("assertions", s)
+
+    def test_a_well_behaved_controller_passes_and_the_summary_has_its_provenance(self):
+        r, s = self.run_probe()
+        self.assert_verdict(r, s, "PASS", None, 0)
+        p = s["provenance"]
+        self.assertRegex(p["hil_version"], r"^\d+\.\d+\.\d+$")
+        self.assertRegex(p["hil_commit"], r"^([0-9a-f]{40}(-dirty)?|unknown)$")
+        self.assertEqual(len(p["scenario_sha256"]), 64)
+        self.assertEqual([os.path.basename(f["path"]) for f in p["scenario_files"]], ["probe.toml", "md25_bench.toml"])
+        self.assertEqual(p["controller"]["path"], os.path.realpath(os.path.join(BIN, "verdict_probe")))
+        self.assertEqual(len(p["controller"]["sha256"]), 64)
+        self.assertEqual(p["seeds"]["run"], 1)
+        self.assertEqual(p["overrides"]["run.command"][0], os.path.join(BIN, "verdict_probe"))
+        self.assertIn("kernel", p["host"])
+        v = hil("--version")
+        self.assertEqual(v.returncode, 0)
+        self.assertIn(p["hil_commit"], v.stdout)
+
+    def test_a_controller_ignoring_sigint_and_sigterm_did_not_stop(self):
+        r, s = self.run_probe("--until", "0", "--then", "ignore")
+        self.assert_verdict(r, s, "FAIL", "did_not_stop", 1)
+        self.assertEqual([x["signal"] for x in s["bridge"]["stop_signals"]], ["SIGINT", "SIGTERM", "SIGKILL"])
+
+    # --- one-shot programs -------------------------------------------------------------------
+
+    def test_a_one_shot_program_passes_when_it_exits_as_expected_and_fails_otherwise(self):
+        r, s = self.run_probe("--until", "1.0", "--then", "exit:0", scenario=ONE_SHOT, out=self.out + "0")
+        self.assert_verdict(r, s, "PASS", None, 0)
+        r, s = self.run_probe("--until", "1.0", "--then", "exit:1", scenario=ONE_SHOT, out=self.out + "1")
+        self.assert_verdict(r, s, "FAIL", "controller_failed", 1)
+        self.assertIn("(expected 0)", s["verdict"]["why"])
+        r, s = self.run_probe(scenario=ONE_SHOT, out=self.out + "2")
+        self.assert_verdict(r, s, "FAIL", "did_not_end", 1)
+
+    # --- what the bridge cannot do -------------------------------------------------------------
+
+    def test_a_static_binary_is_named_before_it_starts(self):
+        r = hil("run", PROBE, "--out", self.out, "--", os.path.join(BIN, "verdict_probe_static"))
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        self.assertIn("statically linked", r.stderr)
+        self.assertIn("LD_PRELOAD cannot reach it", r.stderr)
+        self.assertFalse(os.path.exists(self.out))
+
+    def test_a_missing_program_is_named(self):
+        r = hil("run", PROBE, "--out", self.out, "--", "no-such-controller-here")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn('cannot find the controller program "no-such-controller-here"', r.stderr)
+
+    # --- run directories ------------------------------------------------------------------------
+
+    def test_ten_parallel_runs_in_the_same_second_get_ten_complete_directories(self):
+        procs = [subprocess.Popen([HIL, "--log-level", "warn", "run", PROBE, "--", os.path.join(BIN, "verdict_probe")],
+                                  cwd=self.tmp.name, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for _ in range(10)]
+        for p in procs:
+            out, err = p.communicate(timeout=120)
+            self.assertEqual(p.returncode, 0, out + err)
+        runs = sorted(os.listdir(os.path.join(self.tmp.name, "runs")))
+        self.assertEqual(len(runs), 10, runs)
+        for d in runs:
+            s = summary_of(os.path.join(self.tmp.name, "runs", d))
+            self.assertEqual(s["verdict"]["result"], "PASS", d)
+            self.assertTrue(all(f["complete"] for f in s["files"].values()), s["files"])
+            self.assertEqual(s["run_directory"], os.path.join(self.tmp.name, "runs", d))
+
+    def test_out_into_a_directory_holding_a_run_needs_force(self):
+        r, _ = self.run_probe()
+        self.assertEqual(r.returncode, 0)
+        r = hil("run", PROBE, "--out", self.out, "--", os.path.join(BIN, "verdict_probe"))
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("is not empty", r.stderr)
+        self.assertIn("--force", r.stderr)
+        with open(os.path.join(self.out, "mine.txt"), "w") as f:
+            f.write("keep me")
+        r = hil("run", PROBE, "--out", self.out, "--force", "--", os.path.join(BIN, "verdict_probe"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.exists(os.path.join(self.out, "mine.txt")))  # only run files replaced
+
+    def test_hil_signals_lists_every_signal_with_its_unit_and_every_event_kind(self):
+        r = hil("signals", os.path.join(SCENARIOS, "balance_robot.toml"), "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        j = json.loads(r.stdout)
+        units = {s["name"]: s["unit"] for s in j["signals"]}
+        self.assertEqual(units["plant.tilt_deg"], "deg")
+        self.assertEqual(units["plant.imu_accel_x_mps2"], "m/s^2")
+        self.assertEqual(units["md25.battery_v"], "V")
+        kinds = {e["source"]: e["kinds"] for e in j["events"]}
+        self.assertEqual(kinds["plant"], ["fell"])
+        self.assertIn("watchdog_stop", kinds["md25"])
+        self.assertIn("bypass_on", kinds["imu"])
+        self.assertEqual(kinds["i2c-1"], ["i2c_nack", "i2c_error"])
+        r = hil("check", os.path.join(SCENARIOS, "balance_robot_published_pid.toml"))
+        self.assertIn("assertions (2):", r.stdout)
+        self.assertIn("devices (2):", r.stdout)
+        self.assertIn("wires (16):", r.stdout)
+
+
+if __name__ == "__main__":
+    unittest.main()
+
+
+def children(pid):
+    """Direct children of `pid` (from /proc)."""
+    out = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                out += [int(x) for x in f.read().split()]
+        except OSError:
+            pass
+    return out
+
+
+def cmdline(pid):
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return f.read().split(b"\0")[0].decode()
+    except OSError:
+        return ""
+
+
+def alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ")[1][0] != "Z"
+    except OSError:
+        return False
+
+
+def wait_gone(pid, timeout=15.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and alive(pid):
+        time.sleep(0.05)
+    return not alive(pid)
+
+
+class RunFilesTest(unittest.TestCase):
+    """Whatever ends a run, its directory's files parse and its summary says what happened."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="hil-files-")
+        self.out = os.path.join(self.tmp.name, "run")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def start(self, *probe_args, engine="in-process", time_mode="virtual", duration="3000", out=None):
+        scenario = os.path.join(self.tmp.name, "long.toml")
+        with open(scenario, "w") as f:
+            f.write(f'extends = "{PROBE}"\n[run]\nduration_s = {duration}\n')
+        p = subprocess.Popen([HIL, "--log-level", "warn", "run", scenario, "--out", out or self.out, "--engine", engine,
+                              "--time", time_mode, "--", os.path.join(BIN, "verdict_probe"), "--ready", "--work", "100000",
+                              *probe_args],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.assertEqual(p.stdout.readline().strip(), "ready")
+        controller = [c for c in children(p.pid) if cmdline(c).endswith("verdict_probe")]
+        self.assertEqual(len(controller), 1, [cmdline(c) for c in children(p.pid)])
+        return p, controller[0]
+
+    def assert_files_parse(self, out):
+        import csv
+        with open(os.path.join(out, "trace.csv")) as f:
+            rows = list(csv.reader(f))
+        self.assertGreater(len(rows), 2)
+        self.assertTrue(all(len(r) == len(rows[0]) for r in rows), "a torn trace row")
+        with open(os.path.join(out, "events.jsonl")) as f:
+            for line in f:
+                json.loads(line)
+        pcapng.records(os.path.join(out, "bus.pcapng"))  # raises on a cut block
+        return summary_of(out)
+
+    def test_kill_9_of_the_controller_leaves_whole_files_in_every_engine_and_time_mode(self):
+        for engine in ("in-process", "served"):
+            for time_mode in ("virtual", "wall"):
+                with self.subTest(engine=engine, time=time_mode):
+                    out = os.path.join(self.tmp.name, engine + time_mode)
+                    p, controller = self.start(engine=engine, time_mode=time_mode, out=out)
+                    time.sleep(1.2)  # past the engine's 0.5 s flushes
+                    os.kill(controller, signal.SIGKILL)
+                    stdout, stderr = p.communicate(timeout=60)
+                    self.assertEqual(p.returncode, 1, stdout + stderr)
+                    s = self.assert_files_parse(out)
+                    self.assertEqual(s["verdict"]["how"], "controller_killed", s["verdict"])
+                    self.assertIn("SIGKILL", s["verdict"]["why"])
+                    self.assertGreater(s["engine_time_s"], 0.0)
+                    self.assertEqual(s["samples"], s["files"]["trace.csv"]["records"])
+                    if engine == "in-process":  # the engine died with it: files whole up to a stated time
+                        self.assertFalse(s["files"]["trace.csv"]["complete"])
+                        self.assertIn("whole up to t =", s["files"]["trace.csv"]["note"])
+                    else:
+                        self.assertTrue(s["files"]["trace.csv"]["complete"])
+
+    def test_kill_9_of_hil_run_stops_its_controller_and_the_summary_says_so(self):
+        for engine in ("in-process", "served"):
+            for time_mode in ("virtual", "wall"):
+                with self.subTest(engine=engine, time=time_mode):
+                    out = os.path.join(self.tmp.name, "k" + engine + time_mode)
+                    p, controller = self.start(engine=engine, time_mode=time_mode, out=out)
+                    time.sleep(0.8)
+                    p.kill()
+                    p.communicate(timeout=30)
+                    self.assertTrue(wait_gone(controller), "the controller outlived hil run")
+                    deadline = time.monotonic() + 15
+                    while time.monotonic() < deadline and summary_of(out)["verdict"]["result"] == "INCOMPLETE":
+                        time.sleep(0.05)
+                    s = summary_of(out)
+                    self.assertEqual(s["verdict"]["result"], "ERROR", s["verdict"])
+                    self.assertEqual(s["verdict"]["how"], "runner_killed")
+                    self.assertIn("guardian sent SIGINT", s["controller"]["how"])
+                    for f in ("trace.csv", "events.jsonl", "bus.pcapng"):
+                        self.assertIn(f, s["files"])
+                    self.assert_files_parse(out)
+
+    def test_a_full_disk_is_reported_as_what_it_is(self):
+        disk = os.path.join(self.tmp.name, "disk")
+        os.mkdir(disk)
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", disk], capture_output=True).returncode != 0:
+            self.skipTest("cannot mount a tmpfs here (needs root)")
+        try:
+            out = os.path.join(disk, "run")
+            r = hil("run", os.path.join(SCENARIOS, "balance_robot.toml"), "--out", out)
+            self.assertEqual(r.returncode, 3, r.stdout + r.stderr)
+            s = self.assert_files_parse(out)
+            self.assertEqual(s["verdict"]["result"], "ERROR")
+            self.assertEqual(s["verdict"]["how"], "write_failed")
+            self.assertIn("No space left on device (ENOSPC)", s["verdict"]["why"])
+            self.assertFalse(all(f["complete"] for f in s["files"].values()))
+        finally:
+            subprocess.run(["umount", disk])
+
+    @unittest.skipUnless(shutil.which("tshark"), "tshark not installed")
+    def test_a_nack_is_visible_in_tshark_and_in_the_events(self):
+        r = hil("run", PROBE, "--out", self.out, "--", os.path.join(BIN, "verdict_probe"), "--nack")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)  # the probe saw every 0x50 read fail
+        fields = subprocess.run(["tshark", "-r", os.path.join(self.out, "bus.pcapng"), "-Y", "i2c.addr == 0x50", "-T",
+                                 "fields", "-e", "frame.len", "-e", "frame.comment"],
+                                capture_output=True, text=True, timeout=60).stdout.splitlines()
+        self.assertEqual(len(fields), 501, fields[:3])  # once per period, never its read message
+        self.assertEqual(fields[0], "1\taddress NACK: nothing acknowledged 0x50 (write); STOP")
+        verbose = subprocess.run(["tshark", "-r", os.path.join(self.out, "bus.pcapng"), "-V", "-Y", "frame.number == 3"],
+                                 capture_output=True, text=True, timeout=60).stdout
+        self.assertIn("Packet comments", verbose)
+        self.assertIn("address NACK", verbose)
+        with open(os.path.join(self.out, "events.jsonl")) as f:
+            nacks = [json.loads(line) for line in f if '"i2c_nack"' in line]
+        self.assertEqual(nacks[0]["source"], "i2c-1")
+        self.assertIn("address NACK at 0x50", nacks[0]["detail"])
+        self.assertEqual(len(nacks), 10 + 4)  # 10, then one per second of the 5 s run
+        self.assertIn("so far", nacks[-1]["detail"])
+        s = summary_of(self.out)
+        self.assertEqual(s["failures"]["i2c-1: address NACK at 0x50"], 501)
