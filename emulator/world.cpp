@@ -52,7 +52,9 @@ World::World(const Scenario& scenario) : scenario_(scenario) {
     auto resolve_end = [&](const std::string& end, bool source) {
       const std::string& at = source ? w.from_where : w.to_where;
       const char* key = source ? "from" : "to";
-      const auto [obj, sig] = split(end, at, key);
+      const auto parts = split(end, at, key);
+      const std::string& obj = parts.first;
+      const std::string& sig = parts.second;
       const char* dir = source ? "output" : "input";
       auto choices = [&](std::span<const std::string_view> names) {
         std::vector<std::string> v(names.begin(), names.end());

@@ -2,6 +2,7 @@
 #include "protocol/pcap.hpp"
 
 #include <algorithm>
+#include <cstring>
 
 #include "protocol/smbus.hpp"
 
@@ -71,25 +72,38 @@ void append_message(std::vector<std::uint8_t>& out, std::uint64_t timestamp_ns, 
                     const I2cMessage& message, std::size_t data_bytes, std::string_view comment) {
   const std::size_t n = std::min(data_bytes, message.data.size());
   const auto length = static_cast<std::uint32_t>(kPseudoHeaderSize + 1 + n);  // incl. pseudo-header
+  const std::size_t padded = (length + 3u) / 4u * 4u;
+  const std::size_t options = comment.empty() ? 0 : 4 + (comment.size() + 3u) / 4u * 4u + 4;
+  const auto total = static_cast<std::uint32_t>(28 + padded + options + 4);
   const std::size_t start = out.size();
-  le32(out, kEnhancedPacketBlock);
-  le32(out, 0);
-  le32(out, 0);  // interface 0
-  le32(out, static_cast<std::uint32_t>(timestamp_ns >> 32));
-  le32(out, static_cast<std::uint32_t>(timestamp_ns));
-  le32(out, length);  // captured
-  le32(out, length);  // original
-  out.push_back(static_cast<std::uint8_t>(bus & 0x7F));  // bit 7 = 0: a data record
+  out.resize(start + total, 0);  // zero padding included
+  std::uint8_t* p = out.data() + start;
+  auto put32 = [](std::uint8_t* at, std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) at[i] = static_cast<std::uint8_t>(v >> (8 * i));
+  };
+  put32(p, kEnhancedPacketBlock);
+  put32(p + 4, total);
+  put32(p + 8, 0);  // interface 0
+  put32(p + 12, static_cast<std::uint32_t>(timestamp_ns >> 32));
+  put32(p + 16, static_cast<std::uint32_t>(timestamp_ns));
+  put32(p + 20, length);  // captured
+  put32(p + 24, length);  // original
+  std::uint8_t* d = p + 28;
+  d[0] = static_cast<std::uint8_t>(bus & 0x7F);  // bit 7 = 0: a data record
   const std::uint32_t flags = message.flags;
-  for (int i = 3; i >= 0; --i) out.push_back(static_cast<std::uint8_t>(flags >> (8 * i)));
-  out.push_back(address_byte(message));
-  out.insert(out.end(), message.data.begin(), message.data.begin() + static_cast<std::ptrdiff_t>(n));
-  pad32(out);
+  for (int i = 0; i < 4; ++i) d[1 + i] = static_cast<std::uint8_t>(flags >> (8 * (3 - i)));  // big-endian
+  d[5] = address_byte(message);
+  if (n > 0) std::memcpy(d + 6, message.data.data(), n);
   if (!comment.empty()) {
-    option(out, kOptComment, comment);
-    end_of_options(out);
+    std::uint8_t* o = d + padded;
+    o[0] = static_cast<std::uint8_t>(kOptComment);
+    o[1] = 0;
+    o[2] = static_cast<std::uint8_t>(comment.size());
+    o[3] = static_cast<std::uint8_t>(comment.size() >> 8);
+    std::memcpy(o + 4, comment.data(), comment.size());
+    // opt_endofopt (zeros) follows the padded comment
   }
-  close_block(out, start);
+  put32(p + total - 4, total);
 }
 
 std::string section_comment(const std::vector<std::uint8_t>& bytes) {

@@ -108,7 +108,9 @@ void write_atomically(const fs::path& path, const std::string& text) {
     }
     done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+  // No fsync: the rename makes the file whole or absent for any reader, even if this process is
+  // killed; surviving a power cut is not this file's job (and fsync costs milliseconds a run).
+  if (::close(fd) != 0) {
     const int e = errno;
     ::unlink(tmp.c_str());
     throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), describe_errno(e)));

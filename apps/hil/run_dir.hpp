@@ -40,7 +40,7 @@ class RunDir {
   int lock_fd_ = -1;
 };
 
-/// Writes `text` to `path` atomically (a temporary file in the same directory, fsync, rename).
+/// Writes `text` to `path` atomically (a temporary file in the same directory, then rename).
 /// Throws std::runtime_error naming the path and the error (ENOSPC: "No space left on device").
 void write_atomically(const std::filesystem::path& path, const std::string& text);
 

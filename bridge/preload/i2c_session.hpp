@@ -6,6 +6,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <mutex>
+
+#include "bridge/preload/real_sync.hpp"
 #include <string>
 
 #include "bridge/transport.hpp"
@@ -26,7 +28,7 @@ class Link {
 
  private:
   Transport& transport_;
-  std::mutex mutex_;
+  real::Mutex mutex_;  // libc's: the bridge's own locks are not the controller's to schedule
   std::string last_error_;
   bool reported_ = false;
 };
@@ -50,7 +52,7 @@ class I2cSession {
   Link& link_;
   std::uint8_t bus_;
   protocol::AdapterProfile profile_;
-  std::mutex mutex_;
+  real::Mutex mutex_;
   std::uint16_t address_ = 0;
   bool tenbit_ = false;
   bool pec_ = false;

@@ -32,6 +32,7 @@
 #include <unordered_map>
 
 #include "bridge/preload/i2c_session.hpp"
+#include "bridge/preload/real_sync.hpp"
 #include "bridge/preload/runtime.hpp"
 
 #define HIL_EXPORT extern "C" __attribute__((visibility("default")))
@@ -61,7 +62,7 @@ class RuntimeTransport final : public Transport {
 
 /// Process-wide state. Leaked on purpose: interposed calls may arrive during exit.
 struct State {
-  std::mutex mutex;
+  real::Mutex mutex;  // libc's: the bridge's own locks are not the controller's to schedule
   RuntimeTransport transport;
   Link link{transport};
   std::unordered_map<int, std::shared_ptr<I2cSession>> sessions;

@@ -24,18 +24,15 @@ namespace hil::bridge {
 
 namespace wire = protocol::wire;
 
-thread_local bool t_in_runtime = false;
+// Initial-exec TLS: the preload is loaded at program start, so its thread-locals can live in the
+// static TLS block and cost one load each (no __tls_get_addr on every bridge call).
+__attribute__((tls_model("initial-exec"))) thread_local bool t_in_runtime = false;
 
 namespace {
 
 void say(const std::string& msg) {
   const std::string line = "hil-bridge: " + msg + "\n";
   ::syscall(SYS_write, STDERR_FILENO, line.data(), line.size());
-}
-
-pid_t this_thread() {
-  static thread_local pid_t tid = static_cast<pid_t>(::syscall(SYS_gettid));
-  return tid;
 }
 
 std::string env(const char* name) {
@@ -143,21 +140,30 @@ bool PreloadRuntime::virtual_time() {
 // --- bridge-call bookkeeping ----------------------------------------------------------------
 
 void PreloadRuntime::enter(const char* what) {
-  const pid_t tid = this_thread();
-  if (owner_tid_ == 0) owner_tid_ = tid;
-  if (tid != owner_tid_) refuse(what, tid);
+  (void)what;
+  VThread* me = self();
+  if (me == nullptr || running_ != me) {
+    // A thread that does not hold the baton (a signal handler inside a wait): served at the
+    // current time, not charged.
+    collect_due();
+    return;
+  }
+  ++me->progress;
   if (clock_->fixed_cost()) {
     clock_->charge_call();
   } else {
     const std::int64_t cpu = real::thread_cpu_ns();
-    if (last_cpu_ >= 0) clock_->charge_cpu(cpu - last_cpu_);
-    last_cpu_ = cpu;
+    if (me->last_cpu >= 0) clock_->charge_cpu(cpu - me->last_cpu);
+    me->last_cpu = cpu;
   }
   collect_due();
 }
 
 void PreloadRuntime::leave() {
-  if (!clock_->fixed_cost()) last_cpu_ = real::thread_cpu_ns();
+  VThread* me = self();
+  if (me == nullptr || running_ != me) return;
+  ++generation_;  // back to the program's own code: other threads' polls must look again
+  if (!clock_->fixed_cost()) me->last_cpu = real::thread_cpu_ns();
 }
 
 int PreloadRuntime::take_stop() {
@@ -167,17 +173,21 @@ int PreloadRuntime::take_stop() {
 }
 
 void PreloadRuntime::collect_due() {
-  while (const int sig = take_stop()) pending_.push_back(sig);
-}
-
-void PreloadRuntime::refuse(const char* what, pid_t tid) {
-  refused_ = fmt::format("virtual time: thread {} called {}, but thread {} owns this process's virtual clock. Virtual "
-                         "time serves one controller thread; keep every bridge call (sleeps, waits, device I/O) on one "
-                         "thread, or run with --time wall",
-                         tid, what, owner_tid_);
-  say(refused_ + ". Stopping the controller.");
-  finalize();
-  ::_exit(70);
+  while (const int sig = take_stop()) {
+    VThread* target = main_thread();
+    VThread* me = self();
+    if (target == nullptr || target == me || me == nullptr) {
+      pending_.push_back(sig);
+      continue;
+    }
+    // The stop signal is for the main thread; if it waits, it runs next to take it.
+    target->pending_stop = sig;
+    if (target->state == VThread::State::kWaiting) {
+      target->state = VThread::State::kReady;
+      target->ready_at = clock_->now();
+      target->wake = Wake::kSignal;
+    }
+  }
 }
 
 void PreloadRuntime::note(const std::string& text) {
@@ -203,28 +213,6 @@ void PreloadRuntime::check_parent() {
   ::_exit(3);
 }
 
-void PreloadRuntime::write_report() {
-  if (report_path_.empty()) return;
-  nlohmann::json j{{"pid", ::getpid()}, {"engine", describe()}, {"virtual_time", clock_.has_value()}};
-  nlohmann::json stops = nlohmann::json::array();
-  for (const auto& [sig, t] : stops_) {
-    const char* abbrev = ::sigabbrev_np(sig);
-    stops.push_back({{"signal", std::string("SIG") + (abbrev != nullptr ? abbrev : "?")}, {"number", sig},
-                     {"t_s", static_cast<double>(t) * 1e-9}});
-  }
-  j["stop_signals"] = stops;
-  j["notes"] = notes_;
-  j["refused"] = refused_.empty() ? nlohmann::json(nullptr) : nlohmann::json(refused_);
-  if (clock_) j["end_s"] = static_cast<double>(clock_->now()) * 1e-9;
-  const std::string text = j.dump(2) + "\n", tmp = report_path_ + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return;
-  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
-  ::close(fd);
-  if (ok) ::rename(tmp.c_str(), report_path_.c_str());
-  else ::unlink(tmp.c_str());
-}
-
 bool PreloadRuntime::deliver(int sig, bool* restart) {
   if (restart != nullptr) *restart = false;
   if (sig == SIGKILL) {
@@ -247,13 +235,31 @@ bool PreloadRuntime::deliver(int sig, bool* restart) {
 
 void PreloadRuntime::deliver_pending() {
   if (!clock_) return;
+  if (live_ > 1) {
+    // The end of a bridge call, with the front end's own locks released: a waiting thread whose
+    // time has come runs first.
+    std::lock_guard lock(mutex_);
+    VThread* me = self();
+    if (me != nullptr && running_ == me) {
+      const bool cpu = !clock_->fixed_cost();
+      maybe_yield();
+      if (cpu) me->last_cpu = real::thread_cpu_ns();  // the wait for the baton is not its CPU time
+    }
+  }
   for (;;) {
     int sig = 0;
     {
       std::lock_guard lock(mutex_);
-      if (pending_.empty()) return;
-      sig = pending_.front();
-      pending_.erase(pending_.begin());
+      VThread* me = self();
+      if (me != nullptr && me->pending_stop != 0) {
+        sig = me->pending_stop;
+        me->pending_stop = 0;
+      } else if (!pending_.empty() && (me == nullptr || me == main_thread())) {
+        sig = pending_.front();
+        pending_.erase(pending_.begin());
+      } else {
+        return;
+      }
     }
     deliver(sig, nullptr);
   }
@@ -275,10 +281,8 @@ std::int64_t PreloadRuntime::read_clock(ClockKind kind) {
   std::int64_t value = 0;
   {
     std::lock_guard lock(mutex_);
-    if (this_thread() == owner_tid_ || owner_tid_ == 0) {
-      enter("clock_gettime");
-      leave();
-    }
+    enter("clock_gettime");
+    leave();
     value = clock_->reading(kind, clock_->now());
   }
   deliver_pending();
@@ -291,31 +295,13 @@ std::int64_t PreloadRuntime::monotonic_ns() {
   return clock_->reading(ClockKind::kMonotonic, clock_->now());
 }
 
-int PreloadRuntime::advance(std::int64_t deadline, bool restartable) {
-  for (;;) {
-    int sig = 0;
-    {
-      std::lock_guard lock(mutex_);
-      const std::int64_t stop = clock_->next_stop();
-      if (deadline <= stop) {
-        clock_->advance_to(deadline);
-        return 0;
-      }
-      clock_->advance_to(stop);
-      sig = take_stop();
-    }
-    bool restart = false;
-    if (sig != 0 && deliver(sig, &restart) && !(restartable && restart)) return EINTR;
-  }
-}
-
 int PreloadRuntime::sleep_until(std::int64_t deadline, const char* what) {
   {
     std::lock_guard lock(mutex_);
     enter(what);
   }
   deliver_pending();
-  const int rc = advance(deadline, false);
+  const int rc = wait_deadline(deadline, WaitKind::kSleep, what, false) == WaitEnd::kInterrupted ? EINTR : 0;
   std::lock_guard lock(mutex_);
   leave();
   return rc;
@@ -329,7 +315,7 @@ int PreloadRuntime::sleep_for(std::int64_t ns, std::int64_t* left, const char* w
     deadline = clock_->now() + ns;
   }
   deliver_pending();
-  const int rc = advance(deadline, false);
+  const int rc = wait_deadline(deadline, WaitKind::kSleep, what, false) == WaitEnd::kInterrupted ? EINTR : 0;
   std::lock_guard lock(mutex_);
   if (left != nullptr) *left = std::max<std::int64_t>(0, deadline - clock_->now());
   leave();
@@ -341,12 +327,17 @@ void PreloadRuntime::wait_until_monotonic(std::int64_t deadline_ns) {
     real::hold_until(deadline_ns, 150'000);
     return;
   }
-  // Called with the DAQmx library's lock held: stop signals wait for deliver_pending().
+  std::int64_t deadline = 0;
+  {
+    std::lock_guard lock(mutex_);
+    enter("DAQmx wait");
+    deadline = clock_->engine_time(ClockKind::kMonotonic, deadline_ns);
+  }
+  // Called with the DAQmx library's lock held: other threads calling DAQmx meanwhile wait on it
+  // (a scheduled mutex wait); stop signals wait for deliver_pending().
+  while (wait_deadline(deadline, WaitKind::kSleep, "DAQmx wait", true) != WaitEnd::kReached && now() < deadline) {
+  }
   std::lock_guard lock(mutex_);
-  enter("DAQmx wait");
-  const std::int64_t deadline = clock_->engine_time(ClockKind::kMonotonic, deadline_ns);
-  clock_->advance_to(deadline);
-  collect_due();
   leave();
 }
 
@@ -387,6 +378,11 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply, std::chrono::
 }
 
 // --- timers ------------------------------------------------------------------------------------
+
+namespace {
+/// A timer's identity as a wait object.
+const void* timer_object(int fd) { return reinterpret_cast<const void*>(static_cast<std::intptr_t>(fd) + 1); }
+}  // namespace
 
 int PreloadRuntime::timer_create(clockid_t id, int flags) {
   const ClockKind kind = classify(id);
@@ -510,6 +506,7 @@ int PreloadRuntime::timer_settime(int fd, int flags, const itimerspec* value, it
   t.interval = to_ns(value->it_interval);
   if (t.signalled) clear_eventfd(fd);
   t.signalled = false;
+  notify(WaitKind::kTimer, timer_object(fd), true);  // a reader of this timer waits for a new expiry
   leave();
   return 0;
 }
@@ -544,13 +541,19 @@ long PreloadRuntime::timer_read(int fd, void* buf, std::size_t count) {
       if (t.nonblock) return -EAGAIN;
       next = t.next;
     }
-    if (next == kNever) {
+    if (next == kNever && live_ <= 1) {
       // A disarmed timer never expires: block as the kernel would, until a signal.
       pollfd p{fd, POLLIN, 0};
       real::poll(&p, 1, -1);
       return -EINTR;
     }
-    if (advance(next, true) == EINTR) return -EINTR;
+    // A scheduled wait for the expiry (alone, the clock moves there); with other threads one of
+    // them may re-arm the timer meanwhile, which wakes this read to look again.
+    if (live_ <= 1) {
+      if (wait_deadline(next, WaitKind::kTimer, "read(timerfd)", true) == WaitEnd::kInterrupted) return -EINTR;
+    } else if (block(WaitKind::kTimer, timer_object(fd), next, "read(timerfd)", true) == Wake::kSignal) {
+      return -EINTR;
+    }
   }
 }
 
@@ -584,12 +587,51 @@ void PreloadRuntime::finalize() {
   write_report();
 }
 
+void PreloadRuntime::write_report() {
+  if (report_path_.empty()) return;
+  nlohmann::json j{{"pid", ::getpid()}, {"engine", describe()}, {"virtual_time", clock_.has_value()}};
+  nlohmann::json stops = nlohmann::json::array();
+  for (const auto& [sig, t] : stops_) {
+    const char* abbrev = ::sigabbrev_np(sig);
+    stops.push_back({{"signal", std::string("SIG") + (abbrev != nullptr ? abbrev : "?")}, {"number", sig},
+                     {"t_s", static_cast<double>(t) * 1e-9}});
+  }
+  j["stop_signals"] = stops;
+  j["notes"] = notes_;
+  j["refused"] = refused_.empty() ? nlohmann::json(nullptr) : nlohmann::json(refused_);
+  j["threads"] = threads_.size();
+  if (clock_) j["end_s"] = static_cast<double>(clock_->now()) * 1e-9;
+  const std::string text = j.dump(2) + "\n", tmp = report_path_ + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+  ::close(fd);
+  if (ok) ::rename(tmp.c_str(), report_path_.c_str());
+  else ::unlink(tmp.c_str());
+}
+
 void PreloadRuntime::after_fork_child() {
+  mutex_.reset_after_fork();
   // The child must not share the parent's connection (replies would interleave), and it must not
   // drive the parent's in-process engine (the run directory is the parent's).
   if (socket_) socket_->abandon();
   if (in_process_) foreign_ = true;
-  owner_tid_ = 0;
+  // Only the forking thread lives on: it is the child's main thread and holds the baton.
+  VThread* me = self();
+  threads_.erase(std::remove_if(threads_.begin(), threads_.end(), [&](const auto& t) { return t.get() != me; }),
+                 threads_.end());
+  if (me != nullptr) {
+    me->index = 1;
+    me->tid = real::gettid();
+    me->state = VThread::State::kRunning;
+    pthread_cond_t fresh = PTHREAD_COND_INITIALIZER;
+    me->cv = fresh;
+  }
+  running_ = me;
+  live_ = me != nullptr ? 1 : 0;
+  watchdog_started_ = false;
+  cond_waiters_ = 0;
+  mutex_waiters_ = 0;
 }
 
 namespace {

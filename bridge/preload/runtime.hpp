@@ -1,21 +1,31 @@
 // SPDX-License-Identifier: MIT
 // libhil_preload.so's Runtime (bridge/runtime.hpp): the engine connection of this process, the
-// virtual clock, bridge-call bookkeeping (ownership by one thread, CPU-time charging, stop
-// signals) and virtual timerfds. Internal to the preload; the interposers are in preload.cpp
-// (devices) and virtual_time.cpp (time).
+// virtual clock, the scheduler of the controller's threads in virtual time, bridge-call
+// bookkeeping (CPU-time charging, stop signals), virtual timerfds, the bridge report. Internal
+// to the preload; the interposers are in preload.cpp (devices), virtual_time.cpp (time) and
+// threads.cpp (pthreads).
+//
+// Threads in virtual time (docs/virtual-time.md "Threads"): every thread of the program is known
+// to the runtime (pthread_create is interposed) and one of them at a time runs (holds the
+// "baton"). A thread gives it up only in a bridge wait (a sleep, a timeout, a condition-variable
+// or mutex wait, a join) or when a waiting thread's time has come at one of its bridge calls.
+// Virtual time advances only when every known thread waits: the earliest deadline is served
+// next, ties by thread creation order. So a run is a function of the program and the scenario,
+// not of the host's scheduler.
 #pragma once
 
+#include <pthread.h>
 #include <sys/types.h>
 
 #include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "bridge/preload/real_sync.hpp"
 #include "bridge/runtime.hpp"
 #include "bridge/virtual_clock.hpp"
 
@@ -26,7 +36,10 @@ class InProcessEngine;
 
 /// Set while the runtime itself runs (building the engine, serving a request): interposed calls
 /// made from inside go straight to libc.
-extern thread_local bool t_in_runtime;
+extern __attribute__((tls_model("initial-exec"))) thread_local bool t_in_runtime;
+struct VThread;
+/// The calling thread's scheduler record (nullptr until it is known).
+extern __attribute__((tls_model("initial-exec"))) thread_local VThread* t_thread;
 
 struct InRuntime {
   bool was = t_in_runtime;
@@ -34,6 +47,48 @@ struct InRuntime {
   ~InRuntime() { t_in_runtime = was; }
   InRuntime(const InRuntime&) = delete;
   InRuntime& operator=(const InRuntime&) = delete;
+};
+
+/// What a thread waits for in a bridge wait.
+enum class WaitKind : std::uint8_t {
+  kSleep,  ///< a deadline only (sleeps, DAQmx sample clocks)
+  kPoll,   ///< poll/select/epoll: also rechecked when another thread has run
+  kTimer,  ///< read() of a virtual timerfd (woken when the timer is re-armed)
+  kCond,   ///< a condition variable
+  kMutex,  ///< a mutex another thread holds
+  kJoin,   ///< another thread's end
+};
+
+/// Why a thread was given the baton back in a bridge wait.
+enum class Wake : std::uint8_t {
+  kDeadline,  ///< its deadline came
+  kNotified,  ///< the object it waits on was signalled / unlocked / ended
+  kSignal,    ///< a stop signal of the run is for it (raised in its own context)
+  kRecheck,   ///< (poll) other threads ran: look at the file descriptors again
+  kOutside,   ///< (poll) nothing else can happen in virtual time: wait in the kernel
+};
+/// How a deadline wait ended.
+enum class WaitEnd : std::uint8_t { kReached, kInterrupted, kRecheck, kOutside };
+
+/// One thread of the controller as the scheduler sees it.
+struct VThread {
+  enum class State : std::uint8_t { kRunning, kReady, kWaiting, kOutside, kExited };
+  int index = 0;          ///< 1 = the main thread, then in creation order
+  pid_t tid = 0;
+  pthread_t handle{};
+  State state = State::kReady;
+  std::int64_t ready_at = 0;   ///< kReady: when it became ready (the order of ready threads)
+  std::int64_t deadline = 0;   ///< kWaiting: when the wait times out (kNever: no timeout)
+  std::uint64_t wait_seq = 0;  ///< order of waiters on one object
+  WaitKind kind = WaitKind::kSleep;
+  const void* object = nullptr;  ///< the condition variable, mutex or thread waited on
+  const char* what = "";         ///< the call, for messages
+  Wake wake = Wake::kDeadline;
+  std::uint64_t checked_generation = 0;  ///< kPoll: the world it last checked
+  std::int64_t last_cpu = -1;            ///< measured CPU mode: its CPU clock after its last call
+  std::uint64_t progress = 0;            ///< bridge calls entered (the watchdog's heartbeat)
+  pthread_cond_t cv = PTHREAD_COND_INITIALIZER;
+  int pending_stop = 0;  ///< a stop signal to raise in this thread at its next chance
 };
 
 class PreloadRuntime final : public Runtime {
@@ -59,7 +114,8 @@ class PreloadRuntime final : public Runtime {
   bool activate();
 
   // --- virtual clock, for the interposers (each is a whole bridge call) -------------------
-  /// Clock `kind` now; charges the caller if it owns the clock (reads from other threads are free).
+  /// Clock `kind` now; charges the calling thread if it holds the baton (reads from a thread
+  /// that does not, e.g. inside a signal handler, are free).
   std::int64_t read_clock(ClockKind kind);
   /// Sleeps until engine time `deadline` (through the stop times, where stop signals are
   /// raised). 0, or EINTR if a handler ran (sleeps are never restarted).
@@ -70,10 +126,42 @@ class PreloadRuntime final : public Runtime {
   [[nodiscard]] std::int64_t engine_time(ClockKind kind, std::int64_t value);
   [[nodiscard]] std::int64_t now();
   /// poll/select/epoll in virtual time: `try_now` makes the real call with a zero timeout; it is
-  /// repeated as timers expire until something is ready or `timeout_ns` (< 0: none) passes.
-  /// `block` makes the real call without a timeout (nothing virtual left to wait for).
+  /// repeated as timers expire, and when other threads have run, until something is ready or
+  /// `timeout_ns` (< 0: none) passes. `block` makes the real call without a timeout (nothing
+  /// virtual left to wait for): the thread then waits outside virtual time.
   template <typename Try, typename Block>
   int wait(std::int64_t timeout_ns, const char* what, Try try_now, Block block, std::int64_t* left_ns = nullptr);
+
+  // --- threads (threads.cpp interposers) ------------------------------------------------------
+  /// True if pthread calls are to be scheduled (virtual time, and the calling thread is known).
+  [[nodiscard]] bool schedules_threads() const { return want_virtual_.load(std::memory_order_relaxed); }
+  /// The calling thread's record, nullptr if the runtime does not schedule it.
+  [[nodiscard]] VThread* self() const {
+    if (t_thread != nullptr || !want_virtual_.load(std::memory_order_relaxed)) [[likely]] return t_thread;
+    return register_self();
+  }
+  /// pthread_create: a record for the new thread, ready at the creator's time. nullptr if not
+  /// scheduled (then create it as libc would).
+  VThread* thread_prepare();
+  void thread_abandon(VThread* t);  ///< pthread_create failed
+  void thread_created(VThread* t, pthread_t handle);  ///< pthread_create succeeded
+  /// In the new thread, before its start routine: waits until it is scheduled.
+  void thread_begin(VThread* t);
+  /// The thread's start routine returned or it called pthread_exit: wakes its joiners, passes on.
+  void thread_end(VThread* t);
+  /// A bridge wait of the calling thread on `object` (nullptr for a plain deadline). Returns why
+  /// it ended. A stop signal for this thread is raised inside; the wait goes on unless a handler
+  /// ran (then kSignal), or the handler has SA_RESTART and the wait is `restartable`.
+  Wake block(WaitKind kind, const void* object, std::int64_t deadline, const char* what, bool restartable = false);
+  /// Wakes the first (or every) thread waiting on `object`; they run when the caller waits.
+  void notify(WaitKind kind, const void* object, bool all);
+  /// Is any thread waiting on a mutex or condition variable (cheap check before notify)?
+  [[nodiscard]] bool has_waiters(WaitKind kind) const;
+  /// The thread record of a pthread_t, nullptr if unknown or exited.
+  [[nodiscard]] VThread* thread_of(pthread_t handle);
+  /// Waits (outside the scheduler) in a real blocking call: gives the baton up first, takes it back after.
+  template <typename F>
+  auto outside(const char* what, F&& f) -> decltype(f());
 
   // --- virtual timerfds ----------------------------------------------------------------------
   int timer_create(clockid_t id, int flags);
@@ -104,30 +192,47 @@ class PreloadRuntime final : public Runtime {
     bool nonblock = false;
   };
   bool activate_locked();
-  /// Moves the clock to `deadline` through the stop times, raising their signals (no charge).
-  int advance(std::int64_t deadline, bool restartable);
-  void enter(const char* what);  // mutex held
-  void leave();                  // mutex held
-  void collect_due();            // mutex held
-  [[noreturn]] void refuse(const char* what, pid_t tid);
+  /// self() for a thread not yet known: the main thread registers on its first call.
+  VThread* register_self() const;
+  /// Bridge-call bookkeeping (mutex held): charge the caller's CPU time, collect due stops.
+  void enter(const char* what);
+  void leave();
+  /// At the end of a bridge call: if a waiting thread's time has come, let it run first.
+  void maybe_yield();
+  void collect_due();  // mutex held
   /// The stop signal due now (recorded for the report), or 0.
   int take_stop();
-  /// HIL_REPORT: what the bridge did for the run (refusal, stop signals, notes), as JSON.
-  void write_report();
-  /// Every 0.5 s of wall time (checked every 256 calls): if `hil run` (HIL_PARENT_PID) is gone,
-  /// end the run here rather than outlive it.
-  void check_parent();
+  /// Waits until engine time `deadline` (mutex not held): alone, by moving the clock there; with
+  /// other threads, as a scheduled wait. kInterrupted if a stop signal's handler ran
+  /// (`restartable`: unless it has SA_RESTART).
+  WaitEnd wait_deadline(std::int64_t deadline, WaitKind kind, const char* what, bool restartable);
+  // Scheduler internals (mutex held).
+  VThread* main_thread();
+  void register_main();
+  /// Hands the baton to the next thread (the caller has stopped running); advances the clock
+  /// if every thread waits. Refuses (exits) on a deadlock.
+  void schedule_next();
+  void run(VThread* t, Wake why);
+  void wait_for_baton(VThread* t);
+  [[nodiscard]] std::string threads_text() const;
+  void start_watchdog();
+  void watchdog_loop();
+  [[noreturn]] void refuse(const std::string& why);
   /// Says once that a wait blocks on real I/O with no virtual deadline.
   void warn_blocking(const char* what);
-  bool warned_blocking_ = false;
   /// Raises `sig` now; true if a handler ran (the interrupted call reports EINTR).
   bool deliver(int sig, bool* restart);
   std::uint64_t expirations(Timer& t);
   void sync_timers();
   std::int64_t earliest_timer();
   void install_fatal_handlers();
+  /// HIL_REPORT: what the bridge did for the run (refusal, stop signals, notes), as JSON.
+  void write_report();
+  /// Every 0.5 s of wall time (checked every 256 calls): if `hil run` (HIL_PARENT_PID) is gone,
+  /// end the run here rather than outlive it.
+  void check_parent();
 
-  std::recursive_mutex mutex_;
+  mutable real::RecursiveMutex mutex_;
   std::string connect_, scenario_, run_dir_, time_, bus_timing_, report_path_;
   pid_t parent_pid_ = 0;
   std::uint64_t calls_ = 0;
@@ -135,6 +240,7 @@ class PreloadRuntime final : public Runtime {
   std::vector<std::string> notes_;
   std::vector<std::pair<int, std::int64_t>> stops_;  // signal, engine time
   std::string refused_;
+  std::vector<int> pending_;  // stop signals for the main thread, raised at its next chance
   std::atomic<bool> want_virtual_{false};
   bool activated_ = false, activation_failed_ = false, foreign_ = false, finalized_ = false;
   bool reported_unreachable_ = false;
@@ -144,14 +250,46 @@ class PreloadRuntime final : public Runtime {
   Transport* base_ = nullptr;
   std::optional<protocol::wire::HelloReply> hello_;
   std::optional<VirtualClock> clock_;
-  pid_t owner_tid_ = 0;
-  std::int64_t last_cpu_ = -1;
-  std::vector<int> pending_;
   std::map<int, Timer> timers_;
   std::atomic<int> timer_count_{0};
+
+  // The scheduler.
+  std::vector<std::unique_ptr<VThread>> threads_;  // by index - 1; exited ones stay (joins)
+  VThread* running_ = nullptr;
+  int live_ = 0;                   // threads not exited
+  std::uint64_t wait_seq_ = 0;
+  std::uint64_t generation_ = 1;   // bumped whenever a thread goes back to its own code
+  std::atomic<int> cond_waiters_{0}, mutex_waiters_{0};
+  bool watchdog_started_ = false;
 };
 
-// --- template ------------------------------------------------------------------------------
+// --- templates ------------------------------------------------------------------------------
+
+template <typename F>
+auto PreloadRuntime::outside(const char* what, F&& f) -> decltype(f()) {
+  VThread* me = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    me = self();
+    if (me != nullptr && running_ == me && live_ > 1) {
+      me->state = VThread::State::kOutside;
+      me->what = what;
+      running_ = nullptr;
+      schedule_next();
+    } else {
+      me = nullptr;  // alone: nothing else could run meanwhile
+    }
+  }
+  auto result = f();
+  if (me != nullptr) {
+    std::lock_guard lock(mutex_);
+    me->state = VThread::State::kReady;
+    me->ready_at = clock_ ? clock_->now() : 0;
+    if (running_ == nullptr) run(me, Wake::kNotified);
+    wait_for_baton(me);
+  }
+  return result;
+}
 
 template <typename Try, typename Block>
 int PreloadRuntime::wait(std::int64_t timeout_ns, const char* what, Try try_now, Block block, std::int64_t* left_ns) {
@@ -184,6 +322,7 @@ int PreloadRuntime::wait(std::int64_t timeout_ns, const char* what, Try try_now,
       return r;
     }
     std::int64_t next = kNever;
+    bool alone = true;
     {
       std::lock_guard lock(mutex_);
       if (clock_->now() >= deadline) {
@@ -191,15 +330,21 @@ int PreloadRuntime::wait(std::int64_t timeout_ns, const char* what, Try try_now,
         return 0;
       }
       next = std::min(deadline, earliest_timer());
+      alone = live_ <= 1;
     }
-    if (next == kNever) {  // only real I/O left: virtual time stands still meanwhile
+    if (next == kNever && alone) {  // only real I/O left: virtual time stands still meanwhile
       warn_blocking(what);
-      return block();
+      return outside(what, block);
     }
-    if (advance(next, false) == EINTR) {
+    const WaitEnd end = wait_deadline(next, WaitKind::kPoll, what, false);
+    if (end == WaitEnd::kInterrupted) {
       remaining();
       errno = EINTR;
       return -1;
+    }
+    if (end == WaitEnd::kOutside) {  // every other thread waits with no deadline: so must this one
+      warn_blocking(what);
+      return outside(what, block);
     }
   }
 }

@@ -80,15 +80,17 @@ class VirtualClockTest(unittest.TestCase):
     def test_the_same_clock_through_hil_serve(self):
         self.run_probe('mode = "virtual"\ncpu_time = "fixed"\ncall_cost_us = 1.5', 1500, "served")
 
-    def test_a_second_thread_using_the_clock_is_refused(self):
+    def test_a_second_thread_sleeps_in_virtual_time(self):
+        # The main thread reads the clock, a second thread sleeps 1 ms, the main thread joins it:
+        # the join returns when the sleep ends on the run's clock (test_threads.py has more).
         with tempfile.TemporaryDirectory(prefix="hil-vt-") as tmp:
             scenario = bench_scenario(tmp, 'mode = "virtual"\ncpu_time = "fixed"')
             r = hil_run(scenario, os.path.join(tmp, "run"), "--", os.path.join(BIN, "vtime_probe"), "--second-thread")
-            self.assertIn("owns this process's virtual clock", r.stderr)
-            self.assertIn("called nanosleep", r.stderr)
-            self.assertNotIn("was not refused", r.stdout)
-            with open(os.path.join(tmp, "run", "summary.json")) as f:
-                self.assertEqual(json.load(f)["controller"]["exit_code"], 70)
+            self.assertEqual(r.returncode, 1, r.stdout + r.stderr)  # it ends at once: "ended_early"
+            m = re.search(r"second thread slept; the join returned after (\d+) ns", r.stdout)
+            self.assertIsNotNone(m, r.stdout + r.stderr)
+            self.assertGreaterEqual(int(m.group(1)), 1_000_000)
+            self.assertLessEqual(int(m.group(1)), 1_000_000 + 10 * 2_000)  # a few bridge calls of 2 µs
 
 
 class CpuScaleTest(unittest.TestCase):

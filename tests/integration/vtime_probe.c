@@ -5,7 +5,7 @@
 // exactly what was asked, and nothing else moves the clock. Prints "ok NAME" or "not ok NAME: ..."
 // per check and "N failure(s)" at the end.
 //   vtime_probe --cost-ns C --duration-s D --epoch-s E   (the checks)
-//   vtime_probe --second-thread                           (a second thread sleeps: refused)
+//   vtime_probe --second-thread                           (a second thread sleeps 1 ms, joined)
 #define _GNU_SOURCE
 #include <errno.h>
 #include <poll.h>
@@ -73,11 +73,11 @@ int main(int argc, char** argv) {
     else if (strcmp(argv[i], "--duration-s") == 0 && i + 1 < argc) duration_s = atoll(argv[++i]);
     else if (strcmp(argv[i], "--epoch-s") == 0 && i + 1 < argc) epoch_s = atoll(argv[++i]);
     else if (strcmp(argv[i], "--second-thread") == 0) {
-      mono();  // the main thread owns the clock
+      const int64_t before = mono();
       pthread_t t;
       pthread_create(&t, NULL, sleeper, NULL);
       pthread_join(t, NULL);
-      printf("second thread was not refused\n");
+      printf("second thread slept; the join returned after %lld ns\n", (long long)(mono() - before));
       return 0;
     }
   }

@@ -1,0 +1,158 @@
+// SPDX-License-Identifier: MIT
+// A multi-threaded controller for virtual time (docs/virtual-time.md "Threads"), libc + pthreads
+// only, as users write them:
+//   threads_probe --telemetry     a 20 ms I2C control loop (clock_nanosleep TIMER_ABSTIME) and a
+//                                 telemetry thread that waits on a condition variable with a
+//                                 timeout, prints, and sleeps; the loop signals it every 5 cycles.
+//                                 Ends on SIGINT: the loop stops the telemetry thread and joins it.
+//   threads_probe --semaphore     a second thread waits on a semaphore the main thread posts after
+//                                 a sleep: a futex wait the bridge does not schedule (refused).
+//   threads_probe --deadlock      two threads each wait for the other's condition: refused.
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <linux/i2c-dev.h>
+#include <linux/i2c.h>
+#include <pthread.h>
+#include <semaphore.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/ioctl.h>
+#include <time.h>
+#include <unistd.h>
+
+static volatile sig_atomic_t stop;
+static void on_sigint(int sig) {
+  (void)sig;
+  stop = 1;
+}
+
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+static pthread_cond_t wake = PTHREAD_COND_INITIALIZER;
+static long cycles, signalled, timeouts;
+static int quit;
+
+static double mono(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
+}
+
+static int md25_revision(int fd) {
+  union i2c_smbus_data data;
+  struct i2c_smbus_ioctl_data args = {I2C_SMBUS_READ, 13, I2C_SMBUS_BYTE_DATA, &data};
+  if (ioctl(fd, I2C_SMBUS, &args) != 0) return -1;
+  return data.byte;
+}
+
+static void* telemetry(void* arg) {
+  (void)arg;
+  pthread_setname_np(pthread_self(), "telemetry");
+  for (;;) {
+    pthread_mutex_lock(&lock);
+    struct timespec deadline;
+    clock_gettime(CLOCK_REALTIME, &deadline);  // the default clock of a condition variable
+    deadline.tv_nsec += 50000000;
+    if (deadline.tv_nsec >= 1000000000) {
+      deadline.tv_nsec -= 1000000000;
+      deadline.tv_sec++;
+    }
+    const int r = pthread_cond_timedwait(&wake, &lock, &deadline);
+    if (r == ETIMEDOUT) timeouts++;
+    else signalled++;
+    const long seen = cycles;
+    const int done = quit;
+    pthread_mutex_unlock(&lock);
+    printf("telemetry t=%.6f cycles=%ld %s\n", mono(), seen, r == ETIMEDOUT ? "timeout" : "signalled");
+    if (done) return NULL;
+    usleep(30000);
+  }
+}
+
+static int run_telemetry(void) {
+  const int fd = open("/dev/i2c-1", O_RDWR);
+  if (fd < 0 || ioctl(fd, I2C_SLAVE, 0x58) != 0) {
+    perror("threads_probe: /dev/i2c-1");
+    return 2;
+  }
+  pthread_t t;
+  pthread_create(&t, NULL, telemetry, NULL);
+  struct timespec next;
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  while (!stop) {
+    if (md25_revision(fd) < 0) {
+      perror("threads_probe: MD25");
+      return 4;
+    }
+    pthread_mutex_lock(&lock);
+    if (++cycles % 5 == 0) pthread_cond_signal(&wake);
+    pthread_mutex_unlock(&lock);
+    next.tv_nsec += 20000000;
+    if (next.tv_nsec >= 1000000000) {
+      next.tv_nsec -= 1000000000;
+      next.tv_sec++;
+    }
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
+  }
+  pthread_mutex_lock(&lock);
+  quit = 1;
+  pthread_cond_signal(&wake);
+  pthread_mutex_unlock(&lock);
+  pthread_join(t, NULL);
+  printf("threads_probe: %ld cycles, telemetry woke %ld times signalled and %ld by timeout, t=%.6f\n", cycles,
+         signalled, timeouts, mono());
+  return 0;
+}
+
+static sem_t ready;
+static void* poster(void* arg) {
+  (void)arg;
+  sem_wait(&ready);  // the main thread posts it after its sleep
+  return NULL;
+}
+
+static int run_semaphore(void) {
+  sem_init(&ready, 0, 0);
+  pthread_t t;
+  pthread_create(&t, NULL, poster, NULL);
+  struct timespec d = {0, 10000000};
+  nanosleep(&d, NULL);
+  sem_post(&ready);
+  pthread_join(t, NULL);
+  printf("threads_probe: the semaphore wait was not refused\n");
+  return 0;
+}
+
+static pthread_cond_t a_done = PTHREAD_COND_INITIALIZER, b_done = PTHREAD_COND_INITIALIZER;
+static void* waits_for_a(void* arg) {
+  (void)arg;
+  pthread_mutex_lock(&lock);
+  pthread_cond_wait(&a_done, &lock);  // nobody signals it
+  pthread_mutex_unlock(&lock);
+  return NULL;
+}
+
+static int run_deadlock(void) {
+  pthread_t t;
+  pthread_create(&t, NULL, waits_for_a, NULL);
+  pthread_mutex_lock(&lock);
+  pthread_cond_wait(&b_done, &lock);  // nor this one
+  pthread_mutex_unlock(&lock);
+  printf("threads_probe: the deadlock was not refused\n");
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  setvbuf(stdout, NULL, _IOLBF, 0);
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_sigint;
+  sigaction(SIGINT, &sa, NULL);
+  if (argc > 1 && strcmp(argv[1], "--telemetry") == 0) return run_telemetry();
+  if (argc > 1 && strcmp(argv[1], "--semaphore") == 0) return run_semaphore();
+  if (argc > 1 && strcmp(argv[1], "--deadlock") == 0) return run_deadlock();
+  fprintf(stderr, "usage: threads_probe --telemetry | --semaphore | --deadlock\n");
+  return 64;
+}
