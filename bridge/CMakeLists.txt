@@ -13,7 +13,7 @@ add_library(hil_bridge_clock STATIC virtual_clock.cpp)
 target_link_libraries(hil_bridge_clock PUBLIC hil::protocol)
 set_target_properties(hil_bridge_clock PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# The one place a front end meets an engine in the same process (ARCHITECTURE.md).
+# The one place a front end meets an engine in the same process (docs/architecture.md).
 add_library(hil_in_process STATIC in_process/in_process_engine.cpp)
 target_include_directories(hil_in_process PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hil_in_process PUBLIC hil::emulator fmt::fmt)

@@ -156,7 +156,7 @@ class Pci6221Node final : public DeviceNode {
 };
 
 /// Dimension Engineering Sabertooth 2x20 in analog mode as a signal-chain element: 0-5 V in,
-/// 2.5 V = stop; the output is the control voltage relative to the stop point (seed-systems.md
+/// 2.5 V = stop; the output is the control voltage relative to the stop point (docs/references/rigs.md
 /// rig 2: the identified drive constant k2 is per volt of this difference).
 class SabertoothNode final : public DeviceNode {
  public:

@@ -17,7 +17,7 @@ std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus, EventSink
 /// `stop_v`, zero within ±`deadband_v`.
 double sabertooth_transfer(double in, double stop_v, double deadband_v);
 
-/// The maglev rig's optical gap sensor (seed-systems.md rig 3): volts = offset + B (x0 − gap),
+/// The maglev rig's optical gap sensor (docs/references/rigs.md §3): volts = offset + B (x0 − gap),
 /// rising as the gap shrinks, clipped to [min_v, max_v]; optional white noise (rms volts).
 struct OpticalSensorOptions {
   double gain_v_per_m = 1140.0;   ///< B = 1.14 V/mm

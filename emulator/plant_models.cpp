@@ -191,7 +191,7 @@ class BalanceRobotModel final : public PlantModel {
   Config c_;
 };
 
-/// seed-systems.md rig 2 behind the World interface: the cart's end stops are inelastic impacts
+/// docs/references/rigs.md §2 behind the World interface: the cart's end stops are inelastic impacts
 /// and "end_stop" events; outputs are what the rig's encoders see.
 class DoublePendulumModel final : public PlantModel {
  public:
@@ -260,7 +260,7 @@ class DoublePendulumModel final : public PlantModel {
   double hold_s_;
 };
 
-/// seed-systems.md rig 3 behind the World interface: the ball reaching the magnet face or the
+/// docs/references/rigs.md §3 behind the World interface: the ball reaching the magnet face or the
 /// stand is a "lost" event (once per arrival); outputs are what the sensor and a current probe see.
 class MaglevModel final : public PlantModel {
  public:

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Seeded noise that replays bit-identically across toolchains (ARCHITECTURE.md "Faults"): every
+// Seeded noise that replays bit-identically across toolchains (docs/architecture.md "Faults"): every
 // draw is computed from the generator's raw output, never through <random> distributions.
 #pragma once
 

@@ -153,7 +153,7 @@ std::vector<std::string> World::event_kinds() const {
 }
 
 std::string unit_of(std::string_view signal) {
-  // Longest suffix first ("_mps2" before "_s"); the project's unit-suffix convention (STYLE.md).
+  // Longest suffix first ("_mps2" before "_s"); the project's unit-suffix convention (docs/style.md).
   static constexpr std::pair<std::string_view, std::string_view> kSuffixes[] = {
       {"_mps2", "m/s^2"}, {"_radps", "rad/s"}, {"_dps", "deg/s"}, {"_mps", "m/s"}, {"_deg", "deg"},
       {"_rad", "rad"},    {"_ut", "uT"},       {"_m", "m"},       {"_v", "V"},     {"_a", "A"},

@@ -180,7 +180,7 @@ class World final : public EventSink {
   std::function<void(SimTime)> step_listener_;
 };
 
-/// The unit of a signal, from its name's unit suffix (STYLE.md: "tilt_deg", "rate_radps"); "" if
+/// The unit of a signal, from its name's unit suffix (docs/style.md: "tilt_deg", "rate_radps"); "" if
 /// the name carries none (a linear_state_space signal named by the user).
 std::string unit_of(std::string_view signal);
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Two-wheel self-balancing robot (seed-systems.md rig 1; thesis eqs. 3.13-3.17 with the two
+// Two-wheel self-balancing robot (docs/references/rigs.md §1; thesis eqs. 3.13-3.17 with the two
 // corrections noted there). Generalised coordinates: x = axle travel [m], φ = body tilt from
 // upright [rad] (φ = θ_p − π; positive when the top leans toward −x), ψ = yaw [rad].
 // With J = I_p + M_p l², β = 2M_w + 2I_w/r² + M_p, V_Σ = V_L + V_R (each motor half of the

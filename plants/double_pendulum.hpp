@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Two-stage inverted pendulum on a ball-screw cart (seed-systems.md rig 2, Lagrange form).
+// Two-stage inverted pendulum on a ball-screw cart (docs/references/rigs.md §2, Lagrange form).
 // State [x0, ẋ0, θ1, θ̇1, θ2, θ̇2]: cart position [m], rod angles from upright [rad], both
 // absolute (θ2 is rod 2's angle to the vertical, not to rod 1). Input v: the amplifier's
 // control voltage relative to its stop point [V]. The identified drive gives the cart force
@@ -23,7 +23,7 @@
 namespace hil::plants {
 
 struct DoublePendulumParams {
-  // Thesis table 1 (seed-systems.md rig 2).
+  // Thesis table 1 (docs/references/rigs.md §2).
   double gravity_mps2 = 9.81;
   double cart_mass_kg = 1.0;               ///< m0
   double rod1_mass_kg = 0.3;               ///< m1

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 // EMG30 12 V gear motor (30:1) seen at the output shaft, inductance neglected:
 //   i = (V − k_e ω) / R,   J ω̇ = k_m i − b ω − τ_c tanh(ω / ω_s).
-// Constants: seed-systems.md rig 1 (thesis table 4.1: R, k_e, k_m); friction chosen so the
-// no-load current at 12 V is the published 150 mA (devices.md §1.10).
+// Constants: docs/references/rigs.md §1 (thesis table 4.1: R, k_e, k_m); friction chosen so the
+// no-load current at 12 V is the published 150 mA (docs/references/devices.md §1.10).
 #pragma once
 
 #include <cmath>

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Magnetic levitation (seed-systems.md rig 3): a steel ball under an electromagnet.
+// Magnetic levitation (docs/references/rigs.md §3): a steel ball under an electromagnet.
 // State [x, ẋ, i]: gap from the magnet face to the ball [m] (down is positive), its rate [m/s],
 // coil current [A]. Input e: coil voltage [V].
 //   f = C (i/x)²          magnetic force
@@ -18,7 +18,7 @@
 namespace hil::plants {
 
 struct MaglevParams {
-  // Thesis table 3.1 (seed-systems.md rig 3).
+  // Thesis table 3.1 (docs/references/rigs.md §3).
   double mass_kg = 0.068;                 ///< m
   double coil_resistance_ohm = 28.0;      ///< R
   double coil_inductance_h = 0.483;       ///< L

@@ -11,7 +11,7 @@
 
 namespace hil::protocol {
 
-/// I2C_FUNC_* bits (linux/i2c.h, devices.md §4.4).
+/// I2C_FUNC_* bits (linux/i2c.h, docs/references/devices.md §4.4).
 namespace funcs {
 inline constexpr std::uint64_t kI2c = 0x00000001;
 inline constexpr std::uint64_t kTenBitAddr = 0x00000002;
@@ -38,7 +38,7 @@ inline constexpr std::uint64_t kSmbusEmul =
     kSmbusReadI2cBlock | kSmbusWriteI2cBlock | kSmbusPec;
 }  // namespace funcs
 
-/// Which real adapter a bus behaves like (devices.md §4.8, §5 #22).
+/// Which real adapter a bus behaves like (docs/references/devices.md §4.8, §5 #22).
 enum class AdapterKind : std::uint8_t {
   /// Follows Documentation/i2c/fault-codes.rst: address NACK -> ENXIO, data NACK -> EIO.
   kGeneric = 0,

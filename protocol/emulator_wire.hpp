@@ -66,7 +66,7 @@ struct BoardInfo {
   friend bool operator==(const BoardInfo&, const BoardInfo&) = default;
 };
 
-/// How the engine keeps time (ARCHITECTURE.md "Time"; docs/virtual-time.md).
+/// How the engine keeps time (docs/architecture.md "Time"; docs/virtual-time.md).
 struct TimeConfig {
   std::uint8_t mode = 0;           ///< 0 wall clock, 1 virtual
   std::uint64_t now_ns = 0;        ///< engine time when the HelloReply was made

@@ -8,7 +8,7 @@
 
 namespace hil::protocol {
 
-/// `struct i2c_msg` flag bits (linux/i2c.h, devices.md §4.3).
+/// `struct i2c_msg` flag bits (linux/i2c.h, docs/references/devices.md §4.3).
 namespace msg_flags {
 inline constexpr std::uint16_t kRead = 0x0001;        ///< I2C_M_RD
 inline constexpr std::uint16_t kTenBit = 0x0010;      ///< I2C_M_TEN

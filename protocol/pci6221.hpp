@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// PCI-6221 facts both ends of the DAQ path use (devices.md §3.1): the AI range table in the
+// PCI-6221 facts both ends of the DAQ path use (docs/references/devices.md §3.1): the AI range table in the
 // order of the wire's range index, the converter resolution, the default counter terminals.
 // The board model (emulator) and the NI-DAQmx front end (bridge) share these, so a code means
 // the same volts on both sides.

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // SMBus transactions expressed as I2C transfers, the way the Linux i2c core emulates them
-// (i2c_smbus_xfer_emulated; devices.md §4.5), including SMBus PEC.
+// (i2c_smbus_xfer_emulated; docs/references/devices.md §4.5), including SMBus PEC.
 #pragma once
 
 #include <array>

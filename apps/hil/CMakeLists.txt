@@ -6,7 +6,7 @@ add_custom_target(hil_version_file
   BYPRODUCTS ${HIL_VERSION_CPP}
   COMMENT "hil version")
 
-add_executable(hil main.cpp run.cpp inspect.cpp verdict.cpp run_dir.cpp provenance.cpp ${HIL_VERSION_CPP})
+add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp verdict.cpp run_dir.cpp provenance.cpp ${HIL_VERSION_CPP})
 add_dependencies(hil hil_version_file)
 target_link_libraries(hil PRIVATE hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
   nlohmann_json::nlohmann_json OpenSSL::Crypto)

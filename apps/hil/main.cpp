@@ -19,6 +19,7 @@
 #include "apps/hil/inspect.hpp"
 #include "apps/hil/provenance.hpp"
 #include "apps/hil/run.hpp"
+#include "apps/hil/serve.hpp"
 #include "bridge/socket_transport.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/server/server.hpp"
@@ -85,22 +86,28 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
 
-  std::string scenario_path, listen, pcap, events, bus_timing = "scenario";
+  hil::app::ServeOptions serve_options;
   auto* serve = app.add_subcommand("serve", "serve a scenario's emulated devices on a socket");
-  serve->add_option("scenario", scenario_path, "scenario TOML file")->required();
-  serve->add_option("--listen", listen, "unix:PATH or tcp:HOST:PORT")->required();
-  serve->add_option("--pcap", pcap, "write every I2C message to this pcap (LINKTYPE_I2C_LINUX)");
-  serve->add_option("--events", events, "write device events to this JSON-lines file");
-  serve->add_option("--bus-timing", bus_timing, "hold replies for the modelled bus time")
+  serve->add_option("scenario", serve_options.scenario, "scenario TOML file")->required();
+  serve->add_option("--listen", serve_options.listen, "unix:PATH or tcp:HOST:PORT")->required();
+  serve->add_option("--pcap", serve_options.pcap, "write every I2C message to this pcapng file (LINKTYPE_I2C_LINUX)");
+  serve->add_option("--events", serve_options.events, "write device events to this JSON-lines file");
+  serve->add_option("--bus-timing", serve_options.bus_timing, "hold replies for the modelled bus time")
       ->check(CLI::IsMember({"on", "off", "scenario"}));
-  std::string serve_time = "scenario", trace;
-  serve->add_option("--time", serve_time, "wall or virtual (default: the scenario's [time] mode)")
+  serve->add_option("--time", serve_options.time, "wall or virtual (default: the scenario's [time] mode)")
       ->check(CLI::IsMember({"wall", "virtual", "scenario"}));
-  serve->add_option("--trace", trace, "write the scenario's trace (trace.csv format) to this file");
-  int poll_us = 50;
-  serve->add_option("--poll-after-reply-us", poll_us,
+  serve->add_option("--trace", serve_options.trace, "write the scenario's trace (trace.csv format) to this file");
+  serve->add_option("--poll-after-reply-us", serve_options.poll_after_reply_us,
                     "after a reply, poll this long for the client's next request before sleeping (0: off)")
       ->check(CLI::Range(0, 10'000));
+  serve->add_option("--run-dir", serve_options.run_dir,
+                    "make this a run: write the run directory and a verdict when the last client leaves or the "
+                    "duration is reached");
+  serve->add_flag("--force", serve_options.force, "with --run-dir: replace the run files of a directory that holds a run");
+  double serve_duration = 0;
+  auto* duration_option = serve->add_option("--duration", serve_duration, "end the run after this many seconds "
+                                                                           "(default with --run-dir: [run] duration_s)")
+                              ->check(CLI::Range(0.001, 1e6));
 
   std::string connect;
   std::vector<std::string> command;
@@ -194,22 +201,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*serve) {
-      auto scenario = hil::emulator::load_scenario(scenario_path);
-      if (serve_time != "scenario") scenario.time_mode = serve_time;
-      hil::emulator::EngineOptions eo;
-      eo.bus_timing = bus_timing == "scenario" ? scenario.bus_timing : bus_timing == "on";
-      if (!pcap.empty()) eo.pcap_path = pcap;
-      if (!events.empty()) eo.events_path = events;
-      if (!trace.empty()) eo.trace_path = trace;
-      eo.on_event = hil::emulator::log_event;
-      eo.stop_at_duration = false;  // serves until stopped; clients come and go
-      hil::emulator::Engine engine(scenario, eo);
-      hil::emulator::ServerOptions options;
-      options.listen = listen;
-      options.poll_after_reply = std::chrono::microseconds(poll_us);
-      hil::emulator::Server server(engine, options);
-      server.run();
-      return 0;
+      if (*duration_option) serve_options.duration_s = serve_duration;
+      return hil::app::serve(serve_options);
     }
   } catch (const hil::emulator::ScenarioError& e) {
     std::cerr << "hil: " << e.what() << "\n";

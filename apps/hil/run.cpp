@@ -104,6 +104,8 @@ nlohmann::json read_json(const fs::path& p) {
   return j.is_discarded() ? nlohmann::json(nullptr) : j;
 }
 
+}  // namespace
+
 /// What the files of the run directory say, and which of them are not whole: {files json,
 /// problems}. `finished`: the engine wrote its results (then every file is complete).
 std::pair<nlohmann::json, std::vector<std::string>> files_report(const fs::path& dir, const nlohmann::json& engine,
@@ -134,9 +136,9 @@ std::pair<nlohmann::json, std::vector<std::string>> files_report(const fs::path&
 /// The screen a person reads at the end.
 void print_summary(const nlohmann::json& summary, const std::string& scenario_name, const std::string& time_mode,
                    double wall_s, bool virtual_time, const std::string& program, const std::string& how,
-                   const std::string& status) {
+                   const std::string& status, const std::string& command) {
   const double engine_s = summary.value("engine_time_s", 0.0);
-  std::cout << fmt::format("\nhil run: {} ({:.2f} s of {} time in {:.2f} s wall{})\n", scenario_name, engine_s, time_mode,
+  std::cout << fmt::format("\nhil {}: {} ({:.2f} s of {} time in {:.2f} s wall{})\n", command, scenario_name, engine_s, time_mode,
                            wall_s, virtual_time && wall_s > 0 ? fmt::format(", {:.0f}x real time", engine_s / wall_s) : "");
   if (!program.empty()) std::cout << fmt::format("  controller: {} — {}, {}\n", program, how, status);
   const auto& m = summary.contains("metrics") ? summary["metrics"] : nlohmann::json::object();
@@ -176,8 +178,6 @@ void print_summary(const nlohmann::json& summary, const std::string& scenario_na
                            v.contains("how") ? fmt::format(" ({}: {})", v["how"].get<std::string>(), v["why"].get<std::string>())
                                              : "");
 }
-
-}  // namespace
 
 TimerProbe probe_timer(int samples, int period_us) {
   std::vector<double> late;
@@ -688,7 +688,7 @@ int run(const RunOptions& o) {
   if (!sock_dir.empty()) fs::remove_all(sock_dir);
 
   print_summary(summary, scenario.name, scenario.time_mode, wall_s, virtual_time, fs::path(command[0]).filename().string(),
-                stopper.how, describe_status(status));
+                stopper.how, describe_status(status), "run");
   if (!summary_written) {
     std::cout << "result: ERROR (summary.json could not be written; the verdict above is not on disk)\n";
     return kExitError;

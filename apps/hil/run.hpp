@@ -36,6 +36,16 @@ int run(const RunOptions& options);
 nlohmann::json provenance(const emulator::Scenario& scenario, const std::string& resolved_toml,
                           const std::vector<std::string>& command, const nlohmann::json& overrides);
 
+/// What the files of the run directory `dir` say (checked, cut back to whole records) and which
+/// of them are not whole. `finished`: the engine wrote its results (then every file is complete).
+std::pair<nlohmann::json, std::vector<std::string>> files_report(const std::filesystem::path& dir,
+                                                                 const nlohmann::json& engine, bool finished);
+
+/// The screen a person reads at the end of a run.
+void print_summary(const nlohmann::json& summary, const std::string& scenario_name, const std::string& time_mode,
+                   double wall_s, bool virtual_time, const std::string& program, const std::string& how,
+                   const std::string& status, const std::string& command);
+
 /// Wall-clock timer quality of this machine right now: `samples` absolute sleeps of `period_us`
 /// on CLOCK_MONOTONIC and how late each woke (a short cyclictest-like probe).
 struct TimerProbe {

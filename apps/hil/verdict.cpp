@@ -106,6 +106,14 @@ Verdict decide(const Inputs& in) {
     }
   }
 
+  if (in.no_client) cause("fail", "no_client", "no client connected during the run: nothing was tested");
+  // Served runs (hil serve --run-dir): no controller process of ours, but clients that left
+  // before the run's duration ended it early.
+  if (!c.started && !in.interrupted && !in.no_client && s.ends == emulator::RunEnds::kAtDuration && in.end_s >= 0 &&
+      in.end_s < s.duration_s - 1e-9)
+    cause("fail", "ended_early",
+          fmt::format("the clients left at t = {:.3f} s, before duration_s = {} s", in.end_s, s.duration_s));
+
   // The engine's results: missing although it ran is the engine's failure, unless the controller
   // was killed (then the loss is a consequence, already a cause).
   const bool have_results = in.engine.is_object() && in.engine.contains("assertions");

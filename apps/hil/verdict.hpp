@@ -49,6 +49,7 @@ struct Inputs {
   nlohmann::json bridge;       ///< the bridge's report (refused, notes); null if none
   bool interrupted = false;    ///< Ctrl-C / SIGTERM to hil
   std::vector<std::string> file_problems;  ///< run files cut short or not written
+  bool no_client = false;                  ///< hil serve --run-dir: nobody connected
 };
 
 struct Verdict {

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: MIT
  * NIDAQmx.h for hil-bridge's drop-in libnidaqmx.so.1: the subset of the NI-DAQmx C API that
  * control loops use, written for this project from the documented API (types, signatures,
- * constant and status values: hil-bridge devices.md §3.2-3.5). Modern 64-bit Linux ABI:
+ * constant and status values: hil-bridge docs/references/devices.md §3.2-3.5). Modern 64-bit Linux ABI:
  * int32/uInt32 are 32 bits, TaskHandle is a pointer, calls are cdecl.
  * What the emulated library covers and how it differs from NI's: bridge/daqmx/README.md. */
 #ifndef HIL_NIDAQMX_H

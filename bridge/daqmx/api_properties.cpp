@@ -88,7 +88,7 @@ HIL_EXPORT int32 DAQmxGetSysDevNames(char* data, uInt32 bufferSize) {
   });
 }
 
-// The emulated driver reports itself as NI-DAQmx 25.5.0 (the version devices.md §3.6 lists).
+// The emulated driver reports itself as NI-DAQmx 25.5.0 (the version docs/references/devices.md §3.6 lists).
 HIL_EXPORT int32 DAQmxGetSysNIDAQMajorVersion(uInt32* data) {
   return guarded("DAQmxGetSysNIDAQMajorVersion", [&] { out(data, "data") = 25; return 0; });
 }
@@ -119,7 +119,7 @@ HIL_EXPORT int32 DAQmxGetDevProductCategory(const char device[], int32* data) {
 HIL_EXPORT int32 DAQmxGetDevProductNum(const char device[], uInt32* data) {
   return guarded("DAQmxGetDevProductNum", [&] {
     device_arg(device);
-    out(data, "data") = pci6221::kPciDeviceId;  // devices.md §3.1
+    out(data, "data") = pci6221::kPciDeviceId;  // docs/references/devices.md §3.1
     return 0;
   });
 }

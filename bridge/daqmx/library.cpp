@@ -225,7 +225,7 @@ double decoding_factor(const Channel& c) {
   return c.decoding == DAQmx_Val_X1 ? 1.0 : c.decoding == DAQmx_Val_X2 ? 2.0 : c.decoding == DAQmx_Val_X4 ? 4.0 : 1.0;
 }
 
-/// Counts → channel units (devices.md §3.1 encoder scaling).
+/// Counts → channel units (docs/references/devices.md §3.1 encoder scaling).
 double scale_counter(const Channel& c, std::uint32_t raw) {
   if (c.ci == CiKind::kEdges) return static_cast<double>(raw);
   const double counts = static_cast<double>(static_cast<std::int32_t>(raw));

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The one place that joins a bridge front end to an emulator engine in the same process
-// (ARCHITECTURE.md "dependency rule"): a Transport whose call() is a function call into
+// (docs/architecture.md "dependency rule"): a Transport whose call() is a function call into
 // emulator::Engine. Used when HIL_SCENARIO is set and HIL_CONNECT is not (`hil run`).
 #pragma once
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// AKM AK8975 3-axis magnetometer (datasheet MS1187-E-02, 2010/05; devices.md §2.10), the die
+// AKM AK8975 3-axis magnetometer (datasheet MS1187-E-02, 2010/05; docs/references/devices.md §2.10), the die
 // inside the MPU-9150 at 0x0C. Field inputs are in the AK8975's own axes, in µT.
 #pragma once
 

@@ -2,7 +2,7 @@
 // Devantech MD25 dual H-bridge: the behaviour behind both front ends (speeds, mixing, the
 // acceleration ramp, speed regulation, the 2 s watchdog, encoders, battery and currents).
 // Source: Robot Electronics "MD25 - Dual 12 V 2.8 A H-Bridge Motor Drive" I2C and serial
-// documentation (devices.md §1).
+// documentation (docs/references/devices.md §1).
 #pragma once
 
 #include <array>

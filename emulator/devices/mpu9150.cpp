@@ -69,7 +69,7 @@ void Mpu9150::attach_to(I2cBus& bus, std::uint8_t address) {
 
 void Mpu9150::apply_trims() {
   if (!options_.factory_trims) return;
-  // Factory trims survive DEVICE_RESET on real parts; plausible values (RM §3, devices.md §5 #12).
+  // Factory trims survive DEVICE_RESET on real parts; plausible values (RM §3, docs/references/devices.md §5 #12).
   const std::array<std::pair<std::uint8_t, std::uint8_t>, 9> trims{{
       {0x00, 0x04}, {0x01, 0x7E}, {0x02, 0x0A},  // XG/YG/ZG_OFFS_TC
       {0x06, 0xFA}, {0x07, 0x4C}, {0x08, 0x05}, {0x09, 0x9E}, {0x0A, 0x06}, {0x0B, 0x3C}}};  // XA..ZA_OFFS

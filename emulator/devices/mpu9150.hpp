@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // InvenSense MPU-9150: MPU-6050-class accelerometer/gyroscope core (RM-MPU-6000A-00 rev 4.2,
-// PS-MPU-6000A-00 rev 3.4; devices.md §2) with the AK8975 die as a child target that appears
+// PS-MPU-6000A-00 rev 3.4; docs/references/devices.md §2) with the AK8975 die as a child target that appears
 // on the host bus at 0x0C while INT_PIN_CFG.I2C_BYPASS_EN = 1 and USER_CTRL.I2C_MST_EN = 0.
 #pragma once
 

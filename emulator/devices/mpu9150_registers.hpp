@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // MPU-9150 register map (MPU-6050-class core). Sources: InvenSense RM-MPU-6000A-00 rev 4.2
 // §3-§4 for documented registers and reset values; undocumented trims and DMP registers from
-// driver use (devices.md §2.2). Every register resets to 0x00 except PWR_MGMT_1 (0x40) and
+// driver use (docs/references/devices.md §2.2). Every register resets to 0x00 except PWR_MGMT_1 (0x40) and
 // WHO_AM_I (0x68).
 #pragma once
 

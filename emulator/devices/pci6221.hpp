@@ -3,7 +3,7 @@
 // differential pairs) through a 16-bit ADC on ±10/±5/±1/±0.2 V, 2 AO channels through a 16-bit
 // DAC on ±10 V, 2 × 32-bit counters (quadrature X1/X2/X4, two-pulse, edge counting, Z index
 // reload) fed from PFI lines, 8 port-0 DIO lines, and sample clocks for buffered acquisition.
-// Facts: devices.md §3.1 ([C] comedi ni_pcimio board entry; PFI defaults [R] NI user manual).
+// Facts: docs/references/devices.md §3.1 ([C] comedi ni_pcimio board entry; PFI defaults [R] NI user manual).
 // Physical quantities at the edge (volts, encoder positions), raw codes inside.
 #pragma once
 
@@ -20,7 +20,7 @@
 
 namespace hil::emulator {
 
-/// Negative NI-DAQmx status codes the board itself produces (devices.md §3.5).
+/// Negative NI-DAQmx status codes the board itself produces (docs/references/devices.md §3.5).
 namespace daq_status {
 inline constexpr std::int32_t kOk = 0;
 inline constexpr std::int32_t kInvalidAttributeValue = -200077;

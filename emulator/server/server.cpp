@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "emulator/server/server.hpp"
 
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -37,6 +40,8 @@ struct Server::Impl {
   std::string unix_path;
   Clock::time_point last_flush = Clock::now();
   std::uint64_t clients = 0;
+  std::uint64_t bridges = 0;    // connections that made device or time requests (controllers)
+  std::uint64_t connected = 0;  // of those, alive now
   std::function<bool()> tick_hook;
   std::optional<asio::posix::stream_descriptor> watched;
   bool interrupted = false;
@@ -97,9 +102,17 @@ struct Server::Impl {
     std::size_t filled = 0;
     std::vector<std::uint8_t> out;
 
+    bool bridge = false;  // made a device or time request
+
     Session(Impl& s, Socket sock, std::string p, std::uint64_t i)
         : server(s), socket(std::move(sock)), peer(std::move(p)), id(i) {}
-    ~Session() { server.engine.disconnected(id); }
+    ~Session() {
+      server.engine.disconnected(id);
+      if (bridge && --server.connected == 0 && server.options.stop_when_idle) {
+        spdlog::info("the last client left; ending the run");
+        server.io.stop();
+      }
+    }
 
     // Reads whatever has arrived and serves every complete frame in it, so a request costs
     // one read system call on this side.
@@ -155,6 +168,14 @@ struct Server::Impl {
         auto body = wire::decode_body(h->type, std::span(inbox).subspan(used + wire::kHeaderSize, h->length), error);
         if (!body) return reject(error);
         used += wire::kHeaderSize + h->length;
+        // A controller's bridge: it asked for device work or time (hil exec's probe and a second
+        // server's liveness check only say Hello, and do not make a run).
+        if (!bridge && (std::holds_alternative<wire::I2cTransfer>(*body) || std::holds_alternative<wire::DaqRequest>(*body) ||
+                        std::holds_alternative<wire::Sync>(*body))) {
+          bridge = true;
+          ++server.bridges;
+          ++server.connected;
+        }
         std::optional<wire::Frame> reply;
         try {
           reply = server.handle(wire::Frame{h->seq, std::move(*body)}, peer, id);
@@ -217,7 +238,24 @@ Server::Server(Engine& engine, ServerOptions options)
     if (s.unix_path.empty()) throw std::invalid_argument("--listen unix:PATH needs a path");
     if (s.unix_path.size() >= sizeof(sockaddr_un::sun_path))
       throw std::invalid_argument(fmt::format("socket path {} is too long", s.unix_path));
-    ::unlink(s.unix_path.c_str());  // a stale socket from a killed server
+    struct stat st {};
+    if (::lstat(s.unix_path.c_str(), &st) == 0) {
+      if (!S_ISSOCK(st.st_mode))
+        throw std::invalid_argument(fmt::format("--listen unix:{}: the path exists and is not a socket; not replacing it",
+                                                s.unix_path));
+      // A socket: a live server answers a connect; a stale one (from a killed server) refuses it.
+      const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+      sockaddr_un addr{};
+      addr.sun_family = AF_UNIX;
+      std::memcpy(addr.sun_path, s.unix_path.c_str(), s.unix_path.size());
+      const bool live = probe >= 0 && ::connect(probe, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;
+      if (probe >= 0) ::close(probe);
+      if (live)
+        throw std::invalid_argument(fmt::format("--listen unix:{}: another server is listening there; stop it first or "
+                                                "choose another path",
+                                                s.unix_path));
+      ::unlink(s.unix_path.c_str());
+    }
     try {
       s.unix_acceptor.emplace(s.io, asio::local::stream_protocol::endpoint(s.unix_path));
     } catch (const boost::system::system_error& e) {
@@ -270,5 +308,6 @@ void Server::watch(int fd) {
   impl_->watch_next();
 }
 bool Server::interrupted() const { return impl_->interrupted; }
+std::uint64_t Server::clients() const { return impl_->bridges; }
 
 }  // namespace hil::emulator

@@ -19,6 +19,9 @@ struct ServerOptions {
   /// How long a session polls for the client's next request after a reply before it waits in
   /// the event loop (0: never poll).
   std::chrono::microseconds poll_after_reply{50};
+  /// Stop when the last client (a connection that made device or time requests) has left, after
+  /// at least one came: `hil serve --run-dir`.
+  bool stop_when_idle = false;
 };
 
 /// Logs one event at info level (EngineOptions::on_event of `hil serve` and `hil run`).
@@ -27,7 +30,8 @@ void log_event(const Event& e);
 class Server final {
  public:
   /// Binds the listening socket. Throws std::runtime_error naming the address on failure, and
-  /// std::invalid_argument for a malformed listen string.
+  /// std::invalid_argument for a malformed listen string or a unix: path that is taken (a live
+  /// server answers there, or it is not a socket; a stale socket is replaced).
   Server(Engine& engine, ServerOptions options);
   ~Server();
   Server(const Server&) = delete;
@@ -45,6 +49,8 @@ class Server final {
   void watch(int fd);
   /// True if run() returned because of SIGINT or SIGTERM.
   [[nodiscard]] bool interrupted() const;
+  /// Clients (connections that made device or time requests) so far.
+  [[nodiscard]] std::uint64_t clients() const;
 
  private:
   struct Impl;

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// MD25 conformance against the Robot Electronics MD25 I2C documentation (devices.md §1).
+// MD25 conformance against the Robot Electronics MD25 I2C documentation (docs/references/devices.md §1).
 #include <gtest/gtest.h>
 
 #include <cmath>

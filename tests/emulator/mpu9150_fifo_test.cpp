@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// MPU-9150 FIFO and auxiliary I2C master (RM-MPU-6000A-00 rev 4.2; devices.md §2.7, §2.9).
+// MPU-9150 FIFO and auxiliary I2C master (RM-MPU-6000A-00 rev 4.2; docs/references/devices.md §2.7, §2.9).
 #include <gtest/gtest.h>
 
 #include <numbers>
@@ -112,7 +112,7 @@ TEST(Mpu9150FifoTest, CountHighByteLatchesThePair) {
   EXPECT_EQ(rig.count(), 276);
 }
 
-// RTIMULib's compass set-up through the aux master (devices.md §2.9).
+// RTIMULib's compass set-up through the aux master (docs/references/devices.md §2.9).
 TEST(Mpu9150AuxMasterTest, Slv0ReadsTheAk8975AndSlv1TriggersEachSample) {
   Rig rig;
   rig.imu.magnetometer().set_field({30.0, -60.0, 0.3});  // 100, -200, 1 LSB

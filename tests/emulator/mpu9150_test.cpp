@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // MPU-9150 conformance against RM-MPU-6000A-00 rev 4.2 / PS-MPU-6000A-00 rev 3.4
-// (devices.md §2): reset values, power, scaling, sample rate, coherence, interrupts.
+// (docs/references/devices.md §2): reset values, power, scaling, sample rate, coherence, interrupts.
 #include "emulator/devices/mpu9150.hpp"
 
 #include <gtest/gtest.h>

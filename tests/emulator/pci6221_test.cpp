@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// PCI-6221 board model against devices.md §3.1: 16-bit codes per AI range (LSB = 2·range/65536),
+// PCI-6221 board model against docs/references/devices.md §3.1: 16-bit codes per AI range (LSB = 2·range/65536),
 // clipping at full scale, the ±10 V DAC, X1/X2/X4 decoding of a known rotation, direction,
 // 32-bit wrap, Z-index reload, edge counting, the default PFI lines, clocked acquisition.
 #include "emulator/devices/pci6221.hpp"

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT
  * NI-DAQmx conformance of the drop-in libnidaqmx.so.1 against `hil serve scenarios/daq_bench.toml`
- * (devices.md §3.3-3.5): every function a control loop uses, its status codes for bad
+ * (docs/references/devices.md §3.3-3.5): every function a control loop uses, its status codes for bad
  * arguments, extended messages naming the item, auto-start, finite reads of exactly N samples,
  * fill modes, hardware-timed single-point pacing with isLate. Prints one line per check and
  * exits non-zero if any failed. Includes only libc and NIDAQmx.h. */

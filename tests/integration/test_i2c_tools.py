@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""Debian's unchanged i2c-tools against the emulated bench rig (devices.md §4.9, §4.10)."""
+"""Debian's unchanged i2c-tools against the emulated bench rig (docs/references/devices.md §4.9, §4.10)."""
 import unittest
 
 from hil_harness import Emulator, SharedEmulatorTest

@@ -12,7 +12,7 @@ import unittest
 
 import pcapng
 
-from hil_harness import BIN, HIL, SRC
+from hil_harness import BIN, HIL, SRC, free_tcp_port, wait_connectable
 
 SCENARIOS = os.path.join(SRC, "scenarios")
 PROBE = os.path.join(os.path.dirname(__file__), "scenarios", "probe.toml")
@@ -373,3 +373,78 @@ class RunFilesTest(unittest.TestCase):
         self.assertIn("so far", nacks[-1]["detail"])
         s = summary_of(self.out)
         self.assertEqual(s["failures"]["i2c-1: address NACK at 0x50"], 501)
+
+
+class ServeRunTest(unittest.TestCase):
+    """`hil serve --run-dir`: a run with a verdict for a controller started elsewhere."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="hil-serve-run-")
+        self.out = os.path.join(self.tmp.name, "run")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def serve(self, endpoint, *extra, scenario=PROBE):
+        p = subprocess.Popen([HIL, "--log-level", "warn", "serve", scenario, "--listen", endpoint, "--run-dir", self.out,
+                              *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        wait_connectable(endpoint)
+        return p
+
+    def client(self, endpoint, *probe_args):
+        return subprocess.run([HIL, "exec", "--connect", endpoint, "--", os.path.join(BIN, "verdict_probe"), *probe_args],
+                              capture_output=True, text=True, timeout=60)
+
+    def test_a_remote_controller_over_tcp_gets_a_verdict(self):
+        endpoint = f"tcp:127.0.0.1:{free_tcp_port()}"
+        server = self.serve(endpoint)
+        c = self.client(endpoint)
+        self.assertEqual(c.returncode, 0, c.stderr)  # stopped by its bridge at the run's 5 s
+        out, err = server.communicate(timeout=60)
+        self.assertEqual(server.returncode, 0, out + err)
+        self.assertIn("hil serve: probe", out)
+        self.assertIn("result: PASS", out)
+        s = summary_of(self.out)
+        self.assertEqual(s["verdict"]["result"], "PASS")
+        self.assertEqual(s["clients"], 1)
+        self.assertAlmostEqual(s["engine_time_s"], 5.0, delta=0.05)
+        self.assertTrue(all(f["complete"] for f in s["files"].values()), s["files"])
+        self.assertEqual(s["assertions"][0]["passed"], True)
+
+    def test_a_remote_controller_that_leaves_early_fails_the_run(self):
+        endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
+        server = self.serve(endpoint)
+        self.client(endpoint, "--until", "1.0", "--then", "exit:0")
+        out, err = server.communicate(timeout=60)
+        self.assertEqual(server.returncode, 1, out + err)
+        s = summary_of(self.out)
+        self.assertEqual(s["verdict"]["how"], "ended_early")
+        self.assertIn("the clients left at t = 1.0", s["verdict"]["why"])
+
+    def test_a_wall_clock_run_ends_at_its_duration(self):
+        endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
+        server = self.serve(endpoint, "--time", "wall", "--duration", "1.0")
+        c = self.client(endpoint)  # loops until the server goes away
+        out, err = server.communicate(timeout=60)
+        self.assertEqual(server.returncode, 0, out + err + c.stdout + c.stderr)
+        s = summary_of(self.out)
+        self.assertEqual(s["verdict"]["result"], "PASS")
+        self.assertGreaterEqual(s["engine_time_s"], 0.95)
+
+    def test_a_second_server_does_not_take_a_live_socket_and_a_file_is_never_deleted(self):
+        path = os.path.join(self.tmp.name, "h.sock")
+        server = self.serve("unix:" + path)
+        r = hil("serve", PROBE, "--listen", "unix:" + path)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("another server is listening there", r.stderr)
+        self.client("unix:" + path)  # the first server still serves a run
+        server.communicate(timeout=60)
+        self.assertEqual(summary_of(self.out)["verdict"]["result"], "PASS")
+        not_a_socket = os.path.join(self.tmp.name, "notes.txt")
+        with open(not_a_socket, "w") as f:
+            f.write("precious")
+        r = hil("serve", PROBE, "--listen", "unix:" + not_a_socket)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("exists and is not a socket", r.stderr)
+        with open(not_a_socket) as f:
+            self.assertEqual(f.read(), "precious")

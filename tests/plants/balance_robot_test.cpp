@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The balancing robot against seed-systems.md rig 1: equilibrium, energy, the linearisation's
+// The balancing robot against docs/references/rigs.md §1: equilibrium, energy, the linearisation's
 // published (and recomputed) entries, AutoDiff vs finite differences, IMU kinematics.
 #include "plants/balance_robot.hpp"
 
@@ -23,7 +23,7 @@ TEST(BalanceRobotTest, UprightIsAnEquilibrium) {
 TEST(BalanceRobotTest, LinearisationAtUprightMatchesTheRecomputedThesisMatrix) {
   const BalanceRobot robot{BalanceRobotParams{}};
   const Linearization lin = robot.linearize();
-  // seed-systems.md: A(2,2), A(2,3), A(4,2), A(4,3) (1-based, state [x, ẋ, φ, φ̇]) and B for
+  // docs/references/rigs.md: A(2,2), A(2,3), A(4,2), A(4,3) (1-based, state [x, ẋ, φ, φ̇]) and B for
   // both wheels on one voltage. A(2,3) = M_p² g l²/α = 5.4698 (the thesis prints 4.4111).
   EXPECT_NEAR(lin.A(1, 1), -12.6269, 5e-4);
   EXPECT_NEAR(lin.A(1, 2), 5.4698, 5e-4);

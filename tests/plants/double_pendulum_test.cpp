@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The double inverted pendulum against seed-systems.md rig 2: the thesis's linearised A and B,
+// The double inverted pendulum against docs/references/rigs.md §2: the thesis's linearised A and B,
 // open-loop eigenvalues, LQR gain set #1 from Q = I, R = 1, energy, the end-stop impact.
 #include "plants/double_pendulum.hpp"
 
@@ -34,7 +34,7 @@ TEST(DoublePendulumTest, UprightAtRestIsAnEquilibrium) {
 TEST(DoublePendulumTest, MassMatrixAtUprightMatchesTheThesis) {
   const DoublePendulum p{DoublePendulumParams{}};
   const Eigen::Matrix3d M = p.mass_matrix<double>(State::Zero());
-  // seed-systems.md: [1.6 0.135 0.09; 0.135 0.0372 0.027; 0.09 0.027 0.0387].
+  // docs/references/rigs.md: [1.6 0.135 0.09; 0.135 0.0372 0.027; 0.09 0.027 0.0387].
   EXPECT_DOUBLE_EQ(M(0, 0), 1.6);
   EXPECT_DOUBLE_EQ(M(0, 1), 0.135);
   EXPECT_DOUBLE_EQ(M(0, 2), 0.09);

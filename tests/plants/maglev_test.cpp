@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The maglev plant against seed-systems.md rig 3 (thesis table 3.1 numbers written out).
+// The maglev plant against docs/references/rigs.md §3 (thesis table 3.1 numbers written out).
 #include "plants/maglev.hpp"
 
 #include <gtest/gtest.h>

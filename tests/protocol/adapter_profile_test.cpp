@@ -30,7 +30,7 @@ TEST(AdapterProfileTest, Bcm2835ReportsNacksAsEremoteio) {
 }
 
 TEST(AdapterProfileTest, FunctionalityIsI2cPlusSmbusEmulation) {
-  // I2C (0x1) + SMBUS_PEC (0x8) + the SMBus bits 0x0EFF0000 (devices.md §4.4).
+  // I2C (0x1) + SMBUS_PEC (0x8) + the SMBus bits 0x0EFF0000 (docs/references/devices.md §4.4).
   EXPECT_EQ(AdapterProfile{}.functionality(), 0x0EFF0009u);
   EXPECT_EQ(AdapterProfile{}.functionality() & funcs::kTenBitAddr, 0u);
   EXPECT_EQ(AdapterProfile{}.functionality() & funcs::kSmbusReadBlockData, 0u);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// SMBus -> I2C exactly as the kernel's i2c_smbus_xfer_emulated builds it (devices.md §4.5).
+// SMBus -> I2C exactly as the kernel's i2c_smbus_xfer_emulated builds it (docs/references/devices.md §4.5).
 #include "protocol/smbus.hpp"
 
 #include <gtest/gtest.h>

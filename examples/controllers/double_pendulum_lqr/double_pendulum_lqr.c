@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT
- * LQR with integral action for the double inverted pendulum on a cart (seed-systems.md rig 2),
+ * LQR with integral action for the double inverted pendulum on a cart (docs/references/rigs.md §2),
  * written as for the real rig: two PCI-6221 boards through NI-DAQmx, libc only.
  *   Dev1/ctr0  cart: motor encoder 500 p/rev, X4, 40 mm per motor turn (linear encoder channel)
  *   Dev1/ctr1  joint 1 (θ1 from upright): 2000 p/rev, X4

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT
  * Discrete Posicast PID×(n−2)-stage PD cascade with a forward controller for the magnetic
- * levitation rig (seed-systems.md rig 3), written as for the real rig: one PCI-6221 through
+ * levitation rig (docs/references/rigs.md §3), written as for the real rig: one PCI-6221 through
  * NI-DAQmx, libc only.
  *   Dev1/ai0  optical gap sensor, RSE ±10 V; reads `--sensor-zero-v` (5 V) at the 8 mm equilibrium
  *             and rises 1.14 V/mm as the gap shrinks
@@ -25,7 +25,7 @@
 
 #include "NIDAQmx.h"
 
-/* Published design (seed-systems.md rig 3). */
+/* Published design (docs/references/rigs.md §3). */
 static const double kZ1 = 49.6, kZ2 = 58.1, kZpd = 27.86, kGain = 2.195e-3;
 static const double kThesisBeta[4] = {2506.0, -6868.946, 6273.82112, -1909.460984}; /* β3, β2, β1, β0 */
 static const double kThesisAlpha[3] = {1.0, -1.0, -1.0};                            /* α2, α1, α0 */

@@ -1,0 +1,157 @@
+// SPDX-License-Identifier: MIT
+#include "apps/hil/serve.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <iostream>
+#include <optional>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "apps/hil/provenance.hpp"
+#include "apps/hil/run.hpp"
+#include "apps/hil/run_dir.hpp"
+#include "apps/hil/verdict.hpp"
+#include "emulator/engine.hpp"
+#include "emulator/scenario.hpp"
+#include "emulator/server/server.hpp"
+#include "emulator/world.hpp"
+
+namespace hil::app {
+
+namespace fs = std::filesystem;
+
+int serve(const ServeOptions& o) {
+  emulator::Scenario scenario;
+  nlohmann::json overrides = nlohmann::json::object();
+  std::string resolved;
+  try {
+    scenario = emulator::load_scenario(o.scenario);
+    if (o.time != "scenario") overrides["time.mode"] = scenario.time_mode = o.time;
+    if (o.duration_s) overrides["run.duration_s"] = scenario.duration_s = *o.duration_s;
+    const emulator::World check(scenario);
+    resolved = emulator::resolved_toml(check.scenario());
+    scenario = check.scenario();
+  } catch (const emulator::ScenarioError& e) {
+    std::cerr << "hil serve: " << e.what() << "\n";
+    return kExitInvalid;
+  }
+  const bool is_run = !o.run_dir.empty();
+  const bool bounded = is_run || o.duration_s.has_value();
+  std::optional<RunDir> dir;
+  nlohmann::json base;
+  if (is_run) {
+    try {
+      dir.emplace(o.run_dir, scenario.name, o.force);
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "hil serve: " << e.what() << "\n";
+      return kExitInvalid;
+    } catch (const std::exception& e) {
+      std::cerr << "hil serve: " << e.what() << "\n";
+      return kExitError;
+    }
+    base = {{"scenario", scenario.name},
+            {"run_directory", dir->path().string()},
+            {"engine", "served"},
+            {"listen", o.listen},
+            {"time_mode", scenario.time_mode},
+            {"duration_s", scenario.duration_s},
+            {"provenance", provenance(scenario, resolved, {}, overrides)}};
+    try {
+      write_atomically(dir->path() / "scenario.toml", resolved);
+      nlohmann::json placeholder = base;
+      placeholder["passed"] = false;
+      placeholder["verdict"] = {{"result", "INCOMPLETE"},
+                                {"why", fmt::format("hil serve (pid {}) is serving this run and has not written its "
+                                                    "verdict: if this stays, it was killed",
+                                                    ::getpid())}};
+      write_atomically(dir->path() / "summary.json", placeholder.dump(2) + "\n");
+      reserve_space(dir->path() / ".hil-reserve", 256 * 1024);
+    } catch (const std::exception& e) {
+      std::cerr << "hil serve: " << e.what() << "\n";
+      return kExitError;
+    }
+  }
+
+  emulator::EngineOptions eo;
+  eo.bus_timing = o.bus_timing == "scenario" ? scenario.bus_timing : o.bus_timing == "on";
+  if (is_run) {
+    eo.pcap_path = dir->path() / "bus.pcapng";
+    eo.events_path = dir->path() / "events.jsonl";
+    eo.trace_path = dir->path() / "trace.csv";
+  } else {
+    if (!o.pcap.empty()) eo.pcap_path = o.pcap;
+    if (!o.events.empty()) eo.events_path = o.events;
+    if (!o.trace.empty()) eo.trace_path = o.trace;
+  }
+  eo.on_event = emulator::log_event;
+  eo.stop_at_duration = bounded;  // virtual time: the clients' bridges stop them at the duration
+  std::optional<emulator::Engine> engine;
+  std::optional<emulator::Server> server;
+  try {
+    engine.emplace(scenario, eo);
+    emulator::ServerOptions so;
+    so.listen = o.listen;
+    so.poll_after_reply = std::chrono::microseconds(o.poll_after_reply_us);
+    so.stop_when_idle = is_run;
+    server.emplace(*engine, so);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hil serve: " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "hil serve: " << e.what() << "\n";
+    return kExitError;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const auto duration = std::chrono::duration<double>(scenario.duration_s);
+  if (bounded) {
+    // Wall time: the run ends at its duration. Virtual time: the clients' bridges stop them
+    // there (SIGINT, then SIGTERM and SIGKILL 2 and 3 s later); past that the run is over.
+    server->set_tick_hook([&] {
+      if (!engine->virtual_time()) return std::chrono::steady_clock::now() - start >= duration;
+      return engine->world().now() >= emulator::SimTime(std::llround((scenario.duration_s + 3.5) * 1e9));
+    });
+  }
+  server->run();
+  if (!is_run) return server->interrupted() ? kExitInterrupted : kExitPass;
+
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  engine->flush();
+  nlohmann::json summary = engine->summary(nlohmann::json::object());
+  const nlohmann::json engine_summary = summary;
+  summary.update(base);
+  summary["wall_time_s"] = wall_s;
+  summary["clients"] = server->clients();
+  summary["interrupted"] = server->interrupted();
+  server.reset();
+  engine.reset();  // closes the files
+  auto [files, problems] = files_report(dir->path(), engine_summary, true);
+  summary["files"] = files;
+  Inputs in;
+  in.scenario = &scenario;
+  in.controller.started = false;
+  in.engine = engine_summary;
+  in.end_s = engine_summary.value("engine_time_s", -1.0);
+  in.interrupted = summary["interrupted"].get<bool>();
+  in.file_problems = problems;
+  in.no_client = summary["clients"].get<std::uint64_t>() == 0;
+  const Verdict v = decide(in);
+  summary["verdict"] = v.to_json();
+  summary["passed"] = v.result == "PASS";
+  std::error_code ec;
+  fs::remove(dir->path() / ".hil-reserve", ec);
+  bool written = true;
+  try {
+    write_atomically(dir->path() / "summary.json", summary.dump(2) + "\n");
+  } catch (const std::exception& e) {
+    std::cerr << "hil serve: " << e.what() << "\n";
+    written = false;
+  }
+  print_summary(summary, scenario.name, scenario.time_mode, wall_s, engine_summary.value("time_mode", "") == "virtual",
+                "", "", "", "serve");
+  return written ? v.exit_code : kExitError;
+}
+
+}  // namespace hil::app

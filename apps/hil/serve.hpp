@@ -1,0 +1,28 @@
+// SPDX-License-Identifier: MIT
+// `hil serve`: the emulator on a socket for controllers started elsewhere (`hil exec`, another
+// machine). With --run-dir it is a run: a run directory, a duration, a verdict (docs/verdict.md).
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace hil::app {
+
+struct ServeOptions {
+  std::filesystem::path scenario;
+  std::string listen;                   ///< unix:PATH or tcp:HOST:PORT
+  std::string time = "scenario";        ///< wall / virtual / the scenario's
+  std::string bus_timing = "scenario";  ///< on / off / the scenario's
+  std::string pcap, events, trace;      ///< files to write (without --run-dir)
+  int poll_after_reply_us = 50;
+  std::filesystem::path run_dir;        ///< a run: its directory (empty: serve until stopped)
+  bool force = false;
+  std::optional<double> duration_s;     ///< overrides [run] duration_s; ends the run
+};
+
+/// Serves until SIGINT/SIGTERM, or with a run directory until the last client leaves or the
+/// duration is reached. Returns the exit code (verdict.hpp).
+int serve(const ServeOptions& options);
+
+}  // namespace hil::app
