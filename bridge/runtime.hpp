@@ -41,6 +41,10 @@ class Runtime {
   virtual void deliver_pending() = 0;
   /// "unix:/tmp/x.sock", "in-process engine (scenarios/maglev.toml)".
   [[nodiscard]] virtual std::string describe() = 0;
+  /// Records something the bridge did for the run's events (kind "daqmx_error"): the first 10
+  /// per `key`, then one per second of engine time, each with the count so far; every one is
+  /// counted in the bridge report. Not a bridge call (no charge, no wait).
+  virtual void record(const char* kind, std::uint64_t key, const std::string& detail) = 0;
 };
 
 }  // namespace hil::bridge

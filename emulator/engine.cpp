@@ -243,7 +243,7 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
       [&](auto& body) -> std::optional<wire::Frame> {
         using T = std::decay_t<decltype(body)>;
         if constexpr (std::is_same_v<T, wire::I2cTransfer> || std::is_same_v<T, wire::DaqRequest> ||
-                      std::is_same_v<T, wire::Sync>) {
+                      std::is_same_v<T, wire::Sync> || std::is_same_v<T, wire::Note>) {
           // Virtual time: the first client to make a timed request owns the clock until it leaves.
           if (virtual_ && body.time_ns != wire::kServerClock) {
             const SimTime t = request_time(body.time_ns);
@@ -311,6 +311,12 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
           return wire::Frame{request.seq, std::move(reply)};
         } else if constexpr (std::is_same_v<T, wire::Sync>) {
           world_->advance_to(request_time(body.time_ns));
+          return wire::Frame{request.seq, wire::SyncReply{static_cast<std::uint64_t>(world_->now().count())}};
+        } else if constexpr (std::is_same_v<T, wire::Note>) {
+          if (std::find(kBridgeEventKinds.begin(), kBridgeEventKinds.end(), body.kind) == kBridgeEventKinds.end())
+            return wire::Frame{request.seq, wire::ErrorReply{EINVAL, "a note of an unknown kind"}};
+          world_->advance_to(request_time(body.time_ns));
+          world_->emit("bridge", body.kind, std::move(body.detail));
           return wire::Frame{request.seq, wire::SyncReply{static_cast<std::uint64_t>(world_->now().count())}};
         } else if constexpr (std::is_same_v<T, wire::Ping>) {
           return wire::Frame{request.seq, wire::Pong{body.payload}};

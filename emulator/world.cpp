@@ -142,6 +142,7 @@ std::vector<World::EventSource> World::event_sources() const {
   for (const auto& [number, bus] : buses_)
     out.push_back({fmt::format("i2c-{}", number), fmt::format("I2C bus {}", number),
                    {kBusEventKinds.begin(), kBusEventKinds.end()}});
+  out.push_back({"bridge", "the bridge in the controller", {kBridgeEventKinds.begin(), kBridgeEventKinds.end()}});
   return out;
 }
 

@@ -186,6 +186,9 @@ std::string unit_of(std::string_view signal);
 
 /// Event kinds of an I2C bus (source "i2c-N"): a transfer that failed on the wire.
 inline constexpr std::array<std::string_view, 2> kBusEventKinds{"i2c_nack", "i2c_error"};
+/// Event kinds of the bridge in the controller's process (source "bridge", wire Note): an
+/// NI-DAQmx error the library returned, a call virtual time refused.
+inline constexpr std::array<std::string_view, 2> kBridgeEventKinds{"daqmx_error", "refused"};
 
 /// Builds the plant named by a scenario (the one factory map of plant types).
 std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params);

@@ -88,6 +88,7 @@ MessageType type_of(const Body& body) {
         else if constexpr (std::is_same_v<T, DaqReply>) return MessageType::kDaqReply;
         else if constexpr (std::is_same_v<T, Sync>) return MessageType::kSync;
         else if constexpr (std::is_same_v<T, SyncReply>) return MessageType::kSyncReply;
+        else if constexpr (std::is_same_v<T, Note>) return MessageType::kNote;
         else return MessageType::kPong;
       },
       body);
@@ -177,6 +178,10 @@ void encode_body(Writer& w, const Body& body) {
           w.str(b.message);
         } else if constexpr (std::is_same_v<T, Sync> || std::is_same_v<T, SyncReply>) {
           w.u64(b.time_ns);
+        } else if constexpr (std::is_same_v<T, Note>) {
+          w.u64(b.time_ns);
+          w.str(b.kind);
+          w.str(b.detail);
         } else {
           w.bytes(b.payload);
         }
@@ -418,6 +423,14 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
     case MessageType::kSyncReply:
       body = SyncReply{r.u64()};
       break;
+    case MessageType::kNote: {
+      Note n;
+      n.time_ns = r.u64();
+      n.kind = r.str();
+      n.detail = r.str();
+      body = std::move(n);
+      break;
+    }
     case MessageType::kPing:
       body = Ping{{payload.begin(), payload.end()}};
       return body;

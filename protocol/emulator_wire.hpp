@@ -34,8 +34,9 @@ enum class MessageType : std::uint8_t {
   kDaqReply = 9,
   kSync = 10,
   kSyncReply = 11,
+  kNote = 12,
 };
-inline constexpr std::uint8_t kLastMessageType = 11;
+inline constexpr std::uint8_t kLastMessageType = 12;
 
 /// A request's `time_ns` meaning "now, by the server's own clock" (wall-clock mode).
 inline constexpr std::uint64_t kServerClock = ~std::uint64_t{0};
@@ -186,8 +187,18 @@ struct SyncReply {
   friend bool operator==(const SyncReply&, const SyncReply&) = default;
 };
 
+/// Something the bridge did that belongs in the run's record (events.jsonl): an NI-DAQmx error
+/// the library returned to the controller, a call virtual time refused. The server records it
+/// as an event of source "bridge" at `time_ns` and answers with SyncReply.
+struct Note {
+  std::uint64_t time_ns = kServerClock;
+  std::string kind;    ///< "daqmx_error", "refused"
+  std::string detail;  ///< for people
+  friend bool operator==(const Note&, const Note&) = default;
+};
+
 using Body = std::variant<Hello, HelloReply, I2cTransfer, I2cReply, ErrorReply, Ping, Pong, DaqRequest, DaqReply,
-                          Sync, SyncReply>;
+                          Sync, SyncReply, Note>;
 
 struct Frame {
   std::uint32_t seq = 0;

@@ -94,7 +94,7 @@ wire::DaqReply daq(wire::DaqRequest request) {
     throw Failure{DAQmxErrorDevCannotBeAccessed, "hil-bridge NI-DAQmx: emulator refused: " + e->message};
   auto* r = std::get_if<wire::DaqReply>(&reply.body);
   if (r == nullptr) throw Failure{DAQmxErrorDevCannotBeAccessed, "hil-bridge NI-DAQmx: unexpected reply from the emulator"};
-  if (r->status != 0) throw Failure{r->status, r->message};
+  if (r->status != 0) throw Failure{r->status, r->message, true};
   return std::move(*r);
 }
 

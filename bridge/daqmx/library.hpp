@@ -29,6 +29,7 @@ namespace wire = hil::protocol::wire;
 struct Failure {
   int32 code;
   std::string message;
+  bool from_engine = false;  ///< the emulator refused the request (it recorded the event itself)
 };
 
 /// DAQmxGetExtendedErrorInfo: the message of the calling thread's last failing call.
@@ -153,6 +154,10 @@ int32 guarded(const char* function, F&& body) noexcept {
     return status;
   } catch (const Failure& f) {
     g_extended = fmt::format("{}\nStatus Code: {}\nFunction: {}", f.message, f.code, function);
+    // Visible in the run's events, as the emulator's own refusals are (those it records itself).
+    if (hil::bridge::Runtime* rt = runtime(); rt != nullptr && !f.from_engine && f.code < 0)
+      rt->record("daqmx_error", std::hash<std::string_view>{}(function) ^ static_cast<std::uint32_t>(f.code),
+                 fmt::format("{} returned {}: {}", function, f.code, f.message.substr(0, f.message.find('\n'))));
     return f.code;
   } catch (const std::exception& e) {
     g_extended = fmt::format("hil-bridge NI-DAQmx internal error in {}: {}", function, e.what());

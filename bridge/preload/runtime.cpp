@@ -202,6 +202,27 @@ void PreloadRuntime::warn_blocking(const char* what) {
                    what));
 }
 
+void PreloadRuntime::send_note(const char* kind, const std::string& detail) {
+  if (!activated_ || base_ == nullptr || finalized_) return;
+  wire::Frame request{0, wire::Note{clock_ ? static_cast<std::uint64_t>(clock_->now()) : wire::kServerClock, kind,
+                                    detail.substr(0, 4000)}};
+  wire::Frame reply;
+  std::string error;
+  InRuntime guard;
+  base_->call(request, reply, std::chrono::milliseconds(2000), error);
+}
+
+void PreloadRuntime::record(const char* kind, std::uint64_t key, const std::string& detail) {
+  std::lock_guard lock(mutex_);
+  ++recorded_totals_[kind];
+  Recorded& r = recorded_[{kind, key}];
+  ++r.count;
+  const std::int64_t now = clock_ ? clock_->now() : real::monotonic_ns();
+  if (r.count > 10 && r.last_ns >= 0 && now - r.last_ns < 1'000'000'000) return;
+  r.last_ns = now;
+  send_note(kind, r.count > 10 ? fmt::format("{} [{} so far; after 10, one event per second]", detail, r.count) : detail);
+}
+
 void PreloadRuntime::check_parent() {
   if (parent_pid_ <= 0 || (++calls_ & 0xFF) != 0) return;
   const std::int64_t now = real::monotonic_ns();
@@ -599,6 +620,7 @@ void PreloadRuntime::write_report() {
   j["stop_signals"] = stops;
   j["notes"] = notes_;
   j["refused"] = refused_.empty() ? nlohmann::json(nullptr) : nlohmann::json(refused_);
+  j["recorded"] = recorded_totals_;
   j["threads"] = threads_.size();
   if (clock_) j["end_s"] = static_cast<double>(clock_->now()) * 1e-9;
   const std::string text = j.dump(2) + "\n", tmp = report_path_ + ".tmp";

@@ -104,6 +104,7 @@ class PreloadRuntime final : public Runtime {
   void wait_until_monotonic(std::int64_t deadline_ns) override;
   void deliver_pending() override;
   std::string describe() override;
+  void record(const char* kind, std::uint64_t key, const std::string& detail) override;
 
   /// True if this process's time calls are to be served virtually (HIL_TIME=virtual with an
   /// engine configured); cheap, read on every interposed time call.
@@ -240,6 +241,14 @@ class PreloadRuntime final : public Runtime {
   std::vector<std::string> notes_;
   std::vector<std::pair<int, std::int64_t>> stops_;  // signal, engine time
   std::string refused_;
+  struct Recorded {
+    std::uint64_t count = 0;
+    std::int64_t last_ns = -1;  // when it was last sent (engine time; wall time in wall mode)
+  };
+  std::map<std::pair<std::string, std::uint64_t>, Recorded> recorded_;
+  std::map<std::string, std::uint64_t> recorded_totals_;
+  /// Sends a Note to the engine (mutex held); failures are ignored (the report still counts it).
+  void send_note(const char* kind, const std::string& detail);
   std::vector<int> pending_;  // stop signals for the main thread, raised at its next chance
   std::atomic<bool> want_virtual_{false};
   bool activated_ = false, activation_failed_ = false, foreign_ = false, finalized_ = false;

@@ -408,6 +408,7 @@ void PreloadRuntime::refuse(const std::string& why) {
   {
     std::lock_guard lock(mutex_);
     refused_ = "virtual time: " + why;
+    send_note("refused", refused_);
   }
   say(refused_ + ". Stopping the controller (docs/virtual-time.md \"Threads\").");
   finalize();

@@ -110,7 +110,8 @@ class EventKindsDocTest(unittest.TestCase):
                           text, re.S).group(1)
         table = {}
         for line in block.splitlines():
-            m = re.match(r"\| (plant|device) `(\w+)` \| (.*) \|", line) or re.match(r"\| (an I2C bus)() \| (.*) \|", line)
+            m = (re.match(r"\| (plant|device) `(\w+)` \| (.*) \|", line) or
+                 re.match(r"\| (an I2C bus|the bridge)() \| (.*) \|", line))
             if m:
                 table[(m.group(1), m.group(2))] = re.findall(r"`(\w+)`", m.group(3))
         seen = {}
@@ -124,6 +125,8 @@ class EventKindsDocTest(unittest.TestCase):
                     seen[("plant", what.split()[1])] = e["kinds"]
                 elif what.startswith("device "):
                     seen[("device", re.search(r"\((\w+)\)", what).group(1))] = e["kinds"]
+                elif e["source"] == "bridge":
+                    seen[("the bridge", "")] = e["kinds"]
                 else:
                     seen[("an I2C bus", "")] = e["kinds"]
         for key, kinds in seen.items():

@@ -375,6 +375,24 @@ class RunFilesTest(unittest.TestCase):
         self.assertEqual(s["failures"]["i2c-1: address NACK at 0x50"], 501)
 
 
+class DaqmxErrorsTest(unittest.TestCase):
+    def test_daqmx_errors_the_library_returns_are_events_of_the_run(self):
+        with tempfile.TemporaryDirectory(prefix="hil-daqerr-") as tmp:
+            scenario = os.path.join(tmp, "s.toml")
+            with open(scenario, "w") as f:
+                f.write(f'extends = "{SCENARIOS}/maglev.toml"\n[run]\nends = "by_itself"\n')
+            out = os.path.join(tmp, "run")
+            r = hil("run", scenario, "--out", out, "--", os.path.join(BIN, "daqmx_error_probe"))
+            self.assertIn("first status -200220", r.stdout, r.stderr)
+            with open(os.path.join(out, "events.jsonl")) as f:
+                errors = [json.loads(line) for line in f if '"daqmx_error"' in line]
+            self.assertEqual(len(errors), 10)  # 15 at one instant: the first 10, then one per second
+            self.assertEqual(errors[0]["source"], "bridge")
+            self.assertIn("DAQmxCreateAIVoltageChan returned -200220", errors[0]["detail"])
+            s = summary_of(out)
+            self.assertEqual(s["bridge"]["recorded"]["daqmx_error"], 15)
+
+
 class ServeRunTest(unittest.TestCase):
     """`hil serve --run-dir`: a run with a verdict for a controller started elsewhere."""
 

@@ -36,6 +36,7 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
   round_trip(t);
   round_trip(Sync{1'600'000'000});
   round_trip(SyncReply{1'600'000'000});
+  round_trip(Note{1'600'000'000, "daqmx_error", "DAQmxCreateAIVoltageChan: -200220 (Device identifier is invalid)"});
   round_trip(I2cReply{I2cStatus::kOk, 1'560'000, 1'560'000, {{1, 2, 3}}});
   round_trip(I2cReply{I2cStatus::kAddressNack, 100'000, 0, {}});
   round_trip(ErrorReply{19, "no emulated bus 4"});
@@ -54,6 +55,17 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
   q.time_ns = 2'000'000;
   round_trip(q);
   round_trip(DaqReply{-200279, 123456789, 9, 77, 1, {0, 0xFFFFFFFF, 3277}, "Dev1/ai0: samples overwritten"});
+}
+
+TEST(EmulatorWireTest, NoteLayoutIsTimeKindDetail) {
+  const auto bytes = encode(Frame{7, Note{0x0102030405060708ull, "refused", "x"}});
+  ASSERT_EQ(bytes.size(), kHeaderSize + 8 + 2 + 7 + 2 + 1);
+  EXPECT_EQ(bytes[5], 12);    // message type Note
+  EXPECT_EQ(bytes[16], 0x08);  // u64 time_ns, little-endian
+  EXPECT_EQ(bytes[24], 7);     // u16 length of "refused"
+  EXPECT_EQ(bytes[26], 'r');
+  EXPECT_EQ(bytes[33], 1);     // u16 length of "x"
+  EXPECT_EQ(bytes[35], 'x');
 }
 
 TEST(EmulatorWireTest, DaqRequestRejectsUnknownOperations) {
