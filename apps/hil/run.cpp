@@ -240,22 +240,61 @@ nlohmann::json provenance(const emulator::Scenario& scenario, const std::string&
           {"started_utc", now_utc()}};
 }
 
+std::optional<PreparedScenario> prepare_scenario(const fs::path& path, const std::string& time,
+                                                 const std::string& bus_timing, std::optional<double> duration_s,
+                                                 const char* who) {
+  PreparedScenario p;
+  try {
+    p.scenario = emulator::load_scenario(path);
+    if (time != "scenario") p.overrides["time.mode"] = p.scenario.time_mode = time;
+    if (bus_timing != "scenario") p.overrides["time.bus_timing"] = p.scenario.bus_timing = bus_timing == "on";
+    if (duration_s) p.overrides["run.duration_s"] = p.scenario.duration_s = *duration_s;
+    const emulator::World check(p.scenario);  // the whole rig, as `hil check` builds it
+    p.resolved = emulator::resolved_toml(check.scenario());
+    p.scenario = check.scenario();
+  } catch (const emulator::ScenarioError& e) {
+    std::cerr << "hil " << who << ": " << e.what() << "\n";
+    return std::nullopt;
+  }
+  return p;
+}
+
+int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force, const std::string& scenario_name,
+                 const std::string& resolved, nlohmann::json& base, const char* who) {
+  try {
+    dir.emplace(out, scenario_name, force);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hil " << who << ": " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "hil " << who << ": " << e.what() << "\n";
+    return kExitError;
+  }
+  base["run_directory"] = dir->path().string();
+  try {
+    write_atomically(dir->path() / "scenario.toml", resolved);
+    nlohmann::json placeholder = base;
+    placeholder["passed"] = false;
+    placeholder["verdict"] = {{"result", "INCOMPLETE"},
+                              {"why", fmt::format("hil {} (pid {}) started this run at {} and has not written its "
+                                                  "verdict: if this stays, it was killed",
+                                                  who, ::getpid(), now_utc())}};
+    write_atomically(dir->path() / "summary.json", placeholder.dump(2) + "\n");
+    reserve_space(dir->path() / ".hil-reserve", 256 * 1024);
+  } catch (const std::exception& e) {
+    std::cerr << "hil " << who << ": " << e.what() << "\n";
+    return kExitError;
+  }
+  return 0;
+}
+
 int run(const RunOptions& o) {
   // --- what to run -------------------------------------------------------------------------
-  emulator::Scenario scenario;
-  nlohmann::json overrides = nlohmann::json::object();
-  std::string resolved;
-  try {
-    scenario = emulator::load_scenario(o.scenario);
-    if (o.time != "scenario") overrides["time.mode"] = scenario.time_mode = o.time;
-    if (o.bus_timing != "scenario") overrides["time.bus_timing"] = scenario.bus_timing = o.bus_timing == "on";
-    const emulator::World check(scenario);  // the whole rig, as `hil check` builds it
-    resolved = emulator::resolved_toml(check.scenario());
-    scenario = check.scenario();
-  } catch (const emulator::ScenarioError& e) {
-    std::cerr << "hil run: " << e.what() << "\n";
-    return kExitInvalid;
-  }
+  auto prepared = prepare_scenario(o.scenario, o.time, o.bus_timing, std::nullopt, "run");
+  if (!prepared) return kExitInvalid;
+  emulator::Scenario& scenario = prepared->scenario;
+  nlohmann::json& overrides = prepared->overrides;
+  const std::string& resolved = prepared->resolved;
   if (o.engine != "in-process") overrides["engine"] = o.engine;
   const bool virtual_time = scenario.time_mode == "virtual";
   const bool served = o.engine == "served";
@@ -287,25 +326,16 @@ int run(const RunOptions& o) {
   }
 
   // --- the run directory ---------------------------------------------------------------------
-  std::optional<RunDir> run_dir;
-  try {
-    run_dir.emplace(o.out, scenario.name, o.force);
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "hil run: " << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const std::exception& e) {
-    std::cerr << "hil run: " << e.what() << "\n";
-    return kExitError;
-  }
-  const fs::path dir = run_dir->path();
   const nlohmann::json prov = provenance(scenario, resolved, command, overrides);
   nlohmann::json base{{"scenario", scenario.name},
-                      {"run_directory", dir.string()},
                       {"engine", served ? "served" : "in-process"},
                       {"time_mode", scenario.time_mode},
                       {"duration_s", scenario.duration_s},
                       {"provenance", prov},
                       {"controller", {{"command", command}}}};
+  std::optional<RunDir> run_dir;
+  if (const int rc = open_run_dir(run_dir, o.out, o.force, scenario.name, resolved, base, "run"); rc != 0) return rc;
+  const fs::path dir = run_dir->path();
   auto write_summary = [&](const nlohmann::json& summary) -> bool {
     std::error_code ec;
     fs::remove(dir / ".hil-reserve", ec);  // the space held back for this write
@@ -317,20 +347,6 @@ int run(const RunOptions& o) {
       return false;
     }
   };
-  try {
-    write_atomically(dir / "scenario.toml", resolved);
-    nlohmann::json placeholder = base;
-    placeholder["passed"] = false;
-    placeholder["verdict"] = {{"result", "INCOMPLETE"},
-                              {"why", fmt::format("hil run (pid {}) started this run at {} and has not written its verdict: "
-                                                  "if this stays, it was killed",
-                                                  ::getpid(), prov["started_utc"].get<std::string>())}};
-    write_atomically(dir / "summary.json", placeholder.dump(2) + "\n");
-    reserve_space(dir / ".hil-reserve", 256 * 1024);
-  } catch (const std::exception& e) {
-    std::cerr << "hil run: " << e.what() << "\n";
-    return kExitError;
-  }
 
   // --- the guardian: if hil run is killed, it stops the controller and writes the verdict ----
   int guard[2] = {-1, -1};

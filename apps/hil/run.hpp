@@ -4,16 +4,17 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
-namespace hil::emulator {
-struct Scenario;
-}
+#include "emulator/scenario.hpp"
 
 namespace hil::app {
+
+class RunDir;
 
 struct RunOptions {
   std::filesystem::path scenario;
@@ -30,6 +31,25 @@ struct RunOptions {
 /// Returns the process exit status (verdict.hpp ExitCode): 0 PASS, 1 FAIL, 2 INVALID (scenario,
 /// command, unreachable binary, refused call), 3 ERROR (engine, files), 130 INTERRUPTED.
 int run(const RunOptions& options);
+
+/// A scenario loaded for a run, with the command-line overrides applied (and recorded), and its
+/// whole rig checked as `hil check` builds it. nullopt (the error printed, prefixed by `who`) if
+/// it is invalid.
+struct PreparedScenario {
+  emulator::Scenario scenario;
+  std::string resolved;                                  ///< the resolved scenario as TOML
+  nlohmann::json overrides = nlohmann::json::object();  ///< what the command line changed
+};
+std::optional<PreparedScenario> prepare_scenario(const std::filesystem::path& path, const std::string& time,
+                                                 const std::string& bus_timing, std::optional<double> duration_s,
+                                                 const char* who);
+
+/// Opens the run directory (`out`, or a new one under runs/), and writes scenario.toml, a
+/// placeholder summary.json (verdict INCOMPLETE) and the space reserved for the verdict.
+/// `base` gets "run_directory". Returns 0, or the exit code (the error printed).
+int open_run_dir(std::optional<RunDir>& dir, const std::filesystem::path& out, bool force,
+                 const std::string& scenario_name, const std::string& resolved, nlohmann::json& base,
+                 const char* who);
 
 /// Provenance of a run: version, commit, scenario files and hashes, controller path and hash,
 /// seeds, command-line overrides, host.

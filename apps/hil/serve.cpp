@@ -24,59 +24,26 @@ namespace hil::app {
 namespace fs = std::filesystem;
 
 int serve(const ServeOptions& o) {
-  emulator::Scenario scenario;
-  nlohmann::json overrides = nlohmann::json::object();
-  std::string resolved;
-  try {
-    scenario = emulator::load_scenario(o.scenario);
-    if (o.time != "scenario") overrides["time.mode"] = scenario.time_mode = o.time;
-    if (o.duration_s) overrides["run.duration_s"] = scenario.duration_s = *o.duration_s;
-    const emulator::World check(scenario);
-    resolved = emulator::resolved_toml(check.scenario());
-    scenario = check.scenario();
-  } catch (const emulator::ScenarioError& e) {
-    std::cerr << "hil serve: " << e.what() << "\n";
-    return kExitInvalid;
-  }
+  auto prepared = prepare_scenario(o.scenario, o.time, o.bus_timing, o.duration_s, "serve");
+  if (!prepared) return kExitInvalid;
+  const emulator::Scenario& scenario = prepared->scenario;
   const bool is_run = !o.run_dir.empty();
   const bool bounded = is_run || o.duration_s.has_value();
   std::optional<RunDir> dir;
   nlohmann::json base;
   if (is_run) {
-    try {
-      dir.emplace(o.run_dir, scenario.name, o.force);
-    } catch (const std::invalid_argument& e) {
-      std::cerr << "hil serve: " << e.what() << "\n";
-      return kExitInvalid;
-    } catch (const std::exception& e) {
-      std::cerr << "hil serve: " << e.what() << "\n";
-      return kExitError;
-    }
     base = {{"scenario", scenario.name},
-            {"run_directory", dir->path().string()},
             {"engine", "served"},
             {"listen", o.listen},
             {"time_mode", scenario.time_mode},
             {"duration_s", scenario.duration_s},
-            {"provenance", provenance(scenario, resolved, {}, overrides)}};
-    try {
-      write_atomically(dir->path() / "scenario.toml", resolved);
-      nlohmann::json placeholder = base;
-      placeholder["passed"] = false;
-      placeholder["verdict"] = {{"result", "INCOMPLETE"},
-                                {"why", fmt::format("hil serve (pid {}) is serving this run and has not written its "
-                                                    "verdict: if this stays, it was killed",
-                                                    ::getpid())}};
-      write_atomically(dir->path() / "summary.json", placeholder.dump(2) + "\n");
-      reserve_space(dir->path() / ".hil-reserve", 256 * 1024);
-    } catch (const std::exception& e) {
-      std::cerr << "hil serve: " << e.what() << "\n";
-      return kExitError;
-    }
+            {"provenance", provenance(scenario, prepared->resolved, {}, prepared->overrides)}};
+    if (const int rc = open_run_dir(dir, o.run_dir, o.force, scenario.name, prepared->resolved, base, "serve"); rc != 0)
+      return rc;
   }
 
   emulator::EngineOptions eo;
-  eo.bus_timing = o.bus_timing == "scenario" ? scenario.bus_timing : o.bus_timing == "on";
+  eo.bus_timing = scenario.bus_timing;
   if (is_run) {
     eo.pcap_path = dir->path() / "bus.pcapng";
     eo.events_path = dir->path() / "events.jsonl";

@@ -214,6 +214,10 @@ class PreloadRuntime final : public Runtime {
   /// if every thread waits. Refuses (exits) on a deadlock.
   void schedule_next();
   void run(VThread* t, Wake why);
+  /// The thread whose time has come first at `now` (its key: when it became ready or its
+  /// deadline), nullptr if none; and handing the baton to it.
+  VThread* first_due(std::int64_t now, std::int64_t* key);
+  void run_due(VThread* t);
   void wait_for_baton(VThread* t);
   [[nodiscard]] std::string threads_text() const;
   void start_watchdog();

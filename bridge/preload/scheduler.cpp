@@ -277,10 +277,7 @@ void PreloadRuntime::wait_for_baton(VThread* t) {
   while (running_ != t) mutex_.wait(t->cv);
 }
 
-void PreloadRuntime::maybe_yield() {
-  if (live_ <= 1) return;
-  VThread* me = running_;
-  const std::int64_t now = clock_->now();
+VThread* PreloadRuntime::first_due(std::int64_t now, std::int64_t* key_out) {
   // The thread whose time has come first: ready ones by when they became ready, waiting ones
   // whose deadline has passed by their deadline; ties by creation order.
   VThread* best = nullptr;
@@ -295,31 +292,30 @@ void PreloadRuntime::maybe_yield() {
       best_key = key;
     }
   }
-  if (best == nullptr || best_key > now || (best_key == now && best->index > me->index)) return;
+  if (key_out != nullptr) *key_out = best_key;
+  return best;
+}
+
+void PreloadRuntime::run_due(VThread* t) { run(t, t->state == State::kReady ? t->wake : Wake::kDeadline); }
+
+void PreloadRuntime::maybe_yield() {
+  if (live_ <= 1) return;
+  VThread* me = running_;
+  const std::int64_t now = clock_->now();
+  std::int64_t key = 0;
+  VThread* best = first_due(now, &key);
+  if (best == nullptr || key > now || (key == now && best->index > me->index)) return;
   me->state = State::kReady;
   me->ready_at = now;
   me->wake = Wake::kNotified;
-  run(best, best->state == State::kReady ? best->wake : Wake::kDeadline);
+  run_due(best);
   wait_for_baton(me);
 }
 
 void PreloadRuntime::schedule_next() {
   for (;;) {
-    const std::int64_t now = clock_->now();
     // 1. A thread ready now (or whose deadline has passed): the earliest, ties by creation order.
-    VThread* best = nullptr;
-    std::int64_t best_key = 0;
-    for (const auto& t : threads_) {
-      std::int64_t key = 0;
-      if (t->state == State::kReady) key = t->ready_at;
-      else if (t->state == State::kWaiting && t->deadline <= now) key = t->deadline;
-      else continue;
-      if (best == nullptr || key < best_key || (key == best_key && t->index < best->index)) {
-        best = t.get();
-        best_key = key;
-      }
-    }
-    if (best != nullptr) return run(best, best->state == State::kReady ? best->wake : Wake::kDeadline);
+    if (VThread* best = first_due(clock_->now(), nullptr)) return run_due(best);
     // 2. A poll/select/epoll that has not looked since another thread ran: it looks now.
     for (const auto& t : threads_)
       if (t->state == State::kWaiting && t->kind == WaitKind::kPoll && t->checked_generation < generation_)
