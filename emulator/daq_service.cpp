@@ -39,7 +39,11 @@ std::vector<wire::BoardInfo> board_info(const World& world) {
   return out;
 }
 
-wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q) {
+void release_client(World& world, std::uint64_t client) {
+  for (Pci6221* b : world.daq_boards()) b->stop_acquisitions_of(client);
+}
+
+wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q, std::uint64_t client) {
   Pci6221* board = world.daq_board(q.board);
   if (board == nullptr) return fail(daq_status::kInvalidDeviceId, fmt::format("Device \"{}\" does not exist", q.board));
   std::vector<DaqChannel> channels;
@@ -111,8 +115,15 @@ wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q) {
         return fail(daq_status::kInvalidAttributeValue,
                     fmt::format("{}: a buffer of {} scans is more than the emulator holds ({})", q.board,
                                 std::max(q.buffer, q.count), kMaxBufferScans));
+      if (const std::int32_t st = board->can_start(channels, q.count, q.buffer); st == daq_status::kResourceReserved)
+        return fail(st, fmt::format("The specified resource is reserved: another task on {} already uses its "
+                                    "{} timing (one timed task per subsystem)",
+                                    q.board, kind_name(q.channels[0].kind)));
+      else if (st != daq_status::kOk)
+        return fail(st, fmt::format("{}: a buffer of {} scans of {} channel(s) is more than {} MiB", q.board,
+                                    std::max(q.buffer, q.count), channels.size(), Pci6221::kMaxBufferBytes >> 20));
       r.id = board->start_acquisition(channels, world.now(), SimTime(static_cast<std::int64_t>(q.period_ns)), q.count,
-                                      q.buffer);
+                                      q.buffer, client);
       return r;
     case wire::DaqOp::kFetch: {
       auto f = board->fetch(q.id, q.count);

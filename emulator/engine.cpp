@@ -23,13 +23,20 @@ namespace {
 
 double seconds(SimTime t) { return static_cast<double>(t.count()) * 1e-9; }
 
+constexpr const char* kClockTaken =
+    "virtual time: another process owns the engine's clock; one controller process at a time (use wall time for "
+    "several)";
+
 }  // namespace
 
 // --- pacing -------------------------------------------------------------------------------
 
 void PacingStats::note(std::uint64_t key, SimTime t, const std::function<std::string()>& describe) {
+  // A client writing to ever new registers must not grow the server without bound.
+  constexpr std::uint64_t kOthers = ~std::uint64_t{0};
+  if (series_.size() >= kMaxSeries && !series_.contains(key)) key = kOthers;
   Series& s = series_[key];
-  if (s.times.empty()) s.what = describe();
+  if (s.times.empty()) s.what = key == kOthers ? "other requests" : describe();
   if (s.times.size() < (1u << 22)) s.times.push_back(t.count());
 }
 
@@ -72,6 +79,7 @@ nlohmann::json PacingStats::summary() const {
 
 Engine::Engine(const Scenario& scenario, EngineOptions options)
     : scenario_(scenario), options_(std::move(options)), start_(std::chrono::steady_clock::now()) {
+  max_jump_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.max_request_advance_s * 1e9)));
   world_ = std::make_unique<World>(scenario_);
   virtual_ = scenario_.time_mode == "virtual";
   duration_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.duration_s * 1e9)));
@@ -234,8 +242,58 @@ std::string Engine::write_error() const {
   return "";
 }
 
+std::optional<wire::ErrorReply> Engine::check_timed(std::uint64_t time_ns, std::uint64_t client) const {
+  if (clock_owner_ && *clock_owner_ != client) return wire::ErrorReply{EBUSY, kClockTaken};
+  const SimTime t = request_time(time_ns);
+  if (t - world_->now() > max_jump_)
+    return wire::ErrorReply{EINVAL, fmt::format("virtual time: a request at t = {:.3f} s is more than {} s ahead of the "
+                                                "engine (t = {:.3f} s; [time] max_request_advance_s); refused",
+                                                seconds(t), seconds(max_jump_), seconds(world_->now()))};
+  return std::nullopt;
+}
+
+std::optional<SimTime> Engine::long_advance(const wire::Frame& request, std::uint64_t client) const {
+  if (!virtual_) return std::nullopt;
+  const std::uint64_t time_ns = std::visit(
+      [](const auto& b) -> std::uint64_t {
+        using T = std::decay_t<decltype(b)>;
+        if constexpr (std::is_same_v<T, wire::I2cTransfer> || std::is_same_v<T, wire::DaqRequest> ||
+                      std::is_same_v<T, wire::Sync> || std::is_same_v<T, wire::Note>)
+          return b.time_ns;
+        else
+          return wire::kServerClock;
+      },
+      request.body);
+  if (time_ns == wire::kServerClock || check_timed(time_ns, client)) return std::nullopt;  // handle() answers
+  const SimTime t = request_time(time_ns);
+  if (t - world_->now() <= kSliceAhead) return std::nullopt;
+  return t;
+}
+
+bool Engine::advance_for(SimTime target, std::chrono::nanoseconds budget) {
+  const auto until = std::chrono::steady_clock::now() + budget;
+  // In steps of 10 ms of engine time, so that a slice ends close to its budget whatever the
+  // rig costs per step.
+  while (world_->now() < target) {
+    world_->advance_to(std::min(target, world_->now() + std::chrono::milliseconds(10)));
+    if (std::chrono::steady_clock::now() >= until) break;
+  }
+  return world_->now() >= target;
+}
+
+bool Engine::expire_owner(std::chrono::milliseconds idle) {
+  if (!virtual_ || !clock_owner_ || idle.count() <= 0) return false;
+  if (std::chrono::steady_clock::now() - owner_seen_ < idle) return false;
+  world_->emit("engine", "clock_released",
+               fmt::format("client #{} made no request for {:.1f} s of wall time: it no longer owns the virtual clock",
+                           *clock_owner_, static_cast<double>(idle.count()) * 1e-3));
+  clock_owner_.reset();
+  return true;
+}
+
 void Engine::disconnected(std::uint64_t client) {
   if (clock_owner_ == client) clock_owner_.reset();
+  release_client(*world_, client);  // its acquisitions stop with it
 }
 
 std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t client) {
@@ -244,21 +302,19 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
         using T = std::decay_t<decltype(body)>;
         if constexpr (std::is_same_v<T, wire::I2cTransfer> || std::is_same_v<T, wire::DaqRequest> ||
                       std::is_same_v<T, wire::Sync> || std::is_same_v<T, wire::Note>) {
-          // Virtual time: the first client to make a timed request owns the clock until it leaves.
-          if (virtual_ && body.time_ns != wire::kServerClock) {
-            const SimTime t = request_time(body.time_ns);
-            if (t - world_->now() > kMaxVirtualJump)
-              return wire::Frame{request.seq,
-                                 wire::ErrorReply{EINVAL, fmt::format("virtual time: a request at t = {:.3f} s is more than "
-                                                                      "{} s ahead of the engine (t = {:.3f} s); refused",
-                                                                      seconds(t), kMaxVirtualJump.count() / 1'000'000'000,
-                                                                      seconds(world_->now()))}};
-            if (clock_owner_ && *clock_owner_ != client)
-              return wire::Frame{request.seq,
-                                 wire::ErrorReply{EBUSY, "virtual time: another process owns the engine's clock; "
-                                                         "one controller process at a time (use wall time for several)"}};
+          // Virtual time: the first client to ask for device work or time owns the clock until it
+          // leaves (or stops asking: expire_owner). Whatever its time field says.
+          if (virtual_) {
+            if (auto refused = check_timed(body.time_ns, client))
+              return wire::Frame{request.seq, std::move(*refused)};
             clock_owner_ = client;
+            owner_seen_ = std::chrono::steady_clock::now();
           }
+        }
+        if constexpr (std::is_same_v<T, wire::Hello>) {
+          // One controller at a time on a virtual clock (WIRE.md): a second one is told at once.
+          if (virtual_ && clock_owner_ && *clock_owner_ != client)
+            return wire::Frame{request.seq, wire::ErrorReply{EBUSY, kClockTaken}};
         }
         if constexpr (std::is_same_v<T, wire::Hello>) {
           return wire::Frame{request.seq, hello()};
@@ -291,17 +347,17 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
           const std::uint64_t first = body.channels.empty() ? 0 : (body.channels[0].kind << 8) | body.channels[0].index;
           const std::uint64_t key = (std::uint64_t{1} << 63) | (std::uint64_t(body.op) << 48) | (first << 32) |
                                     (std::hash<std::string>{}(body.board) & 0xFFFFFFFFull);
-          pacing_.note(key, world_->now(), [&] {
+          if (world_->daq_board(body.board) != nullptr) pacing_.note(key, world_->now(), [&] {
             static constexpr const char* kOps[] = {"?", "sample", "write", "arm counter", "disarm counter",
                                                    "start clock", "fetch", "stop clock", "reset", "set DIO"};
             const auto op = static_cast<std::size_t>(body.op);
             static constexpr const char* kKinds[] = {"?", "ai", "ao", "ctr", "port"};
-            std::string what = fmt::format("DAQ {} {}", body.board, op < std::size(kOps) ? kOps[op] : "?");
+            std::string what = fmt::format("DAQ {} {}", body.board.substr(0, 64), op < std::size(kOps) ? kOps[op] : "?");
             if (!body.channels.empty() && body.channels[0].kind < std::size(kKinds))
               what += fmt::format(" {}{}", kKinds[body.channels[0].kind], body.channels[0].index);
             return what;
           });
-          wire::DaqReply reply = serve_daq(*world_, body);
+          wire::DaqReply reply = serve_daq(*world_, body, client);
           if (reply.status != 0 && world_->daq_board(body.board) != nullptr) {
             note_failure(body.board, "daq_error", static_cast<std::uint32_t>(reply.status),
                          fmt::format("DAQmx error {} ({})", reply.status, reply.message));

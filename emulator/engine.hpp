@@ -38,14 +38,16 @@ struct EngineOptions {
   bool stop_at_duration = true;
 };
 
-/// The furthest one virtual-time request may move the World ahead (a client cannot make the
-/// engine integrate for hours of wall time in one call); a request beyond it is refused.
-inline constexpr SimTime kMaxVirtualJump{std::chrono::hours(1)};
+/// A virtual-time request that moves the World further ahead than this is served in slices
+/// (Engine::long_advance): the server keeps answering signals and other clients meanwhile.
+inline constexpr SimTime kSliceAhead{std::chrono::milliseconds(50)};
 
 /// The controller's loop as the engine sees it: the request it repeats most often (its first
 /// read of each control step, typically) and the intervals between repeats.
 class PacingStats {
  public:
+  /// At most this many kinds of request are told apart; the rest share one "other requests" series.
+  static constexpr std::size_t kMaxSeries = 256;
   /// A request of kind `key` at engine time `t`; `describe` names the kind (called once per key).
   void note(std::uint64_t key, SimTime t, const std::function<std::string()>& describe);
   /// {loop_request, loops, period_ms{min,p50,p90,p99,max,mean}, late, late_rule}; {} if fewer than 3 repeats.
@@ -77,8 +79,17 @@ class Engine final {
   /// Serves one request from connection `client`. In wall mode at `wall_now()`; in virtual time
   /// at the request's own time_ns (never backwards). std::nullopt: close that connection.
   std::optional<protocol::wire::Frame> handle(protocol::wire::Frame&& request, std::uint64_t client);
-  /// The connection `client` closed (it no longer owns the virtual clock).
+  /// The connection `client` closed: it no longer owns the virtual clock, its acquisitions stop.
   void disconnected(std::uint64_t client);
+  /// Virtual time: the engine time `request` from `client` needs the World at, if that is more
+  /// than kSliceAhead ahead (and the request would be accepted): advance there with
+  /// advance_for() first, then handle() it. std::nullopt: handle() it at once.
+  [[nodiscard]] std::optional<SimTime> long_advance(const protocol::wire::Frame& request, std::uint64_t client) const;
+  /// Advances the World toward `target` for at most about `budget` of wall time; true once there.
+  bool advance_for(SimTime target, std::chrono::nanoseconds budget);
+  /// The clock owner made no request for `idle` of wall time: it loses the clock (an event of
+  /// source "engine"). True if it did. 0: never.
+  bool expire_owner(std::chrono::milliseconds idle);
   /// Wall mode: advance the World to the wall clock (the server's periodic tick).
   void tick();
 
@@ -94,6 +105,8 @@ class Engine final {
 
  private:
   SimTime request_time(std::uint64_t time_ns) const;
+  /// Why a timed request from `client` is refused (another owner, too far ahead), if it is.
+  [[nodiscard]] std::optional<protocol::wire::ErrorReply> check_timed(std::uint64_t time_ns, std::uint64_t client) const;
   void record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages, const TransferResult& result);
   /// A failed transfer or DAQ request as an event, at most 10 per (source, address or code) and
   /// then one per second of engine time (each one says how many there were).
@@ -117,6 +130,8 @@ class Engine final {
   std::map<std::pair<std::string, std::uint64_t>, FailureCount> failures_;
   std::map<std::string, std::uint64_t> failure_totals_;  ///< "i2c-1 0x50 address NACK" → count
   std::optional<std::uint64_t> clock_owner_;
+  std::chrono::steady_clock::time_point owner_seen_{};
+  SimTime max_jump_{std::chrono::hours(1)};
   PacingStats pacing_;
 };
 

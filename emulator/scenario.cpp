@@ -542,6 +542,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
     time.fail("cpu_time", fmt::format("\"{}\": expected \"measured\" (thread CPU time) or \"fixed\" (a cost per call)", s.cpu_time));
   s.call_cost_ns = static_cast<std::uint64_t>(std::llround(time.number("call_cost_us", 2.0, 0.0, 1e6) * 1000.0));
   s.cpu_scale = time.number("cpu_scale", 1.0, 0.0, 1e6);
+  s.max_request_advance_s = time.number("max_request_advance_s", 3600.0, 0.001, 1e6);
   time.finish();
 
   Options plant = top.table("plant");

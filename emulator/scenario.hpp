@@ -128,6 +128,8 @@ struct Scenario {
   std::string cpu_time = "measured";  ///< "measured" thread CPU time, or "fixed" call_cost_ns per call
   std::uint64_t call_cost_ns = 2'000;
   double cpu_scale = 1.0;  ///< charged = cpu_scale × (measured CPU | fixed cost)
+  /// The furthest one virtual-time request may move the World (served: in slices); beyond, refused.
+  double max_request_advance_s = 3600.0;
   std::string plant_type;
   Options plant_params;
   std::vector<BusSpec> buses;

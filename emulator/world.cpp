@@ -143,6 +143,7 @@ std::vector<World::EventSource> World::event_sources() const {
     out.push_back({fmt::format("i2c-{}", number), fmt::format("I2C bus {}", number),
                    {kBusEventKinds.begin(), kBusEventKinds.end()}});
   out.push_back({"bridge", "the bridge in the controller", {kBridgeEventKinds.begin(), kBridgeEventKinds.end()}});
+  out.push_back({"engine", "the engine (hil serve)", {kEngineEventKinds.begin(), kEngineEventKinds.end()}});
   return out;
 }
 

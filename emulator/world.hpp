@@ -189,6 +189,8 @@ inline constexpr std::array<std::string_view, 2> kBusEventKinds{"i2c_nack", "i2c
 /// Event kinds of the bridge in the controller's process (source "bridge", wire Note): an
 /// NI-DAQmx error the library returned, a call virtual time refused.
 inline constexpr std::array<std::string_view, 2> kBridgeEventKinds{"daqmx_error", "refused"};
+/// Event kinds of the engine itself (source "engine"): a virtual-clock owner that went silent.
+inline constexpr std::array<std::string_view, 1> kEngineEventKinds{"clock_released"};
 
 /// Builds the plant named by a scenario (the one factory map of plant types).
 std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params);

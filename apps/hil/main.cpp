@@ -104,6 +104,13 @@ int main(int argc, char** argv) {
                     "make this a run: write the run directory and a verdict when the last client leaves or the "
                     "duration is reached");
   serve->add_flag("--force", serve_options.force, "with --run-dir: replace the run files of a directory that holds a run");
+  serve->add_option("--max-connections", serve_options.max_connections,
+                    "connections served at once; more get an error and are closed")
+      ->check(CLI::Range(1, 4096));
+  serve->add_option("--owner-timeout-s", serve_options.owner_timeout_s,
+                    "virtual time: the clock's owner loses it after this long without a request (0: never)")
+      ->check(CLI::Range(0.0, 1e6));
+  serve->add_option("--socket-mode", serve_options.socket_mode, "mode of a unix socket (octal; default 0600)");
   double serve_duration = 0;
   auto* duration_option = serve->add_option("--duration", serve_duration, "end the run after this many seconds "
                                                                            "(default with --run-dir: [run] duration_s)")

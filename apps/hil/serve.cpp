@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <iostream>
 #include <optional>
 
@@ -63,6 +65,14 @@ int serve(const ServeOptions& o) {
     so.listen = o.listen;
     so.poll_after_reply = std::chrono::microseconds(o.poll_after_reply_us);
     so.stop_when_idle = is_run;
+    so.max_connections = static_cast<std::size_t>(o.max_connections);
+    so.owner_timeout = std::chrono::milliseconds(std::llround(o.owner_timeout_s * 1000.0));
+    char* end = nullptr;
+    const unsigned long mode = std::strtoul(o.socket_mode.c_str(), &end, 8);
+    if (o.socket_mode.empty() || *end != '\0' || mode > 0777)
+      throw std::invalid_argument(fmt::format("--socket-mode {}: expected an octal mode such as 0600 or 0660",
+                                              o.socket_mode));
+    so.socket_mode = static_cast<unsigned>(mode);
     server.emplace(*engine, so);
   } catch (const std::invalid_argument& e) {
     std::cerr << "hil serve: " << e.what() << "\n";

@@ -19,6 +19,9 @@ struct ServeOptions {
   std::filesystem::path run_dir;        ///< a run: its directory (empty: serve until stopped)
   bool force = false;
   std::optional<double> duration_s;     ///< overrides [run] duration_s; ends the run
+  int max_connections = 64;
+  double owner_timeout_s = 30.0;        ///< virtual time: a silent clock owner loses the clock (0: never)
+  std::string socket_mode = "0600";
 };
 
 /// Serves until SIGINT/SIGTERM, or with a run directory until the last client leaves or the

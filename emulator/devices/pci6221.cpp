@@ -214,11 +214,40 @@ std::uint32_t Pci6221::sample(const DaqChannel& ch) const {
   return 0;
 }
 
+std::uint8_t Pci6221::resources_of(const std::vector<DaqChannel>& channels) {
+  std::uint8_t r = 0;
+  for (const DaqChannel& c : channels) {
+    switch (c.kind) {
+      case DaqChannel::Kind::kAi: r |= 1; break;
+      case DaqChannel::Kind::kAo: r |= 2; break;
+      case DaqChannel::Kind::kCounter: r |= static_cast<std::uint8_t>(4 << (c.index & 1)); break;
+      case DaqChannel::Kind::kDio: r |= 16; break;
+    }
+  }
+  return r;
+}
+
+std::int32_t Pci6221::can_start(const std::vector<DaqChannel>& channels, std::uint64_t total,
+                                std::uint64_t buffer) const {
+  const std::uint8_t wanted = resources_of(channels);
+  for (const auto& [id, a] : acquisitions_)
+    if ((a.resources & wanted) != 0) return daq_status::kResourceReserved;
+  const std::uint64_t scans = std::max<std::uint64_t>(buffer, total == 0 ? 1 : total);
+  if (scans > kMaxBufferBytes / 4 / std::max<std::size_t>(channels.size(), 1)) return daq_status::kMemoryFull;
+  return daq_status::kOk;
+}
+
+void Pci6221::stop_acquisitions_of(std::uint64_t owner) {
+  std::erase_if(acquisitions_, [&](const auto& entry) { return entry.second.owner == owner; });
+}
+
 std::uint32_t Pci6221::start_acquisition(std::vector<DaqChannel> channels, SimTime start, SimTime period,
-                                         std::uint64_t total, std::uint64_t buffer) {
+                                         std::uint64_t total, std::uint64_t buffer, std::uint64_t owner) {
   if (period <= SimTime{0}) throw std::invalid_argument("sample clock period must be > 0");
   const std::uint32_t id = next_acquisition_++;
   Acquisition a;
+  a.resources = resources_of(channels);
+  a.owner = owner;
   a.channels = std::move(channels);
   a.period = period;
   a.next = start + period;

@@ -29,6 +29,7 @@ inline constexpr std::int32_t kInvalidDeviceId = -200220;
 inline constexpr std::int32_t kSamplesNoLongerAvailable = -200279;
 inline constexpr std::int32_t kResourceReserved = -50103;
 inline constexpr std::int32_t kInvalidTask = -200088;
+inline constexpr std::int32_t kMemoryFull = -50352;  ///< "The requested memory could not be allocated."
 }  // namespace daq_status
 
 enum class AiTerminal : std::uint8_t { kRse = 0, kNrse = 1, kDiff = 2 };
@@ -129,10 +130,21 @@ class Pci6221 final {
   [[nodiscard]] std::int32_t check(const DaqChannel& channel) const;  ///< daq_status of a channel spec
 
   // --- sample clocks -----------------------------------------------------------------------
+  /// The most a clocked acquisition may buffer (scans × channels × 4 bytes): 32 MiB.
+  static constexpr std::uint64_t kMaxBufferBytes = 32u << 20;
+  /// kOk, or kResourceReserved if a running acquisition already uses one of the channels'
+  /// subsystems (the AI converter, the AO, a counter, the DIO port: NI reserves each for one
+  /// timed task), or kMemoryFull for a buffer beyond kMaxBufferBytes.
+  [[nodiscard]] std::int32_t can_start(const std::vector<DaqChannel>& channels, std::uint64_t total,
+                                       std::uint64_t buffer) const;
   /// Starts a clocked acquisition: channels sampled at start + k·period for k = 1, 2, …
-  /// (`total` samples, 0 = continuous into a ring of `buffer` samples per channel).
+  /// (`total` samples, 0 = continuous into a ring of `buffer` samples per channel). `owner`:
+  /// who started it (a connection), for stop_acquisitions_of. Check can_start() first.
   std::uint32_t start_acquisition(std::vector<DaqChannel> channels, SimTime start, SimTime period,
-                                  std::uint64_t total, std::uint64_t buffer);
+                                  std::uint64_t total, std::uint64_t buffer, std::uint64_t owner = 0);
+  /// Stops every acquisition `owner` started (its connection closed).
+  void stop_acquisitions_of(std::uint64_t owner);
+  [[nodiscard]] std::size_t acquisitions() const { return acquisitions_.size(); }
   struct Fetch {
     std::int32_t status = daq_status::kOk;
     std::vector<std::uint32_t> values;  ///< interleaved by scan
@@ -158,8 +170,12 @@ class Pci6221 final {
     std::int64_t quarter = 0;  ///< quadrature state counter (4 per A cycle)
     bool initialised = false;
   };
+  /// The subsystems a channel list uses, one bit each (AI, AO, ctr0, ctr1, DIO port).
+  [[nodiscard]] static std::uint8_t resources_of(const std::vector<DaqChannel>& channels);
   struct Acquisition {
     std::vector<DaqChannel> channels;
+    std::uint8_t resources = 0;
+    std::uint64_t owner = 0;
     SimTime next, period;
     std::uint64_t total = 0, taken = 0, buffer = 0;
     std::deque<std::uint32_t> data;

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <map>
 #include <stdexcept>
 #include <vector>
 
@@ -26,7 +27,20 @@ namespace wire = protocol::wire;
 using Clock = std::chrono::steady_clock;
 
 void log_event(const Event& e) {
-  spdlog::info("event t={:.6f}s {} {}: {}", static_cast<double>(e.time.count()) * 1e-9, e.source, e.kind, e.detail);
+  spdlog::info("event t={:.6f}s {} {}: {}", static_cast<double>(e.time.count()) * 1e-9, e.source, e.kind,
+               printable(e.detail));
+}
+
+std::string printable(std::string_view text, std::size_t most) {
+  std::string out;
+  for (const char c : text.substr(0, most)) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\\') out += "\\\\";
+    else if (u < 0x20 || u == 0x7F) out += fmt::format("\\x{:02x}", u);
+    else out += c;
+  }
+  if (text.size() > most) out += fmt::format("… ({} bytes)", text.size());
+  return out;
 }
 
 struct Server::Impl {
@@ -42,6 +56,7 @@ struct Server::Impl {
   std::uint64_t clients = 0;
   std::uint64_t bridges = 0;    // connections that made device or time requests (controllers)
   std::uint64_t connected = 0;  // of those, alive now
+  std::uint64_t open = 0;       // connections open now
   std::function<bool()> tick_hook;
   std::optional<asio::posix::stream_descriptor> watched;
   bool interrupted = false;
@@ -64,6 +79,7 @@ struct Server::Impl {
     ticker.async_wait([this](const boost::system::error_code& ec) {
       if (ec) return;
       engine.tick();
+      engine.expire_owner(options.owner_timeout);
       if (Clock::now() - last_flush > std::chrono::milliseconds(500)) {
         engine.flush();
         last_flush = Clock::now();
@@ -76,22 +92,6 @@ struct Server::Impl {
     });
   }
 
-  /// Handles one decoded request; returns the reply frame, or nullopt to close the connection.
-  std::optional<wire::Frame> handle(wire::Frame&& request, const std::string& peer, std::uint64_t id) {
-    if (const auto* h = std::get_if<wire::Hello>(&request.body))
-      spdlog::info("client {} connected: pid {} ({})", peer, h->pid, h->client);
-    const bool daq = std::holds_alternative<wire::DaqRequest>(request.body);
-    auto reply = engine.handle(std::move(request), id);
-    if (!reply) {
-      spdlog::warn("client {} sent a reply-type frame; closing", peer);
-    } else if (const auto* e = std::get_if<wire::ErrorReply>(&reply->body)) {
-      spdlog::warn("client {}: {}", peer, e->message);
-    } else if (const auto* d = std::get_if<wire::DaqReply>(&reply->body); daq && d != nullptr && d->status != 0) {
-      spdlog::debug("DAQ request from {}: {} ({})", peer, d->status, d->message);
-    }
-    return reply;
-  }
-
   template <typename Socket>
   struct Session : std::enable_shared_from_this<Session<Socket>> {
     Impl& server;
@@ -100,22 +100,61 @@ struct Server::Impl {
     std::uint64_t id;
     std::vector<std::uint8_t> inbox;  // bytes received, [0, filled) valid
     std::size_t filled = 0;
-    std::vector<std::uint8_t> out;
-
-    bool bridge = false;  // made a device or time request
+    std::vector<std::uint8_t> out;    // replies not yet written
+    bool bridge = false;              // made a device or time request
+    std::optional<wire::Frame> pending;  // a request waiting for the World to get to its time
+    std::uint64_t refused = 0;        // error replies, logged only in part
+    asio::steady_timer stall;         // a frame left half-sent
+    Clock::time_point last_bytes = Clock::now();
 
     Session(Impl& s, Socket sock, std::string p, std::uint64_t i)
-        : server(s), socket(std::move(sock)), peer(std::move(p)), id(i) {}
+        : server(s), socket(std::move(sock)), peer(std::move(p)), id(i), stall(s.io) {
+      ++server.open;
+    }
     ~Session() {
+      --server.open;
       server.engine.disconnected(id);
+      if (refused > kLoggedRefusals)
+        spdlog::warn("client {}: {} more refused request(s), not logged one by one", peer, refused - kLoggedRefusals);
       if (bridge && --server.connected == 0 && server.options.stop_when_idle) {
         spdlog::info("the last client left; ending the run");
         server.io.stop();
       }
     }
+    static constexpr std::uint64_t kLoggedRefusals = 5;
 
-    // Reads whatever has arrived and serves every complete frame in it, so a request costs
-    // one read system call on this side.
+    /// Handles one decoded request; returns the reply frame, or nullopt to close the connection.
+    std::optional<wire::Frame> handle(wire::Frame&& request) {
+      if (const auto* h = std::get_if<wire::Hello>(&request.body))
+        spdlog::info("client {} connected: pid {} ({})", peer, h->pid, printable(h->client, 200));
+      const bool daq = std::holds_alternative<wire::DaqRequest>(request.body);
+      // A controller's bridge: it asked for device work or time (hil exec's probe and a second
+      // server's liveness check only say Hello, and do not make a run).
+      if (!bridge && (std::holds_alternative<wire::I2cTransfer>(request.body) || daq ||
+                      std::holds_alternative<wire::Sync>(request.body))) {
+        bridge = true;
+        ++server.bridges;
+        ++server.connected;
+      }
+      std::optional<wire::Frame> reply;
+      try {
+        reply = server.engine.handle(std::move(request), id);
+      } catch (const std::exception& e) {
+        // A device or plant must never take the server down; this is our bug, but keep serving.
+        spdlog::error("internal error while serving {}: {}", peer, e.what());
+        return wire::Frame{0, wire::ErrorReply{EIO, e.what()}};
+      }
+      if (!reply) {
+        spdlog::warn("client {} sent a reply-type frame; closing", peer);
+      } else if (const auto* e = std::get_if<wire::ErrorReply>(&reply->body)) {
+        if (++refused <= kLoggedRefusals) spdlog::warn("client {}: {}", peer, printable(e->message, 300));
+        if (refused == kLoggedRefusals) spdlog::warn("client {}: further refusals are counted, not logged", peer);
+      } else if (const auto* d = std::get_if<wire::DaqReply>(&reply->body); daq && d != nullptr && d->status != 0) {
+        spdlog::debug("DAQ request from {}: {} ({})", peer, d->status, printable(d->message, 300));
+      }
+      return reply;
+    }
+
     // Waits for readability, then reads without blocking: after a reply the next request has
     // usually not arrived yet, so a speculative read would only cost an EAGAIN system call.
     void read_more() {
@@ -138,6 +177,7 @@ struct Server::Impl {
       }
       if (ec) return false;
       filled += n;
+      last_bytes = Clock::now();
       return true;
     }
 
@@ -157,8 +197,12 @@ struct Server::Impl {
       read_more();
     }
 
+    void consume(std::size_t used) {
+      std::memmove(inbox.data(), inbox.data() + used, filled - used);
+      filled -= used;
+    }
+
     void serve_buffered() {
-      out.clear();
       std::size_t used = 0;
       while (filled - used >= wire::kHeaderSize) {
         std::string error;
@@ -168,55 +212,116 @@ struct Server::Impl {
         auto body = wire::decode_body(h->type, std::span(inbox).subspan(used + wire::kHeaderSize, h->length), error);
         if (!body) return reject(error);
         used += wire::kHeaderSize + h->length;
-        // A controller's bridge: it asked for device work or time (hil exec's probe and a second
-        // server's liveness check only say Hello, and do not make a run).
-        if (!bridge && (std::holds_alternative<wire::I2cTransfer>(*body) || std::holds_alternative<wire::DaqRequest>(*body) ||
-                        std::holds_alternative<wire::Sync>(*body))) {
-          bridge = true;
-          ++server.bridges;
-          ++server.connected;
+        wire::Frame request{h->seq, std::move(*body)};
+        // A request far ahead in virtual time: the World gets there in slices, so that signals
+        // and other clients are served meanwhile.
+        if (const auto target = server.engine.long_advance(request, id)) {
+          consume(used);
+          pending = std::move(request);
+          return advance_slices(*target);
         }
-        std::optional<wire::Frame> reply;
-        try {
-          reply = server.handle(wire::Frame{h->seq, std::move(*body)}, peer, id);
-        } catch (const std::exception& e) {
-          // A device or plant must never take the server down; this is our bug, but keep serving.
-          spdlog::error("internal error while serving {}: {}", peer, e.what());
-          reply = wire::Frame{h->seq, wire::ErrorReply{EIO, e.what()}};
-        }
-        if (!reply) return close_now();
-        wire::encode(*reply, out);
+        if (!answer(std::move(request))) return close_now();
       }
-      std::memmove(inbox.data(), inbox.data() + used, filled - used);
-      filled -= used;
+      consume(used);
+      if (filled > 0) watch_stall();
+      flush();
+    }
+
+    /// Serves `request` and queues its reply; false: close the connection.
+    bool answer(wire::Frame&& request) {
+      const std::uint32_t seq = request.seq;
+      auto reply = handle(std::move(request));
+      if (!reply) return false;
+      reply->seq = seq;
+      wire::encode(*reply, out);
+      return true;
+    }
+
+    void advance_slices(SimTime target) {
+      if (server.engine.advance_for(target, kSlice)) {
+        wire::Frame request = std::move(*pending);
+        pending.reset();
+        if (!answer(std::move(request))) return close_now();
+        return serve_buffered();  // the rest of the inbox, then the replies
+      }
+      auto self = this->shared_from_this();
+      asio::post(server.io, [self, target] { self->advance_slices(target); });
+    }
+    static constexpr std::chrono::milliseconds kSlice{5};
+
+    void flush() {
       if (out.empty()) return read_more();
       auto self = this->shared_from_this();
       asio::async_write(socket, asio::buffer(out), [self](boost::system::error_code ec, std::size_t) {
+        self->out.clear();
         if (ec) return self->closed(ec);
         self->after_reply();
       });
     }
+
+    /// A frame left half-sent for options.stall_timeout closes the connection (its inbox holds
+    /// up to one maximal frame, and a stalled client holds no more than that for that long).
+    void watch_stall() {
+      stall.expires_after(server.options.stall_timeout);
+      auto self = this->shared_from_this();
+      stall.async_wait([self](const boost::system::error_code& ec) {
+        if (ec || self->filled == 0) return;
+        if (Clock::now() - self->last_bytes < self->server.options.stall_timeout) return self->watch_stall();
+        spdlog::warn("closing connection from {}: a frame has been incomplete for {} s", self->peer,
+                     std::chrono::duration_cast<std::chrono::seconds>(self->server.options.stall_timeout).count());
+        self->close_now();
+      });
+    }
+
     void reject(const std::string& why) {
       spdlog::warn("closing connection from {}: malformed frame ({})", peer, why);
       close_now();
     }
     void closed(const boost::system::error_code& ec) {
+      stall.cancel();  // the session ends (and its connection counts no more) at once
       if (ec == asio::error::eof) spdlog::debug("client {} disconnected", peer);
       else if (ec != asio::error::operation_aborted) spdlog::debug("client {} dropped: {}", peer, ec.message());
     }
     void close_now() {
       boost::system::error_code ignored;
       socket.close(ignored);
+      stall.cancel();
     }
   };
+
+  /// Accepting failed for a reason that does not go away at once (out of file descriptors):
+  /// try again after a pause, and say so once per outage.
+  bool accept_outage = false;
+  asio::steady_timer accept_retry{io};
 
   template <typename Acceptor>
   void accept(Acceptor& acceptor) {
     acceptor.async_accept([this, &acceptor](boost::system::error_code ec, auto socket) {
+      if (ec == asio::error::operation_aborted) return;
       if (ec) {
-        if (ec != asio::error::operation_aborted) spdlog::error("accept failed: {}", ec.message());
-        if (ec == asio::error::operation_aborted) return;
+        if (!accept_outage) spdlog::error("accept failed: {}; retrying every 100 ms", ec.message());
+        accept_outage = true;
+        accept_retry.expires_after(std::chrono::milliseconds(100));
+        accept_retry.async_wait([this, &acceptor](const boost::system::error_code& e) {
+          if (!e) accept(acceptor);
+        });
+        return;
+      }
+      if (accept_outage) spdlog::info("accepting connections again");
+      accept_outage = false;
+      if (open >= options.max_connections) {
+        // Over the limit: one Error frame says why, then the connection closes.
+        std::vector<std::uint8_t> bytes;
+        wire::encode(wire::Frame{0, wire::ErrorReply{EMFILE, fmt::format("the emulator serves at most {} connections",
+                                                                          options.max_connections)}},
+                     bytes);
+        boost::system::error_code ignored;
+        asio::write(socket, asio::buffer(bytes), ignored);
+        socket.close(ignored);
+        if (!refusing_connections) spdlog::warn("refusing connections: {} are open (the limit)", open);
+        refusing_connections = true;
       } else {
+        refusing_connections = false;
         using Socket = decltype(socket);
         const std::uint64_t id = ++clients;
         const std::string peer = fmt::format("#{}", id);
@@ -227,6 +332,7 @@ struct Server::Impl {
       accept(acceptor);
     });
   }
+  bool refusing_connections = false;
 };
 
 Server::Server(Engine& engine, ServerOptions options)
@@ -261,13 +367,21 @@ Server::Server(Engine& engine, ServerOptions options)
     } catch (const boost::system::system_error& e) {
       throw std::runtime_error(fmt::format("cannot listen on unix:{}: {}", s.unix_path, e.code().message()));
     }
+    // Only its owner talks to the emulator, whatever the umask (--socket-mode to share it).
+    if (::chmod(s.unix_path.c_str(), s.options.socket_mode) != 0)
+      throw std::runtime_error(fmt::format("cannot set the mode of unix:{}: {}", s.unix_path, std::strerror(errno)));
   } else if (listen.starts_with("tcp:")) {
     const std::string hp = listen.substr(4);
     const auto colon = hp.rfind(':');
     if (colon == std::string::npos) throw std::invalid_argument("--listen tcp:HOST:PORT needs a port");
+    const std::string port = hp.substr(colon + 1);
+    char* end = nullptr;
+    const long number = std::strtol(port.c_str(), &end, 10);
+    if (port.empty() || *end != '\0' || number < 1 || number > 65535)
+      throw std::invalid_argument(fmt::format("--listen {}: the port must be a number 1..65535", listen));
     try {
       asio::ip::tcp::resolver resolver(s.io);
-      const auto endpoints = resolver.resolve(hp.substr(0, colon), hp.substr(colon + 1));
+      const auto endpoints = resolver.resolve(hp.substr(0, colon), port);
       s.tcp_acceptor.emplace(s.io, endpoints.begin()->endpoint());
       s.tcp_acceptor->set_option(asio::ip::tcp::no_delay(true));
     } catch (const boost::system::system_error& e) {

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "emulator/engine.hpp"
 
@@ -22,10 +23,21 @@ struct ServerOptions {
   /// Stop when the last client (a connection that made device or time requests) has left, after
   /// at least one came: `hil serve --run-dir`.
   bool stop_when_idle = false;
+  /// Limits (docs/serve.md): connections open at once (more get one Error frame EMFILE and
+  /// are closed); how long a frame may stay half-sent before its connection is closed; how long
+  /// the owner of a virtual clock may make no request before it loses the clock (0: never).
+  std::size_t max_connections = 64;
+  std::chrono::milliseconds stall_timeout{10'000};
+  std::chrono::milliseconds owner_timeout{30'000};
+  /// Mode of a unix socket (0600: only its owner may connect, whatever the umask).
+  unsigned socket_mode = 0600;
 };
 
 /// Logs one event at info level (EngineOptions::on_event of `hil serve` and `hil run`).
 void log_event(const Event& e);
+/// Client-provided text made safe for a log line: control characters escaped, at most `most`
+/// bytes (then "… (N bytes)").
+std::string printable(std::string_view text, std::size_t most = 200);
 
 class Server final {
  public:

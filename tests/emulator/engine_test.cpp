@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cerrno>
+#include <thread>
 
 #include "emulator/scenario.hpp"
 
@@ -63,8 +64,12 @@ TEST(EngineTest, VirtualRequestsAreServedAtTheirOwnTimeNeverBackwards) {
 
 TEST(EngineTest, OneClientAtATimeOwnsTheVirtualClock) {
   Engine e(virtual_bench(), {});
-  ASSERT_TRUE(e.handle(read_version(1'000), 1));
   EXPECT_TRUE(std::holds_alternative<wire::HelloReply>(e.handle(wire::Frame{1, wire::Hello{2, "other"}}, 2)->body));
+  ASSERT_TRUE(e.handle(read_version(1'000), 1));
+  // WIRE.md: a Hello while another client owns the clock is refused at once.
+  const auto hello = e.handle(wire::Frame{1, wire::Hello{3, "third"}}, 3);
+  ASSERT_TRUE(std::holds_alternative<wire::ErrorReply>(hello->body));
+  EXPECT_EQ(std::get<wire::ErrorReply>(hello->body).code, EBUSY);
   const auto refused = e.handle(read_version(2'000), 2);
   ASSERT_TRUE(refused);
   const auto* err = std::get_if<wire::ErrorReply>(&refused->body);
@@ -73,6 +78,62 @@ TEST(EngineTest, OneClientAtATimeOwnsTheVirtualClock) {
   EXPECT_NE(err->message.find("another process owns"), std::string::npos);
   e.disconnected(1);
   EXPECT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(3'000), 2)->body));
+}
+
+TEST(EngineTest, NoTimeFieldBypassesTheClockOwner) {
+  Engine e(virtual_bench(), {});
+  ASSERT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(1'000), 1)->body));
+  // "now, by the server's clock" (2^64 - 1) from another client changes nothing either.
+  for (wire::Frame f : {read_version(wire::kServerClock), wire::Frame{2, wire::Sync{wire::kServerClock}},
+                        wire::Frame{3, wire::Note{wire::kServerClock, "daqmx_error", "x"}}}) {
+    const auto r = e.handle(std::move(f), 2);
+    ASSERT_TRUE(std::holds_alternative<wire::ErrorReply>(r->body));
+    EXPECT_EQ(std::get<wire::ErrorReply>(r->body).code, EBUSY);
+  }
+  wire::DaqRequest q;
+  q.op = wire::DaqOp::kReset;
+  q.board = "Dev1";
+  q.time_ns = wire::kServerClock;
+  const auto r = e.handle(wire::Frame{4, q}, 2);
+  ASSERT_TRUE(std::holds_alternative<wire::ErrorReply>(r->body));
+  EXPECT_EQ(std::get<wire::ErrorReply>(r->body).code, EBUSY);
+}
+
+TEST(EngineTest, ASilentClockOwnerLosesTheClockWithAnEvent) {
+  Engine e(virtual_bench(), {});
+  ASSERT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(1'000), 1)->body));
+  EXPECT_FALSE(e.expire_owner(std::chrono::milliseconds(60'000)));  // it was just here
+  EXPECT_FALSE(e.expire_owner(std::chrono::milliseconds(0)));       // 0: never
+  ASSERT_TRUE(std::holds_alternative<wire::ErrorReply>(e.handle(read_version(2'000), 2)->body));
+  EXPECT_TRUE(e.expire_owner(std::chrono::milliseconds(1)) || (std::this_thread::sleep_for(std::chrono::milliseconds(5)),
+                                                                 e.expire_owner(std::chrono::milliseconds(1))));
+  ASSERT_FALSE(e.world().events().empty());
+  EXPECT_EQ(e.world().events().back().source, "engine");
+  EXPECT_EQ(e.world().events().back().kind, "clock_released");
+  EXPECT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(3'000), 2)->body));
+}
+
+TEST(EngineTest, AFarRequestIsAdvancedInSlicesFirst) {
+  Engine e(virtual_bench(), {});
+  ASSERT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(1'000), 1)->body));
+  EXPECT_FALSE(e.long_advance(read_version(40'000'000), 1));  // 40 ms: served at once
+  const auto target = e.long_advance(read_version(3'000'000'000), 1);
+  ASSERT_TRUE(target);
+  EXPECT_EQ(*target, SimTime(3'000'000'000));
+  EXPECT_FALSE(e.long_advance(read_version(3'000'000'000), 2));  // not the owner: handle() refuses it
+  int slices = 0;
+  while (!e.advance_for(*target, std::chrono::microseconds(1))) ++slices;
+  EXPECT_GT(slices, 10);  // 10 ms of engine time per step, each slice at least one
+  EXPECT_EQ(e.world().now(), SimTime(3'000'000'000));
+  EXPECT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(3'000'000'000), 1)->body));
+}
+
+TEST(EngineTest, PacingStatisticsKeepABoundedNumberOfSeries) {
+  PacingStats p;
+  for (std::uint64_t k = 0; k < 100'000; ++k) p.note(k, SimTime(static_cast<std::int64_t>(k)), [] { return std::string("x"); });
+  for (int i = 0; i < 10; ++i) p.note(7, SimTime(200'000 + i), [] { return std::string("x"); });
+  const auto j = p.summary();
+  EXPECT_EQ(j["loop_request"], "other requests");  // everything past the 256th kind
 }
 
 TEST(EngineTest, ARequestMoreThanAnHourAheadIsRefusedNotIntegrated) {

@@ -326,6 +326,38 @@ TEST(DaqServiceTest, BadRequestsGetDaqmxCodesNamingTheItem) {
   EXPECT_EQ(serve_daq(world, fetch).status, daq_status::kInvalidTask);
 }
 
+TEST(DaqServiceTest, OneTimedTaskPerSubsystemAndAClientsAcquisitionsEndWithIt) {
+  World world(parse_scenario(kDaqScenario, "daq.toml"));
+  auto ai = request(wire::DaqOp::kStartClock, {{1, 0, 0, 0, 0}});
+  ai.period_ns = 1'000'000;
+  ai.buffer = 1000;
+  const auto first = serve_daq(world, ai, 1);
+  ASSERT_EQ(first.status, 0);
+  // NI reserves the AI converter for one timed task: a second one, from any client, is refused.
+  auto second = ai;
+  second.channels = {{1, 3, 0, 0, 0}};
+  const auto refused = serve_daq(world, second, 2);
+  EXPECT_EQ(refused.status, daq_status::kResourceReserved);
+  EXPECT_EQ(refused.status, -50103);
+  EXPECT_NE(refused.message.find("reserved"), std::string::npos) << refused.message;
+  auto ctr = request(wire::DaqOp::kStartClock, {{3, 0, 0, 0, 0}});  // ctr0: another subsystem
+  ctr.period_ns = 1'000'000;
+  ctr.buffer = 1000;
+  ASSERT_EQ(serve_daq(world, ctr, 2).status, 0);
+  EXPECT_EQ(world.daq_board("Dev1")->acquisitions(), 2u);
+  // A buffer beyond 32 MiB: the board cannot allocate it.
+  auto huge = request(wire::DaqOp::kStartClock, {{2, 0, 0, 0, 0}});
+  huge.period_ns = 1'000'000;
+  huge.buffer = 16u << 20;  // 16 Mi scans × 1 channel × 4 bytes = 64 MiB
+  EXPECT_EQ(serve_daq(world, huge, 3).status, daq_status::kMemoryFull);
+  // Client 1 leaves without stopping its task: the AI is free again.
+  release_client(world, 1);
+  EXPECT_EQ(world.daq_board("Dev1")->acquisitions(), 1u);
+  EXPECT_EQ(serve_daq(world, second, 2).status, 0);
+  release_client(world, 2);
+  EXPECT_EQ(world.daq_board("Dev1")->acquisitions(), 0u);
+}
+
 TEST(DaqServiceTest, ScenarioErrorsNameTheKey) {
   auto bad = [](const std::string& device_options) {
     const std::string text = "[plant]\ntype = \"double_pendulum\"\n[[device]]\nname = \"Dev1\"\ntype = \"pci6221\"\n" +

@@ -19,7 +19,7 @@ set_target_properties(i2c_errno_probe i2c_loop_probe vtime_probe cpu_burner verd
 if(NOT HIL_SANITIZE)
   foreach(module test_i2c_tools test_python_clients test_faults test_pcap test_balance_robot test_imu_driver
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
-                 test_docs)
+                 test_docs test_abuse)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 -m unittest -v ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

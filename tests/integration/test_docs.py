@@ -111,7 +111,7 @@ class EventKindsDocTest(unittest.TestCase):
         table = {}
         for line in block.splitlines():
             m = (re.match(r"\| (plant|device) `(\w+)` \| (.*) \|", line) or
-                 re.match(r"\| (an I2C bus|the bridge)() \| (.*) \|", line))
+                 re.match(r"\| (an I2C bus|the bridge|the engine)() \| (.*) \|", line))
             if m:
                 table[(m.group(1), m.group(2))] = re.findall(r"`(\w+)`", m.group(3))
         seen = {}
@@ -127,6 +127,8 @@ class EventKindsDocTest(unittest.TestCase):
                     seen[("device", re.search(r"\((\w+)\)", what).group(1))] = e["kinds"]
                 elif e["source"] == "bridge":
                     seen[("the bridge", "")] = e["kinds"]
+                elif e["source"] == "engine":
+                    seen[("the engine", "")] = e["kinds"]
                 else:
                     seen[("an I2C bus", "")] = e["kinds"]
         for key, kinds in seen.items():
