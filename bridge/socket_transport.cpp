@@ -61,7 +61,7 @@ void SocketTransport::abandon() {
   disconnect();
 }
 
-int SocketTransport::connect(std::string& error) {
+int SocketTransport::connect(std::string& error, milliseconds timeout) {
   if (fd_ >= 0) return 0;
   int fd = -1;
   if (endpoint_.starts_with("unix:")) {
@@ -116,8 +116,8 @@ int SocketTransport::connect(std::string& error) {
     std::fclose(f);
   }
   wire::Frame reply;
-  const int rc = exchange(wire::Frame{0, wire::Hello{static_cast<std::uint32_t>(::getpid()), name}}, reply,
-                          milliseconds(2000), error);
+  const int rc = exchange(wire::Frame{0, wire::Hello{static_cast<std::uint32_t>(::getpid()), name}}, reply, timeout,
+                          error);
   if (rc != 0) return rc;
   if (const auto* h = std::get_if<wire::HelloReply>(&reply.body)) {
     hello_ = *h;
@@ -214,7 +214,8 @@ int SocketTransport::exchange(const wire::Frame& request, wire::Frame& reply, mi
 int SocketTransport::call(wire::Frame& request, wire::Frame& reply, milliseconds timeout,
                           std::string& error) {
   if (fd_ < 0) {
-    if (const int rc = connect(error); rc != 0) return EIO;
+    // A reconnect waits as long as the call may (the fd's I2C_TIMEOUT, the DAQmx timeout).
+    if (const int rc = connect(error, timeout); rc != 0) return rc == ETIMEDOUT ? ETIMEDOUT : EIO;
   }
   return exchange(request, reply, timeout, error);
 }

@@ -12,6 +12,7 @@
 #include <climits>
 #include <cstring>
 
+#include "bridge/preload/user_memory.hpp"
 #include "bridge/real_libc.hpp"
 #include "protocol/smbus.hpp"
 
@@ -99,10 +100,8 @@ long I2cSession::ioctl(unsigned long request, unsigned long arg) {
       timeout_10ms_ = arg;
       return 0;
     case I2C_FUNCS: {
-      if (arg == 0) return -EFAULT;
       const unsigned long funcs = profile_.functionality();
-      std::memcpy(reinterpret_cast<void*>(arg), &funcs, sizeof(funcs));
-      return 0;
+      return user::write(reinterpret_cast<void*>(arg), &funcs, sizeof(funcs)) ? 0 : -EFAULT;
     }
     case I2C_RDWR:
       return rdwr(arg);
@@ -114,49 +113,51 @@ long I2cSession::ioctl(unsigned long request, unsigned long arg) {
 }
 
 long I2cSession::rdwr(unsigned long arg) {
-  if (arg == 0) return -EFAULT;
+  // As i2cdev_ioctl_rdwr: the argument, the msgs array and every buffer are copied in first (an
+  // unreadable one is EFAULT before any traffic); read data is copied out after the transfer
+  // (an unwritable buffer is EFAULT then). The msgs array itself is never written back.
   i2c_rdwr_ioctl_data data{};
-  std::memcpy(&data, reinterpret_cast<const void*>(arg), sizeof(data));
+  if (!user::read(&data, reinterpret_cast<const void*>(arg), sizeof(data))) return -EFAULT;
   if (data.msgs == nullptr || data.nmsgs == 0) return -EINVAL;
   if (data.nmsgs > I2C_RDWR_IOCTL_MAX_MSGS) return -EINVAL;
+  std::vector<i2c_msg> msgs(data.nmsgs);
+  if (!user::read(msgs.data(), data.msgs, data.nmsgs * sizeof(i2c_msg))) return -EFAULT;
   std::vector<I2cMessage> messages(data.nmsgs);
   for (std::uint32_t i = 0; i < data.nmsgs; ++i) {
-    const i2c_msg& m = data.msgs[i];
+    const i2c_msg& m = msgs[i];
     if (m.len > protocol::kMaxMessageLength) return -EINVAL;
-    if (m.len > 0 && m.buf == nullptr) return -EFAULT;
     I2cMessage& out = messages[i];
     out.address = m.addr;
     out.flags = m.flags;
+    std::vector<std::uint8_t> buf(m.len);
+    if (m.len > 0 && !user::read(buf.data(), m.buf, m.len)) return -EFAULT;
     if ((m.flags & I2C_M_RECV_LEN) != 0) {
-      if ((m.flags & I2C_M_RD) == 0 || m.len == 0 || m.buf[0] < 1 ||
-          m.len < m.buf[0] + protocol::kSmbusBlockMax) {
+      if ((m.flags & I2C_M_RD) == 0 || m.len == 0 || buf[0] < 1 || m.len < buf[0] + protocol::kSmbusBlockMax) {
         return -EINVAL;
       }
-      out.data.assign(m.buf[0], 0);
+      out.data.assign(buf[0], 0);
     } else if ((m.flags & I2C_M_RD) != 0) {
       out.data.assign(m.len, 0);
     } else {
-      out.data.assign(m.buf, m.buf + m.len);
+      out.data = std::move(buf);
     }
   }
   const int rc = link_.transfer(bus_, profile_, messages, timeout());
   if (rc != 0) return -rc;
   // Success: copy read data back (on failure nothing is copied, like i2c-dev).
   for (std::uint32_t i = 0; i < data.nmsgs; ++i) {
-    i2c_msg& m = data.msgs[i];
+    const i2c_msg& m = msgs[i];
     if ((m.flags & I2C_M_RD) == 0) continue;
     const auto& d = messages[i].data;
     const std::size_t n = std::min<std::size_t>(d.size(), (m.flags & I2C_M_RECV_LEN) ? d.size() : m.len);
-    std::memcpy(m.buf, d.data(), n);
-    if ((m.flags & I2C_M_RECV_LEN) != 0) m.len = static_cast<__u16>(n);
+    if (!user::write(m.buf, d.data(), n)) return -EFAULT;
   }
   return static_cast<long>(data.nmsgs);
 }
 
 long I2cSession::smbus(unsigned long arg) {
-  if (arg == 0) return -EFAULT;
   i2c_smbus_ioctl_data args{};
-  std::memcpy(&args, reinterpret_cast<const void*>(arg), sizeof(args));
+  if (!user::read(&args, reinterpret_cast<const void*>(arg), sizeof(args))) return -EFAULT;
   if (args.size > I2C_SMBUS_I2C_BLOCK_DATA) return -EINVAL;
   if (args.read_write != I2C_SMBUS_READ && args.read_write != I2C_SMBUS_WRITE) return -EINVAL;
   auto size = static_cast<protocol::SmbusSize>(args.size);
@@ -171,7 +172,7 @@ long I2cSession::smbus(unsigned long arg) {
   else if (size == protocol::SmbusSize::kWordData || size == protocol::SmbusSize::kProcCall) data_size = 2;
   const bool copy_in = size == protocol::SmbusSize::kProcCall || size == protocol::SmbusSize::kBlockProcCall ||
                        size == protocol::SmbusSize::kI2cBlockData || args.read_write == I2C_SMBUS_WRITE;
-  if (needs_data && copy_in) std::memcpy(data.data(), args.data, data_size);
+  if (needs_data && copy_in && !user::read(data.data(), args.data, data_size)) return -EFAULT;
   if (size == protocol::SmbusSize::kI2cBlockBroken) {
     size = protocol::SmbusSize::kI2cBlockData;
     if (args.read_write == I2C_SMBUS_READ) data[0] = protocol::kSmbusBlockMax;
@@ -192,7 +193,7 @@ long I2cSession::smbus(unsigned long arg) {
   if (finish != I2cStatus::kOk) return -profile_.to_errno(finish);
   const bool copy_out = size == protocol::SmbusSize::kProcCall ||
                         size == protocol::SmbusSize::kBlockProcCall || args.read_write == I2C_SMBUS_READ;
-  if (needs_data && copy_out) std::memcpy(args.data, data.data(), data_size);
+  if (needs_data && copy_out && !user::write(args.data, data.data(), data_size)) return -EFAULT;
   return 0;
 }
 
@@ -208,7 +209,8 @@ long I2cSession::read(void* buf, std::size_t count) {
   std::vector<I2cMessage> messages{{address, flags, std::vector<std::uint8_t>(count)}};
   const int rc = link_.transfer(bus_, profile_, messages, timeout());
   if (rc != 0) return -rc;
-  std::memcpy(buf, messages[0].data.data(), count);
+  // i2cdev_read copies out after the transfer: an unwritable buffer is EFAULT then.
+  if (!user::write(buf, messages[0].data.data(), count)) return -EFAULT;
   return static_cast<long>(count);
 }
 
@@ -221,8 +223,9 @@ long I2cSession::write(const void* buf, std::size_t count) {
     address = address_;
     if (tenbit_) flags |= protocol::msg_flags::kTenBit;
   }
-  const auto* p = static_cast<const std::uint8_t*>(buf);
-  std::vector<I2cMessage> messages{{address, flags, std::vector<std::uint8_t>(p, p + count)}};
+  std::vector<std::uint8_t> bytes(count);
+  if (!user::read(bytes.data(), buf, count)) return -EFAULT;  // i2cdev_write: memdup_user first
+  std::vector<I2cMessage> messages{{address, flags, std::move(bytes)}};
   const int rc = link_.transfer(bus_, profile_, messages, timeout());
   if (rc != 0) return -rc;
   return static_cast<long>(count);

@@ -5,20 +5,36 @@
 //
 // Environment: HIL_CONNECT=unix:PATH|tcp:HOST:PORT (set by `hil exec`), or HIL_SCENARIO (+
 // HIL_RUN_DIR, set by `hil run`) for the in-process engine; HIL_TIME=virtual also serves time
-// (virtual_time.cpp). Without any of them the library is inert. Each open of /dev/i2c-N returns a real eventfd (so dup, fcntl, poll and close
-// behave) that stands for an i2c-dev file; /sys/class/i2c-dev is remapped to a private
-// directory listing the emulated adapters so `i2cdetect -l` finds them.
+// (virtual_time.cpp) and threads (threads.cpp). Without any of them the library is inert.
+//
+// Each open of /dev/i2c-N returns a real eventfd (so dup, fcntl, poll and close behave) that
+// stands for an i2c-dev file, with the file semantics of the kernel's (docs/virtual-time.md does
+// not apply here; see bridge/README-preload in the README "What the bridge serves"): read and
+// write need the open mode, the VFS ioctls work, fstat/stat/access/statx see a character device
+// 89:N, fopen() gives a stream over the device, a bad user pointer is EFAULT. Closes the
+// bridge cannot see (fclose of an fdopen'ed stream, syscall(SYS_close), close_range) are
+// interposed too, so a descriptor number never stays routed to a bus once it is a real file.
+// /sys/class/i2c-dev is remapped to a private directory listing the emulated adapters.
+//
+// Lock order (no deadlock): State (fd table) → I2cSession → Link → the runtime. Nothing that
+// runs under the runtime's lock (the in-process engine, finalize) comes back through these
+// interposers: with t_in_runtime set they go straight to libc.
 #include <dirent.h>
 #include <dlfcn.h>
 #include <fcntl.h>
+#include <linux/i2c-dev.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <sys/eventfd.h>
+#include <sys/ioctl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <sys/syscall.h>
+#include <sys/sysmacros.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <climits>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -26,7 +42,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -34,6 +49,7 @@
 #include "bridge/preload/i2c_session.hpp"
 #include "bridge/preload/real_sync.hpp"
 #include "bridge/preload/runtime.hpp"
+#include "bridge/preload/user_memory.hpp"
 
 #define HIL_EXPORT extern "C" __attribute__((visibility("default")))
 
@@ -51,6 +67,9 @@ F next_symbol(const char* name) {
 using OpenFn = int (*)(const char*, int, ...);
 using OpenatFn = int (*)(int, const char*, int, ...);
 
+/// i2c-dev's character-device major number (Documentation/admin-guide/devices.txt).
+constexpr unsigned kI2cMajor = 89;
+
 /// The runtime's requests as a Transport, for the I2C sessions' Link.
 class RuntimeTransport final : public Transport {
  public:
@@ -60,13 +79,21 @@ class RuntimeTransport final : public Transport {
   }
 };
 
+/// One open emulated i2c-dev file (shared by the descriptors dup'ed from it, as one open file
+/// description is in the kernel).
+struct OpenBus {
+  std::shared_ptr<I2cSession> session;
+  int bus = 0;
+  int flags = O_RDWR;  ///< the open flags (access mode and status flags)
+};
+
 /// Process-wide state. Leaked on purpose: interposed calls may arrive during exit.
 struct State {
   real::Mutex mutex;  // libc's: the bridge's own locks are not the controller's to schedule
   RuntimeTransport transport;
   Link link{transport};
-  std::unordered_map<int, std::shared_ptr<I2cSession>> sessions;
-  std::atomic<int> session_count{0};
+  std::unordered_map<int, std::shared_ptr<OpenBus>> fds;
+  std::atomic<int> fd_count{0};
   std::string sysfs_root;  // private /sys stand-in, created on first use
   pid_t sysfs_owner = 0;
 };
@@ -87,11 +114,51 @@ const protocol::wire::HelloReply* engine_hello() {
   return PreloadRuntime::get().hello(error);
 }
 
-/// N if `path` is exactly /dev/i2c-N.
-std::optional<int> i2c_bus_number(const char* path) {
-  if (path == nullptr || std::strncmp(path, "/dev/i2c-", 9) != 0) return std::nullopt;
-  const char* p = path + 9;
-  if (*p == '\0') return std::nullopt;
+/// `p` with what the compiler knows about it forgotten: glibc declares many path and buffer
+/// arguments nonnull, but a program may pass NULL, and the kernel answers EFAULT then.
+template <typename T>
+T* launder(T* p) {
+  asm volatile("" : "+r"(p));
+  return p;
+}
+
+/// An AT_EMPTY_PATH call on the descriptor itself ("" as the path).
+bool empty_path(int flags, const char* path) {
+  path = launder(path);
+  std::string text;
+  return (flags & AT_EMPTY_PATH) != 0 && user::string(path, text, 1) && text.empty();
+}
+
+/// The absolute, lexically normal form of `path` opened relative to `dirfd`.
+std::string absolute_path(int dirfd, const char* path) {
+  std::filesystem::path p(path);
+  if (p.is_relative()) {
+    std::error_code ec;
+    std::filesystem::path base;
+    if (dirfd == AT_FDCWD) {
+      base = std::filesystem::current_path(ec);
+    } else {
+      base = std::filesystem::read_symlink("/proc/self/fd/" + std::to_string(dirfd), ec);
+    }
+    if (ec) return path;
+    p = base / p;
+  }
+  return p.lexically_normal().string();
+}
+
+/// N if `path` (relative to `dirfd`) names /dev/i2c-N, as the kernel's path walk would: "/dev//i2c-1"
+/// and "i2c-1" in /dev do, "/dev/i2c-01" does not.
+std::optional<int> i2c_bus_number(int dirfd, const char* path) {
+  // The program's pointer may be bad (the real call then says EFAULT): read it as the kernel would.
+  std::string text;
+  if (!user::string(launder(path), text, PATH_MAX)) return std::nullopt;
+  // The cheap test first: every call of open() comes here.
+  if (text[0] == '/' && text.rfind("/dev/", 0) != 0) return std::nullopt;
+  if (text[0] != '/' && text.find("i2c-") == std::string::npos) return std::nullopt;
+  const std::string full = absolute_path(dirfd, text.c_str());
+  if (full.rfind("/dev/i2c-", 0) != 0) return std::nullopt;
+  const char* p = full.c_str() + 9;
+  if (*p == '\0' || (p[0] == '0' && p[1] != '\0')) return std::nullopt;
   int n = 0;
   for (; *p != '\0'; ++p) {
     if (*p < '0' || *p > '9' || n > 1000) return std::nullopt;
@@ -100,11 +167,22 @@ std::optional<int> i2c_bus_number(const char* path) {
   return n;
 }
 
+/// The emulated bus `path` names, if the engine declares it.
+const protocol::wire::BusInfo* declared_bus(int dirfd, const char* path) {
+  const auto n = i2c_bus_number(dirfd, path);
+  if (!n || !configured()) return nullptr;
+  const auto* hello = engine_hello();
+  if (hello == nullptr) return nullptr;
+  for (const auto& bus : hello->buses)
+    if (bus.number == *n) return &bus;
+  return nullptr;
+}
+
 enum : int { kNotOurs = -2 };
 
 /// Opens an emulated bus: fd >= 0, -1 with errno set, or kNotOurs.
-int open_bus(const char* path, int flags) {
-  const auto n = i2c_bus_number(path);
+int open_bus(int dirfd, const char* path, int flags) {
+  const auto n = i2c_bus_number(dirfd, path);
   if (!n || !configured()) return kNotOurs;
   State& s = state();
   std::lock_guard lock(s.mutex);
@@ -115,46 +193,78 @@ int open_bus(const char* path, int flags) {
   }
   for (const auto& bus : hello->buses) {
     if (bus.number != *n) continue;
+    // What the kernel says about an existing character device.
+    if ((flags & O_CREAT) != 0 && (flags & O_EXCL) != 0) {
+      errno = EEXIST;
+      return -1;
+    }
+    if ((flags & O_DIRECTORY) != 0) {
+      errno = ENOTDIR;
+      return -1;
+    }
     int efd_flags = 0;
     if ((flags & O_CLOEXEC) != 0) efd_flags |= EFD_CLOEXEC;
     if ((flags & O_NONBLOCK) != 0) efd_flags |= EFD_NONBLOCK;
     // Counter 1: poll() reports the fd readable and writable, as i2c-dev's default poll does.
     const int fd = ::eventfd(1, efd_flags);
     if (fd < 0) return -1;
-    s.sessions[fd] = std::make_shared<I2cSession>(s.link, bus.number, bus.profile);
-    s.session_count.store(static_cast<int>(s.sessions.size()), std::memory_order_release);
+    auto open = std::make_shared<OpenBus>();
+    open->session = std::make_shared<I2cSession>(s.link, bus.number, bus.profile);
+    open->bus = bus.number;
+    open->flags = flags & ~(O_CREAT | O_EXCL | O_NOCTTY | O_TRUNC | O_CLOEXEC);
+    s.fds[fd] = std::move(open);
+    s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
     return fd;
   }
   return kNotOurs;
 }
 
-std::shared_ptr<I2cSession> find_session(int fd) {
+std::shared_ptr<OpenBus> find(int fd) {
   State& s = state();
-  if (s.session_count.load(std::memory_order_acquire) == 0) return nullptr;
+  if (s.fd_count.load(std::memory_order_acquire) == 0 || t_in_runtime) return nullptr;
   std::lock_guard lock(s.mutex);
-  const auto it = s.sessions.find(fd);
-  return it == s.sessions.end() ? nullptr : it->second;
+  const auto it = s.fds.find(fd);
+  return it == s.fds.end() ? nullptr : it->second;
 }
 
+// Under the runtime's lock (t_in_runtime) the fd table is never touched: that would take the
+// State lock after the runtime's, against the lock order (the runtime's own files are not buses).
 void forget(int fd) {
   State& s = state();
-  if (s.session_count.load(std::memory_order_acquire) == 0) return;
+  if (s.fd_count.load(std::memory_order_acquire) == 0 || t_in_runtime) return;
   std::lock_guard lock(s.mutex);
-  s.sessions.erase(fd);
-  s.session_count.store(static_cast<int>(s.sessions.size()), std::memory_order_release);
+  s.fds.erase(fd);
+  s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
+}
+
+void forget_range(unsigned first, unsigned last) {
+  State& s = state();
+  if (s.fd_count.load(std::memory_order_acquire) == 0 || t_in_runtime) return;
+  std::lock_guard lock(s.mutex);
+  std::erase_if(s.fds, [&](const auto& e) {
+    return e.first >= 0 && static_cast<unsigned>(e.first) >= first && static_cast<unsigned>(e.first) <= last;
+  });
+  s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
+}
+
+/// A real call returned `fd`: if the table still routes that number to a bus, its emulated file
+/// was closed behind the bridge's back (a close it could not see), and the number is real now.
+int fresh(int fd) {
+  if (fd >= 0 && state().fd_count.load(std::memory_order_acquire) != 0) forget(fd);
+  return fd;
 }
 
 void share(int from, int to) {
-  if (to < 0) return;
+  if (to < 0 || t_in_runtime) return;
   State& s = state();
   std::lock_guard lock(s.mutex);
-  const auto it = s.sessions.find(from);
-  if (it == s.sessions.end()) {
-    s.sessions.erase(to);
+  const auto it = s.fds.find(from);
+  if (it == s.fds.end()) {
+    s.fds.erase(to);
   } else {
-    s.sessions[to] = it->second;
+    s.fds[to] = it->second;
   }
-  s.session_count.store(static_cast<int>(s.sessions.size()), std::memory_order_release);
+  s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
 }
 
 void remove_sysfs() {
@@ -167,9 +277,11 @@ void remove_sysfs() {
 
 /// Maps /sys/class/i2c-dev[/...] into a private directory that lists the emulated buses.
 /// Returns the rewritten path, or nullopt to leave `path` alone.
-std::optional<std::string> remap_sysfs(const char* path) {
+std::optional<std::string> remap_sysfs(const char* raw) {
   static constexpr char kPrefix[] = "/sys/class/i2c-dev";
-  if (path == nullptr || !configured()) return std::nullopt;
+  std::string text;
+  if (!configured() || !user::string(launder(raw), text, PATH_MAX)) return std::nullopt;
+  const char* path = text.c_str();
   if (std::strncmp(path, kPrefix, sizeof(kPrefix) - 1) != 0) return std::nullopt;
   const char tail = path[sizeof(kPrefix) - 1];
   if (tail != '\0' && tail != '/') return std::nullopt;
@@ -182,11 +294,12 @@ std::optional<std::string> remap_sysfs(const char* path) {
     std::string templ = std::string(tmp != nullptr && *tmp != '\0' ? tmp : "/tmp") + "/hil-sysfs-XXXXXX";
     if (::mkdtemp(templ.data()) == nullptr) return std::nullopt;
     std::error_code ec;
+    InRuntime guard;  // these files are the bridge's own
     for (const auto& bus : hello->buses) {
       const std::string dir = templ + "/class/i2c-dev/i2c-" + std::to_string(bus.number);
       std::filesystem::create_directories(dir, ec);
       std::ofstream(dir + "/name") << bus.name << "\n";
-      std::ofstream(dir + "/dev") << "89:" << int{bus.number} << "\n";
+      std::ofstream(dir + "/dev") << kI2cMajor << ":" << int{bus.number} << "\n";
     }
     s.sysfs_root = templ;
     s.sysfs_owner = ::getpid();
@@ -196,7 +309,7 @@ std::optional<std::string> remap_sysfs(const char* path) {
 }
 
 void after_fork_in_child() {
-  // Sessions stay: the child inherited the fds. The runtime drops the parent's connection.
+  // Descriptors stay: the child inherited them. The runtime drops the parent's connection.
   PreloadRuntime::get().after_fork_child();
   state().sysfs_owner = 0;
 }
@@ -210,28 +323,106 @@ void after_fork_in_child() {
 [[gnu::destructor]] void finish() { PreloadRuntime::get().finalize(); }
 
 int open_common(const char* path, int flags, mode_t mode, int dirfd, bool at, bool large) {
-  const int ours = open_bus(path, flags);
-  if (ours != kNotOurs) return ours;
-  const auto mapped = remap_sysfs(path);
+  if (!t_in_runtime) {
+    const int ours = open_bus(dirfd, path, flags);
+    if (ours != kNotOurs) return ours;
+  }
+  const auto mapped = t_in_runtime ? std::nullopt : remap_sysfs(launder(path));
   const char* p = mapped ? mapped->c_str() : path;
   if (at) {
     static const auto real_openat = next_symbol<OpenatFn>("openat");
     static const auto real_openat64 = next_symbol<OpenatFn>("openat64");
-    return (large ? real_openat64 : real_openat)(dirfd, p, flags, mode);
+    return fresh((large ? real_openat64 : real_openat)(dirfd, p, flags, mode));
   }
   static const auto real_open = next_symbol<OpenFn>("open");
   static const auto real_open64 = next_symbol<OpenFn>("open64");
-  return (large ? real_open64 : real_open)(p, flags, mode);
+  return fresh((large ? real_open64 : real_open)(p, flags, mode));
 }
 
 mode_t mode_arg(int flags, va_list ap) {
   return ((flags & O_CREAT) != 0 || (flags & O_TMPFILE) == O_TMPFILE) ? static_cast<mode_t>(va_arg(ap, int)) : 0;
 }
 
+/// What stat(2) says about /dev/i2c-N: a character device 89:N, mode crw------- root:root (as
+/// udev leaves it without a rule), on devtmpfs.
+template <typename Stat>
+void fill_stat(Stat* st, int bus) {
+  std::memset(st, 0, sizeof(*st));
+  st->st_dev = makedev(0, 5);
+  st->st_ino = 1000 + static_cast<unsigned>(bus);
+  st->st_mode = S_IFCHR | 0600;
+  st->st_nlink = 1;
+  st->st_rdev = makedev(kI2cMajor, static_cast<unsigned>(bus));
+  st->st_blksize = 4096;
+}
+
+void fill_statx(struct statx* st, int bus) {
+  std::memset(st, 0, sizeof(*st));
+  st->stx_mask = STATX_BASIC_STATS;
+  st->stx_blksize = 4096;
+  st->stx_nlink = 1;
+  st->stx_mode = S_IFCHR | 0600;
+  st->stx_ino = 1000 + static_cast<unsigned>(bus);
+  st->stx_rdev_major = kI2cMajor;
+  st->stx_rdev_minor = static_cast<unsigned>(bus);
+  st->stx_dev_major = 0;
+  st->stx_dev_minor = 5;
+}
+
+/// The bus `fd` is an emulated file of, or -1.
+int bus_of_fd(int fd) {
+  const auto open = find(fd);
+  return open ? open->bus : -1;
+}
+
+/// The bus `path` (relative to `dirfd`) is, or -1 (then the real call answers).
+int bus_of_path(int dirfd, const char* path) {
+  if (t_in_runtime) return -1;
+  const auto* bus = declared_bus(dirfd, path);
+  return bus != nullptr ? bus->number : -1;
+}
+
+// --- stdio over an emulated bus (fopen("/dev/i2c-1")) -----------------------------------------
+
+ssize_t cookie_read(void* cookie, char* buf, size_t size) { return ::read(static_cast<int>(reinterpret_cast<intptr_t>(cookie)), buf, size); }
+ssize_t cookie_write(void* cookie, const char* buf, size_t size) {
+  return ::write(static_cast<int>(reinterpret_cast<intptr_t>(cookie)), buf, size);
+}
+int cookie_close(void* cookie) { return ::close(static_cast<int>(reinterpret_cast<intptr_t>(cookie))); }
+
+/// fopen of an emulated bus: a stream whose reads and writes are the device's (glibc's own
+/// stream functions would read the eventfd behind it).
+FILE* open_stream(const char* path, const char* mode) {
+  if (mode == nullptr || declared_bus(AT_FDCWD, path) == nullptr) return nullptr;
+  int flags = 0;
+  const bool plus = std::strchr(mode, '+') != nullptr;
+  switch (mode[0]) {
+    case 'r': flags = plus ? O_RDWR : O_RDONLY; break;
+    case 'w': flags = (plus ? O_RDWR : O_WRONLY) | O_CREAT | O_TRUNC; break;
+    case 'a': flags = (plus ? O_RDWR : O_WRONLY) | O_CREAT | O_APPEND; break;
+    default: errno = EINVAL; return nullptr;
+  }
+  if (std::strchr(mode, 'x') != nullptr) flags |= O_EXCL;
+  if (std::strchr(mode, 'e') != nullptr) flags |= O_CLOEXEC;
+  const int fd = open_bus(AT_FDCWD, path, flags);
+  if (fd < 0) return nullptr;
+  cookie_io_functions_t io{cookie_read, cookie_write, nullptr, cookie_close};
+  FILE* f = ::fopencookie(reinterpret_cast<void*>(static_cast<intptr_t>(fd)), mode, io);
+  if (f == nullptr) {
+    forget(fd);
+    ::syscall(SYS_close, fd);
+    return nullptr;
+  }
+  f->_fileno = fd;  // fileno(f) is the device's descriptor (for its ioctls); the stream's I/O is the cookie's
+  return f;
+}
+
 }  // namespace
 }  // namespace hil::bridge
 
 using namespace hil::bridge;
+
+// --- opening --------------------------------------------------------------------------------------
 
 HIL_EXPORT int open(const char* path, int flags, ...) {
   va_list ap;
@@ -269,40 +460,196 @@ HIL_EXPORT int __openat64_2(int dirfd, const char* path, int flags) { return ope
 
 HIL_EXPORT FILE* fopen(const char* path, const char* mode) {
   HIL_REAL(fopen);
+  if (t_in_runtime) return real_fopen(path, mode);
+  if (FILE* f = open_stream(path, mode)) return f;
+  if (errno == EEXIST && declared_bus(AT_FDCWD, path) != nullptr) return nullptr;
   const auto mapped = remap_sysfs(path);
-  return real_fopen(mapped ? mapped->c_str() : path, mode);
+  FILE* f = real_fopen(mapped ? mapped->c_str() : path, mode);
+  if (f != nullptr) fresh(::fileno(f));
+  return f;
 }
-HIL_EXPORT FILE* fopen64(const char* path, const char* mode) {
-  static const auto real = next_symbol<FILE* (*)(const char*, const char*)>("fopen64");
-  const auto mapped = remap_sysfs(path);
-  return real(mapped ? mapped->c_str() : path, mode);
-}
+HIL_EXPORT FILE* fopen64(const char* path, const char* mode) { return fopen(path, mode); }
 HIL_EXPORT DIR* opendir(const char* path) {
   HIL_REAL(opendir);
-  const auto mapped = remap_sysfs(path);
+  const auto mapped = t_in_runtime ? std::nullopt : remap_sysfs(path);
   return real_opendir(mapped ? mapped->c_str() : path);
 }
 
+// --- what a path or a descriptor is -------------------------------------------------------------
+
+HIL_EXPORT int stat(const char* path, struct stat* st) {
+  HIL_REAL(stat);
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real_stat(path, st);
+}
+HIL_EXPORT int stat64(const char* path, struct stat64* st) {
+  HIL_REAL(stat64);
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real_stat64(path, st);
+}
+HIL_EXPORT int lstat(const char* path, struct stat* st) {
+  HIL_REAL(lstat);
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real_lstat(path, st);
+}
+HIL_EXPORT int lstat64(const char* path, struct stat64* st) {
+  HIL_REAL(lstat64);
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real_lstat64(path, st);
+}
+HIL_EXPORT int fstat(int fd, struct stat* st) {
+  HIL_REAL(fstat);
+  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  return real_fstat(fd, st);
+}
+HIL_EXPORT int fstat64(int fd, struct stat64* st) {
+  HIL_REAL(fstat64);
+  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  return real_fstat64(fd, st);
+}
+HIL_EXPORT int fstatat(int dirfd, const char* path, struct stat* st, int flags) {
+  HIL_REAL(fstatat);
+  const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
+  if (bus >= 0) return fill_stat(st, bus), 0;
+  return real_fstatat(dirfd, path, st, flags);
+}
+HIL_EXPORT int fstatat64(int dirfd, const char* path, struct stat64* st, int flags) {
+  HIL_REAL(fstatat64);
+  const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
+  if (bus >= 0) return fill_stat(st, bus), 0;
+  return real_fstatat64(dirfd, path, st, flags);
+}
+HIL_EXPORT int statx(int dirfd, const char* path, int flags, unsigned mask, struct statx* st) {
+  HIL_REAL(statx);
+  const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
+  if (bus >= 0) return fill_statx(st, bus), 0;
+  return real_statx(dirfd, path, flags, mask, st);
+}
+// Binaries built against glibc before 2.33 call the versioned wrappers.
+HIL_EXPORT int __xstat(int ver, const char* path, struct stat* st) {
+  static const auto real = next_symbol<int (*)(int, const char*, struct stat*)>("__xstat");
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real(ver, path, st);
+}
+HIL_EXPORT int __lxstat(int ver, const char* path, struct stat* st) {
+  static const auto real = next_symbol<int (*)(int, const char*, struct stat*)>("__lxstat");
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real(ver, path, st);
+}
+HIL_EXPORT int __fxstat(int ver, int fd, struct stat* st) {
+  static const auto real = next_symbol<int (*)(int, int, struct stat*)>("__fxstat");
+  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  return real(ver, fd, st);
+}
+HIL_EXPORT int __xstat64(int ver, const char* path, struct stat64* st) {
+  static const auto real = next_symbol<int (*)(int, const char*, struct stat64*)>("__xstat64");
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real(ver, path, st);
+}
+HIL_EXPORT int __lxstat64(int ver, const char* path, struct stat64* st) {
+  static const auto real = next_symbol<int (*)(int, const char*, struct stat64*)>("__lxstat64");
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  return real(ver, path, st);
+}
+HIL_EXPORT int __fxstat64(int ver, int fd, struct stat64* st) {
+  static const auto real = next_symbol<int (*)(int, int, struct stat64*)>("__fxstat64");
+  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  return real(ver, fd, st);
+}
+
+HIL_EXPORT int access(const char* path, int mode) {
+  HIL_REAL(access);
+  if (bus_of_path(AT_FDCWD, path) >= 0) return (mode & X_OK) != 0 ? (errno = EACCES, -1) : 0;
+  return real_access(path, mode);
+}
+HIL_EXPORT int faccessat(int dirfd, const char* path, int mode, int flags) {
+  HIL_REAL(faccessat);
+  if (bus_of_path(dirfd, path) >= 0) return (mode & X_OK) != 0 ? (errno = EACCES, -1) : 0;
+  return real_faccessat(dirfd, path, mode, flags);
+}
+HIL_EXPORT int euidaccess(const char* path, int mode) {
+  HIL_REAL(euidaccess);
+  if (bus_of_path(AT_FDCWD, path) >= 0) return (mode & X_OK) != 0 ? (errno = EACCES, -1) : 0;
+  return real_euidaccess(path, mode);
+}
+HIL_EXPORT int eaccess(const char* path, int mode) { return euidaccess(path, mode); }
+
+// --- closing (also the ways the bridge would not otherwise see) ---------------------------------
+
 HIL_EXPORT int close(int fd) {
   HIL_REAL(close);
-  forget(fd);
-  PreloadRuntime::get().timer_forget(fd);
+  if (!t_in_runtime) {
+    forget(fd);
+    PreloadRuntime::get().timer_forget(fd);
+  }
   return real_close(fd);
 }
+
+HIL_EXPORT int fclose(FILE* f) {
+  HIL_REAL(fclose);
+  // glibc's fclose closes through its own internal close: forget the number first.
+  if (f != nullptr && !t_in_runtime) {
+    const int fd = ::fileno(f);
+    if (fd >= 0) {
+      forget(fd);
+      PreloadRuntime::get().timer_forget(fd);
+    }
+  }
+  return real_fclose(f);
+}
+
+HIL_EXPORT int close_range(unsigned first, unsigned last, int flags) {
+  static const auto real = next_symbol<int (*)(unsigned, unsigned, int)>("close_range");
+  const int r = real != nullptr ? real(first, last, flags) : static_cast<int>(::syscall(SYS_close_range, first, last, flags));
+  if (r == 0 && (flags & CLOSE_RANGE_CLOEXEC) == 0) forget_range(first, last);
+  return r;
+}
+
+HIL_EXPORT void closefrom(int lowfd) {
+  static const auto real = next_symbol<void (*)(int)>("closefrom");
+  if (lowfd >= 0) forget_range(static_cast<unsigned>(lowfd), ~0u);
+  if (real != nullptr) real(lowfd);
+}
+
+HIL_EXPORT long syscall(long number, ...) {
+  static const auto real = next_symbol<long (*)(long, ...)>("syscall");
+  va_list ap;
+  va_start(ap, number);
+  long a[6];
+  for (long& x : a) x = va_arg(ap, long);
+  va_end(ap);
+  const long r = real(number, a[0], a[1], a[2], a[3], a[4], a[5]);
+  if (r >= 0 && !t_in_runtime) {
+    // The descriptor calls a program may make itself: the table follows what they did.
+    switch (number) {
+      case SYS_close: forget(static_cast<int>(a[0])); break;
+      case SYS_close_range:
+        if ((a[2] & CLOSE_RANGE_CLOEXEC) == 0) forget_range(static_cast<unsigned>(a[0]), static_cast<unsigned>(a[1]));
+        break;
+      case SYS_dup2:
+      case SYS_dup3: share(static_cast<int>(a[0]), static_cast<int>(r)); break;
+      default: break;
+    }
+  }
+  return r;
+}
+
+// --- I/O --------------------------------------------------------------------------------------------
 
 HIL_EXPORT int ioctl(int fd, unsigned long request, ...) noexcept {
   va_list ap;
   va_start(ap, request);
   const unsigned long arg = va_arg(ap, unsigned long);
   va_end(ap);
-  const auto session = find_session(fd);
-  if (!session) {
-    static const auto real = next_symbol<int (*)(int, unsigned long, ...)>("ioctl");
+  static const auto real = next_symbol<int (*)(int, unsigned long, ...)>("ioctl");
+  const auto open = find(fd);
+  if (!open) return real(fd, request, arg);
+  // The VFS answers these for every file before the driver sees them (do_vfs_ioctl).
+  if (request == FIOCLEX || request == FIONCLEX || request == FIONBIO || request == FIOASYNC)
     return real(fd, request, arg);
-  }
   long r = -EIO;
   try {
-    r = session->ioctl(request, arg);
+    r = open->session->ioctl(request, arg);
   } catch (...) {
     r = -EIO;  // an exception must never unwind into the caller's C code
   }
@@ -313,18 +660,19 @@ HIL_EXPORT int ioctl(int fd, unsigned long request, ...) noexcept {
 }
 
 HIL_EXPORT ssize_t read(int fd, void* buf, size_t count) {
-  const auto session = find_session(fd);
+  HIL_REAL(read);
+  if (t_in_runtime) return real_read(fd, buf, count);
+  const auto open = find(fd);
   long r = -EIO;
-  if (!session) {
+  if (!open) {
     PreloadRuntime& rt = PreloadRuntime::get();
-    if (!rt.is_timer(fd)) {
-      HIL_REAL(read);
-      return real_read(fd, buf, count);
-    }
+    if (!rt.is_timer(fd)) return real_read(fd, buf, count);
     r = rt.timer_read(fd, buf, count);  // a virtual-time timerfd
+  } else if ((open->flags & O_ACCMODE) == O_WRONLY) {
+    r = -EBADF;  // the VFS: not open for reading
   } else {
     try {
-      r = session->read(buf, count);
+      r = open->session->read(buf, count);
     } catch (...) {
       r = -EIO;
     }
@@ -340,16 +688,18 @@ HIL_EXPORT ssize_t __read_chk(int fd, void* buf, size_t count, size_t buflen) {
 }
 
 HIL_EXPORT ssize_t write(int fd, const void* buf, size_t count) {
-  const auto session = find_session(fd);
-  if (!session) {
-    HIL_REAL(write);
-    return real_write(fd, buf, count);
-  }
+  HIL_REAL(write);
+  const auto open = find(fd);
+  if (!open) return real_write(fd, buf, count);
   long r = -EIO;
-  try {
-    r = session->write(buf, count);
-  } catch (...) {
-    r = -EIO;
+  if ((open->flags & O_ACCMODE) == O_RDONLY) {
+    r = -EBADF;  // the VFS: not open for writing
+  } else {
+    try {
+      r = open->session->write(buf, count);
+    } catch (...) {
+      r = -EIO;
+    }
   }
   PreloadRuntime::get().deliver_pending();
   if (r >= 0) return r;
@@ -360,19 +710,19 @@ HIL_EXPORT ssize_t write(int fd, const void* buf, size_t count) {
 HIL_EXPORT int dup(int fd) {
   HIL_REAL(dup);
   const int r = real_dup(fd);
-  if (r >= 0 && find_session(fd)) share(fd, r);
+  if (r >= 0 && !t_in_runtime) share(fd, r);
   return r;
 }
 HIL_EXPORT int dup2(int fd, int fd2) {
   HIL_REAL(dup2);
   const int r = real_dup2(fd, fd2);
-  if (r >= 0 && r != fd) share(fd, r);
+  if (r >= 0 && r != fd && !t_in_runtime) share(fd, r);
   return r;
 }
 HIL_EXPORT int dup3(int fd, int fd2, int flags) {
   HIL_REAL(dup3);
   const int r = real_dup3(fd, fd2, flags);
-  if (r >= 0) share(fd, r);
+  if (r >= 0 && !t_in_runtime) share(fd, r);
   return r;
 }
 
@@ -382,6 +732,7 @@ int fcntl_common(int fd, int cmd, unsigned long arg, const char* name) {
   static const auto real_fcntl = next_symbol<FcntlFn>("fcntl");
   static const auto real_fcntl64 = next_symbol<FcntlFn>("fcntl64");
   const FcntlFn real = (std::strcmp(name, "fcntl64") == 0 && real_fcntl64 != nullptr) ? real_fcntl64 : real_fcntl;
+  if (t_in_runtime) return real(fd, cmd, arg);
   PreloadRuntime& rt = PreloadRuntime::get();
   if (rt.has_timers()) {
     // A virtual timerfd's eventfd stays non-blocking; its blocking mode is kept by the runtime.
@@ -391,8 +742,19 @@ int fcntl_common(int fd, int cmd, unsigned long arg, const char* name) {
     }
     if (cmd == F_SETFL && rt.is_timer(fd)) return real(fd, cmd, arg | O_NONBLOCK);
   }
+  if (cmd == F_GETFL) {
+    if (const auto open = find(fd)) {
+      // The i2c-dev file's access mode as opened (O_RDWR, O_RDONLY, …), not the eventfd's; its
+      // status flags (O_NONBLOCK, O_ASYNC … however set: F_SETFL, FIONBIO) are the eventfd's;
+      // O_LARGEFILE as the kernel adds it for a 64-bit open.
+      const int real_flags = real(fd, F_GETFL, 0);
+      if (real_flags < 0) return real_flags;
+      constexpr int kLargefile = 0100000;  // the kernel's O_LARGEFILE on x86-64 and AArch64
+      return (open->flags & O_ACCMODE) | (real_flags & ~O_ACCMODE) | kLargefile;
+    }
+  }
   const int r = real(fd, cmd, arg);
-  if (r >= 0 && (cmd == F_DUPFD || cmd == F_DUPFD_CLOEXEC) && find_session(fd)) share(fd, r);
+  if (r >= 0 && (cmd == F_DUPFD || cmd == F_DUPFD_CLOEXEC)) share(fd, r);
   return r;
 }
 }  // namespace
@@ -410,6 +772,29 @@ HIL_EXPORT int fcntl64(int fd, int cmd, ...) {
   const unsigned long arg = va_arg(ap, unsigned long);
   va_end(ap);
   return fcntl_common(fd, cmd, arg, "fcntl64");
+}
+
+// --- memory maps: what user::read/write checked there may have changed -----------------------------
+
+HIL_EXPORT int munmap(void* addr, size_t len) {
+  HIL_REAL(munmap);
+  user::forget(addr, len);
+  return real_munmap(addr, len);
+}
+HIL_EXPORT int mprotect(void* addr, size_t len, int prot) {
+  HIL_REAL(mprotect);
+  user::forget(addr, len);
+  return real_mprotect(addr, len, prot);
+}
+HIL_EXPORT void* mremap(void* old, size_t old_len, size_t new_len, int flags, ...) {
+  static const auto real = next_symbol<void* (*)(void*, size_t, size_t, int, ...)>("mremap");
+  va_list ap;
+  va_start(ap, flags);
+  void* new_addr = (flags & MREMAP_FIXED) != 0 ? va_arg(ap, void*) : nullptr;
+  va_end(ap);
+  user::forget(old, old_len);
+  if (new_addr != nullptr) user::forget(new_addr, new_len);
+  return real(old, old_len, new_len, flags, new_addr);
 }
 
 // A program that ends with _exit()/_Exit() skips atexit handlers and destructors, where the run

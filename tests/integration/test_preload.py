@@ -1,0 +1,52 @@
+# SPDX-License-Identifier: MIT
+"""The preload answers what the kernel answers (issue #19): every bad user pointer is EFAULT,
+the file semantics of a character device, closes it cannot see; and the run's end racing
+threads that use the bus never hangs (the lock order of bridge/preload/preload.cpp)."""
+import json
+import os
+import subprocess
+import tempfile
+import unittest
+
+from hil_harness import BIN, SRC, Emulator
+
+BENCH = os.path.join(SRC, "scenarios", "md25_bench.toml")
+PRELOAD = os.path.join(BIN, "..", "lib", "libhil_preload.so")
+
+
+class PreloadSemanticsTest(unittest.TestCase):
+    def test_every_case_answers_as_the_kernel_does(self):
+        with Emulator(BENCH) as emu:
+            r = emu.run([os.path.join(BIN, "preload_probe")])
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertIn("44 check(s), 0 failure(s)", r.stdout)
+        self.assertGreaterEqual(r.stdout.count("ok I2C_"), 14)  # the EFAULT cases of the ioctls
+
+
+class ExitRaceTest(unittest.TestCase):
+    RUNS = int(os.environ.get("HIL_EXIT_RACE_RUNS", "200"))
+
+    def test_the_end_of_an_in_process_run_racing_bus_calls_never_hangs(self):
+        hung, lost = 0, 0
+        with tempfile.TemporaryDirectory(prefix="hil-exit-race-") as tmp:
+            for i in range(self.RUNS):
+                run_dir = os.path.join(tmp, str(i))
+                os.mkdir(run_dir)
+                env = dict(os.environ, LD_PRELOAD=os.path.realpath(PRELOAD), HIL_SCENARIO=BENCH, HIL_RUN_DIR=run_dir,
+                           HIL_TIME="wall")
+                try:
+                    subprocess.run([os.path.join(BIN, "exit_race_probe")], env=env, capture_output=True, timeout=20)
+                except subprocess.TimeoutExpired:
+                    hung += 1
+                    continue
+                path = os.path.join(run_dir, "engine.json")
+                if not os.path.exists(path):
+                    lost += 1
+                    continue
+                with open(path) as f:
+                    json.load(f)
+        self.assertEqual((hung, lost), (0, 0), f"{hung} hung and {lost} lost their results in {self.RUNS} runs")
+
+
+if __name__ == "__main__":
+    unittest.main()
