@@ -21,13 +21,39 @@ namespace wire = protocol::wire;
 
 namespace {
 
+/// hil exec's notes on the program it runs (client_start, client_exit): at the server's time,
+/// outside the clock's ownership.
+template <typename T>
+bool watch_note(const T& body) {
+  if constexpr (std::is_same_v<T, wire::Note>)
+    return body.time_ns == wire::kServerClock && (body.kind == "client_start" || body.kind == "client_exit");
+  else
+    return false;
+}
+
 double seconds(SimTime t) { return static_cast<double>(t.count()) * 1e-9; }
 
 constexpr const char* kClockTaken =
     "virtual time: another process owns the engine's clock; one controller process at a time (use wall time for "
     "several)";
+constexpr const char* kBadClientExit =
+    "a client_start or client_exit note needs a JSON object {\"pid\": N, \"program\": \"...\"} (client_exit: and "
+    "\"exit_code\": N or \"signal\": \"SIG...\")";
 
 }  // namespace
+
+std::string printable(std::string_view text, std::size_t most) {
+  std::string out;
+  for (const char c : text.substr(0, most)) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\\') out += "\\\\";
+    else if (u < 0x20 || u == 0x7F) out += fmt::format("\\x{:02x}", u);
+    else out += c;
+  }
+  if (text.size() > most) out += fmt::format("… ({} bytes)", text.size());
+  return out;
+}
+
 
 // --- pacing -------------------------------------------------------------------------------
 
@@ -80,6 +106,7 @@ nlohmann::json PacingStats::summary() const {
 Engine::Engine(const Scenario& scenario, EngineOptions options)
     : scenario_(scenario), options_(std::move(options)), start_(std::chrono::steady_clock::now()) {
   max_jump_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.max_request_advance_s * 1e9)));
+  if (options_.start) start_ = *options_.start;
   world_ = std::make_unique<World>(scenario_);
   virtual_ = scenario_.time_mode == "virtual";
   duration_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.duration_s * 1e9)));
@@ -245,7 +272,7 @@ std::string Engine::write_error() const {
 std::optional<wire::ErrorReply> Engine::check_timed(std::uint64_t time_ns, std::uint64_t client) const {
   if (clock_owner_ && *clock_owner_ != client) return wire::ErrorReply{EBUSY, kClockTaken};
   const SimTime t = request_time(time_ns);
-  if (t - world_->now() > max_jump_)
+  if (max_jump_ > SimTime{0} && t - world_->now() > max_jump_)
     return wire::ErrorReply{EINVAL, fmt::format("virtual time: a request at t = {:.3f} s is more than {} s ahead of the "
                                                 "engine (t = {:.3f} s; [time] max_request_advance_s); refused",
                                                 seconds(t), seconds(max_jump_), seconds(world_->now()))};
@@ -303,8 +330,9 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
         if constexpr (std::is_same_v<T, wire::I2cTransfer> || std::is_same_v<T, wire::DaqRequest> ||
                       std::is_same_v<T, wire::Sync> || std::is_same_v<T, wire::Note>) {
           // Virtual time: the first client to ask for device work or time owns the clock until it
-          // leaves (or stops asking: expire_owner). Whatever its time field says.
-          if (virtual_) {
+          // leaves (or stops asking: expire_owner). Whatever its time field says. (hil exec's notes
+          // on the program it watches are not the program's time: they neither need nor take it.)
+          if (virtual_ && !watch_note(body)) {
             if (auto refused = check_timed(body.time_ns, client))
               return wire::Frame{request.seq, std::move(*refused)};
             clock_owner_ = client;
@@ -333,6 +361,7 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
                               : fmt::format("I2C bus {} address 0x{:02x} read", body.bus, m.address);
             });
           }
+          ++i2c_requests_;
           const TransferResult r = world_->transfer(body.bus, messages);
           const std::uint64_t bus_ns = world_->bus(body.bus).bit_time_ns(r.bits);
           record_transfer(body.bus, messages, r);
@@ -357,6 +386,7 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
               what += fmt::format(" {}{}", kKinds[body.channels[0].kind], body.channels[0].index);
             return what;
           });
+          ++daq_requests_;
           wire::DaqReply reply = serve_daq(*world_, body, client);
           if (reply.status != 0 && world_->daq_board(body.board) != nullptr) {
             note_failure(body.board, "daq_error", static_cast<std::uint32_t>(reply.status),
@@ -371,8 +401,17 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
         } else if constexpr (std::is_same_v<T, wire::Note>) {
           if (std::find(kBridgeEventKinds.begin(), kBridgeEventKinds.end(), body.kind) == kBridgeEventKinds.end())
             return wire::Frame{request.seq, wire::ErrorReply{EINVAL, "a note of an unknown kind"}};
-          world_->advance_to(request_time(body.time_ns));
-          world_->emit("bridge", body.kind, std::move(body.detail));
+          if (!watch_note(body)) world_->advance_to(request_time(body.time_ns));
+          std::string detail = std::move(body.detail);
+          if (body.kind == "client_exit" || body.kind == "client_start") {
+            auto text = describe_client(detail, body.kind == "client_exit");
+            if (!text) return wire::Frame{request.seq, wire::ErrorReply{EINVAL, kBadClientExit}};
+            detail = std::move(*text);
+          } else if (body.kind == "refused" && first_refusal_.empty()) {
+            first_refusal_ = detail;
+          }
+          ++note_totals_[body.kind];
+          world_->emit("bridge", body.kind, std::move(detail));
           return wire::Frame{request.seq, wire::SyncReply{static_cast<std::uint64_t>(world_->now().count())}};
         } else if constexpr (std::is_same_v<T, wire::Ping>) {
           return wire::Frame{request.seq, wire::Pong{body.payload}};
@@ -381,6 +420,30 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
         }
       },
       request.body);
+}
+
+std::optional<std::string> Engine::describe_client(const std::string& detail, bool end) {
+  const nlohmann::json j = nlohmann::json::parse(detail, nullptr, false);
+  if (!j.is_object() || !j.contains("pid") || !j["pid"].is_number_unsigned() || !j.contains("program") ||
+      !j["program"].is_string())
+    return std::nullopt;
+  const std::string program = printable(j["program"].get<std::string>(), 200);
+  const auto pid = j["pid"].get<std::uint64_t>();
+  if (!end) return fmt::format("{} (pid {}) started", program, pid);
+  const bool exited = j.contains("exit_code") && j["exit_code"].is_number_integer();
+  const bool killed = j.contains("signal") && j["signal"].is_string();
+  if (exited == killed) return std::nullopt;
+  nlohmann::json entry{{"pid", pid}, {"program", program}, {"t_s", seconds(world_->now())}};
+  std::string how;
+  if (exited) {
+    entry["exit_code"] = j["exit_code"].get<std::int64_t>();
+    how = fmt::format("exited with status {}", j["exit_code"].get<std::int64_t>());
+  } else {
+    entry["signal"] = printable(j["signal"].get<std::string>(), 16);
+    how = "was killed by " + entry["signal"].get<std::string>();
+  }
+  if (client_exits_.size() < kMaxClientExits) client_exits_.push_back(entry);
+  return fmt::format("{} (pid {}) {}", program, pid, how);
 }
 
 nlohmann::json Engine::summary(const nlohmann::json& extra) const {
@@ -394,6 +457,10 @@ nlohmann::json Engine::summary(const nlohmann::json& extra) const {
   }
   out["pacing"] = pacing_.summary();
   out["failures"] = failure_totals_;
+  out["requests"] = {{"i2c", i2c_requests_}, {"daq", daq_requests_}};
+  out["bridge_notes"] = note_totals_;
+  if (!first_refusal_.empty()) out["refused"] = first_refusal_;
+  out["client_exits"] = client_exits_;
   out["files"] = files();
   if (const std::string e = write_error(); !e.empty()) out["write_error"] = e;
   return out;

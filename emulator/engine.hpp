@@ -28,6 +28,10 @@ class Recorder;
 /// Virtual CLOCK_MONOTONIC at engine time 0 (as if the machine had booted 100 s earlier).
 inline constexpr std::uint64_t kVirtualMonotonicBaseNs = 100'000'000'000ull;
 
+/// Client-provided text made safe for a log line: control characters escaped, at most `most`
+/// bytes (then "… (N bytes)").
+std::string printable(std::string_view text, std::size_t most = 200);
+
 struct EngineOptions {
   bool bus_timing = true;
   std::optional<std::filesystem::path> pcap_path, events_path, trace_path;
@@ -36,6 +40,8 @@ struct EngineOptions {
   /// Virtual time: tell clients the run's duration, so their bridge stops them there (`hil run`).
   /// A plain `hil serve` has no end: its clients are never stopped by the clock.
   bool stop_at_duration = true;
+  /// Wall time: when engine time 0 was (default: when the engine is made).
+  std::optional<std::chrono::steady_clock::time_point> start;
 };
 
 /// A virtual-time request that moves the World further ahead than this is served in slices
@@ -105,6 +111,9 @@ class Engine final {
 
  private:
   SimTime request_time(std::uint64_t time_ns) const;
+  /// A client_start / client_exit (`end`) note's detail ({"pid", "program", and for the end
+  /// "exit_code" | "signal"}) for people, an end recorded; nullopt if it is not one.
+  std::optional<std::string> describe_client(const std::string& detail, bool end);
   /// Why a timed request from `client` is refused (another owner, too far ahead), if it is.
   [[nodiscard]] std::optional<protocol::wire::ErrorReply> check_timed(std::uint64_t time_ns, std::uint64_t client) const;
   void record_transfer(std::uint8_t bus, std::span<const protocol::I2cMessage> messages, const TransferResult& result);
@@ -129,9 +138,16 @@ class Engine final {
   };
   std::map<std::pair<std::string, std::uint64_t>, FailureCount> failures_;
   std::map<std::string, std::uint64_t> failure_totals_;  ///< "i2c-1 0x50 address NACK" → count
+  /// What the clients' bridges told: notes by kind, the first refusal, how each program `hil exec`
+  /// ran ended (the first kMaxClientExits).
+  std::map<std::string, std::uint64_t> note_totals_;
+  std::string first_refusal_;
+  nlohmann::json client_exits_ = nlohmann::json::array();
+  static constexpr std::size_t kMaxClientExits = 256;
   std::optional<std::uint64_t> clock_owner_;
   std::chrono::steady_clock::time_point owner_seen_{};
-  SimTime max_jump_{std::chrono::hours(1)};
+  SimTime max_jump_{0};  // 0: none
+  std::uint64_t i2c_requests_ = 0, daq_requests_ = 0;
   PacingStats pacing_;
 };
 

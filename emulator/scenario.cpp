@@ -542,7 +542,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
     time.fail("cpu_time", fmt::format("\"{}\": expected \"measured\" (thread CPU time) or \"fixed\" (a cost per call)", s.cpu_time));
   s.call_cost_ns = static_cast<std::uint64_t>(std::llround(time.number("call_cost_us", 2.0, 0.0, 1e6) * 1000.0));
   s.cpu_scale = time.number("cpu_scale", 1.0, 0.0, 1e6);
-  s.max_request_advance_s = time.number("max_request_advance_s", 3600.0, 0.001, 1e6);
+  s.max_request_advance_s = time.number("max_request_advance_s", 0.0, 0.0, 1e6);
   time.finish();
 
   Options plant = top.table("plant");
@@ -674,6 +674,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
                                       ends, did_you_mean(ends, {"at_duration", "by_itself"})));
   }
   s.expect_exit = static_cast<int>(run.integer("expect_exit", 0, 0, 255));
+  s.require_device_use = run.boolean("require_device_use", true);
   run.finish();
   Options trace = top.table("trace");
   s.trace_rate_hz = trace.number("rate_hz", 100.0, 0.1, 10000.0);

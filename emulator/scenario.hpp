@@ -129,7 +129,8 @@ struct Scenario {
   std::uint64_t call_cost_ns = 2'000;
   double cpu_scale = 1.0;  ///< charged = cpu_scale × (measured CPU | fixed cost)
   /// The furthest one virtual-time request may move the World (served: in slices); beyond, refused.
-  double max_request_advance_s = 3600.0;
+  /// 0: no limit (a controller may sleep for hours; the server keeps serving meanwhile).
+  double max_request_advance_s = 0.0;
   std::string plant_type;
   Options plant_params;
   std::vector<BusSpec> buses;
@@ -142,6 +143,7 @@ struct Scenario {
   std::vector<std::string> command;  ///< controller to launch; the command line overrides
   RunEnds ends = RunEnds::kAtDuration;
   int expect_exit = 0;               ///< the exit status the controller must end with
+  bool require_device_use = true;    ///< a run whose controller never used a device fails ("idle")
   // [trace]
   double trace_rate_hz = 100.0;
   std::vector<AssertionSpec> assertions;

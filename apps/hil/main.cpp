@@ -2,9 +2,14 @@
 // `hil`: the command line. serve (emulator server), exec (run a program through the bridge),
 // check (validate a scenario file), plant linearize.
 #include <limits.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -48,6 +53,14 @@ fs::path find_preload() {
   throw std::runtime_error("cannot find libhil_preload.so next to the hil executable; set HIL_PRELOAD");
 }
 
+volatile sig_atomic_t g_exec_child = 0;
+
+/// hil exec passes on a signal sent to it alone (kill, a supervisor); one from the terminal
+/// (Ctrl-C: si_code SI_KERNEL) already reached the program in the same process group.
+void forward_signal(int sig, siginfo_t* info, void*) {
+  if (g_exec_child > 0 && info->si_code != SI_KERNEL) ::kill(g_exec_child, sig);
+}
+
 int exec_with_bridge(const std::string& connect, const std::vector<std::string>& command) {
   if (command.empty()) {
     std::cerr << "hil exec: no command given (usage: hil exec --connect unix:PATH -- CMD ARGS...)\n";
@@ -56,15 +69,15 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   const fs::path preload = find_preload();
   std::string ld = preload.string();
   if (const char* old = std::getenv("LD_PRELOAD"); old != nullptr && *old != '\0') ld += std::string(":") + old;
-  ::setenv("LD_PRELOAD", ld.c_str(), 1);
   ::setenv("HIL_CONNECT", connect.c_str(), 1);
-  // Ask the engine how it keeps time: a virtual-time engine serves the program's clocks too.
-  {
-    hil::bridge::SocketTransport probe(connect);
-    std::string error;
-    // Unreachable: the program runs anyway and the bridge reports it on first use.
-    if (probe.connect(error) == 0) ::setenv("HIL_TIME", probe.hello()->time.mode == 1 ? "virtual" : "wall", 1);
-  }
+  // hil exec watches the program: its connection tells the engine the program started and how it
+  // ended (a served run's verdict judges a controller that crashed or exited 3, not just that it
+  // left). It also asks how the engine keeps time: a virtual-time engine serves the clocks too.
+  hil::bridge::SocketTransport watch(connect);
+  std::string error;
+  // Unreachable: the program runs anyway and its bridge reports it on first use.
+  const bool watching = watch.connect(error) == 0;
+  if (watching) ::setenv("HIL_TIME", watch.hello()->time.mode == 1 ? "virtual" : "wall", 1);
   // The drop-in libnidaqmx.so.1 is in the preload's folder: DAQmx programs find it first.
   std::string library_path = preload.parent_path().string();
   if (const char* old = std::getenv("LD_LIBRARY_PATH"); old != nullptr && *old != '\0') library_path += std::string(":") + old;
@@ -72,14 +85,64 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   std::vector<char*> argv;
   for (const auto& a : command) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
-  ::execvp(argv[0], argv.data());
-  std::cerr << fmt::format("hil exec: cannot run {}: {}\n", command[0], std::strerror(errno));
-  return 127;
+  auto note = [&](const char* kind, nlohmann::json detail) {
+    if (!watching) return;
+    hil::protocol::wire::Frame request{1, hil::protocol::wire::Note{hil::protocol::wire::kServerClock, kind, detail.dump()}};
+    hil::protocol::wire::Frame reply;
+    std::string e;
+    if (watch.call(request, reply, std::chrono::milliseconds(5000), e) != 0)
+      std::cerr << fmt::format("hil exec: could not tell the engine how {} ended: {}\n", command[0], e);
+  };
+  const pid_t child = ::fork();
+  if (child < 0) {
+    std::cerr << fmt::format("hil exec: fork: {}\n", std::strerror(errno));
+    return 2;
+  }
+  if (child == 0) {
+    ::setenv("LD_PRELOAD", ld.c_str(), 1);
+    ::signal(SIGPIPE, SIG_DFL);  // (hil ignores it; the program gets the default)
+    ::execvp(argv[0], argv.data());
+    std::cerr << fmt::format("hil exec: cannot run {}: {}\n", command[0], std::strerror(errno));
+    ::_exit(127);
+  }
+  g_exec_child = child;
+  struct sigaction sa {};
+  sa.sa_sigaction = forward_signal;
+  sa.sa_flags = SA_SIGINFO | SA_RESTART;
+  sigemptyset(&sa.sa_mask);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2}) ::sigaction(sig, &sa, nullptr);
+  note("client_start", {{"pid", child}, {"program", command[0]}});
+  int status = 0;
+  while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+  }
+  nlohmann::json end{{"pid", child}, {"program", command[0]}};
+  if (WIFSIGNALED(status)) {
+    const char* abbrev = ::sigabbrev_np(WTERMSIG(status));
+    end["signal"] = std::string("SIG") + (abbrev != nullptr ? abbrev : "?");
+  } else {
+    end["exit_code"] = WEXITSTATUS(status);
+  }
+  note("client_exit", end);
+  if (WIFSIGNALED(status)) {
+    // End as the program did, so a caller (a shell, a campaign) sees the same.
+    const int sig = WTERMSIG(status);
+    ::signal(sig, SIG_DFL);
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, sig);
+    ::sigprocmask(SIG_UNBLOCK, &set, nullptr);
+    ::raise(sig);
+    return 128 + sig;
+  }
+  return WEXITSTATUS(status);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A reader of hil's output that goes away (hil run … | head) must not turn the run's verdict
+  // into SIGPIPE's exit status: writes then fail instead.
+  ::signal(SIGPIPE, SIG_IGN);
   CLI::App app{"hil-bridge: run unchanged controller binaries against emulated devices"};
   app.require_subcommand(1);
   std::string log_level = "info";

@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
+#include <sys/statvfs.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -280,7 +281,7 @@ int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force, co
                                                   "verdict: if this stays, it was killed",
                                                   who, ::getpid(), now_utc())}};
     write_atomically(dir->path() / "summary.json", placeholder.dump(2) + "\n");
-    reserve_space(dir->path() / ".hil-reserve", 256 * 1024);
+    reserve_space(dir->path() / ".hil-reserve", 128 * 1024);
   } catch (const std::exception& e) {
     std::cerr << "hil " << who << ": " << e.what() << "\n";
     return kExitError;
@@ -388,6 +389,7 @@ int run(const RunOptions& o) {
         }
         ::close(pidfd);
       }
+      ::kill(-controller, SIGKILL);  // and whatever it started
     }
     nlohmann::json summary = base;
     const nlohmann::json engine = served ? nlohmann::json(nullptr) : read_json(dir / "engine.json");
@@ -409,11 +411,14 @@ int run(const RunOptions& o) {
     summary["controller"]["how"] = fmt::format("hil run was killed; its guardian sent {}", [&] {
       std::string s;
       for (int sig : end.stop_signals) s += (s.empty() ? "" : ", ") + signal_name(sig);
-      return s.empty() ? std::string("nothing (the controller had ended)") : s;
+      return s.empty() ? std::string(controller > 0 ? "nothing (the controller had ended)"
+                                                    : "nothing (hil run was killed before it started the controller)")
+                       : s;
     }());
     std::error_code ec;
     fs::remove(dir / "engine.json", ec);
     fs::remove(dir / "bridge.json", ec);
+    fs::remove(dir / "bridge.json.owner", ec);
     fs::remove(dir / ".hil-reserve", ec);
     write_atomically(dir / "summary.json", summary.dump(2) + "\n");
     ::_exit(0);
@@ -437,7 +442,12 @@ int run(const RunOptions& o) {
     }
   } guardian_done{guard[1], guardian};
 
+  // Wall-clock runs record how well this machine keeps time before the controller starts.
+  std::optional<TimerProbe> probe;
+  if (!virtual_time) probe = probe_timer(200, 1000);
+
   // --- the served engine ------------------------------------------------------------------------
+  // (after the timer probe: the rig's time starts with the controller)
   std::optional<emulator::Engine> engine;
   std::optional<emulator::Server> server;
   fs::path sock_dir;
@@ -466,17 +476,13 @@ int run(const RunOptions& o) {
     }
   }
 
-  // Wall-clock runs record how well this machine keeps time before the controller starts.
-  std::optional<TimerProbe> probe;
-  if (!virtual_time) probe = probe_timer(200, 1000);
-
   // --- the controller ----------------------------------------------------------------------------
   std::vector<std::string> env_strings;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string kv = *e;
     bool drop = false;
     for (const char* k : {"LD_PRELOAD=", "HIL_CONNECT=", "LD_LIBRARY_PATH=", "HIL_SCENARIO=", "HIL_RUN_DIR=", "HIL_TIME=",
-                          "HIL_BUS_TIMING=", "HIL_REPORT=", "HIL_PARENT_PID="})
+                          "HIL_BUS_TIMING=", "HIL_REPORT=", "HIL_PARENT_PID=", "HIL_PARENT_FD=", "HIL_START_NS="})
       drop = drop || kv.starts_with(k);
     if (!drop) env_strings.push_back(kv);
   }
@@ -486,6 +492,25 @@ int run(const RunOptions& o) {
   env_strings.push_back("HIL_TIME=" + scenario.time_mode);
   env_strings.push_back("HIL_REPORT=" + (dir / "bridge.json").string());
   env_strings.push_back(fmt::format("HIL_PARENT_PID={}", ::getpid()));
+  // hil run's liveness for the bridge: a pipe whose write end only hil run holds (EOF: it is gone),
+  // which also holds through a shell wrapper between hil run and the controller.
+  int alive[2] = {-1, -1};
+  if (::pipe2(alive, O_CLOEXEC) != 0) return kExitError;
+  env_strings.push_back(fmt::format("HIL_PARENT_FD={}", alive[0]));
+  struct AliveClose {
+    int* fds;
+    ~AliveClose() {
+      for (int i = 0; i < 2; ++i)
+        if (fds[i] >= 0) ::close(fds[i]);
+    }
+  } alive_close{alive};
+  // Wall time: the rig's time starts now, with the controller (the in-process engine is made at
+  // its first bridge call, which may come much later).
+  {
+    timespec ts{};
+    ::clock_gettime(CLOCK_MONOTONIC, &ts);
+    env_strings.push_back(fmt::format("HIL_START_NS={}", static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec));
+  }
   if (served) {
     env_strings.push_back("HIL_CONNECT=" + listen);
   } else {
@@ -513,9 +538,13 @@ int run(const RunOptions& o) {
     stopper.pid = ::fork();
     if (stopper.pid == 0) {
       // The controller must not outlive hil run: SIGTERM (its files are written) when hil run
-      // dies; the guardian escalates if it ignores that.
+      // dies; the guardian escalates if it ignores that. Its own process group: what it starts is
+      // stopped with it at the end, and a kill(0, …) of its own does not reach hil run.
       ::prctl(PR_SET_PDEATHSIG, SIGTERM);
       if (::getppid() != parent) ::_exit(127);
+      ::setpgid(0, 0);
+      ::fcntl(alive[0], F_SETFD, 0);  // the liveness pipe's read end reaches the controller
+      ::signal(SIGPIPE, SIG_DFL);     // (hil ignores it; the controller gets the default)
       ::execve(program_path.c_str(), argv.data(), envp.data());
       const int e = errno;
       if (::write(exec_error[1], &e, sizeof e) < 0) {
@@ -539,18 +568,31 @@ int run(const RunOptions& o) {
       return kExitInvalid;
     }
   }
+  ::setpgid(stopper.pid, stopper.pid);  // (as the child does: whichever runs first)
+  ::close(alive[0]);
+  alive[0] = -1;
   tell_guardian(fmt::format("pid {}\n", stopper.pid));
   spdlog::info("controller {} started (pid {}) for {} s of {} time, {} engine", command[0], stopper.pid,
                scenario.duration_s, scenario.time_mode, served ? "served" : "in-process");
 
   const auto duration_wall = std::chrono::duration<double>(scenario.duration_s);
-  // Virtual time runs as fast as the machine allows; a run that takes this long in wall time has
-  // a controller that stopped calling the bridge (a busy loop, or blocked on real I/O).
+  // Virtual time runs as fast as the machine allows; a run in which engine time stands still for
+  // this long of wall time has a controller that stopped calling the bridge (a busy loop, or
+  // blocked on real I/O). A slow controller that still makes progress is left alone.
   const auto watchdog = std::chrono::duration<double>(std::max(120.0, 20.0 * scenario.duration_s));
   int status = 0;
   bool exited = false;
   bool interrupted = false;
   bool watchdog_fired = false;
+  auto last_progress = Clock::now(), last_look = Clock::now();
+  std::int64_t progress_mark = -1;
+  // How far the run got: the served engine's time, or how much trace the in-process one wrote.
+  auto progress_now = [&]() -> std::int64_t {
+    if (engine) return engine->world().now().count();
+    std::error_code ec;
+    const auto size = fs::file_size(dir / "trace.csv", ec);
+    return ec ? -1 : static_cast<std::int64_t>(size);
+  };
   auto poll_child = [&]() -> bool {  // true: stop waiting
     if (::waitpid(stopper.pid, &status, WNOHANG) == stopper.pid) {
       exited = true;
@@ -563,9 +605,16 @@ int run(const RunOptions& o) {
     const auto elapsed = Clock::now() - wall_start;
     if (stopper.stage == 0) {
       if (!virtual_time && elapsed >= duration_wall) stopper.escalate(1, SIGINT, "stopped by hil at the end of the run (SIGINT)");
-      if (virtual_time && elapsed >= watchdog) {
+      if (virtual_time && Clock::now() - last_look >= std::chrono::seconds(1)) {
+        last_look = Clock::now();
+        if (const std::int64_t mark = progress_now(); mark != progress_mark) {
+          progress_mark = mark;
+          last_progress = last_look;
+        }
+      }
+      if (virtual_time && Clock::now() - last_progress >= watchdog) {
         watchdog_fired = true;
-        stopper.escalate(1, SIGINT, fmt::format("stopped by hil's watchdog after {:.0f} s of wall time (SIGINT)",
+        stopper.escalate(1, SIGINT, fmt::format("stopped by hil's watchdog: no progress in {:.0f} s of wall time (SIGINT)",
                                                 watchdog.count()));
       }
     }
@@ -618,6 +667,15 @@ int run(const RunOptions& o) {
       stopper.how = "killed by hil (SIGKILL)";
     }
   }
+  // What the controller started and left behind (in its process group) does not outlive the run.
+  int left_behind = 0;
+  if (::kill(-stopper.pid, 0) == 0) {
+    left_behind = 1;
+    ::kill(-stopper.pid, SIGTERM);
+    const auto until = Clock::now() + std::chrono::seconds(1);
+    while (Clock::now() < until && ::kill(-stopper.pid, 0) == 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (::kill(-stopper.pid, 0) == 0) ::kill(-stopper.pid, SIGKILL);
+  }
   const double wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
   rusage self{}, children{};
   ::getrusage(RUSAGE_SELF, &self);
@@ -655,6 +713,9 @@ int run(const RunOptions& o) {
                          {"exit_code", end.exit_code},
                          {"signal", end.signal != 0 ? nlohmann::json(signal_name(end.signal)) : nlohmann::json(nullptr)},
                          {"cpu_s", cpu_seconds(children)}};
+  if (left_behind != 0)
+    extra["controller"]["left_behind"] = "processes it started were still running at the end and were stopped (SIGTERM, "
+                                         "then SIGKILL)";
   if (probe) extra["timer_baseline"] = probe_json(*probe);
   nlohmann::json engine_summary;
   bool engine_started = true;
@@ -692,6 +753,13 @@ int run(const RunOptions& o) {
   in.bridge = bridge;
   in.interrupted = interrupted;
   in.file_problems = problems;
+  if (!finished) {
+    struct statvfs fs_stat {};
+    if (::statvfs(dir.c_str(), &fs_stat) == 0) {
+      const long long free_bytes = static_cast<long long>(fs_stat.f_bavail) * static_cast<long long>(fs_stat.f_frsize);
+      if (free_bytes < 64 * 1024) in.disk_free = free_bytes;
+    }
+  }
   const Verdict verdict = decide(in);
   summary["verdict"] = verdict.to_json();
   summary["passed"] = verdict.result == "PASS";
@@ -700,6 +768,7 @@ int run(const RunOptions& o) {
   std::error_code ec;
   fs::remove(dir / "engine.json", ec);
   fs::remove(dir / "bridge.json", ec);
+  fs::remove(dir / "bridge.json.owner", ec);
   const bool summary_written = write_summary(summary);
   if (!sock_dir.empty()) fs::remove_all(sock_dir);
 

@@ -59,6 +59,9 @@ RunDir::RunDir(const fs::path& out, const std::string& scenario_name, bool force
     path_ = fs::absolute(out);
     std::error_code ec;
     fs::create_directories(path_, ec);
+    if (ec == std::errc::not_a_directory || ec == std::errc::file_exists || ec == std::errc::read_only_file_system ||
+        ec == std::errc::permission_denied)
+      throw std::invalid_argument(fmt::format("cannot create run directory {}: {}", path_.string(), ec.message()));
     if (ec) throw std::runtime_error(fmt::format("cannot create run directory {}: {}", path_.string(), ec.message()));
     if (!fs::is_directory(path_)) throw std::invalid_argument(fmt::format("--out {} is not a directory", path_.string()));
   }

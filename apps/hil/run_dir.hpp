@@ -15,7 +15,7 @@ namespace hil::app {
 /// Files a run writes into its directory (an existing --out directory is cleared of these).
 inline constexpr const char* kRunFiles[] = {"scenario.toml", "summary.json", "trace.csv",    "bus.pcapng",
                                            "events.jsonl",  "engine.json",  "bridge.json",  "report.html",
-                                           ".hil-reserve",  ".engine-reserve", "summary.json.tmp"};
+                                           ".hil-reserve",  ".engine-reserve", "summary.json.tmp", "bridge.json.owner"};
 
 /// Space held back in a run directory so that the verdict can still be written when the disk
 /// fills during the run: a file of `bytes` created now, removed just before the last write.

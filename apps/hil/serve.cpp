@@ -114,6 +114,8 @@ int serve(const ServeOptions& o) {
   in.interrupted = summary["interrupted"].get<bool>();
   in.file_problems = problems;
   in.no_client = summary["clients"].get<std::uint64_t>() == 0;
+  // What the clients' bridges refused (their notes): the run cannot be evaluated as asked.
+  if (engine_summary.contains("refused")) in.bridge = {{"refused", engine_summary["refused"]}};
   const Verdict v = decide(in);
   summary["verdict"] = v.to_json();
   summary["passed"] = v.result == "PASS";

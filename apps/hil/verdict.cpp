@@ -33,7 +33,7 @@ int rank(const std::string& cls) {
 }
 
 std::string at_time(double t, double duration) {
-  return t >= 0 ? fmt::format(" at t = {:.3f} s of {} s", t, duration) : std::string();
+  return t >= 0 ? fmt::format(" at t = {:.6f} s of {} s", t, duration) : std::string();
 }
 
 }  // namespace
@@ -60,6 +60,12 @@ Verdict decide(const Inputs& in) {
     cause("error", "write_failed",
           fmt::format("a run file could not be written: {}", in.engine["write_error"].get<std::string>()));
   for (const std::string& p : in.file_problems) cause("error", "write_failed", p);
+  const bool have_results = in.engine.is_object() && in.engine.contains("assertions");
+  if (!have_results && in.disk_free >= 0)
+    cause("error", "write_failed",
+          fmt::format("the disk holding the run directory is full ({} bytes free): the engine's results could not be "
+                      "written",
+                      in.disk_free));
 
   // The controller's end against the scenario's rule.
   const bool reached_end = !c.stop_signals.empty() || (in.end_s >= 0 && in.end_s >= s.duration_s - 1e-9);
@@ -74,7 +80,9 @@ Verdict decide(const Inputs& in) {
                         "busy loop, or blocked on real I/O)",
                         at_time(t, s.duration_s)));
     } else if (s.ends == emulator::RunEnds::kAtDuration) {
-      if (!reached_end) {
+      if (!reached_end && !have_results && c.exited && c.exit_code == s.expect_exit) {
+        // Without the engine's results how far the run got is not known: say nothing about it.
+      } else if (!reached_end) {
         if (c.exited && c.exit_code == s.expect_exit)
           cause("fail", "ended_early",
                 fmt::format("the controller {}{}: it must run until duration_s (or set [run] ends = \"by_itself\")",
@@ -107,6 +115,29 @@ Verdict decide(const Inputs& in) {
   }
 
   if (in.no_client) cause("fail", "no_client", "no client connected during the run: nothing was tested");
+  // Served runs: how each program `hil exec` ran ended, judged like hil run's controller.
+  if (!c.started && in.engine.is_object() && in.engine.contains("client_exits"))
+    for (const auto& e : in.engine["client_exits"]) {
+      const double te = e.value("t_s", -1.0);
+      const std::string who = fmt::format("the client {} (pid {})", e.value("program", std::string("?")),
+                                          e.value("pid", std::uint64_t{0}));
+      const bool at_end = te >= s.duration_s - 1e-9;
+      if (e.contains("exit_code")) {
+        const int code = e["exit_code"].get<int>();
+        if (code != s.expect_exit)
+          cause("fail", "controller_failed",
+                fmt::format("{} exited with status {}{} (expected {})", who, code, at_time(te, s.duration_s),
+                            s.expect_exit));
+      } else {
+        const std::string sig = e.value("signal", std::string("?"));
+        if (at_end && sig == "SIGKILL")
+          cause("fail", "did_not_stop",
+                who + " ignored SIGINT and SIGTERM at the end of the run and was killed (SIGKILL): its shutdown path "
+                      "never ran");
+        else if (!(at_end && (sig == "SIGINT" || sig == "SIGTERM")))
+          cause("fail", "controller_killed", fmt::format("{} was killed by {}{}", who, sig, at_time(te, s.duration_s)));
+      }
+    }
   // Served runs (hil serve --run-dir): no controller process of ours, but clients that left
   // before the run's duration ended it early.
   if (!c.started && !in.interrupted && !in.no_client && s.ends == emulator::RunEnds::kAtDuration && in.end_s >= 0 &&
@@ -116,13 +147,18 @@ Verdict decide(const Inputs& in) {
 
   // The engine's results: missing although it ran is the engine's failure, unless the controller
   // was killed (then the loss is a consequence, already a cause).
-  const bool have_results = in.engine.is_object() && in.engine.contains("assertions");
-  if (!have_results && in.engine_started && !c.runner_killed) {
+  if (!have_results && in.engine_started && !c.runner_killed && in.disk_free < 0) {
     const bool killed = c.started && c.status_known && !c.exited;
     if (!killed)
       cause("error", "engine_failed",
             "the engine wrote no results (engine.json missing): assertions could not be evaluated");
   }
+  // A controller that never used an emulated device tested nothing.
+  if (have_results && c.started && s.require_device_use && in.engine.contains("requests") &&
+      in.engine["requests"].value("i2c", 0) + in.engine["requests"].value("daq", 0) == 0)
+    cause("fail", "idle",
+          "the controller made no I2C transfer and no DAQmx request: nothing was tested ([run] require_device_use = "
+          "false allows it)");
   if (have_results) {
     std::vector<std::string> failed;
     for (const auto& a : in.engine["assertions"])

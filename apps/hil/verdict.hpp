@@ -50,6 +50,9 @@ struct Inputs {
   bool interrupted = false;    ///< Ctrl-C / SIGTERM to hil
   std::vector<std::string> file_problems;  ///< run files cut short or not written
   bool no_client = false;                  ///< hil serve --run-dir: nobody connected
+  /// The engine wrote no results and the disk holding the run directory is (nearly) full: the
+  /// bytes left; -1 if not known / not full.
+  long long disk_free = -1;
 };
 
 struct Verdict {

@@ -31,6 +31,11 @@ InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config
   if (!config.time.empty()) scenario.time_mode = config.time;
   emulator::EngineOptions o;
   o.bus_timing = config.bus_timing.empty() ? scenario.bus_timing : config.bus_timing == "on";
+  if (config.start_ns >= 0) {
+    // steady_clock is CLOCK_MONOTONIC: hil run's start, in this process's clock.
+    const auto now = std::chrono::steady_clock::now();
+    o.start = now - std::chrono::nanoseconds(std::max<std::int64_t>(0, real::monotonic_ns() - config.start_ns));
+  }
   if (!config.run_dir.empty()) {
     const fs::path dir = config.run_dir;
     o.pcap_path = dir / "bus.pcapng";
@@ -49,7 +54,7 @@ InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config
     const fs::path reserve = fs::path(config.run_dir) / ".engine-reserve";
     const int fd = ::open(reserve.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd >= 0) {
-      if (::posix_fallocate(fd, 0, 128 * 1024) != 0) {
+      if (::posix_fallocate(fd, 0, 64 * 1024) != 0) {
       }
       ::close(fd);
     }

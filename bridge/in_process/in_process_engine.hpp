@@ -23,6 +23,9 @@ struct InProcessConfig {
   std::string run_dir;   ///< HIL_RUN_DIR: where trace.csv, bus.pcapng, events.jsonl go ("" = none)
   std::string time;      ///< HIL_TIME: "wall" / "virtual" overrides the scenario ("" = keep)
   std::string bus_timing;  ///< HIL_BUS_TIMING: "on" / "off" overrides the scenario ("" = keep)
+  /// HIL_START_NS: CLOCK_MONOTONIC (ns) when the run started; wall time counts from there, not
+  /// from this engine's creation at the controller's first bridge call. < 0: now.
+  std::int64_t start_ns = -1;
 };
 
 class InProcessEngine final : public Transport {

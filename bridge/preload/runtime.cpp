@@ -30,6 +30,10 @@ __attribute__((tls_model("initial-exec"))) thread_local bool t_in_runtime = fals
 
 namespace {
 
+constexpr const char* kForeignEngine =
+    "another process of this run hosts the in-process engine (the first one to make a bridge call); use "
+    "--engine served for a controller of several processes";
+
 void say(const std::string& msg) {
   const std::string line = "hil-bridge: " + msg + "\n";
   ::syscall(SYS_write, STDERR_FILENO, line.data(), line.size());
@@ -57,6 +61,8 @@ PreloadRuntime::PreloadRuntime() {
   bus_timing_ = env("HIL_BUS_TIMING");
   report_path_ = env("HIL_REPORT");
   parent_pid_ = static_cast<pid_t>(std::atoi(env("HIL_PARENT_PID").c_str()));
+  parent_fd_ = env("HIL_PARENT_FD").empty() ? -1 : std::atoi(env("HIL_PARENT_FD").c_str());
+  start_ns_ = env("HIL_START_NS").empty() ? -1 : std::atoll(env("HIL_START_NS").c_str());
   want_virtual_ = time_ == "virtual" && (!connect_.empty() || !scenario_.empty());
 }
 
@@ -78,17 +84,31 @@ bool PreloadRuntime::activate_locked() {
   InRuntime guard;
   if (connect_.empty() && !scenario_.empty()) {
     if (!in_process_) {
+      // One in-process engine per run: the first process of the run to make a bridge call hosts
+      // it; another (a program started before that call, or by a wrapper) would write the same
+      // run directory.
+      if (!claim_report()) {
+        foreign_engine_ = true;
+        activation_failed_ = true;
+        want_virtual_ = false;
+        say(kForeignEngine);
+        return false;
+      }
       try {
-        in_process_ = std::make_unique<InProcessEngine>(InProcessConfig{scenario_, run_dir_, time_, bus_timing_});
+        in_process_ = std::make_unique<InProcessEngine>(
+            InProcessConfig{scenario_, run_dir_, time_, bus_timing_, start_ns_});
       } catch (const std::exception& e) {
         say(fmt::format("cannot start the in-process engine: {}", e.what()));
         activation_failed_ = true;
         want_virtual_ = false;
         return false;
       }
-      // This process hosts the run; programs it starts must not start another one.
-      ::unsetenv("HIL_SCENARIO");
-      ::unsetenv("HIL_RUN_DIR");
+      // This process hosts the run; programs it starts must not start another one (under hil
+      // run the claim refuses them, with a message; without it they find no scenario).
+      if (report_path_.empty()) {
+        ::unsetenv("HIL_SCENARIO");
+        ::unsetenv("HIL_RUN_DIR");
+      }
       owner_pid_ = ::getpid();
       base_ = in_process_.get();
       hello_ = in_process_->hello();
@@ -111,6 +131,7 @@ bool PreloadRuntime::activate_locked() {
       hello_ = *socket_->hello();
       base_ = socket_.get();
       if (owner_pid_ == 0) owner_pid_ = ::getpid();
+      if (!report_claimed_) claim_report();  // the first client process of the run reports
     }
   } else {
     return false;
@@ -126,7 +147,8 @@ const wire::HelloReply* PreloadRuntime::hello(std::string& error) {
   std::lock_guard lock(mutex_);
   if (!activate_locked()) {
     error = foreign_ ? "the in-process engine belongs to the parent process (this one was forked from it)"
-                     : "no emulator to reach (" + describe() + ")";
+            : foreign_engine_ ? kForeignEngine
+                              : "no emulator to reach (" + describe() + ")";
     return nullptr;
   }
   return &*hello_;
@@ -224,11 +246,14 @@ void PreloadRuntime::record(const char* kind, std::uint64_t key, const std::stri
 }
 
 void PreloadRuntime::check_parent() {
-  if (parent_pid_ <= 0 || (++calls_ & 0xFF) != 0) return;
+  if (parent_fd_ < 0 || (++calls_ & 0xFF) != 0) return;
   const std::int64_t now = real::monotonic_ns();
   if (now - last_parent_check_ns_ < 500'000'000) return;
   last_parent_check_ns_ = now;
-  if (::getppid() == parent_pid_) return;
+  // hil run holds the pipe's only write end: end of file (or an error) means it is gone, whatever
+  // process (a shell wrapper, `timeout`) stands between it and this one.
+  pollfd p{parent_fd_, POLLIN, 0};
+  if (real::poll(&p, 1, 0) == 0) return;
   say(fmt::format("hil run (pid {}) is gone; ending the run here", parent_pid_));
   finalize();
   ::_exit(3);
@@ -369,7 +394,8 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply, std::chrono::
   std::lock_guard lock(mutex_);
   if (!activate_locked()) {
     error = foreign_ ? "the in-process engine belongs to the parent process (this one was forked from it)"
-                     : "no emulator to reach (" + describe() + ")";
+            : foreign_engine_ ? kForeignEngine
+                              : "no emulator to reach (" + describe() + ")";
     return EIO;
   }
   check_parent();
@@ -608,8 +634,24 @@ void PreloadRuntime::finalize() {
   write_report();
 }
 
+bool PreloadRuntime::claim_report() {
+  if (report_path_.empty()) return true;  // not under hil run: nobody else to share the run with
+  const std::string claim = report_path_ + ".owner";
+  const int fd = ::open(claim.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) return false;
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::write(fd, pid.data(), pid.size()) < 0) {
+    // (the claim is the file's existence; its content is for people)
+  }
+  ::close(fd);
+  report_claimed_ = true;
+  return true;
+}
+
 void PreloadRuntime::write_report() {
-  if (report_path_.empty()) return;
+  // One report per run: the process that claimed it (not a program it started, which inherited
+  // the variable).
+  if (report_path_.empty() || !report_claimed_) return;
   nlohmann::json j{{"pid", ::getpid()}, {"engine", describe()}, {"virtual_time", clock_.has_value()}};
   nlohmann::json stops = nlohmann::json::array();
   for (const auto& [sig, t] : stops_) {

@@ -110,7 +110,7 @@ class PreloadRuntime final : public Runtime {
   /// engine configured); cheap, read on every interposed time call.
   [[nodiscard]] bool time_is_virtual() const { return want_virtual_.load(std::memory_order_relaxed); }
   /// An engine is configured: HIL_CONNECT or HIL_SCENARIO was set when the library loaded.
-  [[nodiscard]] bool configured() const { return !connect_.empty() || !scenario_.empty(); }
+  [[nodiscard]] bool configured() const { return !connect_.empty() || !scenario_.empty() || foreign_engine_; }
   /// Starts the engine / connects if not yet done. False (with a message printed) if there is none.
   bool activate();
 
@@ -232,6 +232,9 @@ class PreloadRuntime final : public Runtime {
   std::int64_t earliest_timer();
   void install_fatal_handlers();
   /// HIL_REPORT: what the bridge did for the run (refusal, stop signals, notes), as JSON.
+  /// Claims the run's bridge report (HIL_REPORT.owner, created exclusively): false if another
+  /// process of the run holds it.
+  bool claim_report();
   void write_report();
   /// Every 0.5 s of wall time (checked every 256 calls): if `hil run` (HIL_PARENT_PID) is gone,
   /// end the run here rather than outlive it.
@@ -240,6 +243,10 @@ class PreloadRuntime final : public Runtime {
   mutable real::RecursiveMutex mutex_;
   std::string connect_, scenario_, run_dir_, time_, bus_timing_, report_path_;
   pid_t parent_pid_ = 0;
+  int parent_fd_ = -1;         // HIL_PARENT_FD: end of file when hil run is gone
+  std::int64_t start_ns_ = -1;  // HIL_START_NS: CLOCK_MONOTONIC when the run started (wall time)
+  bool foreign_engine_ = false;  // another process of the run hosts the in-process engine
+  bool report_claimed_ = false;  // this process writes the run's bridge report (HIL_REPORT)
   std::uint64_t calls_ = 0;
   std::int64_t last_parent_check_ns_ = 0;
   std::vector<std::string> notes_;

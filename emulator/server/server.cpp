@@ -31,18 +31,6 @@ void log_event(const Event& e) {
                printable(e.detail));
 }
 
-std::string printable(std::string_view text, std::size_t most) {
-  std::string out;
-  for (const char c : text.substr(0, most)) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '\\') out += "\\\\";
-    else if (u < 0x20 || u == 0x7F) out += fmt::format("\\x{:02x}", u);
-    else out += c;
-  }
-  if (text.size() > most) out += fmt::format("… ({} bytes)", text.size());
-  return out;
-}
-
 struct Server::Impl {
   Engine& engine;
   ServerOptions options;
@@ -102,6 +90,7 @@ struct Server::Impl {
     std::size_t filled = 0;
     std::vector<std::uint8_t> out;    // replies not yet written
     bool bridge = false;              // made a device or time request
+    bool watcher = false;             // hil exec watching the program it runs (client_start)
     std::optional<wire::Frame> pending;  // a request waiting for the World to get to its time
     std::uint64_t refused = 0;        // error replies, logged only in part
     asio::steady_timer stall;         // a frame left half-sent
@@ -116,7 +105,7 @@ struct Server::Impl {
       server.engine.disconnected(id);
       if (refused > kLoggedRefusals)
         spdlog::warn("client {}: {} more refused request(s), not logged one by one", peer, refused - kLoggedRefusals);
-      if (bridge && --server.connected == 0 && server.options.stop_when_idle) {
+      if ((bridge || watcher) && --server.connected == 0 && server.options.stop_when_idle) {
         spdlog::info("the last client left; ending the run");
         server.io.stop();
       }
@@ -134,6 +123,13 @@ struct Server::Impl {
                       std::holds_alternative<wire::Sync>(request.body))) {
         bridge = true;
         ++server.bridges;
+        if (!watcher) ++server.connected;
+      }
+      // hil exec's watch of the program it runs keeps a run going until it has said how the
+      // program ended (its client_exit note comes after the program's own connection closed).
+      if (const auto* n = std::get_if<wire::Note>(&request.body);
+          n != nullptr && !bridge && !watcher && n->kind == "client_start") {
+        watcher = true;
         ++server.connected;
       }
       std::optional<wire::Frame> reply;

@@ -35,9 +35,6 @@ struct ServerOptions {
 
 /// Logs one event at info level (EngineOptions::on_event of `hil serve` and `hil run`).
 void log_event(const Event& e);
-/// Client-provided text made safe for a log line: control characters escaped, at most `most`
-/// bytes (then "… (N bytes)").
-std::string printable(std::string_view text, std::size_t most = 200);
 
 class Server final {
  public:

@@ -136,8 +136,10 @@ TEST(EngineTest, PacingStatisticsKeepABoundedNumberOfSeries) {
   EXPECT_EQ(j["loop_request"], "other requests");  // everything past the 256th kind
 }
 
-TEST(EngineTest, ARequestMoreThanAnHourAheadIsRefusedNotIntegrated) {
-  Engine e(virtual_bench(), {});
+TEST(EngineTest, ARequestFurtherAheadThanTheScenarioAllowsIsRefusedNotIntegrated) {
+  Scenario s = virtual_bench();
+  s.max_request_advance_s = 3600.0;
+  Engine e(s, {});
   const auto r = e.handle(read_version(3'600'000'000'001), 1);
   ASSERT_TRUE(r);
   const auto* err = std::get_if<wire::ErrorReply>(&r->body);
@@ -146,6 +148,45 @@ TEST(EngineTest, ARequestMoreThanAnHourAheadIsRefusedNotIntegrated) {
   EXPECT_NE(err->message.find("more than 3600 s ahead"), std::string::npos) << err->message;
   EXPECT_EQ(e.world().now(), SimTime(0));
   ASSERT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(10'000'000'000), 1)->body));
+}
+
+TEST(EngineTest, WithoutACapARequestFarAheadIsIntegratedToTheDuration) {
+  Engine e(virtual_bench(), {});  // max_request_advance_s = 0: no cap
+  const auto r = e.handle(read_version(3'000'000'000), 1);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(std::holds_alternative<wire::I2cReply>(r->body));
+  EXPECT_GE(e.world().now(), SimTime(3'000'000'000));
+}
+
+TEST(EngineTest, HilExecNotesRecordHowAProgramEndedWithoutTakingTheClock) {
+  Engine e(virtual_bench(), {});
+  ASSERT_TRUE(std::holds_alternative<wire::I2cReply>(e.handle(read_version(1'000'000'000), 1)->body));  // 1 owns it
+  const auto note = [&](std::string kind, std::string detail) {
+    return e.handle(wire::Frame{2, wire::Note{wire::kServerClock, std::move(kind), std::move(detail)}}, 2)->body;
+  };
+  EXPECT_TRUE(std::holds_alternative<wire::SyncReply>(note("client_start", R"({"pid": 7, "program": "ctl"})")));
+  EXPECT_TRUE(std::holds_alternative<wire::SyncReply>(note("client_exit", R"({"pid": 7, "program": "ctl", "exit_code": 3})")));
+  EXPECT_TRUE(std::holds_alternative<wire::SyncReply>(note("client_exit", R"({"pid": 8, "program": "b", "signal": "SIGSEGV"})")));
+  for (const char* bad : {"", "[]", "{\"pid\": -1, \"program\": \"x\", \"exit_code\": 0}", R"({"pid": 7})",
+                          R"({"pid": 7, "program": "x"})", R"({"pid": 7, "program": "x", "exit_code": 0, "signal": "SIGINT"})",
+                          R"({"pid": 7, "program": 5, "exit_code": 0})"}) {
+    const auto r = note("client_exit", bad);
+    ASSERT_TRUE(std::holds_alternative<wire::ErrorReply>(r)) << bad;
+    EXPECT_EQ(std::get<wire::ErrorReply>(r).code, EINVAL) << bad;
+  }
+  // A note at a time of its own is the program's time: only the clock's owner may send one.
+  const auto r = e.handle(wire::Frame{3, wire::Note{2'000'000'000, "refused", "x"}}, 2);
+  ASSERT_TRUE(std::holds_alternative<wire::ErrorReply>(r->body));
+  EXPECT_EQ(std::get<wire::ErrorReply>(r->body).code, EBUSY);
+  EXPECT_TRUE(std::holds_alternative<wire::SyncReply>(
+      e.handle(wire::Frame{4, wire::Note{2'000'000'000, "refused", "a semaphore"}}, 1)->body));
+  const nlohmann::json s = e.summary(nlohmann::json::object());
+  ASSERT_EQ(s["client_exits"].size(), 2u);
+  EXPECT_EQ(s["client_exits"][0]["exit_code"], 3);
+  EXPECT_DOUBLE_EQ(s["client_exits"][0]["t_s"].get<double>(), 1.0);
+  EXPECT_EQ(s["client_exits"][1]["signal"], "SIGSEGV");
+  EXPECT_EQ(s["refused"], "a semaphore");
+  EXPECT_EQ(s["bridge_notes"]["client_exit"], 2);
 }
 
 TEST(EngineTest, APlainServerTellsClientsNoDuration) {

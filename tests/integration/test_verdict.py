@@ -145,6 +145,60 @@ class VerdictTest(unittest.TestCase):
         self.assert_verdict(r, s, "FAIL", "did_not_stop", 1)
         self.assertEqual([x["signal"] for x in s["bridge"]["stop_signals"]], ["SIGINT", "SIGTERM", "SIGKILL"])
 
+    def test_a_controller_that_never_uses_a_device_tested_nothing(self):
+        for engine in ("in-process", "served"):
+            with self.subTest(engine=engine):
+                r, s = self.run_probe("--idle", engine=engine, out=os.path.join(self.tmp.name, engine))
+                self.assert_verdict(r, s, "FAIL", "idle", 1)
+                self.assertIn("no I2C transfer and no DAQmx request", s["verdict"]["why"])
+        allowed = self.write("allowed.toml", f'extends = "{PROBE}"\n[run]\nrequire_device_use = false\n')
+        r, s = self.run_probe("--idle", scenario=allowed, out=self.out + "-allowed")
+        self.assert_verdict(r, s, "PASS", None, 0)
+
+    def test_what_the_controller_starts_and_leaves_behind_is_stopped(self):
+        r, s = self.run_probe("--until", "1", "--then", "spawn")
+        self.assert_verdict(r, s, "PASS", None, 0)
+        spawned = [int(line.split()[1]) for line in r.stdout.splitlines() if line.startswith("spawned ")]
+        self.assertEqual(len(spawned), 1, r.stdout)
+        self.assertTrue(wait_gone(spawned[0], 5.0), "the controller's sleep outlived the run")
+        self.assertIn("left_behind", s["controller"])
+
+    def test_a_program_the_controller_starts_gets_no_second_in_process_engine(self):
+        r, s = self.run_probe("--until", "1", "--then", "child")
+        self.assert_verdict(r, s, "PASS", None, 0)  # the controller's own run is unharmed
+        self.assertIn("child status 2", r.stdout)  # its child could not open /dev/i2c-1
+        self.assertIn("another process of this run hosts the in-process engine", r.stderr)
+        self.assertIn("--engine served", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.out, "bridge.json.owner")))
+
+    def test_a_controller_behind_a_shell_wrapper_is_the_one_that_hosts_the_engine(self):
+        r = hil("run", PROBE, "--out", self.out, "--", "/bin/sh", "-c",
+                f'"{os.path.join(BIN, "verdict_probe")}"; exit $?')
+        s = summary_of(self.out)
+        self.assert_verdict(r, s, "PASS", None, 0)
+        self.assertGreater(s["engine_time_s"], 4.9)
+        self.assertEqual(s["bridge"]["stop_signals"][0]["signal"], "SIGINT")
+
+    def test_the_controller_gets_the_default_sigpipe_although_hil_ignores_it(self):
+        # SigIgn of /proc/self/status is a hex mask; SIGPIPE (13) is bit 12.
+        r = hil("run", PROBE, "--out", self.out, "--", "/bin/sh", "-c", "grep SigIgn /proc/self/status")
+        mask = int(r.stdout.split("SigIgn:")[1].split()[0], 16)
+        self.assertEqual(mask & (1 << 12), 0, r.stdout)
+        with open(os.path.join(self.tmp.name, "check.sh"), "w") as f:
+            f.write("grep SigIgn /proc/self/status\n")
+        endpoint = "unix:" + os.path.join(self.tmp.name, "p.sock")
+        server = subprocess.Popen([HIL, "--log-level", "warn", "serve", PROBE, "--listen", endpoint],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            wait_connectable(endpoint)
+            r = subprocess.run([HIL, "exec", "--connect", endpoint, "--", "/bin/sh", os.path.join(self.tmp.name, "check.sh")],
+                               capture_output=True, text=True, timeout=30)
+            mask = int(r.stdout.split("SigIgn:")[1].split()[0], 16)
+            self.assertEqual(mask & (1 << 12), 0, r.stdout)
+        finally:
+            server.terminate()
+            server.communicate(timeout=30)
+
     # --- one-shot programs -------------------------------------------------------------------
 
     def test_a_one_shot_program_passes_when_it_exits_as_expected_and_fails_otherwise(self):
@@ -438,6 +492,37 @@ class ServeRunTest(unittest.TestCase):
         s = summary_of(self.out)
         self.assertEqual(s["verdict"]["how"], "ended_early")
         self.assertIn("the clients left at t = 1.0", s["verdict"]["why"])
+
+    def test_a_remote_controller_that_fails_or_crashes_fails_the_served_run(self):
+        for args, how, why in ((("--until", "1.0", "--then", "exit:3"), "controller_failed", "exited with status 3"),
+                               (("--until", "1.0", "--then", "segv"), "controller_killed", "was killed by SIGSEGV"),
+                               (("--until", "1.0", "--then", "kill"), "controller_killed", "was killed by SIGKILL")):
+            with self.subTest(how=how, args=args):
+                shutil.rmtree(self.out, ignore_errors=True)
+                endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
+                server = self.serve(endpoint)
+                c = self.client(endpoint, *args)
+                out, err = server.communicate(timeout=60)
+                self.assertEqual(server.returncode, 1, out + err)
+                s = summary_of(self.out)
+                hows = [x["how"] for x in s["verdict"]["causes"]]
+                self.assertIn(how, hows, s["verdict"])
+                self.assertIn(why, json.dumps(s["verdict"]))
+                self.assertEqual(len(s["client_exits"]), 1)
+                # hil exec ends as its program did
+                self.assertEqual(c.returncode, 3 if "exit:3" in args else -(11 if "segv" in args else 9))
+                with open(os.path.join(self.out, "events.jsonl")) as f:
+                    kinds = [json.loads(line)["kind"] for line in f]
+                self.assertIn("client_start", kinds)
+                self.assertIn("client_exit", kinds)
+
+    def test_a_remote_controller_ignoring_the_stop_did_not_stop(self):
+        endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
+        server = self.serve(endpoint)
+        self.client(endpoint, "--until", "0", "--then", "ignore")
+        out, err = server.communicate(timeout=60)
+        self.assertEqual(server.returncode, 1, out + err)
+        self.assertEqual(summary_of(self.out)["verdict"]["how"], "did_not_stop")
 
     def test_a_wall_clock_run_ends_at_its_duration(self):
         endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")

@@ -24,7 +24,8 @@ def bench_scenario(tmp, time_lines, duration_s=3.0):
     with open(os.path.join(SCENARIOS, "md25_bench.toml")) as f:
         text = f.read()
     text = re.sub(r'\[time\]\nmode = "wall"\n', "[time]\n" + time_lines + "\n", text, count=1)
-    text = text.replace("[plant]", f"[run]\nduration_s = {duration_s}\n\n[plant]", 1)
+    # The probes behind these scenarios measure time and never touch the bus.
+    text = text.replace("[plant]", f"[run]\nduration_s = {duration_s}\nrequire_device_use = false\n\n[plant]", 1)
     path = os.path.join(tmp, "scenario.toml")
     with open(path, "w") as f:
         f.write(text)

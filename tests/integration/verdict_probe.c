@@ -8,6 +8,9 @@
 //   kill      raise SIGKILL
 //   ignore    ignore SIGINT and SIGTERM and keep going
 //   _exit:N   _exit(N) (skips atexit)
+//   spawn     start `sleep 1000` (printing "spawned PID") and keep going: it is left behind
+//   child     run itself as a child (--until 0 --then exit:0), print "child status N", keep going
+// --idle never opens a device: it only sleeps until SIGINT (a controller that tests nothing).
 // --nack also reads from 0x50 each period, where nothing answers (the read must fail).
 // --ready prints "ready" once the first transfer succeeded (for tests that kill it).
 // --work N spins N iterations of real CPU work per period (a long virtual-time run then takes
@@ -22,6 +25,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ioctl.h>
+#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -48,7 +52,7 @@ static int read_reg(int fd, int address, int reg) {
 int main(int argc, char** argv) {
   double until = 1e9, period = 0.01;
   const char* then = "run";
-  int nack = 0, ready = 0;
+  int nack = 0, ready = 0, idle = 0;
   long work = 0;
   for (int i = 1; i < argc; ++i) {
     if (strcmp(argv[i], "--until") == 0 && i + 1 < argc) until = atof(argv[++i]);
@@ -56,6 +60,7 @@ int main(int argc, char** argv) {
     else if (strcmp(argv[i], "--period-ms") == 0 && i + 1 < argc) period = atof(argv[++i]) * 1e-3;
     else if (strcmp(argv[i], "--nack") == 0) nack = 1;
     else if (strcmp(argv[i], "--ready") == 0) ready = 1;
+    else if (strcmp(argv[i], "--idle") == 0) idle = 1;
     else if (strcmp(argv[i], "--work") == 0 && i + 1 < argc) work = atol(argv[++i]);
     else {
       fprintf(stderr, "verdict_probe: unknown argument %s\n", argv[i]);
@@ -67,6 +72,13 @@ int main(int argc, char** argv) {
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
+  if (idle) {
+    while (!stop) {
+      struct timespec ts = {0, 10000000L};
+      nanosleep(&ts, NULL);
+    }
+    return 0;
+  }
   const int fd = open("/dev/i2c-1", O_RDWR);
   if (fd < 0) {
     perror("verdict_probe: open /dev/i2c-1");
@@ -99,6 +111,28 @@ int main(int argc, char** argv) {
         return *p;
       }
       if (strcmp(then, "kill") == 0) raise(SIGKILL);
+      if (strcmp(then, "spawn") == 0) {
+        const pid_t child = fork();
+        if (child == 0) {
+          execl("/bin/sleep", "sleep", "1000", (char*)NULL);
+          _exit(127);
+        }
+        printf("spawned %d\n", (int)child);
+        fflush(stdout);
+        then = "run";
+      }
+      if (strcmp(then, "child") == 0) {
+        const pid_t child = fork();
+        if (child == 0) {
+          execl(argv[0], argv[0], "--until", "0", "--then", "exit:0", (char*)NULL);
+          _exit(127);
+        }
+        int status = 0;
+        waitpid(child, &status, 0);
+        printf("child status %d\n", WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status));
+        fflush(stdout);
+        then = "run";
+      }
       if (strcmp(then, "ignore") == 0) {
         signal(SIGINT, SIG_IGN);
         signal(SIGTERM, SIG_IGN);
