@@ -39,14 +39,18 @@ Recorder::~Recorder() { world_.on_step({}); }
 void Recorder::flush() { trace_.flush(); }
 
 void Recorder::sample(SimTime t) {
-  if (t < next_ || t > end_) return;
-  next_ += period_;
-  ++samples_;
+  if (t > end_) return;
   const double ts = seconds(t);
-  line_ = fmt::format("{:.6f}", ts);
-  for (const auto& [name, ref] : columns_) fmt::format_to(std::back_inserter(line_), ",{:.9g}", world_.read(ref));
-  line_ += '\n';
-  trace_.append(line_, ts);
+  // The trace at its rate; the assertions and metrics on every plant step, so a violation
+  // shorter than the trace period is still seen.
+  if (t >= next_) {
+    next_ += period_;
+    ++samples_;
+    line_ = fmt::format("{:.6f}", ts);
+    for (const auto& [name, ref] : columns_) fmt::format_to(std::back_inserter(line_), ",{:.9g}", world_.read(ref));
+    line_ += '\n';
+    trace_.append(line_, ts);
+  }
 
   for (Check& c : checks_) {
     const AssertionSpec& a = *c.spec;

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Records a run: trace.csv at the scenario's trace rate, assertion checks, metrics, and the
-// summary. Samples on the World's plant-step grid, so sample times are exact multiples of the
-// trace period whatever the host's timing.
+// Records a run: trace.csv at the scenario's trace rate, and the summary. Samples on the World's
+// plant-step grid, so sample times are exact multiples of the trace period whatever the host's
+// timing; assertions and metrics are evaluated on every plant step.
 #pragma once
 
 #include <filesystem>

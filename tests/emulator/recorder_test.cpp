@@ -4,7 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <sstream>
+#include <vector>
 
 namespace hil::emulator {
 namespace {
@@ -48,7 +52,10 @@ no_event = "i2c_nack"
     EXPECT_EQ(rec.samples(), 11u);  // t = 0, 0.1, ..., 1.0
     EXPECT_TRUE(summary["assertions"][0]["passed"].get<bool>());
     EXPECT_FALSE(summary["assertions"][1]["passed"].get<bool>());
-    EXPECT_NE(summary["assertions"][1]["detail"].get<std::string>().find("t = 0.600"), std::string::npos)
+    // Evaluated on every 1 ms plant step, not at the 10 Hz trace rate: the first violation is at
+    // 0.551 s (y = t > 0.55), not at the next trace sample (0.6 s).
+    EXPECT_EQ(summary["assertions"][1]["samples"].get<int>(), 1001);
+    EXPECT_NE(summary["assertions"][1]["detail"].get<std::string>().find("t = 0.551"), std::string::npos)
         << summary.dump();
     EXPECT_TRUE(summary["assertions"][2]["passed"].get<bool>());
     EXPECT_FALSE(summary["passed"].get<bool>());
@@ -136,6 +143,71 @@ to_s = 0.3
   EXPECT_FALSE(a[3]["passed"].get<bool>());
   EXPECT_FALSE(a[4]["passed"].get<bool>());  // still outside the band when its window ends
   EXPECT_NE(a[4]["detail"].get<std::string>().find("never settled"), std::string::npos) << a[4].dump();
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace hil::emulator
+
+namespace hil::emulator {
+namespace {
+
+TEST(RecorderTest, AViolationBetweenTraceSamplesFailsTheAssertion) {
+  // y = sin(2π·10 t): at the 10 Hz trace rate every sample is a zero crossing (|y| < 1e-6), but
+  // the peaks of 1 in between exceed the limit, and the assertion sees every plant step.
+  const std::string oscillator = R"(
+[plant]
+type = "linear_state_space"
+[plant.params]
+states = ["s", "c"]
+inputs = ["u"]
+outputs = ["y"]
+A = [[0, 62.83185307179586], [-62.83185307179586, 0]]
+B = [[0], [0]]
+C = [[1, 0]]
+initial_state = [0, 1]
+[[bus]]
+number = 1
+[trace]
+rate_hz = 10
+[[assert]]
+name = "|y| below 0.5"
+signal = "plant.y"
+abs = true
+max = 0.5
+)";
+  World world(parse_scenario(oscillator, "oscillator.toml"));
+  const auto path = std::filesystem::temp_directory_path() / "hil_recorder_between_test.csv";
+  {
+    Recorder rec(world, path);
+    world.advance_to(std::chrono::seconds(1));
+    rec.flush();
+    const auto summary = rec.summary({});
+    EXPECT_FALSE(summary["assertions"][0]["passed"].get<bool>()) << summary.dump();
+    EXPECT_GT(summary["assertions"][0]["extreme"].get<double>(), 0.99);
+    EXPECT_NE(summary["assertions"][0]["detail"].get<std::string>().find("t = 0.00"), std::string::npos)
+        << summary.dump();  // first above 0.5 at t = 1/120 s (sin = 0.5), between the samples 0 and 0.1 s
+  }
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  const auto split = [](const std::string& l) {
+    std::vector<std::string> out;
+    std::stringstream ss(l);
+    for (std::string f; std::getline(ss, f, ',');) out.push_back(f);
+    return out;
+  };
+  const auto header = split(line);
+  const auto column = std::find(header.begin(), header.end(), "y.y") - header.begin();
+  ASSERT_LT(column, static_cast<long>(header.size())) << line;
+  double trace_max = 0.0;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    trace_max = std::max(trace_max, std::abs(std::stod(split(line)[column])));
+    ++rows;
+  }
+  EXPECT_EQ(rows, 11);
+  EXPECT_LT(trace_max, 1e-3);  // the trace alone would never have seen it
   std::filesystem::remove(path);
 }
 
