@@ -155,7 +155,16 @@ std::optional<int> i2c_bus_number(int dirfd, const char* path) {
   // The cheap test first: every call of open() comes here.
   if (text[0] == '/' && text.rfind("/dev/", 0) != 0) return std::nullopt;
   if (text[0] != '/' && text.find("i2c-") == std::string::npos) return std::nullopt;
-  const std::string full = absolute_path(dirfd, text.c_str());
+  std::string full = absolute_path(dirfd, text.c_str());
+  // An alias in /dev (a udev rule's /dev/imu -> i2c-1) is the bus it points to.
+  for (int hop = 0; hop < 8 && full.rfind("/dev/i2c-", 0) != 0 && full.rfind("/dev/", 0) == 0; ++hop) {
+    // (the system call itself: std::filesystem would lstat, which is ours)
+    char buf[PATH_MAX];
+    const long n = ::syscall(SYS_readlinkat, AT_FDCWD, full.c_str(), buf, sizeof buf);
+    if (n <= 0 || n >= static_cast<long>(sizeof buf)) break;
+    const std::filesystem::path target(std::string(buf, static_cast<std::size_t>(n)));
+    full = (target.is_absolute() ? target : std::filesystem::path(full).parent_path() / target).lexically_normal().string();
+  }
   if (full.rfind("/dev/i2c-", 0) != 0) return std::nullopt;
   const char* p = full.c_str() + 9;
   if (*p == '\0' || (p[0] == '0' && p[1] != '\0')) return std::nullopt;
@@ -167,32 +176,52 @@ std::optional<int> i2c_bus_number(int dirfd, const char* path) {
   return n;
 }
 
-/// The emulated bus `path` names, if the engine declares it.
-const protocol::wire::BusInfo* declared_bus(int dirfd, const char* path) {
-  const auto n = i2c_bus_number(dirfd, path);
-  if (!n || !configured()) return nullptr;
-  const auto* hello = engine_hello();
-  if (hello == nullptr) return nullptr;
-  for (const auto& bus : hello->buses)
-    if (bus.number == *n) return &bus;
-  return nullptr;
+enum : int { kNotOurs = -2 };
+
+/// A bus the run's rig does not declare: under the bridge the rig is the whole machine, so
+/// /dev/i2c-N does not exist (ENOENT), even where a real one does; said once per bus.
+int no_such_bus(int n) {
+  static std::atomic<std::uint64_t> said{0};
+  if (n >= 0 && n < 64 && (said.fetch_or(1ull << n) & (1ull << n)) == 0) {
+    std::string declared;
+    if (const auto* h = engine_hello())
+      for (const auto& b : h->buses) declared += (declared.empty() ? "/dev/i2c-" : ", /dev/i2c-") + std::to_string(b.number);
+    const std::string detail = "/dev/i2c-" + std::to_string(n) + " is not a bus of the rig (ENOENT); the rig declares " +
+                               (declared.empty() ? std::string("none") : declared);
+    PreloadRuntime::get().record("no_such_bus", static_cast<std::uint64_t>(n), detail);
+    const std::string line = "hil-bridge: " + detail + "\n";
+    if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
+      // (nothing to do: the event is in the run's events)
+    }
+  }
+  errno = ENOENT;
+  return -1;
 }
 
-enum : int { kNotOurs = -2 };
+int open_declared_bus(State& s, int n, int flags);
 
 /// Opens an emulated bus: fd >= 0, -1 with errno set, or kNotOurs.
 int open_bus(int dirfd, const char* path, int flags) {
   const auto n = i2c_bus_number(dirfd, path);
   if (!n || !configured()) return kNotOurs;
-  State& s = state();
-  std::lock_guard lock(s.mutex);
+  {
+    State& s = state();
+    std::lock_guard lock(s.mutex);
+    const int fd = open_declared_bus(s, *n, flags);
+    if (fd != kNotOurs) return fd;
+  }
+  return no_such_bus(*n);
+}
+
+/// open_bus under the fd table's lock: the bus if the engine declares it, else kNotOurs.
+int open_declared_bus(State& s, int n, int flags) {
   const auto* hello = engine_hello();
   if (hello == nullptr) {
     errno = ENODEV;
     return -1;
   }
   for (const auto& bus : hello->buses) {
-    if (bus.number != *n) continue;
+    if (bus.number != n) continue;
     // What the kernel says about an existing character device.
     if ((flags & O_CREAT) != 0 && (flags & O_EXCL) != 0) {
       errno = EEXIST;
@@ -375,11 +404,33 @@ int bus_of_fd(int fd) {
   return open ? open->bus : -1;
 }
 
-/// The bus `path` (relative to `dirfd`) is, or -1 (then the real call answers).
+enum : int { kRealPath = -1, kNoSuchBus = -3 };
+
+/// The bus `path` (relative to `dirfd`) is; kNoSuchBus for a /dev/i2c-N the rig does not
+/// declare; kRealPath if not a bus path at all (then the real call answers).
 int bus_of_path(int dirfd, const char* path) {
-  if (t_in_runtime) return -1;
-  const auto* bus = declared_bus(dirfd, path);
-  return bus != nullptr ? bus->number : -1;
+  if (t_in_runtime) return kRealPath;
+  const auto n = i2c_bus_number(dirfd, path);
+  if (!n || !configured()) return kRealPath;
+  const auto* hello = engine_hello();
+  if (hello == nullptr) return kRealPath;
+  for (const auto& bus : hello->buses)
+    if (bus.number == *n) return bus.number;
+  return kNoSuchBus;
+}
+
+/// stat(2) of an emulated bus, or ENOENT for one the rig does not declare.
+template <typename Stat>
+int stat_answer(Stat* st, int bus) {
+  if (bus < 0) return errno = ENOENT, -1;
+  fill_stat(st, bus);
+  return 0;
+}
+
+/// access(2) of an emulated bus: readable and writable (as root), not executable.
+int access_answer(int bus, int mode) {
+  if (bus < 0) return errno = ENOENT, -1;
+  return (mode & X_OK) != 0 ? (errno = EACCES, -1) : 0;
 }
 
 // --- stdio over an emulated bus (fopen("/dev/i2c-1")) -----------------------------------------
@@ -392,8 +443,11 @@ int cookie_close(void* cookie) { return ::close(static_cast<int>(reinterpret_cas
 
 /// fopen of an emulated bus: a stream whose reads and writes are the device's (glibc's own
 /// stream functions would read the eventfd behind it).
-FILE* open_stream(const char* path, const char* mode) {
-  if (mode == nullptr || declared_bus(AT_FDCWD, path) == nullptr) return nullptr;
+/// `ours`: the path is an emulated bus or one the rig does not declare (then the result, a
+/// stream or nullptr with errno, is the answer); false: the real fopen answers.
+FILE* open_stream(const char* path, const char* mode, bool& ours) {
+  ours = mode != nullptr && bus_of_path(AT_FDCWD, path) != kRealPath;
+  if (!ours) return nullptr;
   int flags = 0;
   const bool plus = std::strchr(mode, '+') != nullptr;
   switch (mode[0]) {
@@ -461,8 +515,8 @@ HIL_EXPORT int __openat64_2(int dirfd, const char* path, int flags) { return ope
 HIL_EXPORT FILE* fopen(const char* path, const char* mode) {
   HIL_REAL(fopen);
   if (t_in_runtime) return real_fopen(path, mode);
-  if (FILE* f = open_stream(path, mode)) return f;
-  if (errno == EEXIST && declared_bus(AT_FDCWD, path) != nullptr) return nullptr;
+  bool ours = false;
+  if (FILE* f = open_stream(path, mode, ours); ours) return f;
   const auto mapped = remap_sysfs(path);
   FILE* f = real_fopen(mapped ? mapped->c_str() : path, mode);
   if (f != nullptr) fresh(::fileno(f));
@@ -479,97 +533,97 @@ HIL_EXPORT DIR* opendir(const char* path) {
 
 HIL_EXPORT int stat(const char* path, struct stat* st) {
   HIL_REAL(stat);
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real_stat(path, st);
 }
 HIL_EXPORT int stat64(const char* path, struct stat64* st) {
   HIL_REAL(stat64);
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real_stat64(path, st);
 }
 HIL_EXPORT int lstat(const char* path, struct stat* st) {
   HIL_REAL(lstat);
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real_lstat(path, st);
 }
 HIL_EXPORT int lstat64(const char* path, struct stat64* st) {
   HIL_REAL(lstat64);
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real_lstat64(path, st);
 }
 HIL_EXPORT int fstat(int fd, struct stat* st) {
   HIL_REAL(fstat);
-  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_fd(fd); bus != kRealPath) return stat_answer(st, bus);
   return real_fstat(fd, st);
 }
 HIL_EXPORT int fstat64(int fd, struct stat64* st) {
   HIL_REAL(fstat64);
-  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_fd(fd); bus != kRealPath) return stat_answer(st, bus);
   return real_fstat64(fd, st);
 }
 HIL_EXPORT int fstatat(int dirfd, const char* path, struct stat* st, int flags) {
   HIL_REAL(fstatat);
   const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
-  if (bus >= 0) return fill_stat(st, bus), 0;
+  if (bus != kRealPath) return stat_answer(st, bus);
   return real_fstatat(dirfd, path, st, flags);
 }
 HIL_EXPORT int fstatat64(int dirfd, const char* path, struct stat64* st, int flags) {
   HIL_REAL(fstatat64);
   const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
-  if (bus >= 0) return fill_stat(st, bus), 0;
+  if (bus != kRealPath) return stat_answer(st, bus);
   return real_fstatat64(dirfd, path, st, flags);
 }
 HIL_EXPORT int statx(int dirfd, const char* path, int flags, unsigned mask, struct statx* st) {
   HIL_REAL(statx);
   const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
-  if (bus >= 0) return fill_statx(st, bus), 0;
+  if (bus != kRealPath) return bus < 0 ? (errno = ENOENT, -1) : (fill_statx(st, bus), 0);
   return real_statx(dirfd, path, flags, mask, st);
 }
 // Binaries built against glibc before 2.33 call the versioned wrappers.
 HIL_EXPORT int __xstat(int ver, const char* path, struct stat* st) {
   static const auto real = next_symbol<int (*)(int, const char*, struct stat*)>("__xstat");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real(ver, path, st);
 }
 HIL_EXPORT int __lxstat(int ver, const char* path, struct stat* st) {
   static const auto real = next_symbol<int (*)(int, const char*, struct stat*)>("__lxstat");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real(ver, path, st);
 }
 HIL_EXPORT int __fxstat(int ver, int fd, struct stat* st) {
   static const auto real = next_symbol<int (*)(int, int, struct stat*)>("__fxstat");
-  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_fd(fd); bus != kRealPath) return stat_answer(st, bus);
   return real(ver, fd, st);
 }
 HIL_EXPORT int __xstat64(int ver, const char* path, struct stat64* st) {
   static const auto real = next_symbol<int (*)(int, const char*, struct stat64*)>("__xstat64");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real(ver, path, st);
 }
 HIL_EXPORT int __lxstat64(int ver, const char* path, struct stat64* st) {
   static const auto real = next_symbol<int (*)(int, const char*, struct stat64*)>("__lxstat64");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
   return real(ver, path, st);
 }
 HIL_EXPORT int __fxstat64(int ver, int fd, struct stat64* st) {
   static const auto real = next_symbol<int (*)(int, int, struct stat64*)>("__fxstat64");
-  if (const int bus = bus_of_fd(fd); bus >= 0) return fill_stat(st, bus), 0;
+  if (const int bus = bus_of_fd(fd); bus != kRealPath) return stat_answer(st, bus);
   return real(ver, fd, st);
 }
 
 HIL_EXPORT int access(const char* path, int mode) {
   HIL_REAL(access);
-  if (bus_of_path(AT_FDCWD, path) >= 0) return (mode & X_OK) != 0 ? (errno = EACCES, -1) : 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return access_answer(bus, mode);
   return real_access(path, mode);
 }
 HIL_EXPORT int faccessat(int dirfd, const char* path, int mode, int flags) {
   HIL_REAL(faccessat);
-  if (bus_of_path(dirfd, path) >= 0) return (mode & X_OK) != 0 ? (errno = EACCES, -1) : 0;
+  if (const int bus = bus_of_path(dirfd, path); bus != kRealPath) return access_answer(bus, mode);
   return real_faccessat(dirfd, path, mode, flags);
 }
 HIL_EXPORT int euidaccess(const char* path, int mode) {
   HIL_REAL(euidaccess);
-  if (bus_of_path(AT_FDCWD, path) >= 0) return (mode & X_OK) != 0 ? (errno = EACCES, -1) : 0;
+  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return access_answer(bus, mode);
   return real_euidaccess(path, mode);
 }
 HIL_EXPORT int eaccess(const char* path, int mode) { return euidaccess(path, mode); }

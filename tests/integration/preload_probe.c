@@ -148,6 +148,20 @@ static void file_semantics(void) {
   expect("access_rw", access("/dev/i2c-1", R_OK | W_OK) == 0, "access(/dev/i2c-1) failed");
   expect_errno("access_undeclared_bus", access("/dev/i2c-7", F_OK), ENOENT);
   expect_errno("open_leading_zero", open("/dev/i2c-01", O_RDWR), ENOENT);
+  // A bus the rig does not declare does not exist under the bridge, even where the machine has
+  // one (test_preload.py makes a /dev/i2c-9 when it can): the controller never reaches real
+  // hardware it was not given.
+  expect_errno("open_undeclared_bus", open("/dev/i2c-9", O_RDWR), ENOENT);
+  // An alias in /dev (test_preload.py makes /dev/hil-probe-imu -> i2c-1 when it can) is the bus.
+  if (access("/dev/hil-probe-imu", F_OK) == 0 || errno != ENOENT) {
+    const int alias = open("/dev/hil-probe-imu", O_RDWR);
+    expect("open_alias_in_dev", alias >= 0 && fstat(alias, &st) == 0 && major(st.st_rdev) == 89 && minor(st.st_rdev) == 1,
+           "/dev/hil-probe-imu (-> i2c-1) is not the bus");
+    if (alias >= 0) close(alias);
+  }
+  expect_errno("stat_undeclared_bus", stat("/dev/i2c-9", &st), ENOENT);
+  errno = 0;
+  expect("fopen_undeclared_bus", fopen("/dev/i2c-9", "r+") == NULL && errno == ENOENT, "fopen(/dev/i2c-9) is not ENOENT");
   expect_errno("open_create_exclusive", open("/dev/i2c-1", O_RDWR | O_CREAT | O_EXCL, 0600), EEXIST);
   const int slashes = open("/dev//./i2c-1", O_RDWR);
   expect("open_path_with_extra_slashes", slashes >= 0 && fstat(slashes, &st) == 0 && major(st.st_rdev) == 89,

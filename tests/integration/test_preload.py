@@ -16,10 +16,36 @@ PRELOAD = os.path.join(BIN, "..", "lib", "libhil_preload.so")
 
 class PreloadSemanticsTest(unittest.TestCase):
     def test_every_case_answers_as_the_kernel_does(self):
-        with Emulator(BENCH) as emu:
-            r = emu.run([os.path.join(BIN, "preload_probe")])
+        # A real /dev/i2c-9 (a file standing for one; root only) must stay invisible: the rig
+        # declares bus 1 alone.
+        fake = "/dev/i2c-9"
+        made = False
+        if not os.path.exists(fake):
+            try:
+                with open(fake, "w") as f:
+                    f.write("a real bus the controller must not reach\n")
+                made = True
+            except OSError:
+                pass
+        alias = "/dev/hil-probe-imu"  # a udev-style alias of the emulated bus
+        try:
+            os.symlink("i2c-1", alias)
+            aliased = True
+        except OSError:
+            aliased = False
+        try:
+            with Emulator(BENCH) as emu:
+                r = emu.run([os.path.join(BIN, "preload_probe")])
+        finally:
+            if made:
+                os.unlink(fake)
+            if aliased:
+                os.unlink(alias)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        self.assertIn("44 check(s), 0 failure(s)", r.stdout)
+        self.assertIn(f"{47 + aliased} check(s), 0 failure(s)", r.stdout)
+        if aliased:
+            self.assertIn("ok open_alias_in_dev", r.stdout)
+        self.assertIn("/dev/i2c-9 is not a bus of the rig (ENOENT); the rig declares /dev/i2c-1", r.stderr)
         self.assertGreaterEqual(r.stdout.count("ok I2C_"), 14)  # the EFAULT cases of the ioctls
 
 
