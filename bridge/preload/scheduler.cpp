@@ -110,8 +110,9 @@ VThread* PreloadRuntime::main_thread() {
 
 VThread* PreloadRuntime::thread_of(pthread_t handle) {
   std::lock_guard lock(mutex_);
-  for (const auto& t : threads_)
-    if (t->index > 0 && ::pthread_equal(t->handle, handle)) return t.get();
+  // The newest first: libc reuses a joined thread's handle for the next thread it creates.
+  for (auto it = threads_.rbegin(); it != threads_.rend(); ++it)
+    if ((*it)->index > 0 && ::pthread_equal((*it)->handle, handle)) return it->get();
   return nullptr;
 }
 
@@ -313,6 +314,7 @@ void PreloadRuntime::maybe_yield() {
 }
 
 void PreloadRuntime::schedule_next() {
+  if (live_ <= 0) return;  // every thread has ended: nothing to run (the process is exiting)
   for (;;) {
     // 1. A thread ready now (or whose deadline has passed): the earliest, ties by creation order.
     if (VThread* best = first_due(clock_->now(), nullptr)) return run_due(best);

@@ -88,6 +88,15 @@ class ThreadsTest(unittest.TestCase):
         self.assertEqual(len(messages), 1, messages)
         return messages.pop()
 
+    def test_a_join_waits_for_its_own_thread_when_libc_reuses_the_handle(self):
+        r, s = run(os.path.join(self.tmp.name, "reuse"), os.path.join(BIN, "threads_probe"), "--reuse")
+        self.assertEqual(s["verdict"]["result"], "PASS", r.stdout + r.stderr)
+        m = re.search(r"8 workers joined, (\d+) handle\(s\) reused, in ([\d.]+) s", r.stdout)
+        self.assertIsNotNone(m, r.stdout)
+        self.assertGreater(int(m.group(1)), 0, "libc did not reuse a handle: the case is not exercised")
+        self.assertGreaterEqual(float(m.group(2)), 0.08)  # 8 sleeps of 10 ms, one after another
+        self.assertLess(float(m.group(2)), 0.09)
+
     def test_a_semaphore_wait_is_refused_with_the_same_message_every_time(self):
         m = self.refused_20_times(os.path.join(BIN, "threads_probe"), "--semaphore")
         self.assertIn("thread 2 (threads_probe) is blocked in a futex wait (sem_wait", m)

@@ -8,6 +8,9 @@
 //   threads_probe --semaphore     a second thread waits on a semaphore the main thread posts after
 //                                 a sleep: a futex wait the bridge does not schedule (refused).
 //   threads_probe --deadlock      two threads each wait for the other's condition: refused.
+//   threads_probe --reuse         one worker after another, each joined; libc reuses a joined
+//                                 thread's handle, and each join must wait for its own worker
+//                                 (which sleeps 10 ms and reads the MD25), then runs until SIGINT.
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -144,6 +147,46 @@ static int run_deadlock(void) {
   return 0;
 }
 
+static int bus_fd = -1;
+static volatile int worker_done[8];
+static void* worker(void* arg) {
+  const long i = (long)arg;
+  struct timespec d = {0, 10000000};
+  nanosleep(&d, NULL);
+  if (md25_revision(bus_fd) < 0) return (void*)1;
+  worker_done[i] = 1;
+  return NULL;
+}
+
+static int run_reuse(void) {
+  bus_fd = open("/dev/i2c-1", O_RDWR);
+  if (bus_fd < 0 || ioctl(bus_fd, I2C_SLAVE, 0x58) != 0) {
+    perror("threads_probe: /dev/i2c-1");
+    return 2;
+  }
+  pthread_t previous = 0;
+  int reused = 0;
+  const double start = mono();
+  for (long i = 0; i < 8; ++i) {
+    pthread_t t;
+    pthread_create(&t, NULL, worker, (void*)i);
+    if (i > 0 && pthread_equal(t, previous)) reused++;
+    previous = t;
+    void* result = NULL;
+    pthread_join(t, &result);
+    if (!worker_done[i] || result != NULL) {
+      printf("threads_probe: the join of worker %ld returned before it ended\n", i);
+      return 3;
+    }
+  }
+  printf("threads_probe: 8 workers joined, %d handle(s) reused, in %.6f s\n", reused, mono() - start);
+  while (!stop) {
+    struct timespec d = {0, 20000000};
+    nanosleep(&d, NULL);
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   setvbuf(stdout, NULL, _IOLBF, 0);
   struct sigaction sa;
@@ -153,6 +196,7 @@ int main(int argc, char** argv) {
   if (argc > 1 && strcmp(argv[1], "--telemetry") == 0) return run_telemetry();
   if (argc > 1 && strcmp(argv[1], "--semaphore") == 0) return run_semaphore();
   if (argc > 1 && strcmp(argv[1], "--deadlock") == 0) return run_deadlock();
-  fprintf(stderr, "usage: threads_probe --telemetry | --semaphore | --deadlock\n");
+  if (argc > 1 && strcmp(argv[1], "--reuse") == 0) return run_reuse();
+  fprintf(stderr, "usage: threads_probe --telemetry | --semaphore | --deadlock | --reuse\n");
   return 64;
 }
