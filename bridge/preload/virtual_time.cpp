@@ -19,6 +19,7 @@
 #include <string>
 
 #include "bridge/preload/runtime.hpp"
+#include "bridge/preload/user_memory.hpp"
 #include "bridge/real_libc.hpp"
 
 #define HIL_EXPORT extern "C" __attribute__((visibility("default")))
@@ -153,6 +154,41 @@ HIL_EXPORT unsigned int sleep(unsigned int seconds) {
   if (sleep_for(*rt, std::int64_t{seconds} * 1'000'000'000, &rem, "sleep") == EINTR)
     return static_cast<unsigned int>(rem.tv_sec + (rem.tv_nsec > 0 ? 1 : 0));  // seconds not slept
   return 0;
+}
+
+// --- timers virtual time does not serve (docs/virtual-time.md "Not covered") ------------------
+// They keep wall-clock time: their signal comes when the host says, not at the run's virtual
+// time. Served as libc serves them; said once per process (the bridge report's notes).
+
+namespace {
+std::atomic<bool> g_said_wall_timer{false};
+void warn_wall_timer(const char* what) {
+  if (t_in_runtime || !PreloadRuntime::get().time_is_virtual() || g_said_wall_timer.exchange(true)) return;
+  PreloadRuntime::get().note(std::string("virtual time: the program arms ") + what +
+                             ", which keeps wall-clock time: its signal comes when this host says, not at the run's "
+                             "virtual time (use a timerfd or clock_nanosleep)");
+}
+}  // namespace
+
+HIL_EXPORT unsigned int alarm(unsigned int seconds) {
+  static const auto real_fn = real::next<unsigned int (*)(unsigned int)>("alarm");
+  if (seconds != 0) warn_wall_timer("alarm()");
+  return real_fn(seconds);
+}
+
+HIL_EXPORT int setitimer(int which, const struct itimerval* value, struct itimerval* old) {
+  static const auto real_fn = real::next<int (*)(int, const struct itimerval*, struct itimerval*)>("setitimer");
+  // (a bad pointer is the kernel's to answer: the value is only looked at when it is readable)
+  struct itimerval v {};
+  if (value != nullptr && user::read(&v, value, sizeof v) && (v.it_value.tv_sec != 0 || v.it_value.tv_usec != 0))
+    warn_wall_timer("setitimer()");
+  return real_fn(which, value, old);
+}
+
+HIL_EXPORT int timer_create(clockid_t id, struct sigevent* event, timer_t* timer) {
+  static const auto real_fn = real::next<int (*)(clockid_t, struct sigevent*, timer_t*)>("timer_create");
+  warn_wall_timer("a POSIX timer (timer_create)");
+  return real_fn(id, event, timer);
 }
 
 // --- waits with timeouts -----------------------------------------------------------------------

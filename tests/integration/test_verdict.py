@@ -199,6 +199,14 @@ class VerdictTest(unittest.TestCase):
             server.terminate()
             server.communicate(timeout=30)
 
+    def test_wall_clock_timers_in_virtual_time_are_named_in_the_report(self):
+        r, s = self.run_probe("--alarm")
+        self.assert_verdict(r, s, "PASS", None, 0)
+        notes = [n for n in s["bridge"]["notes"] if "keeps wall-clock time" in n]
+        self.assertEqual(len(notes), 1, s["bridge"]["notes"])  # once per process, the first timer named
+        self.assertIn("arms alarm()", notes[0])
+        self.assertIn("arms alarm(), which keeps wall-clock time", r.stderr)
+
     # --- one-shot programs -------------------------------------------------------------------
 
     def test_a_one_shot_program_passes_when_it_exits_as_expected_and_fails_otherwise(self):

@@ -11,6 +11,7 @@
 //   spawn     start `sleep 1000` (printing "spawned PID") and keep going: it is left behind
 //   child     run itself as a child (--until 0 --then exit:0), print "child status N", keep going
 // --idle never opens a device: it only sleeps until SIGINT (a controller that tests nothing).
+// --alarm arms alarm(1000) and a 1000 s setitimer first (wall-clock timers virtual time does not serve).
 // --nack also reads from 0x50 each period, where nothing answers (the read must fail).
 // --ready prints "ready" once the first transfer succeeded (for tests that kill it).
 // --work N spins N iterations of real CPU work per period (a long virtual-time run then takes
@@ -25,6 +26,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ioctl.h>
+#include <sys/time.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -52,7 +54,7 @@ static int read_reg(int fd, int address, int reg) {
 int main(int argc, char** argv) {
   double until = 1e9, period = 0.01;
   const char* then = "run";
-  int nack = 0, ready = 0, idle = 0;
+  int nack = 0, ready = 0, idle = 0, wall_timers = 0;
   long work = 0;
   for (int i = 1; i < argc; ++i) {
     if (strcmp(argv[i], "--until") == 0 && i + 1 < argc) until = atof(argv[++i]);
@@ -61,6 +63,7 @@ int main(int argc, char** argv) {
     else if (strcmp(argv[i], "--nack") == 0) nack = 1;
     else if (strcmp(argv[i], "--ready") == 0) ready = 1;
     else if (strcmp(argv[i], "--idle") == 0) idle = 1;
+    else if (strcmp(argv[i], "--alarm") == 0) wall_timers = 1;
     else if (strcmp(argv[i], "--work") == 0 && i + 1 < argc) work = atol(argv[++i]);
     else {
       fprintf(stderr, "verdict_probe: unknown argument %s\n", argv[i]);
@@ -72,6 +75,12 @@ int main(int argc, char** argv) {
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, NULL);
   sigaction(SIGTERM, &sa, NULL);
+  if (wall_timers) {
+    alarm(1000);
+    struct itimerval it = {{0, 0}, {1000, 0}};
+    setitimer(ITIMER_REAL, &it, NULL);
+    alarm(0);
+  }
   if (idle) {
     while (!stop) {
       struct timespec ts = {0, 10000000L};
