@@ -464,13 +464,31 @@ void PreloadRuntime::watchdog_loop() {
       if (++strikes < 3) continue;
       const long nr = std::strtol(sc.c_str(), nullptr, 10);
       std::string call = syscall_name(nr);
-      if (call == "futex")
-        call = "a futex wait (sem_wait, pthread_barrier_wait, pthread_rwlock_*, pthread_spin_*, or a raw futex: not "
-               "scheduled in virtual time)";
-      else if (call == "read" || call == "recvfrom" || call == "recvmsg" || call == "accept" || call == "accept4")
-        call += fmt::format(" of a file descriptor with no data (fd {})", std::strtol(sc.c_str() + sc.find(' '), nullptr, 0));
-      why = fmt::format("thread {} ({}) is blocked in {} outside the bridge while it holds the run's virtual CPU; {}",
-                        r->index, read_file(fmt::format("/proc/self/task/{}/comm", r->tid)), call, threads_text());
+      const std::string thread = fmt::format("thread {} ({})", r->index, read_file(fmt::format("/proc/self/task/{}/comm", r->tid)));
+      if (call != "futex") {
+        // Real I/O (a socket, a pipe, a device): its data comes in wall time and may still come;
+        // meanwhile virtual time stands still. Said once; hil run's watchdog ends a run that
+        // never moves again (hung).
+        const long fd = std::strtol(sc.c_str() + sc.find(' '), nullptr, 0);
+        char link[256];
+        const long n = ::syscall(SYS_readlinkat, AT_FDCWD, fmt::format("/proc/self/fd/{}", fd).c_str(), link, sizeof link);
+        const bool ec = n <= 0;
+        const std::string what = ec ? std::string() : std::string(link, static_cast<std::size_t>(n));
+        why = fmt::format("virtual time: {} blocks in {} on real I/O ({}) while it holds the run's virtual CPU: the other "
+                          "threads and virtual time wait until its data comes (use poll with a timeout on it)",
+                          thread, call, ec ? std::string("a descriptor") : what.substr(0, what.find(':')));
+        strikes = 0;
+        last_progress = ~std::uint64_t{0};
+      } else {
+        why = fmt::format("{} is blocked in a futex wait (sem_wait, pthread_barrier_wait, pthread_rwlock_*, "
+                          "pthread_spin_*, or a raw futex: not scheduled in virtual time) outside the bridge while it "
+                          "holds the run's virtual CPU; {}",
+                          thread, threads_text());
+      }
+    }
+    if (why.rfind("virtual time: ", 0) == 0) {
+      note(why);
+      continue;
     }
     refuse(why);
   }

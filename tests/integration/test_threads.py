@@ -97,6 +97,14 @@ class ThreadsTest(unittest.TestCase):
         self.assertGreaterEqual(float(m.group(2)), 0.08)  # 8 sleeps of 10 ms, one after another
         self.assertLess(float(m.group(2)), 0.09)
 
+    def test_a_thread_blocked_on_real_io_is_named_not_refused(self):
+        r, s = run(os.path.join(self.tmp.name, "pipe"), os.path.join(BIN, "threads_probe"), "--pipe")
+        self.assertEqual(s["verdict"]["result"], "PASS", r.stdout + r.stderr)
+        self.assertIn('the reader got "data"', r.stdout)
+        notes = [n for n in s["bridge"]["notes"] if "on real I/O" in n]
+        self.assertEqual(len(notes), 1, s["bridge"]["notes"])
+        self.assertIn("thread 2 (threads_probe) blocks in read on real I/O (pipe)", notes[0])
+
     def test_a_semaphore_wait_is_refused_with_the_same_message_every_time(self):
         m = self.refused_20_times(os.path.join(BIN, "threads_probe"), "--semaphore")
         self.assertIn("thread 2 (threads_probe) is blocked in a futex wait (sem_wait", m)

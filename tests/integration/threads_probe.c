@@ -8,6 +8,9 @@
 //   threads_probe --semaphore     a second thread waits on a semaphore the main thread posts after
 //                                 a sleep: a futex wait the bridge does not schedule (refused).
 //   threads_probe --deadlock      two threads each wait for the other's condition: refused.
+//   threads_probe --pipe          a second thread reads a pipe a child process writes 0.5 s of wall
+//                                 time later (real I/O: the bridge says virtual time waits for it),
+//                                 then runs until SIGINT.
 //   threads_probe --reuse         one worker after another, each joined; libc reuses a joined
 //                                 thread's handle, and each join must wait for its own worker
 //                                 (which sleeps 10 ms and reads the MD25), then runs until SIGINT.
@@ -23,6 +26,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ioctl.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -187,6 +192,41 @@ static int run_reuse(void) {
   return 0;
 }
 
+static int pipe_fds[2];
+static char pipe_got[16];
+static void* pipe_reader(void* arg) {
+  (void)arg;
+  const ssize_t n = read(pipe_fds[0], pipe_got, sizeof pipe_got - 1);
+  if (n > 0) pipe_got[n] = '\0';
+  return NULL;
+}
+
+static int run_pipe(void) {
+  bus_fd = open("/dev/i2c-1", O_RDWR);
+  if (bus_fd < 0 || ioctl(bus_fd, I2C_SLAVE, 0x58) != 0 || pipe(pipe_fds) != 0) {
+    perror("threads_probe: /dev/i2c-1 or pipe");
+    return 2;
+  }
+  const pid_t writer = fork();
+  if (writer == 0) {
+    const struct timespec half = {0, 500000000};
+    syscall(SYS_nanosleep, &half, NULL);  // wall time, whatever the bridge serves
+    if (write(pipe_fds[1], "data", 4) != 4) _exit(1);
+    _exit(0);
+  }
+  pthread_t t;
+  pthread_create(&t, NULL, pipe_reader, NULL);
+  while (!stop) {
+    if (md25_revision(bus_fd) < 0) return 4;
+    struct timespec d = {0, 20000000};
+    nanosleep(&d, NULL);
+  }
+  pthread_join(t, NULL);
+  waitpid(writer, NULL, 0);
+  printf("threads_probe: the reader got \"%s\"\n", pipe_got);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   setvbuf(stdout, NULL, _IOLBF, 0);
   struct sigaction sa;
@@ -197,6 +237,7 @@ int main(int argc, char** argv) {
   if (argc > 1 && strcmp(argv[1], "--semaphore") == 0) return run_semaphore();
   if (argc > 1 && strcmp(argv[1], "--deadlock") == 0) return run_deadlock();
   if (argc > 1 && strcmp(argv[1], "--reuse") == 0) return run_reuse();
-  fprintf(stderr, "usage: threads_probe --telemetry | --semaphore | --deadlock | --reuse\n");
+  if (argc > 1 && strcmp(argv[1], "--pipe") == 0) return run_pipe();
+  fprintf(stderr, "usage: threads_probe --telemetry | --semaphore | --deadlock | --reuse | --pipe\n");
   return 64;
 }
