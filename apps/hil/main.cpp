@@ -173,6 +173,10 @@ int main(int argc, char** argv) {
   serve->add_option("--owner-timeout-s", serve_options.owner_timeout_s,
                     "virtual time: the clock's owner loses it after this long without a request (0: never)")
       ->check(CLI::Range(0.0, 1e6));
+  serve->add_option("--client-wait-s", serve_options.client_wait_s,
+                    "with --run-dir: end the run (no_client) if no client has connected after this many seconds of "
+                    "wall time (0: wait for ever)")
+      ->check(CLI::Range(0.0, 1e6));
   serve->add_option("--socket-mode", serve_options.socket_mode, "mode of a unix socket (octal; default 0600)");
   double serve_duration = 0;
   auto* duration_option = serve->add_option("--duration", serve_duration, "end the run after this many seconds "

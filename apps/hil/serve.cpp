@@ -85,8 +85,14 @@ int serve(const ServeOptions& o) {
   const auto duration = std::chrono::duration<double>(scenario.duration_s);
   if (bounded) {
     // Wall time: the run ends at its duration. Virtual time: the clients' bridges stop them
-    // there (SIGINT, then SIGTERM and SIGKILL 2 and 3 s later); past that the run is over.
+    // there (SIGINT, then SIGTERM and SIGKILL 2 and 3 s later); past that the run is over. A run
+    // nobody came to ends after --client-wait-s.
     server->set_tick_hook([&] {
+      if (is_run && o.client_wait_s > 0 && !server->attended() &&
+          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(o.client_wait_s)) {
+        spdlog::warn("no client connected in {} s (--client-wait-s); ending the run", o.client_wait_s);
+        return true;
+      }
       if (!engine->virtual_time()) return std::chrono::steady_clock::now() - start >= duration;
       return engine->world().now() >= emulator::SimTime(std::llround((scenario.duration_s + 3.5) * 1e9));
     });

@@ -21,6 +21,7 @@ struct ServeOptions {
   std::optional<double> duration_s;     ///< overrides [run] duration_s; ends the run
   int max_connections = 64;
   double owner_timeout_s = 30.0;        ///< virtual time: a silent clock owner loses the clock (0: never)
+  double client_wait_s = 60.0;          ///< --run-dir: no client by then ends the run (no_client; 0: wait for ever)
   std::string socket_mode = "0600";
 };
 

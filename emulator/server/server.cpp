@@ -419,5 +419,6 @@ void Server::watch(int fd) {
 }
 bool Server::interrupted() const { return impl_->interrupted; }
 std::uint64_t Server::clients() const { return impl_->bridges; }
+bool Server::attended() const { return impl_->bridges > 0 || impl_->connected > 0; }
 
 }  // namespace hil::emulator

@@ -59,6 +59,8 @@ class Server final {
   /// True if run() returned because of SIGINT or SIGTERM.
   [[nodiscard]] bool interrupted() const;
   /// Clients (connections that made device or time requests) so far.
+  /// A controller has made a request, or hil exec is watching a program (client_start).
+  [[nodiscard]] bool attended() const;
   [[nodiscard]] std::uint64_t clients() const;
 
  private:

@@ -532,6 +532,14 @@ class ServeRunTest(unittest.TestCase):
         self.assertEqual(server.returncode, 1, out + err)
         self.assertEqual(summary_of(self.out)["verdict"]["how"], "did_not_stop")
 
+    def test_a_virtual_time_run_nobody_comes_to_ends_with_no_client(self):
+        endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
+        server = self.serve(endpoint, "--client-wait-s", "1")
+        out, err = server.communicate(timeout=60)
+        self.assertEqual(server.returncode, 1, out + err)
+        self.assertEqual(summary_of(self.out)["verdict"]["how"], "no_client")
+        self.assertIn("no client connected in 1 s", err)
+
     def test_a_wall_clock_run_ends_at_its_duration(self):
         endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
         server = self.serve(endpoint, "--time", "wall", "--duration", "1.0")
