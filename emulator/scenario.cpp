@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cctype>
 #include <climits>
 #include <cerrno>
 #include <cmath>
@@ -24,6 +25,17 @@ namespace fs = std::filesystem;
 // --- names -----------------------------------------------------------------------------------
 
 namespace {
+
+/// A name as it can be shown in one line: control bytes as \xNN.
+std::string printable_name(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7F) out += fmt::format("\\x{:02x}", u);
+    else out += c;
+  }
+  return out;
+}
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
   for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
@@ -515,7 +527,22 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
     arr->push_back(toml::table{});
     o.record_into(s.resolved, arr->back().as_table());
   };
-  s.name = top.string("name", std::filesystem::path(file_name).stem().string());
+  // The name is the first part of the run directory's name: letters, digits, '_', '-', '.'.
+  {
+    std::string stem = std::filesystem::path(file_name).stem().string();
+    for (char& c : stem)
+      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
+    if (stem.empty() || stem[0] == '.') stem = "scenario" + stem;
+    s.name = top.string("name", stem);
+    const bool ok = !s.name.empty() && s.name.size() <= 100 && s.name[0] != '.' &&
+                    std::all_of(s.name.begin(), s.name.end(), [](char c) {
+                      return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+                    });
+    if (!ok)
+      top.fail("name", fmt::format("\"{}\": a scenario name is 1 to 100 letters, digits, '_', '-' or '.', not starting "
+                                   "with '.' (it names the run directory)",
+                                   printable_name(s.name)));
+  }
   s.description = top.string("description", "");
 
   Options time = top.table("time");
@@ -530,7 +557,13 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
     const char* end = ::strptime(epoch.c_str(), "%Y-%m-%dT%H:%M:%SZ", &tm);
     if (end == nullptr || *end != '\0')
       time.fail("epoch_utc", fmt::format("\"{}\": expected a UTC time like \"2026-01-01T00:00:00Z\"", epoch));
+    const std::tm asked = tm;
     const std::int64_t seconds = ::timegm(&tm);
+    // timegm turns 2026-02-30 into 2026-03-02: a date that does not come back as written is not one.
+    if (end != nullptr && *end == '\0' &&
+        (tm.tm_year != asked.tm_year || tm.tm_mon != asked.tm_mon || tm.tm_mday != asked.tm_mday ||
+         tm.tm_hour != asked.tm_hour || tm.tm_min != asked.tm_min || tm.tm_sec != asked.tm_sec))
+      time.fail("epoch_utc", fmt::format("\"{}\" is not a date and time (no such day, hour, minute or second)", epoch));
     if (tm.tm_year < 70 || seconds < 0 || seconds >= kLatestEpochS)
       time.fail("epoch_utc", fmt::format("\"{}\" is outside 1970-01-01 .. 2199-12-31: the virtual clocks count "
                                          "nanoseconds in 64 bits, which end in 2262",
@@ -564,7 +597,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
     const toml::node* n = root->get(key);
     if (n == nullptr) return nullptr;
     const auto* a = n->as_array();
-    if (a == nullptr || !a->is_array_of_tables())
+    // (empty: a child removed every one of its base's)
+    if (a == nullptr || (!a->empty() && !a->is_array_of_tables()))
       top.fail(key, fmt::format("expected [[{}]] tables", key));
     return a;
   };

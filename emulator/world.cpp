@@ -111,6 +111,10 @@ void World::check_assertions() const {
                                       of_obj.empty() ? "signals" : "signals of " + obj,
                                       name_list(of_obj.empty() ? signals : of_obj)));
     }
+    if (a.no_event.empty() && a.from_s >= scenario_.duration_s)
+      throw ScenarioError(fmt::format("{}: key 'from_s': the window of \"{}\" starts at {} s, at or after the end of the "
+                                      "run (duration_s = {} s): it would never be evaluated",
+                                      a.where, a.name, a.from_s, scenario_.duration_s));
     if (!a.no_event.empty() && std::find(kinds.begin(), kinds.end(), a.no_event) == kinds.end())
       throw ScenarioError(fmt::format("{}: key 'no_event': nothing in this scenario can emit a \"{}\" event{}, so the "
                                       "assertion could never fail; event kinds here: {}",

@@ -90,6 +90,16 @@ const Broken kBroken[] = {
      "s.toml:2:13: key 'time.epoch_utc'", "1970-01-01 .. 2199-12-31"},
     {"epoch not a time", {{"s.toml", "[time]\nepoch_utc = \"yesterday\"\n" + rig}}, "s.toml:2:13: key 'time.epoch_utc'",
      "expected a UTC time"},
+    {"epoch on February 30", {{"s.toml", "[time]\nepoch_utc = \"2026-02-30T00:00:00Z\"\n" + rig}},
+     "s.toml:2:13: key 'time.epoch_utc'", "not a date and time"},
+    {"epoch at second 61", {{"s.toml", "[time]\nepoch_utc = \"2026-01-01T23:59:61Z\"\n" + rig}},
+     "s.toml:2:13: key 'time.epoch_utc'", ""},
+    {"a name that climbs out of runs/", {{"s.toml", "name = \"../../etc/x\"\n" + rig}}, "s.toml:1:8: key 'name'",
+     "it names the run directory"},
+    {"a name with a newline", {{"s.toml", "name = \"a\\nb\"\n" + rig}}, "s.toml:1:8: key 'name'", "\"a\\x0ab\""},
+    {"an assertion window after the run's end",
+     {{"s.toml", rig + "[run]\nduration_s = 5\n[[assert]]\nname = \"late\"\nsignal = \"plant.left_angle_rad\"\nmax = 1\nfrom_s = 5\n"}},
+     "s.toml:16:1: key 'from_s'", "at or after the end of the run (duration_s = 5 s)"},
     {"no [plant]", {{"s.toml", "[[bus]]\nnumber = 1\n"}}, "s.toml:1:1: key 'plant'", "'type' is required"},
     {"misspelled plant type", {{"s.toml", "[plant]\ntype = \"balance_robo\"\n"}}, "s.toml:2:8: key 'plant.type'",
      "did you mean \"balance_robot\"?"},
@@ -311,6 +321,21 @@ TEST(ScenarioExtendsTest, RemoveDropsAndReplaceReplacesABaseEntry) {
   ASSERT_EQ(s.wires.size(), 1u);
   EXPECT_EQ(s.wires[0].to, "plant.left_voltage_v");
   EXPECT_EQ(s.devices[1].address, 0x69);
+}
+
+TEST(ScenarioExtendsTest, AChildMayRemoveEveryAssertionOfItsBase) {
+  Files f;
+  f.write("base.toml", kBase);
+  const Scenario s = load_scenario(f.write(
+      "child.toml", "extends = \"base.toml\"\n[[assert]]\nname = \"never falls\"\nremove = true\n"
+                    "[[assert]]\nname = \"upright\"\nremove = true\n"));
+  EXPECT_TRUE(s.assertions.empty());
+}
+
+TEST(ScenarioTest, ADefaultNameFromTheFileNameIsMadeSafe) {
+  Files f;
+  const Scenario s = load_scenario(f.write("my rig (v2).toml", kRig));
+  EXPECT_EQ(s.name, "my_rig__v2_");
 }
 
 TEST(ScenarioExtendsTest, ErrorsInheritedFromTheBaseKeepTheirFileAndLine) {
