@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 
@@ -410,6 +411,13 @@ void PreloadRuntime::refuse(const std::string& why) {
   }
   say(refused_ + ". Stopping the controller (docs/virtual-time.md \"Threads\").");
   finalize();
+  // What the program printed so far is part of what the user needs to see why: flush its
+  // standard streams, unless another thread holds one (a blocked thread may: never wait).
+  for (FILE* f : {stdout, stderr}) {
+    if (::ftrylockfile(f) != 0) continue;
+    ::fflush_unlocked(f);
+    ::funlockfile(f);
+  }
   ::_exit(70);
 }
 

@@ -86,6 +86,7 @@ class ThreadsTest(unittest.TestCase):
             self.assertEqual(s["verdict"]["how"], "refused")
             messages.add(s["bridge"]["refused"])
         self.assertEqual(len(messages), 1, messages)
+        self.last_stdout = r.stdout
         return messages.pop()
 
     def test_a_join_waits_for_its_own_thread_when_libc_reuses_the_handle(self):
@@ -112,6 +113,7 @@ class ThreadsTest(unittest.TestCase):
 
     def test_a_deadlock_is_refused_with_the_same_message_every_time(self):
         m = self.refused_20_times(os.path.join(BIN, "threads_probe"), "--deadlock")
+        self.assertIn("two threads about to wait for each other", self.last_stdout)  # flushed before the stop
         self.assertIn("a deadlock: every thread waits with no timeout", m)
         self.assertIn("thread 1 (threads_probe) in pthread_cond_wait; thread 2 (threads_probe) in pthread_cond_wait", m)
 

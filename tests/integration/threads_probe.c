@@ -143,6 +143,9 @@ static void* waits_for_a(void* arg) {
 }
 
 static int run_deadlock(void) {
+  // Not a whole line, so still in stdio's buffer when the bridge stops the program: it must
+  // still reach the user.
+  printf("threads_probe: two threads about to wait for each other");
   pthread_t t;
   pthread_create(&t, NULL, waits_for_a, NULL);
   pthread_mutex_lock(&lock);
