@@ -85,10 +85,11 @@ HIL_EXPORT int32 DAQmxIsTaskDone(TaskHandle h, bool32* isTaskDone) {
 HIL_EXPORT int32 DAQmxWaitUntilTaskDone(TaskHandle h, float64 timeToWait) {
   return guarded("DAQmxWaitUntilTaskDone", [&] {
     Task& t = task_of(h);
+    const std::optional<std::int64_t> wait = timeout_ns(timeToWait, "timeToWait");
     if (!t.running || !t.timed || t.mode != DAQmx_Val_FiniteSamps) return 0;
     const std::int64_t end = t.t0 + static_cast<std::int64_t>(std::ceil(static_cast<double>(t.samples) / t.rate * 1e9));
-    if (timeToWait >= 0 && mono_ns() + static_cast<std::int64_t>(timeToWait * 1e9) < end) {
-      wait_until(mono_ns() + static_cast<std::int64_t>(timeToWait * 1e9));
+    if (wait && mono_ns() + *wait < end) {
+      wait_until(mono_ns() + *wait);
       throw Failure{DAQmxErrorOperationTimedOut, fmt::format("Wait Until Done did not indicate that the task was done within the specified timeout.\nTask Name: {}", t.name)};
     }
     wait_until(end);
@@ -327,6 +328,7 @@ HIL_EXPORT int32 DAQmxWaitForNextSampleClock(TaskHandle h, float64 timeout, bool
   return guarded("DAQmxWaitForNextSampleClock", [&] {
     Task& t = task_of(h);
     bool32& late = out(isLate, "isLate");
+    const std::optional<std::int64_t> wait = timeout_ns(timeout, "timeout");
     if (!t.timed || t.mode != DAQmx_Val_HWTimedSinglePoint)
       throw Failure{DAQmxErrorAttributeNotSupportedInTaskContext,
                     fmt::format("DAQmxWaitForNextSampleClock needs hardware-timed single-point timing.\nTask Name: {}", t.name)};
@@ -341,8 +343,8 @@ HIL_EXPORT int32 DAQmxWaitForNextSampleClock(TaskHandle h, float64 timeout, bool
       return 0;
     }
     const std::int64_t edge = t0 + static_cast<std::int64_t>(std::llround(static_cast<double>(t.last_edge + 1) * period));
-    if (timeout >= 0 && edge - now > static_cast<std::int64_t>(timeout * 1e9)) {
-      wait_until(now + static_cast<std::int64_t>(timeout * 1e9));
+    if (wait && edge - now > *wait) {
+      wait_until(now + *wait);
       throw Failure{DAQmxErrorOperationTimedOut, fmt::format("Wait for the next sample clock timed out after {} s.\nTask Name: {}", timeout, t.name)};
     }
     wait_until(edge);
@@ -519,7 +521,8 @@ HIL_EXPORT int32 DAQmxWriteDigitalU32(TaskHandle h, int32 numSampsPerChan, bool3
     Task& t = task_of(h);
     require_type(t, ChanType::kDo, "DAQmxWriteDigitalU32");
     if (writeArray == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, "writeArray is NULL"};
-    const std::size_t width = t.channels.size(), n = static_cast<std::size_t>(std::max(numSampsPerChan, 1));
+    if (numSampsPerChan < 1) throw Failure{DAQmxErrorInvalidAttributeValue, "numSampsPerChan must be >= 1"};
+    const std::size_t width = t.channels.size(), n = static_cast<std::size_t>(numSampsPerChan);
     for (std::size_t s = 0; s < n; ++s) {
       std::uint32_t port = 0;
       for (std::size_t c = 0; c < width; ++c) {

@@ -361,8 +361,24 @@ std::vector<std::uint32_t> sample_now(Task& t) {
   return daq(q).values;
 }
 
+std::optional<std::int64_t> timeout_ns(double timeout, const char* what) {
+  if (timeout == -1.0 || timeout > 1e6) return std::nullopt;
+  if (!(timeout >= 0))
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("Requested value is not a supported value for this property.\nProperty: {}\nRequested "
+                              "Value: {}\nYou can select: 0 (no wait) or more seconds, or -1 (wait for ever)",
+                              what, timeout)};
+  return static_cast<std::int64_t>(timeout * 1e9);
+}
+
 /// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
 std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_t& scans) {
+  if (n < -1)
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("Requested value is not a supported value for this property.\nProperty: numSampsPerChan\n"
+                              "Requested Value: {}\nYou can select: -1 (DAQmx_Val_Auto) or 0 and more\nTask Name: {}",
+                              n, t.name)};
+  const std::optional<std::int64_t> wait = timeout_ns(timeout, "timeout");
   start(t, true);
   const std::size_t width = t.channels.size();
   if (!t.timed || t.mode == DAQmx_Val_HWTimedSinglePoint) {
@@ -383,7 +399,7 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
     throw Failure{DAQmxErrorSamplesWillNeverBeAvailable,
                   fmt::format("Requested samples will never be available: the finite task \"{}\" acquires {} per channel "
                               "and {} have been read.", t.name, t.samples, t.scans_read)};
-  const std::int64_t deadline = timeout < 0 ? INT64_MAX : mono_ns() + static_cast<std::int64_t>(timeout * 1e9);
+  const std::int64_t deadline = wait ? mono_ns() + *wait : INT64_MAX;
   std::vector<std::uint32_t> out;
   for (;;) {
     wire::DaqRequest q;

@@ -7,6 +7,7 @@
 #include <time.h>
 
 #include <cstdint>
+#include <optional>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -90,6 +91,9 @@ std::int64_t mono_ns();
 std::int64_t ns_of(const timespec& t);
 /// Sleeps until the run's CLOCK_MONOTONIC reaches `deadline` (virtual: moves the clock there).
 void wait_until(std::int64_t deadline);
+/// A DAQmx timeout in nanoseconds: −1 (DAQmx_Val_WaitInfinitely) or more than 10^6 s is for
+/// ever (nullopt); another negative value or NaN is an error naming `what`.
+std::optional<std::int64_t> timeout_ns(double timeout, const char* what);
 
 /// The emulator's answer to one DAQ request; throws Failure on an error status or a lost link.
 wire::DaqReply daq(wire::DaqRequest request);

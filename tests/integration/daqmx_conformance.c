@@ -257,6 +257,25 @@ static void test_finite_and_continuous(void) {
          "read past its timeout");
   EXPECT(strstr(extended(), "finite") != NULL, "message names the task: %s", extended());
   OK(DAQmxStopTask(t));
+  /* Arguments outside what NI documents: numSampsPerChan is -1 (Auto) or >= 0; a timeout is
+     -1 (wait for ever) or >= 0 seconds. Refused before anything is read. */
+  EXPECT(DAQmxReadAnalogF64(t, -5, 1.0, 0, data, 200, &read, NULL) == DAQmxErrorInvalidAttributeValue,
+         "numSampsPerChan -5");
+  EXPECT(strstr(extended(), "numSampsPerChan") != NULL, "message names numSampsPerChan: %s", extended());
+  EXPECT(DAQmxReadAnalogF64(t, 10, -2.0, 0, data, 200, &read, NULL) == DAQmxErrorInvalidAttributeValue, "timeout -2");
+  EXPECT(DAQmxReadAnalogF64(t, 10, NAN, 0, data, 200, &read, NULL) == DAQmxErrorInvalidAttributeValue, "timeout NaN");
+  EXPECT(strstr(extended(), "timeout") != NULL, "message names the timeout: %s", extended());
+  EXPECT(DAQmxWaitUntilTaskDone(t, -3.0) == DAQmxErrorInvalidAttributeValue, "timeToWait -3");
+  EXPECT(DAQmxCfgSampClkTiming(t, "", NAN, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 10) == DAQmxErrorInvalidAttributeValue,
+         "rate NaN");
+  EXPECT(DAQmxCfgSampClkTiming(t, "", 250001.0, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 10) ==
+             DAQmxErrorInvalidAttributeValue,
+         "rate above the PCI-6221's 250 kS/s");
+  /* A timeout of 1e300 s is for ever, not an overflow: 10 samples at 1 kHz arrive. */
+  OK(DAQmxCfgSampClkTiming(t, "", 1000.0, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 10));
+  OK(DAQmxReadAnalogF64(t, 10, 1e300, 0, data, 200, &read, NULL));
+  EXPECT(read == 10, "a huge timeout waits for the samples: %d", (int)read);
+  OK(DAQmxStopTask(t));
   /* Continuous, Auto = whatever is available now. */
   OK(DAQmxCfgSampClkTiming(t, "", 1000.0, DAQmx_Val_Rising, DAQmx_Val_ContSamps, 1000));
   OK(DAQmxStartTask(t));
