@@ -9,12 +9,19 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(HIL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (unit tests only)" OFF)
 option(HIL_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(HIL_BENCH "Build benchmarks" ON)
+option(HIL_TSAN "Build with ThreadSanitizer: the runtime's threaded tests (bridge_threads_test)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(HIL_FUZZ)
   # Instrument every library the fuzz targets link; the targets add -fsanitize=fuzzer.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+elseif(HIL_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  # The runtime's own locks take TSan's interceptors (not libc's functions behind them), so TSan
+  # sees every happens-before edge the bridge relies on.
+  add_compile_definitions(HIL_REAL_SYNC_DIRECT=1)
 elseif(HIL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -40,7 +47,7 @@ add_subdirectory(tools)
 
 enable_testing()
 add_subdirectory(tests)
-if(HIL_BENCH AND NOT HIL_SANITIZE)
+if(HIL_BENCH AND NOT HIL_SANITIZE AND NOT HIL_TSAN)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Every test: installs what is missing, builds, runs unit + integration tests (ctest), the unit
-# tests again under ASan+UBSan (clang), and each libFuzzer target for a bounded time.
+# tests again under ASan+UBSan (clang), the bridge runtime's threaded tests under TSan (clang),
+# and each libFuzzer target for a bounded time.
 # Usage: scripts/test.sh [--quick]   (--quick: skip the sanitizer build and fuzzing)
 # Environment: HIL_FUZZ_SECONDS (default 60 per target).
 set -euo pipefail
@@ -45,6 +46,11 @@ if ((QUICK == 0)); then
   CC=clang CXX=clang++ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DHIL_SANITIZE=ON -DHIL_BENCH=OFF >/dev/null
   cmake --build build-asan -j"$(nproc)" --target protocol_test plants_test emulator_test bridge_test
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 run_ctest build-asan -L unit
+
+  echo "== the bridge runtime's threads under ThreadSanitizer (clang) =="
+  CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIL_TSAN=ON -DHIL_BENCH=OFF >/dev/null
+  cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 run_ctest build-tsan -R bridge_threads
 
   echo "== fuzzing (${HIL_FUZZ_SECONDS:-60} s per target) =="
   if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-60}"; then

@@ -27,3 +27,13 @@ add_subdirectory(integration)
 # The bridge session over a loopback transport into a World (joins emulator and bridge).
 hil_unit_test(bridge_test bridge/i2c_session_test.cpp bridge/virtual_clock_test.cpp)
 target_link_libraries(bridge_test PRIVATE hil_i2c_session hil_bridge_clock hil::emulator)
+
+# The preload's runtime under threads, in-process and served (no interposers: a plain program).
+# scripts/test.sh builds it again with -DHIL_TSAN=ON and runs it under ThreadSanitizer.
+foreach(mode 0 1)
+  set(name bridge_threads_test_${mode})
+  hil_unit_test(${name} bridge/runtime_threads_test.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/runtime.cpp
+    ${PROJECT_SOURCE_DIR}/bridge/preload/scheduler.cpp)
+  target_compile_definitions(${name} PRIVATE HIL_THREADS_SERVED=${mode})
+  target_link_libraries(${name} PRIVATE hil_i2c_session hil_bridge_clock hil_in_process hil_server ${CMAKE_DL_LIBS})
+endforeach()

@@ -10,6 +10,8 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <atomic>
+
 namespace hil::bridge::real {
 
 struct Pthread {
@@ -23,6 +25,11 @@ struct Pthread {
 
 /// Looked up once, when the library loads (a caller before that looks them up itself).
 inline Pthread lookup_pthread() {
+#if defined(HIL_REAL_SYNC_DIRECT)
+  // ThreadSanitizer builds (tests only, no interposers linked): the functions as TSan sees them.
+  return Pthread{::pthread_mutex_lock, ::pthread_mutex_trylock, ::pthread_mutex_unlock,
+                 ::pthread_cond_wait,  ::pthread_cond_signal,   ::pthread_cond_broadcast};
+#endif
   return Pthread{
       reinterpret_cast<int (*)(pthread_mutex_t*)>(dlsym(RTLD_NEXT, "pthread_mutex_lock")),
       reinterpret_cast<int (*)(pthread_mutex_t*)>(dlsym(RTLD_NEXT, "pthread_mutex_trylock")),
@@ -59,45 +66,47 @@ class RecursiveMutex {
  public:
   void lock() {
     const pthread_t me = ::pthread_self();
-    if (held_ && ::pthread_equal(owner_, me)) {
+    if (held_.load(std::memory_order_relaxed) && ::pthread_equal(owner_.load(std::memory_order_relaxed), me)) {
       ++depth_;
       return;
     }
     pthread().mutex_lock(&m_);
-    owner_ = me;
-    held_ = true;
+    owner_.store(me, std::memory_order_relaxed);
+    held_.store(true, std::memory_order_relaxed);
     depth_ = 1;
   }
   void unlock() {
     if (--depth_ == 0) {
-      held_ = false;
+      held_.store(false, std::memory_order_relaxed);
       pthread().mutex_unlock(&m_);
     }
   }
   /// Waits on `cv` (held by this thread, at any depth).
   void wait(pthread_cond_t& cv) {
     const int depth = depth_;
-    held_ = false;
+    held_.store(false, std::memory_order_relaxed);
     depth_ = 0;
     pthread().cond_wait(&cv, &m_);
-    owner_ = ::pthread_self();
-    held_ = true;
+    owner_.store(::pthread_self(), std::memory_order_relaxed);
+    held_.store(true, std::memory_order_relaxed);
     depth_ = depth;
   }
-  [[nodiscard]] bool held() const { return held_ && ::pthread_equal(owner_, ::pthread_self()); }
+  [[nodiscard]] bool held() const { return held_.load(std::memory_order_relaxed) && ::pthread_equal(owner_.load(std::memory_order_relaxed), ::pthread_self()); }
   /// In a forked child: only the forking thread exists; a lock another thread held is free.
   void reset_after_fork() {
     if (held()) return;
     pthread_mutex_t fresh = PTHREAD_MUTEX_INITIALIZER;
     m_ = fresh;
-    held_ = false;
+    held_.store(false, std::memory_order_relaxed);
     depth_ = 0;
   }
 
  private:
   pthread_mutex_t m_ = PTHREAD_MUTEX_INITIALIZER;
-  pthread_t owner_{};
-  volatile bool held_ = false;
+  // Read by any thread in lock() (is it me?), written only by the holder: atomics, so the test
+  // is not a data race (a thread can only ever see itself as the owner when it is).
+  std::atomic<pthread_t> owner_{};
+  std::atomic<bool> held_ = false;
   int depth_ = 0;
 };
 
