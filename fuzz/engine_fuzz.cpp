@@ -2,7 +2,9 @@
 // libFuzzer target: whatever frames clients send to a virtual-time Engine (the code behind both
 // `hil serve` and the in-process engine) — any type, any request time, from up to three
 // clients — it answers or refuses and never crashes. Input: a sequence of
-//   [client byte][u16 length][that many bytes of a frame (header + payload)].
+//   [client byte][u16 length][that many bytes of a frame (header + payload)];
+// a client byte of 0xFE makes the bytes the detail of hil exec's client_start / client_exit note
+// (JSON the engine parses) instead of a frame, so the fuzzer reaches that parser directly.
 #include <cstdint>
 #include <span>
 #include <string>
@@ -67,6 +69,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::size_t len = data[i + 1] | (std::size_t{data[i + 2]} << 8);
     i += 3;
     const std::size_t n = std::min(len, size - i);
+    if (data[i - 3] == 0xFE) {
+      const std::string detail(reinterpret_cast<const char*>(data + i), n);
+      const char* kind = (n % 2 == 0) ? "client_exit" : "client_start";
+      (void)engine.handle(protocol::wire::Frame{1, protocol::wire::Note{protocol::wire::kServerClock, kind, detail}}, 2);
+      i += n;
+      continue;
+    }
     std::string error;
     auto frame = protocol::wire::decode_frame(std::span(data + i, n), error);
     i += n;

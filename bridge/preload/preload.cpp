@@ -45,6 +45,8 @@
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <cstdarg>
+#include <vector>
 
 #include "bridge/preload/i2c_session.hpp"
 #include "bridge/preload/real_sync.hpp"
@@ -853,6 +855,80 @@ HIL_EXPORT void* mremap(void* old, size_t old_len, size_t new_len, int flags, ..
 
 // A program that ends with _exit()/_Exit() skips atexit handlers and destructors, where the run
 // is finalised: finalise it here first (the in-process engine's results, the bridge report).
+// --- a program that replaces itself --------------------------------------------------------------
+// execve and the calls built on it (glibc's execv*/execl* call it internally, not through the
+// PLT, so each is interposed): a process hosting the in-process engine ends the run refused
+// first (PreloadRuntime::before_exec).
+
+HIL_EXPORT int execve(const char* path, char* const argv[], char* const envp[]) {
+  HIL_REAL(execve);
+  PreloadRuntime::get().before_exec("execve", path);
+  return real_execve(path, argv, envp);
+}
+HIL_EXPORT int execv(const char* path, char* const argv[]) {
+  HIL_REAL(execv);
+  PreloadRuntime::get().before_exec("execv", path);
+  return real_execv(path, argv);
+}
+HIL_EXPORT int execvp(const char* file, char* const argv[]) {
+  HIL_REAL(execvp);
+  PreloadRuntime::get().before_exec("execvp", file);
+  return real_execvp(file, argv);
+}
+HIL_EXPORT int execvpe(const char* file, char* const argv[], char* const envp[]) {
+  HIL_REAL(execvpe);
+  PreloadRuntime::get().before_exec("execvpe", file);
+  return real_execvpe(file, argv, envp);
+}
+HIL_EXPORT int fexecve(int fd, char* const argv[], char* const envp[]) {
+  HIL_REAL(fexecve);
+  const std::string what = "descriptor " + std::to_string(fd);
+  PreloadRuntime::get().before_exec("fexecve", what.c_str());
+  return real_fexecve(fd, argv, envp);
+}
+
+namespace {
+/// The arguments of an execl-style call, up to its NULL (at most 4096; more is E2BIG).
+bool collect_args(const char* first, va_list ap, std::vector<char*>& out) {
+  out.push_back(const_cast<char*>(first));
+  while (first != nullptr) {
+    first = va_arg(ap, const char*);
+    out.push_back(const_cast<char*>(first));
+    if (out.size() > 4096) return false;
+  }
+  return true;
+}
+}  // namespace
+
+HIL_EXPORT int execl(const char* path, const char* arg, ...) {
+  std::vector<char*> argv;
+  va_list ap;
+  va_start(ap, arg);
+  const bool ok = collect_args(arg, ap, argv);
+  va_end(ap);
+  if (!ok) return errno = E2BIG, -1;
+  return execv(path, argv.data());
+}
+HIL_EXPORT int execlp(const char* file, const char* arg, ...) {
+  std::vector<char*> argv;
+  va_list ap;
+  va_start(ap, arg);
+  const bool ok = collect_args(arg, ap, argv);
+  va_end(ap);
+  if (!ok) return errno = E2BIG, -1;
+  return execvp(file, argv.data());
+}
+HIL_EXPORT int execle(const char* path, const char* arg, ...) {
+  std::vector<char*> argv;
+  va_list ap;
+  va_start(ap, arg);
+  const bool ok = collect_args(arg, ap, argv);
+  char* const* envp = ok ? va_arg(ap, char* const*) : nullptr;
+  va_end(ap);
+  if (!ok) return errno = E2BIG, -1;
+  return execve(path, argv.data(), envp);
+}
+
 HIL_EXPORT void _exit(int status) {
   static const auto real = next_symbol<void (*)(int)>("_exit");
   PreloadRuntime::get().finalize();

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "bridge/preload/runtime.hpp"
+#include "bridge/preload/user_memory.hpp"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -646,6 +647,30 @@ bool PreloadRuntime::claim_report() {
   ::close(fd);
   report_claimed_ = true;
   return true;
+}
+
+void PreloadRuntime::before_exec(const char* call, const char* path) {
+  if (t_in_runtime) return;
+  bool hosts = false;
+  {
+    std::lock_guard lock(mutex_);
+    hosts = in_process_ && !foreign_ && !finalized_ && owner_pid_ == ::getpid();
+    if (!hosts && report_claimed_ && !report_path_.empty() && !foreign_) {
+      // Served: the next image is the same controller. This image's report stands until that
+      // one claims the report afresh and writes its own at its end.
+      write_report();
+      ::unlink((report_path_ + ".owner").c_str());
+      report_claimed_ = false;
+    }
+  }
+  if (!hosts) return;
+  std::string target;
+  if (path == nullptr || !user::string(path, target, 4096)) target = "?";
+  refuse_run(fmt::format("the controller replaced itself with {} ({}) after the run had started: the in-process "
+                         "engine and the run's state would end with this program image. Run it with --engine served "
+                         "(every image then is a client of one engine), or exec before the first bridge call",
+                         target, call),
+             "docs/verdict.md");
 }
 
 void PreloadRuntime::write_report() {

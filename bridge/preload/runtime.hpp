@@ -179,6 +179,10 @@ class PreloadRuntime final : public Runtime {
   /// clock sends its final Sync; the bridge report (HIL_REPORT) is written. Idempotent; only in
   /// the process that started the engine.
   void finalize();
+  /// The program is about to replace itself (`call`: execve, execvp, …, with `path`). A process
+  /// that hosts the in-process engine ends the run here, refused (the engine and the run's
+  /// state would die with the image); a served client lets the next image report the run.
+  void before_exec(const char* call, const char* path);
   /// Says `text` on stderr once per process and records it in the bridge report's notes.
   void note(const std::string& text);
   void after_fork_child();
@@ -223,6 +227,9 @@ class PreloadRuntime final : public Runtime {
   void start_watchdog();
   void watchdog_loop();
   [[noreturn]] void refuse(const std::string& why);
+  /// Ends the run as refused (INVALID): `why` in the report and on stderr, with the page of the
+  /// docs that says more.
+  [[noreturn]] void refuse_run(const std::string& why, const char* doc);
   /// Says once that a wait blocks on real I/O with no virtual deadline.
   void warn_blocking(const char* what);
   /// Raises `sig` now; true if a handler ran (the interrupted call reports EINTR).

@@ -404,12 +404,16 @@ std::string PreloadRuntime::threads_text() const {
 // --- what cannot be served -----------------------------------------------------------------------
 
 void PreloadRuntime::refuse(const std::string& why) {
+  refuse_run("virtual time: " + why, "docs/virtual-time.md \"Threads\"");
+}
+
+void PreloadRuntime::refuse_run(const std::string& why, const char* doc) {
   {
     std::lock_guard lock(mutex_);
-    refused_ = "virtual time: " + why;
+    refused_ = why;
     send_note("refused", refused_);
   }
-  say(refused_ + ". Stopping the controller (docs/virtual-time.md \"Threads\").");
+  say(fmt::format("{}. Stopping the controller ({}).", refused_, doc));
   finalize();
   // What the program printed so far is part of what the user needs to see why: flush its
   // standard streams, unless another thread holds one (a blocked thread may: never wait).

@@ -207,6 +207,16 @@ class VerdictTest(unittest.TestCase):
         self.assertIn("arms alarm()", notes[0])
         self.assertIn("arms alarm(), which keeps wall-clock time", r.stderr)
 
+    def test_a_controller_that_replaces_itself_is_refused_in_process_and_followed_served(self):
+        r, s = self.run_probe("--until", "1", "--then", "exec", out=self.out + "-in-process")
+        self.assert_verdict(r, s, "INVALID", "refused", 2)
+        self.assertIn("replaced itself with /bin/true (execv)", s["verdict"]["why"])
+        self.assertIn("--engine served", s["verdict"]["why"])
+        self.assertTrue(s["files"]["trace.csv"]["complete"])  # the run's files were finished first
+        r, s = self.run_probe("--until", "1", "--then", "exec", engine="served", out=self.out + "-served")
+        self.assert_verdict(r, s, "FAIL", "ended_early", 1)  # /bin/true ended the run at t = 1 s, not refused
+        self.assertIsNone(s["bridge"]["refused"])
+
     # --- one-shot programs -------------------------------------------------------------------
 
     def test_a_one_shot_program_passes_when_it_exits_as_expected_and_fails_otherwise(self):

@@ -9,6 +9,7 @@
 //   ignore    ignore SIGINT and SIGTERM and keep going
 //   _exit:N   _exit(N) (skips atexit)
 //   spawn     start `sleep 1000` (printing "spawned PID") and keep going: it is left behind
+//   exec      replace itself with /bin/true (execl)
 //   child     run itself as a child (--until 0 --then exit:0), print "child status N", keep going
 // --idle never opens a device: it only sleeps until SIGINT (a controller that tests nothing).
 // --alarm arms alarm(1000) and a 1000 s setitimer first (wall-clock timers virtual time does not serve).
@@ -129,6 +130,11 @@ int main(int argc, char** argv) {
         printf("spawned %d\n", (int)child);
         fflush(stdout);
         then = "run";
+      }
+      if (strcmp(then, "exec") == 0) {
+        execl("/bin/true", "true", (char*)NULL);
+        perror("verdict_probe: execl");
+        return 6;
       }
       if (strcmp(then, "child") == 0) {
         const pid_t child = fork();
