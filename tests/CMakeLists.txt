@@ -1,10 +1,12 @@
 include(GoogleTest)
 
+# hil_unit_test(NAME [PREFIX P] SOURCES...): ctest names are the gtest names, with P before them.
 function(hil_unit_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(arg "" "PREFIX" "" ${ARGN})
+  add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE HIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS unit DISCOVERY_TIMEOUT 30)
+  gtest_discover_tests(${name} TEST_PREFIX "${arg_PREFIX}" PROPERTIES LABELS unit DISCOVERY_TIMEOUT 30)
 endfunction()
 
 hil_unit_test(protocol_test protocol/adapter_profile_test.cpp protocol/smbus_test.cpp
@@ -29,10 +31,13 @@ hil_unit_test(bridge_test bridge/i2c_session_test.cpp bridge/virtual_clock_test.
 target_link_libraries(bridge_test PRIVATE hil_i2c_session hil_bridge_clock hil::emulator)
 
 # The preload's runtime under threads, in-process and served (no interposers: a plain program).
-# scripts/test.sh builds it again with -DHIL_TSAN=ON and runs it under ThreadSanitizer.
+# scripts/test.sh builds it again with -DHIL_TSAN=ON and runs it under ThreadSanitizer, selecting
+# the tests by their prefix (bridge_threads.in_process. and bridge_threads.served.).
+set(bridge_threads_prefix_0 in_process)
+set(bridge_threads_prefix_1 served)
 foreach(mode 0 1)
   set(name bridge_threads_test_${mode})
-  hil_unit_test(${name} bridge/runtime_threads_test.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/runtime.cpp
+  hil_unit_test(${name} PREFIX "bridge_threads.${bridge_threads_prefix_${mode}}." bridge/runtime_threads_test.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/runtime.cpp
     ${PROJECT_SOURCE_DIR}/bridge/preload/scheduler.cpp)
   target_compile_definitions(${name} PRIVATE HIL_THREADS_SERVED=${mode})
   target_link_libraries(${name} PRIVATE hil_i2c_session hil_bridge_clock hil_in_process hil_server ${CMAKE_DL_LIBS})

@@ -45,17 +45,22 @@ bool probe(const void* p, bool for_write) {
   if (use_pipe.load(std::memory_order_relaxed) == 0) {
     iovec local{&byte, 1}, remote{const_cast<void*>(p), 1};
     const pid_t me = ::getpid();
-    const long r = ::syscall(SYS_process_vm_readv, me, &local, 1, &remote, 1, 0);
+    // The counts and flags are unsigned long in the kernel, and the flags are syscall()'s
+    // seventh argument, on the stack: an int there leaves the slot's upper half undefined (an
+    // ASan build saw EINVAL from stack garbage), so every one is passed as unsigned long.
+    constexpr unsigned long kOne = 1, kNoFlags = 0;
+    const long r = ::syscall(SYS_process_vm_readv, me, &local, kOne, &remote, kOne, kNoFlags);
     if (r == 1) {
       if (!for_write) return true;
-      const long w = ::syscall(SYS_process_vm_writev, me, &local, 1, &remote, 1, 0);
+      const long w = ::syscall(SYS_process_vm_writev, me, &local, kOne, &remote, kOne, kNoFlags);
       if (w == 1) return true;
       if (errno == EFAULT) return false;
     } else if (errno == EFAULT) {
       return false;
     }
-    if (errno != ENOSYS && errno != EPERM) return false;
-    use_pipe.store(1, std::memory_order_relaxed);
+    // Not allowed here (a seccomp filter, a container): the pipe from now on. Any other error
+    // says nothing about the pointer: the pipe answers for this one.
+    if (errno == ENOSYS || errno == EPERM) use_pipe.store(1, std::memory_order_relaxed);
   }
   // A pipe: writing from `p` needs it readable; reading the same byte back into it, writable.
   int fds[2];
