@@ -24,15 +24,6 @@ using emulator::describe_errno;
 
 namespace {
 
-std::string timestamp() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  localtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y%m%d-%H%M%S", &tm);
-  return buf;
-}
-
 /// mkdir(2) of the last component: true if this call created it.
 bool make_dir(const fs::path& p) {
   if (::mkdir(p.c_str(), 0755) == 0) return true;
@@ -42,13 +33,23 @@ bool make_dir(const fs::path& p) {
 
 }  // namespace
 
+std::string format_now(const char* format, bool utc) {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  if (utc) gmtime_r(&t, &tm);
+  else localtime_r(&t, &tm);
+  char buf[64];
+  std::strftime(buf, sizeof buf, format, &tm);
+  return buf;
+}
+
 RunDir::RunDir(const fs::path& out, const std::string& scenario_name, bool force) {
   if (out.empty()) {
     const fs::path parent = fs::absolute("runs");
     std::error_code ec;
     fs::create_directories(parent, ec);
     if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", parent.string(), ec.message()));
-    const std::string base = scenario_name + "-" + timestamp();
+    const std::string base = scenario_name + "-" + format_now("%Y%m%d-%H%M%S", false);
     // mkdir is atomic: of several runs started in the same second each gets its own directory.
     for (int n = 1; n < 10000 && path_.empty(); ++n) {
       const fs::path candidate = parent / (n == 1 ? base : fmt::format("{}-{}", base, n));

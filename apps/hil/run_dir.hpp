@@ -17,6 +17,9 @@ inline constexpr const char* kRunFiles[] = {"scenario.toml", "summary.json", "tr
                                            "events.jsonl",  "engine.json",  "bridge.json",  "report.html",
                                            ".hil-reserve",  ".engine-reserve", "summary.json.tmp", "bridge.json.owner"};
 
+/// Now, formatted with strftime's `format`, in UTC or local time.
+std::string format_now(const char* format, bool utc);
+
 /// Space held back in a run directory so that the verdict can still be written when the disk
 /// fills during the run: a file of `bytes` created now, removed just before the last write.
 void reserve_space(const std::filesystem::path& file, std::size_t bytes);

@@ -582,36 +582,19 @@ HIL_EXPORT int statx(int dirfd, const char* path, int flags, unsigned mask, stru
   return real_statx(dirfd, path, flags, mask, st);
 }
 // Binaries built against glibc before 2.33 call the versioned wrappers.
-HIL_EXPORT int __xstat(int ver, const char* path, struct stat* st) {
-  static const auto real = next_symbol<int (*)(int, const char*, struct stat*)>("__xstat");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
-  return real(ver, path, st);
-}
-HIL_EXPORT int __lxstat(int ver, const char* path, struct stat* st) {
-  static const auto real = next_symbol<int (*)(int, const char*, struct stat*)>("__lxstat");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
-  return real(ver, path, st);
-}
-HIL_EXPORT int __fxstat(int ver, int fd, struct stat* st) {
-  static const auto real = next_symbol<int (*)(int, int, struct stat*)>("__fxstat");
-  if (const int bus = bus_of_fd(fd); bus != kRealPath) return stat_answer(st, bus);
-  return real(ver, fd, st);
-}
-HIL_EXPORT int __xstat64(int ver, const char* path, struct stat64* st) {
-  static const auto real = next_symbol<int (*)(int, const char*, struct stat64*)>("__xstat64");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
-  return real(ver, path, st);
-}
-HIL_EXPORT int __lxstat64(int ver, const char* path, struct stat64* st) {
-  static const auto real = next_symbol<int (*)(int, const char*, struct stat64*)>("__lxstat64");
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
-  return real(ver, path, st);
-}
-HIL_EXPORT int __fxstat64(int ver, int fd, struct stat64* st) {
-  static const auto real = next_symbol<int (*)(int, int, struct stat64*)>("__fxstat64");
-  if (const int bus = bus_of_fd(fd); bus != kRealPath) return stat_answer(st, bus);
-  return real(ver, fd, st);
-}
+#define HIL_VERSIONED_STAT(name, Stat, kind, what, of)                                      \
+  HIL_EXPORT int name(int ver, kind what, Stat* st) {                                      \
+    static const auto real = next_symbol<int (*)(int, kind, Stat*)>(#name);                \
+    if (const int bus = of; bus != kRealPath) return stat_answer(st, bus);                 \
+    return real(ver, what, st);                                                            \
+  }
+HIL_VERSIONED_STAT(__xstat, struct stat, const char*, path, bus_of_path(AT_FDCWD, path))
+HIL_VERSIONED_STAT(__lxstat, struct stat, const char*, path, bus_of_path(AT_FDCWD, path))
+HIL_VERSIONED_STAT(__fxstat, struct stat, int, fd, bus_of_fd(fd))
+HIL_VERSIONED_STAT(__xstat64, struct stat64, const char*, path, bus_of_path(AT_FDCWD, path))
+HIL_VERSIONED_STAT(__lxstat64, struct stat64, const char*, path, bus_of_path(AT_FDCWD, path))
+HIL_VERSIONED_STAT(__fxstat64, struct stat64, int, fd, bus_of_fd(fd))
+#undef HIL_VERSIONED_STAT
 
 HIL_EXPORT int access(const char* path, int mode) {
   HIL_REAL(access);

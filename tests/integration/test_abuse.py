@@ -105,7 +105,7 @@ class ServerAbuseTest(unittest.TestCase):
             owner.sendall(hello("owner") + sync(1_000))
             recv_frame(owner)
             recv_frame(owner)
-            owner.sendall(sync(3_600 * 10**9 - 1))  # the longest a request may go: an hour
+            owner.sendall(sync(3_600 * 10**9 - 1))  # an hour ahead (no cap by default)
             time.sleep(0.3)
             # Meanwhile another client is answered at once (it is told the clock is taken).
             other = connect(emu.socket)

@@ -150,39 +150,38 @@ class EventKindsDocTest(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
 
 
+def source_files():
+    """Every source and documentation file of the repository (not build trees or runs)."""
+    for root, dirs, files in os.walk(SRC):
+        dirs[:] = [d for d in dirs if not d.startswith(("build", ".git", "runs", "node_modules"))]
+        for name in files:
+            if name.endswith((".cpp", ".hpp", ".c", ".h", ".py", ".md", ".toml", ".txt", ".sh")):
+                yield os.path.join(root, name)
+
+
 class CitationsTest(unittest.TestCase):
     """Every document the code and docs cite is in the repository."""
 
     def test_cited_reference_documents_exist(self):
         cited = set()
-        for root, dirs, files in os.walk(SRC):
-            dirs[:] = [d for d in dirs if not d.startswith(("build", ".git", "runs", "node_modules"))]
-            for name in files:
-                if not name.endswith((".cpp", ".hpp", ".c", ".h", ".py", ".md", ".toml", ".txt", ".sh")):
-                    continue
-                path = os.path.join(root, name)
-                with open(path, errors="replace") as f:
-                    for m in re.finditer(r"docs/[\w./-]+\.md", f.read()):
-                        cited.add((m.group(0).rstrip("."), os.path.relpath(path, SRC)))
+        for path in source_files():
+            with open(path, errors="replace") as f:
+                for m in re.finditer(r"docs/[\w./-]+\.md", f.read()):
+                    cited.add((m.group(0).rstrip("."), os.path.relpath(path, SRC)))
         self.assertGreater(len(cited), 10)
         missing = sorted(f"{doc} (cited in {where})" for doc, where in cited if not os.path.exists(os.path.join(SRC, doc)))
         self.assertEqual(missing, [])
 
     def test_no_citation_points_outside_the_repository(self):
         outside = []
-        for root, dirs, files in os.walk(SRC):
-            dirs[:] = [d for d in dirs if not d.startswith(("build", ".git", "runs", "node_modules"))]
-            for name in files:
-                if not name.endswith((".cpp", ".hpp", ".c", ".h", ".py", ".md", ".toml", ".txt", ".sh")):
-                    continue
-                path = os.path.join(root, name)
-                if os.path.samefile(path, __file__):
-                    continue
-                with open(path, errors="replace") as f:
-                    for n, line in enumerate(f, 1):
-                        # Bare names of the design documents that live outside the repository.
-                        if re.search(r"(?<![/\w])(seed-systems\.md|shared/reference|\.\./shared)", line):
-                            outside.append(f"{os.path.relpath(path, SRC)}:{n}: {line.strip()}")
+        for path in source_files():
+            if os.path.samefile(path, __file__):
+                continue
+            with open(path, errors="replace") as f:
+                for n, line in enumerate(f, 1):
+                    # Bare names of the design documents that live outside the repository.
+                    if re.search(r"(?<![/\w])(seed-systems\.md|shared/reference|\.\./shared)", line):
+                        outside.append(f"{os.path.relpath(path, SRC)}:{n}: {line.strip()}")
         self.assertEqual(outside, [])
 
 
