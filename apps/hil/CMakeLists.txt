@@ -6,9 +6,14 @@ add_custom_target(hil_version_file
   BYPRODUCTS ${HIL_VERSION_CPP}
   COMMENT "hil version")
 
-add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp verdict.cpp run_dir.cpp provenance.cpp ${HIL_VERSION_CPP})
+# The run verdict (docs/verdict.md): a library of its own so its rules are unit-tested (apps_test).
+add_library(hil_verdict STATIC verdict.cpp)
+target_include_directories(hil_verdict PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hil_verdict PUBLIC hil::emulator nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
+
+add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp run_dir.cpp provenance.cpp ${HIL_VERSION_CPP})
 add_dependencies(hil hil_version_file)
-target_link_libraries(hil PRIVATE hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
+target_link_libraries(hil PRIVATE hil_verdict hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
   nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_include_directories(hil PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(hil PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

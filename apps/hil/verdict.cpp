@@ -80,8 +80,10 @@ Verdict decide(const Inputs& in) {
                         "busy loop, or blocked on real I/O)",
                         at_time(t, s.duration_s)));
     } else if (s.ends == emulator::RunEnds::kAtDuration) {
-      if (!reached_end && !have_results && c.exited && c.exit_code == s.expect_exit) {
-        // Without the engine's results how far the run got is not known: say nothing about it.
+      if (!reached_end && !have_results && in.engine_started && c.exited && c.exit_code == s.expect_exit) {
+        // The engine ran but left no results, so how far the run got is not known: the missing
+        // results are the cause (engine_failed below). A controller that never started the
+        // engine ended early for certain: nothing stopped it.
       } else if (!reached_end) {
         if (c.exited && c.exit_code == s.expect_exit)
           cause("fail", "ended_early",
@@ -153,12 +155,17 @@ Verdict decide(const Inputs& in) {
       cause("error", "engine_failed",
             "the engine wrote no results (engine.json missing): assertions could not be evaluated");
   }
-  // A controller that never used an emulated device tested nothing.
-  if (have_results && c.started && s.require_device_use && in.engine.contains("requests") &&
-      in.engine["requests"].value("i2c", 0) + in.engine["requests"].value("daq", 0) == 0)
+  // A controller that never used an emulated device tested nothing: by the engine's request
+  // counts, or because it never made a bridge call at all (the in-process engine never started).
+  const bool no_requests = have_results && in.engine.contains("requests") &&
+                           in.engine["requests"].value("i2c", 0) + in.engine["requests"].value("daq", 0) == 0;
+  const bool never_called = !have_results && !in.engine_started;
+  if (c.started && s.require_device_use && (no_requests || never_called))
     cause("fail", "idle",
-          "the controller made no I2C transfer and no DAQmx request: nothing was tested ([run] require_device_use = "
-          "false allows it)");
+          never_called ? "the controller made no bridge call (no emulated device opened): nothing was tested ([run] "
+                         "require_device_use = false allows it)"
+                       : "the controller made no I2C transfer and no DAQmx request: nothing was tested ([run] "
+                         "require_device_use = false allows it)");
   if (have_results) {
     std::vector<std::string> failed;
     for (const auto& a : in.engine["assertions"])
@@ -172,7 +179,7 @@ Verdict decide(const Inputs& in) {
             fmt::format("{} of {} assertion(s) failed: {}", failed.size(), in.engine["assertions"].size(), list));
     }
   } else if (!s.assertions.empty()) {
-    cause(in.engine_started ? "fail" : "fail", "not_evaluated",
+    cause("fail", "not_evaluated",
           in.engine_started ? "the assertions were not evaluated (no engine results)"
                             : "the controller made no bridge call, so nothing was emulated and no assertion evaluated");
   }

@@ -155,6 +155,23 @@ class VerdictTest(unittest.TestCase):
         r, s = self.run_probe("--idle", scenario=allowed, out=self.out + "-allowed")
         self.assert_verdict(r, s, "PASS", None, 0)
 
+    def test_a_program_that_never_calls_the_bridge_fails_without_assertions_too(self):
+        # No assertion to miss and no engine started: before, nothing was left to fail (PASS).
+        bare = self.write("bare.toml", f'extends = "{PROBE}"\n[[assert]]\nname = "battery above 10 V"\nremove = true\n'
+                                       '[run]\nduration_s = 1.0\n')
+        for engine in ("in-process", "served"):
+            with self.subTest(engine=engine, program="true"):
+                out = os.path.join(self.tmp.name, "true-" + engine)
+                r = hil("run", bare, "--out", out, "--engine", engine, "--time", "wall", "--", "/bin/true")
+                s = summary_of(out)
+                self.assert_verdict(r, s, "FAIL", "ended_early", 1)
+                self.assertIn("idle", [c["how"] for c in s["verdict"]["causes"]])
+            with self.subTest(engine=engine, program="sleep"):
+                out = os.path.join(self.tmp.name, "sleep-" + engine)
+                r = hil("run", bare, "--out", out, "--engine", engine, "--time", "wall", "--", "/bin/sleep", "30")
+                s = summary_of(out)
+                self.assert_verdict(r, s, "FAIL", "idle", 1)
+
     def test_what_the_controller_starts_and_leaves_behind_is_stopped(self):
         r, s = self.run_probe("--until", "1", "--then", "spawn")
         self.assert_verdict(r, s, "PASS", None, 0)
