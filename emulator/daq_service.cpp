@@ -12,6 +12,9 @@ namespace wire = protocol::wire;
 namespace {
 
 constexpr std::uint64_t kMinConversionNs = 4000;
+/// The slowest sample clock the board can make: its slowest timebase (100 kHz, a 10 µs tick)
+/// divided by the 32-bit counter's largest count, 2^32 ticks = 42 950 s (2.33e-5 S/s).
+constexpr std::uint64_t kMaxClockPeriodNs = (std::uint64_t{1} << 32) * 10'000;
 constexpr std::uint64_t kMaxBufferScans = 1u << 24;
 
 const char* kind_name(std::uint8_t kind) {
@@ -111,6 +114,11 @@ wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q, std::uint64_t 
         return fail(daq_status::kInvalidAttributeValue,
                     fmt::format("{}: {} channel(s) every {} ns exceeds the PCI-6221's 250 kS/s", q.board,
                                 channels.size(), q.period_ns));
+      if (q.period_ns > kMaxClockPeriodNs)
+        return fail(daq_status::kInvalidAttributeValue,
+                    fmt::format("{}: a sample clock period of {} ns is slower than the PCI-6221's slowest clock (2^32 "
+                                "ticks of its 100 kHz timebase, {} ns)",
+                                q.board, q.period_ns, kMaxClockPeriodNs));
       if (q.buffer > kMaxBufferScans || q.count > kMaxBufferScans)
         return fail(daq_status::kInvalidAttributeValue,
                     fmt::format("{}: a buffer of {} scans is more than the emulator holds ({})", q.board,

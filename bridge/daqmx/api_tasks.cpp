@@ -300,8 +300,11 @@ HIL_EXPORT int32 DAQmxCfgSampClkTiming(TaskHandle h, const char source[], float6
       throw Failure{DAQmxErrorInvalidAttributeValue, fmt::format("sample mode {} is not FiniteSamps, ContSamps or HWTimedSinglePoint", sampleMode)};
     if (activeEdge != DAQmx_Val_Rising && activeEdge != DAQmx_Val_Falling)
       throw Failure{DAQmxErrorInvalidAttributeValue, fmt::format("active edge {} is not Rising or Falling", activeEdge)};
-    if (!(rate > 0) || rate > 250'000)
-      throw Failure{DAQmxErrorInvalidAttributeValue, fmt::format("Requested value is not a supported value for this property.\nProperty: SampClk.Rate\nRequested Value: {}\nYou can select: up to 250000 S/s (PCI-6221 AI aggregate)\nTask Name: {}", rate, t.name)};
+    // From the slowest clock the board makes (its 100 kHz timebase divided by the 32-bit
+    // counter's largest count, 2^32: 2.33e-5 S/s) to its 250 kS/s AI aggregate.
+    constexpr double kMinRate = 100e3 / 4294967296.0;
+    if (!(rate >= kMinRate) || rate > 250'000)
+      throw Failure{DAQmxErrorInvalidAttributeValue, fmt::format("Requested value is not a supported value for this property.\nProperty: SampClk.Rate\nRequested Value: {}\nYou can select: {:.7g} to 250000 S/s (PCI-6221: 100 kHz / 2^32 to the AI aggregate)\nTask Name: {}", rate, kMinRate, t.name)};
     if (sampleMode == DAQmx_Val_FiniteSamps && sampsPerChanToAcquire == 0)
       throw Failure{DAQmxErrorInvalidAttributeValue, "a finite acquisition needs sampsPerChanToAcquire > 0"};
     t.timed = true;

@@ -314,10 +314,16 @@ TEST(DaqServiceTest, BadRequestsGetDaqmxCodesNamingTheItem) {
   r = serve_daq(world, q);
   EXPECT_EQ(r.status, daq_status::kInvalidDeviceId);
   EXPECT_NE(r.message.find("Dev9"), std::string::npos);
-  // A clock faster than the board's 250 kS/s, or a buffer beyond what the emulator holds.
+  // A clock faster than the board's 250 kS/s or slower than its slowest, or a buffer beyond what
+  // the emulator holds.
   auto clock = request(wire::DaqOp::kStartClock, {{1, 0, 0, 0, 0}, {1, 1, 0, 0, 0}});
   clock.period_ns = 5000;
   EXPECT_EQ(serve_daq(world, clock).status, daq_status::kInvalidAttributeValue);
+  // Slower than 2^32 ticks of the 100 kHz timebase (42 949.67296 s): no clock the board makes.
+  clock.period_ns = 42'949'672'960'001;
+  const auto slow = serve_daq(world, clock);
+  EXPECT_EQ(slow.status, daq_status::kInvalidAttributeValue);
+  EXPECT_NE(slow.message.find("slowest clock"), std::string::npos) << slow.message;
   clock.period_ns = 1'000'000;
   clock.buffer = 1ull << 40;
   EXPECT_EQ(serve_daq(world, clock).status, daq_status::kInvalidAttributeValue);

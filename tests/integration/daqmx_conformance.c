@@ -271,6 +271,11 @@ static void test_finite_and_continuous(void) {
   EXPECT(DAQmxCfgSampClkTiming(t, "", 250001.0, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 10) ==
              DAQmxErrorInvalidAttributeValue,
          "rate above the PCI-6221's 250 kS/s");
+  /* The slowest clock is 100 kHz / 2^32 = 2.3283064e-5 S/s: 1e-9 S/s is refused, 2.4e-5 taken. */
+  EXPECT(DAQmxCfgSampClkTiming(t, "", 1e-9, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 10) == DAQmxErrorInvalidAttributeValue,
+         "rate 1e-9 S/s, below the 100 kHz timebase / 2^32");
+  EXPECT(strstr(extended(), "2.328306e-05") != NULL, "message gives the slowest rate: %s", extended());
+  OK(DAQmxCfgSampClkTiming(t, "", 2.4e-5, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 10));
   /* A timeout of 1e300 s is for ever, not an overflow: 10 samples at 1 kHz arrive. */
   OK(DAQmxCfgSampClkTiming(t, "", 1000.0, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 10));
   OK(DAQmxReadAnalogF64(t, 10, 1e300, 0, data, 200, &read, NULL));
