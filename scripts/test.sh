@@ -10,6 +10,8 @@ cd "$(dirname "$0")/.."
 QUICK=0
 [[ ${1:-} == --quick ]] && QUICK=1
 scripts/setup.sh
+# Everything the tests need is installed now: a skipped integration test is a failure.
+export HIL_NO_SKIP=1
 
 passed=0
 failed=0
@@ -44,7 +46,7 @@ run_ctest build
 if ((QUICK == 0)); then
   echo "== unit tests under ASan + UBSan (clang) =="
   CC=clang CXX=clang++ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DHIL_SANITIZE=ON -DHIL_BENCH=OFF >/dev/null
-  cmake --build build-asan -j"$(nproc)" --target protocol_test plants_test emulator_test bridge_test
+  cmake --build build-asan -j"$(nproc)" --target protocol_test plants_test emulator_test bridge_test apps_test
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 run_ctest build-asan -L unit
 
   echo "== the bridge runtime's threads under ThreadSanitizer (clang) =="

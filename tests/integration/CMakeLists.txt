@@ -25,7 +25,7 @@ if(NOT HIL_SANITIZE)
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
                  test_docs test_abuse test_preload)
     add_test(NAME integration.${module}
-      COMMAND /usr/bin/python3 -m unittest -v ${module}
+      COMMAND /usr/bin/python3 run_module.py ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
     set_tests_properties(integration.${module} PROPERTIES
       LABELS integration TIMEOUT 300
