@@ -31,8 +31,8 @@ hil_unit_test(apps_test apps/verdict_test.cpp)
 target_link_libraries(apps_test PRIVATE hil_verdict)
 
 # The bridge session over a loopback transport into a World (joins emulator and bridge).
-hil_unit_test(bridge_test bridge/i2c_session_test.cpp bridge/virtual_clock_test.cpp)
-target_link_libraries(bridge_test PRIVATE hil_i2c_session hil_bridge_clock hil::emulator)
+hil_unit_test(bridge_test bridge/i2c_session_test.cpp bridge/virtual_clock_test.cpp bridge/socket_transport_test.cpp)
+target_link_libraries(bridge_test PRIVATE hil_i2c_session hil_bridge_clock hil_bridge_transport hil::emulator)
 
 # The preload's runtime under threads, in-process and served (no interposers: a plain program).
 # scripts/test.sh builds it again with -DHIL_TSAN=ON and runs it under ThreadSanitizer, selecting

@@ -83,13 +83,14 @@ const wire::BoardInfo& board(const std::string& name) {
                             known.empty() ? "(none in this scenario)" : known)};
 }
 
-wire::DaqReply daq(wire::DaqRequest request) {
+wire::DaqReply daq(wire::DaqRequest request, std::chrono::milliseconds timeout) {
   hil::bridge::Runtime& rt = need_runtime();
   wire::Frame frame{0, std::move(request)};
   wire::Frame reply;
   std::string error;
-  if (rt.call(frame, reply, std::chrono::milliseconds(5000), error) != 0)
-    throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: {}: {}", rt.describe(), error)};
+  if (rt.call(frame, reply, timeout, error) != 0)
+    throw Failure{DAQmxErrorDevCannotBeAccessed, fmt::format("hil-bridge NI-DAQmx: {}: {}", rt.describe(), error),
+                  false, true};
   if (auto* e = std::get_if<wire::ErrorReply>(&reply.body))
     throw Failure{DAQmxErrorDevCannotBeAccessed, "hil-bridge NI-DAQmx: emulator refused: " + e->message};
   auto* r = std::get_if<wire::DaqReply>(&reply.body);
@@ -372,6 +373,17 @@ std::optional<std::int64_t> timeout_ns(double timeout, const char* what) {
 }
 
 /// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
+namespace {
+/// How long one fetch of a read may wait for the engine: in wall time what is left of the read's
+/// DAQmx timeout (at least 100 ms, one round trip for a timeout of 0), so a hung server costs the
+/// read its own timeout; in virtual time the timeout is run time, not the server's wall time.
+std::chrono::milliseconds fetch_timeout(std::int64_t deadline_ns) {
+  if (deadline_ns == INT64_MAX || need_runtime().virtual_time()) return kDaqCallTimeout;
+  const std::int64_t left_ms = (deadline_ns - mono_ns()) / 1'000'000;
+  return std::chrono::milliseconds(std::clamp<std::int64_t>(left_ms, 100, kDaqCallTimeout.count()));
+}
+}  // namespace
+
 std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_t& scans) {
   if (n < -1)
     throw Failure{DAQmxErrorInvalidAttributeValue,
@@ -407,7 +419,7 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
     q.board = t.channels.front().device;
     q.id = t.acquisition;
     q.count = all_available ? UINT32_MAX : want - out.size() / width;
-    const wire::DaqReply r = daq(q);
+    const wire::DaqReply r = daq(q, fetch_timeout(deadline));
     out.insert(out.end(), r.values.begin(), r.values.end());
     if (all_available || out.size() / width >= want) break;
     const std::int64_t now = mono_ns();

@@ -6,6 +6,7 @@
 
 #include <time.h>
 
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <cstring>
@@ -31,6 +32,7 @@ struct Failure {
   int32 code;
   std::string message;
   bool from_engine = false;  ///< the emulator refused the request (it recorded the event itself)
+  bool link_lost = false;    ///< the emulator could not be reached or did not answer: nobody to tell
 };
 
 /// DAQmxGetExtendedErrorInfo: the message of the calling thread's last failing call.
@@ -96,7 +98,10 @@ void wait_until(std::int64_t deadline);
 std::optional<std::int64_t> timeout_ns(double timeout, const char* what);
 
 /// The emulator's answer to one DAQ request; throws Failure on an error status or a lost link.
-wire::DaqReply daq(wire::DaqRequest request);
+/// The engine's answer, waited for at most `timeout` of wall time (a hung server then costs
+/// the call that long; reads pass what is left of their DAQmx timeout).
+inline constexpr std::chrono::milliseconds kDaqCallTimeout{5000};
+wire::DaqReply daq(wire::DaqRequest request, std::chrono::milliseconds timeout = kDaqCallTimeout);
 const std::vector<wire::BoardInfo>& boards();
 /// The board named `name`, or Failure −200220 listing the known ones.
 const wire::BoardInfo& board(const std::string& name);
@@ -159,7 +164,8 @@ int32 guarded(const char* function, F&& body) noexcept {
   } catch (const Failure& f) {
     g_extended = fmt::format("{}\nStatus Code: {}\nFunction: {}", f.message, f.code, function);
     // Visible in the run's events, as the emulator's own refusals are (those it records itself).
-    if (hil::bridge::Runtime* rt = runtime(); rt != nullptr && !f.from_engine && f.code < 0)
+    // Not when the engine is out of reach: telling it would only wait for it once more.
+    if (hil::bridge::Runtime* rt = runtime(); rt != nullptr && !f.from_engine && !f.link_lost && f.code < 0)
       rt->record("daqmx_error", std::hash<std::string_view>{}(function) ^ static_cast<std::uint32_t>(f.code),
                  fmt::format("{} returned {}: {}", function, f.code, f.message.substr(0, f.message.find('\n'))));
     return f.code;

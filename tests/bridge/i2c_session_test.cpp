@@ -22,7 +22,8 @@ namespace wire = protocol::wire;
 class LoopbackTransport final : public Transport {
  public:
   explicit LoopbackTransport(emulator::World& world) : world_(world) {}
-  int call(wire::Frame& request, wire::Frame& reply, std::chrono::milliseconds, std::string& error) override {
+  int call(wire::Frame& request, wire::Frame& reply, std::chrono::milliseconds timeout, std::string& error) override {
+    last_timeout = timeout;
     if (fail_with != 0) {
       error = "injected failure";
       return fail_with;
@@ -41,6 +42,7 @@ class LoopbackTransport final : public Transport {
   }
   int fail_with = 0;
   int calls = 0;
+  std::chrono::milliseconds last_timeout{-1};
 
  private:
   emulator::World& world_;
@@ -147,6 +149,30 @@ TEST_F(I2cSessionTest, TransportFailuresBecomeEioOrEtimedout) {
   EXPECT_EQ(smbus(I2C_SMBUS_READ, 0x75, I2C_SMBUS_BYTE_DATA, &data), -ETIMEDOUT);
   transport.fail_with = 0;
   EXPECT_EQ(smbus(I2C_SMBUS_READ, 0x75, I2C_SMBUS_BYTE_DATA, &data), 0);
+}
+
+TEST_F(I2cSessionTest, EveryCallWaitsAsLongAsTheFdsI2cTimeout) {
+  // I2C_TIMEOUT is in units of 10 ms (i2c-dev); the kernel's default for an adapter is 1 s
+  // (HZ jiffies), the profile's here. Each transfer hands the engine exactly the fd's timeout,
+  // which the socket transport spends on its reconnect and Hello as well (socket_transport_test).
+  ASSERT_EQ(session.ioctl(I2C_SLAVE, 0x68), 0);
+  i2c_smbus_data data{};
+  ASSERT_EQ(smbus(I2C_SMBUS_READ, 0x75, I2C_SMBUS_BYTE_DATA, &data), 0);
+  const auto fallback = transport.last_timeout;
+  EXPECT_GT(fallback.count(), 0);
+  ASSERT_EQ(session.ioctl(I2C_TIMEOUT, 25), 0);
+  ASSERT_EQ(smbus(I2C_SMBUS_READ, 0x75, I2C_SMBUS_BYTE_DATA, &data), 0);
+  EXPECT_EQ(transport.last_timeout, std::chrono::milliseconds(250));
+  ASSERT_EQ(session.ioctl(I2C_TIMEOUT, 700), 0);  // 7 s: longer than any fixed Hello wait
+  std::uint8_t v = 0;
+  ASSERT_EQ(session.read(&v, 1), 1);
+  EXPECT_EQ(transport.last_timeout, std::chrono::milliseconds(7000));
+  std::uint8_t reg = 0x75;
+  i2c_msg msgs[2] = {{0x68, 0, 1, &reg}, {0x68, I2C_M_RD, 1, &v}};
+  i2c_rdwr_ioctl_data d{msgs, 2};
+  ASSERT_EQ(session.ioctl(I2C_TIMEOUT, 3), 0);
+  ASSERT_EQ(session.ioctl(I2C_RDWR, reinterpret_cast<unsigned long>(&d)), 2);
+  EXPECT_EQ(transport.last_timeout, std::chrono::milliseconds(30));
 }
 
 }  // namespace

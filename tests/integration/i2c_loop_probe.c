@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // Reads WHO_AM_I in a loop until a transfer fails, then prints the errno name and how long the
-// failing call took. Used to check that a vanished or hung emulator never hangs a controller.
-// Usage: i2c_loop_probe TIMEOUT_10MS
+// failing call took, and the same for the two calls after it (a reconnect and its Hello), the
+// second with another I2C_TIMEOUT. Used to check that a vanished or hung emulator never hangs a
+// controller and that every call waits as long as its fd says.
+// Usage: i2c_loop_probe TIMEOUT_10MS [LATER_TIMEOUT_10MS]
 #include <errno.h>
 #include <fcntl.h>
 #include <linux/i2c-dev.h>
@@ -36,6 +38,14 @@ int main(int argc, char** argv) {
     if (ioctl(fd, I2C_SMBUS, &args) != 0) {
       const int e = errno;
       printf("failed errno=%d (%s) after %.3f s, %ld good reads\n", e, strerror(e), now() - t0, i);
+      for (int k = 1; k <= 2; k++) {
+        if (k == 2 && argc > 2) ioctl(fd, I2C_TIMEOUT, strtoul(argv[2], NULL, 10));
+        const double t1 = now();
+        const int rc = ioctl(fd, I2C_SMBUS, &args);
+        const int e2 = rc != 0 ? errno : 0;
+        printf("then #%d errno=%d after %.3f s\n", k, e2, now() - t1);
+      }
+      fflush(stdout);
       return 0;
     }
     if (data.byte != 0x68) {

@@ -3,6 +3,7 @@
 program, a Python client through ctypes.util.find_library, a missing and a vanished emulator."""
 import ctypes
 import os
+import signal
 import subprocess
 import unittest
 
@@ -89,6 +90,38 @@ class DaqmxTest(unittest.TestCase):
         lines = out.splitlines()
         self.assertEqual(lines[0], "-201003", out + err)
         self.assertIn(emu.endpoint, out)
+
+    def test_a_hung_emulator_costs_a_read_its_own_timeout(self):
+        # A continuous AI task runs; the emulator stops (SIGSTOP) and a read of samples that are
+        # not there yet with a 0.3 s timeout fails after about that, not the 5 s a request may
+        # otherwise wait for the engine.
+        code = ("import ctypes, sys, time\nlib = ctypes.CDLL('libnidaqmx.so.1')\n"
+                "t = ctypes.c_void_p()\nok = lib.DAQmxCreateTask(b'hung', ctypes.byref(t))\n"
+                "ok |= lib.DAQmxCreateAIVoltageChan(t, b'Dev1/ai0', b'', 10083, ctypes.c_double(-10), ctypes.c_double(10), "
+                "10348, None)\n"
+                "ok |= lib.DAQmxCfgSampClkTiming(t, b'', ctypes.c_double(1000), 10280, 10123, ctypes.c_uint64(1000))\n"
+                "ok |= lib.DAQmxStartTask(t)\n"
+                "data = (ctypes.c_double * 5000)()\nn = ctypes.c_int32()\n"
+                "ok |= lib.DAQmxReadAnalogF64(t, 10, ctypes.c_double(5.0), 0, data, 5000, ctypes.byref(n), None)\n"
+                "print('ready', ok, n.value)\nsys.stdout.flush()\nsys.stdin.readline()\n"  # the test hangs it here
+                "t0 = time.monotonic()\n"
+                "r = lib.DAQmxReadAnalogF64(t, 5000, ctypes.c_double(0.3), 0, data, 5000, ctypes.byref(n), None)\n"
+                "print('read', r, round(time.monotonic() - t0, 3))\n")
+        with Emulator(DAQ_BENCH) as emu:
+            p = subprocess.Popen(emu.command(["/usr/bin/python3", "-c", code]), stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            first = p.stdout.readline().split()
+            emu.proc.send_signal(signal.SIGSTOP)
+            try:
+                out, err = p.communicate("\n", timeout=30)
+            finally:
+                emu.proc.send_signal(signal.SIGCONT)
+        self.assertEqual(first, ["ready", "0", "10"], err)
+        words = out.split()
+        self.assertEqual(words[0], "read", out + err)
+        self.assertEqual(int(words[1]), -201003, out + err)  # DAQmxErrorDevCannotBeAccessed
+        self.assertGreaterEqual(float(words[2]), 0.29)
+        self.assertLess(float(words[2]), 2.0, out + err)
 
 
 class PlantLinearizeTest(unittest.TestCase):

@@ -34,8 +34,9 @@ class EmulatorFailureTest(unittest.TestCase):
         self.assertIn("cannot reach the emulator at unix:" + path, lines[0])
         self.assertIn("No such file or directory", lines[0])
 
-    def start_probe(self, emu, timeout_10ms):
-        p = subprocess.Popen(emu.command([os.path.join(BIN, "i2c_loop_probe"), str(timeout_10ms)]),
+    def start_probe(self, emu, timeout_10ms, later_10ms=None):
+        args = [str(timeout_10ms)] + ([str(later_10ms)] if later_10ms is not None else [])
+        p = subprocess.Popen(emu.command([os.path.join(BIN, "i2c_loop_probe"), *args]),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.assertEqual(p.stdout.readline().strip(), "ready")
         return p
@@ -54,7 +55,7 @@ class EmulatorFailureTest(unittest.TestCase):
 
     def test_hung_emulator_times_out_after_the_configured_i2c_timeout(self):
         with Emulator() as emu:
-            probe = self.start_probe(emu, 20)  # 200 ms
+            probe = self.start_probe(emu, 20, 260)  # 200 ms, then 2.6 s
             emu.proc.send_signal(signal.SIGSTOP)
             try:
                 out, err = probe.communicate(timeout=10)
@@ -66,6 +67,14 @@ class EmulatorFailureTest(unittest.TestCase):
             self.assertGreaterEqual(float(m.group(2)), 0.19)
             self.assertLess(float(m.group(2)), 1.0)
             self.assertIn("did not answer in time", err)
+            # Every later call reconnects to the hung server and waits for its Hello exactly as
+            # long as the fd's I2C_TIMEOUT (not a fixed 2 s): 200 ms, then 2.6 s.
+            later = re.findall(r"then #(\d) errno=(\d+) after ([0-9.]+) s", out)
+            self.assertEqual([(k, int(e)) for k, e, _ in later], [("1", 110), ("2", 110)], out + err)
+            self.assertGreaterEqual(float(later[0][2]), 0.19)
+            self.assertLess(float(later[0][2]), 1.5)
+            self.assertGreaterEqual(float(later[1][2]), 2.59)
+            self.assertLess(float(later[1][2]), 5.0)
 
 
 class GarbageTest(unittest.TestCase):
