@@ -114,6 +114,11 @@ class ServerAbuseTest(unittest.TestCase):
             kind, body = recv_frame(other, timeout=2)
             self.assertEqual((kind, error_code(body)), (5, 16))
             self.assertLess(time.monotonic() - t0, 0.5)
+            # ... while the hour is still being integrated: the owner has no reply yet (else this
+            # test would show nothing about slices).
+            owner.setblocking(False)
+            with self.assertRaises(BlockingIOError, msg="the 1 h Sync was already done: no slice was exercised"):
+                owner.recv(1)
             t0 = time.monotonic()
             emu.proc.send_signal(signal.SIGTERM)
             emu.proc.wait(timeout=10)

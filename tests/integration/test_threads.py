@@ -117,6 +117,18 @@ class ThreadsTest(unittest.TestCase):
         self.assertIn("a deadlock: every thread waits with no timeout", m)
         self.assertIn("thread 1 (threads_probe) in pthread_cond_wait; thread 2 (threads_probe) in pthread_cond_wait", m)
 
+    def test_a_refusal_is_the_same_with_the_served_engine(self):
+        # The bridge refuses in the controller's process whichever engine serves it; the served
+        # run's verdict says so in the same words.
+        argv = (os.path.join(BIN, "threads_probe"), "--semaphore")
+        verdicts = {}
+        for engine in ("in-process", "served"):
+            r, s = run(os.path.join(self.tmp.name, "refused-" + engine), *argv, engine=engine)
+            self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+            verdicts[engine] = (s["verdict"]["result"], s["verdict"]["how"], s["bridge"]["refused"])
+        self.assertEqual(verdicts["served"][:2], ("INVALID", "refused"))
+        self.assertEqual(verdicts["served"], verdicts["in-process"])
+
 
 if __name__ == "__main__":
     unittest.main()
