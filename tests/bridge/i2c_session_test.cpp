@@ -9,6 +9,9 @@
 
 #include <cerrno>
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
 
 #include "emulator/scenario.hpp"
 #include "emulator/world.hpp"
@@ -173,6 +176,41 @@ TEST_F(I2cSessionTest, EveryCallWaitsAsLongAsTheFdsI2cTimeout) {
   ASSERT_EQ(session.ioctl(I2C_TIMEOUT, 3), 0);
   ASSERT_EQ(session.ioctl(I2C_RDWR, reinterpret_cast<unsigned long>(&d)), 2);
   EXPECT_EQ(transport.last_timeout, std::chrono::milliseconds(30));
+}
+
+TEST_F(I2cSessionTest, RecvLenOnTheGenericAdapterNeverWritesTheMsgsArrayBack) {
+  // i2cdev_ioctl_rdwr works on its own copy of the msgs array: for I2C_M_RECV_LEN the kernel
+  // sets its copy's len to the count the device sent, and the caller's array (which a program
+  // may reuse for the next call) keeps the len it gave.
+  // The MD25 bench with bus 1 on a generic adapter (the emulator checks the bus's own profile).
+  std::ifstream file(HIL_SOURCE_DIR "/scenarios/md25_bench.toml");
+  std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  const auto at = text.find("adapter = \"bcm2835\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, std::strlen("adapter = \"bcm2835\""), "adapter = \"generic\"");
+  emulator::World generic_world{emulator::parse_scenario(text, HIL_SOURCE_DIR "/scenarios/md25_generic.toml")};
+  LoopbackTransport generic_transport{generic_world};
+  Link generic_link{generic_transport};
+  I2cSession generic{generic_link, 1, protocol::AdapterProfile{protocol::AdapterKind::kGeneric, 100'000}};
+  ASSERT_EQ(generic.ioctl(I2C_SLAVE, 0x58), 0);
+  std::uint8_t reg = 14;  // acceleration rate, 5 at reset: the device's count byte
+  std::uint8_t buf[I2C_SMBUS_BLOCK_MAX + 1] = {1};  // buf[0] >= 1 and len >= buf[0] + 32
+  i2c_msg msgs[2] = {{0x58, 0, 1, &reg}, {0x58, I2C_M_RD | I2C_M_RECV_LEN, sizeof buf, buf}};
+  i2c_msg before[2];
+  std::memcpy(before, msgs, sizeof msgs);
+  i2c_rdwr_ioctl_data d{msgs, 2};
+  EXPECT_EQ(generic.ioctl(I2C_RDWR, reinterpret_cast<unsigned long>(&d)), 2);
+  EXPECT_EQ(std::memcmp(before, msgs, sizeof msgs), 0) << "len now " << msgs[1].len;
+  EXPECT_EQ(msgs[1].len, sizeof buf);
+  EXPECT_EQ(buf[0], 5);  // the count, then 5 bytes (regs 15..19)
+  // The same array again (buf[0] set back to 1: the kernel reads it from the buffer each time,
+  // 5 + 32 > 33 would be EINVAL): still valid, still answered.
+  buf[0] = 1;
+  EXPECT_EQ(generic.ioctl(I2C_RDWR, reinterpret_cast<unsigned long>(&d)), 2);
+  EXPECT_EQ(std::memcmp(before, msgs, sizeof msgs), 0);
+  // The bcm2835 has no I2C_M_RECV_LEN (its driver refuses it before the bus).
+  EXPECT_EQ(session.ioctl(I2C_SLAVE, 0x58), 0);
+  EXPECT_LT(session.ioctl(I2C_RDWR, reinterpret_cast<unsigned long>(&d)), 0);
 }
 
 }  // namespace

@@ -192,15 +192,15 @@ static void reuse(const char* name, void (*close_it)(int)) {
   const int fd = open_bus(O_RDWR);
   close_it(fd);
   char path[] = "/tmp/hil-preload-probe-XXXXXX";
-  const int real = mkstemp(path);
-  if (real != fd && real >= 0) dup2(real, fd), close(real);  // make it the same number
+  const int real = mkstemp(path);  // the lowest free number: the one just closed
   const ssize_t n = write(fd, "abc", 3);
   struct stat st;
   stat(path, &st);
-  char detail[128];
-  snprintf(detail, sizeof detail, "write returned %zd, the file has %lld bytes", n, (long long)st.st_size);
-  expect(name, n == 3 && st.st_size == 3, detail);
-  close(fd);
+  char detail[160];
+  snprintf(detail, sizeof detail, "the file got number %d (the bus had %d), write returned %zd, the file has %lld bytes",
+           real, fd, n, (long long)st.st_size);
+  expect(name, real == fd && n == 3 && st.st_size == 3, detail);
+  close(real);
   unlink(path);
 }
 static void by_fclose_of_fdopen(int fd) { fclose(fdopen(fd, "r+")); }
@@ -222,8 +222,38 @@ static void dup2_over(void) {
   unlink(path);
 }
 
-int main(void) {
+/// The new image after exec: the O_CLOEXEC bus fd `fd` is gone, and the number, given to a real
+/// file again, is that file.
+static void after_exec(int fd) {
+  expect("exec_closes_a_cloexec_bus_fd", fcntl(fd, F_GETFD) == -1 && errno == EBADF, "the bus fd survived exec");
+  char path[] = "/tmp/hil-preload-probe-XXXXXX";
+  int fds[64], k = 0, real = -1;
+  real = mkstemp(path);
+  while (real >= 0 && real < fd && k < 64) {  // lower numbers freed by exec too: fill them
+    fds[k++] = real;
+    real = open(path, O_RDWR);
+  }
+  const ssize_t n = write(fd, "abc", 3);
+  struct stat st;
+  stat(path, &st);
+  char detail[160];
+  snprintf(detail, sizeof detail, "the file got number %d (the bus had %d), write returned %zd, the file has %lld bytes",
+           real, fd, n, (long long)st.st_size);
+  expect("reuse_after_exec", real == fd && n == 3 && st.st_size == 3, detail);
+  while (k > 0) close(fds[--k]);
+  close(real);
+  unlink(path);
+}
+
+int main(int argc, char** argv) {
   setvbuf(stdout, NULL, _IOLBF, 0);
+  if (argc == 5 && strcmp(argv[1], "--after-exec") == 0) {
+    checks = atoi(argv[3]);
+    failures = atoi(argv[4]);
+    after_exec(atoi(argv[2]));
+    printf("%d check(s), %d failure(s)\n", checks, failures);
+    return failures == 0 ? 0 : 1;
+  }
   const int fd = open_bus(O_RDWR);
   efault_cases(fd);
   close(fd);
@@ -233,6 +263,14 @@ int main(void) {
   reuse("reuse_after_syscall_close_range", by_close_range);
   reuse("reuse_after_close_range", by_close_range_libc);
   dup2_over();
-  printf("%d check(s), %d failure(s)\n", checks, failures);
-  return failures == 0 ? 0 : 1;
+  // An exec closes an O_CLOEXEC bus fd without a close() the bridge sees: the next image checks.
+  const int bus = open_bus(O_RDWR | O_CLOEXEC);
+  char n[16], c[16], f[16];
+  snprintf(n, sizeof n, "%d", bus);
+  snprintf(c, sizeof c, "%d", checks);
+  snprintf(f, sizeof f, "%d", failures);
+  char* const again[] = {argv[0], "--after-exec", n, c, f, NULL};
+  execv("/proc/self/exe", again);
+  perror("preload_probe: execv");
+  return 2;
 }

@@ -42,7 +42,8 @@ class PreloadSemanticsTest(unittest.TestCase):
             if aliased:
                 os.unlink(alias)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        self.assertIn(f"{47 + aliased} check(s), 0 failure(s)", r.stdout)
+        self.assertIn(f"{49 + aliased} check(s), 0 failure(s)", r.stdout)
+        self.assertIn("ok reuse_after_exec", r.stdout)
         if aliased:
             self.assertIn("ok open_alias_in_dev", r.stdout)
         self.assertIn("/dev/i2c-9 is not a bus of the rig (ENOENT); the rig declares /dev/i2c-1", r.stderr)
