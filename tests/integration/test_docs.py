@@ -64,6 +64,18 @@ class BalancePidReadmeTest(unittest.TestCase):
                     self.assertEqual(f"{m['max_abs_tilt_after_settle_deg']:.2f}", held.group(1))
                     self.assertEqual(f"{m['rms_tilt_after_settle_deg']:.2f}", held.group(2))
 
+    def test_the_30_s_figure(self):
+        m = re.search(r"Over 30 s the default holds too \(RMS (\d+\.\d+)° after 2 s\)",
+                      read("examples/controllers/balance_pid/README.md"))
+        self.assertIsNotNone(m)
+        with tempfile.TemporaryDirectory(prefix="hil-docs-") as tmp:
+            long = os.path.join(tmp, "balance_robot_30s.toml")
+            with open(long, "w") as f:
+                f.write(f'extends = "{os.path.join(SCENARIOS, "balance_robot.toml")}"\n[run]\nduration_s = 30.0\n')
+            r, s = hil_run(long, os.path.join(tmp, "30s"))
+            self.assertEqual(s["verdict"]["result"], "PASS", r.stdout + r.stderr)
+            self.assertEqual(f"{s['metrics']['rms_tilt_after_settle_deg']:.2f}", m.group(1))
+
 
 class ReadmeFiguresTest(unittest.TestCase):
     """README.md: the figures it states for the DAQ rigs (virtual time: exact)."""
@@ -93,6 +105,10 @@ class ReadmeFiguresTest(unittest.TestCase):
         steps = [a for a in s["assertions"] if "overshoot_pct" in a]
         self.assertEqual([f"{a['overshoot_pct']:.2f}" for a in steps], list(m.groups()[:3]))
         self.assertEqual([f"{a['settling_s']:.3f}" for a in steps], list(m.groups()[3:]))
+        # The controller's own README states the same run's table.
+        rows = re.findall(r"^\| .+ \| ([\d.]+) % \| ([\d.]+) s \|$",
+                          figures_block(read("examples/controllers/maglev_posicast/README.md")), re.M)
+        self.assertEqual(rows, [(f"{a['overshoot_pct']:.2f}", f"{a['settling_s']:.3f}") for a in steps])
         lost = re.search(r"the emulator loses the ball (\d+\.\d+) s after the first step", self.readme)
         self.assertIsNotNone(lost)
         _, s = hil_run("maglev_thesis.toml", os.path.join(self.tmp.name, "mt"))
@@ -180,7 +196,7 @@ class CitationsTest(unittest.TestCase):
             with open(path, errors="replace") as f:
                 for n, line in enumerate(f, 1):
                     # Bare names of the design documents that live outside the repository.
-                    if re.search(r"(?<![/\w])(seed-systems\.md|shared/reference|\.\./shared)", line):
+                    if re.search(r"(?<![/\w])(seed-systems\.md|shared/reference|\.\./shared)", line, re.I):
                         outside.append(f"{os.path.relpath(path, SRC)}:{n}: {line.strip()}")
         self.assertEqual(outside, [])
 
