@@ -186,13 +186,9 @@ static void file_semantics(void) {
   close(fd);
 }
 
-/// After the emulated file behind a number is closed in a way the bridge must notice, the same
-/// number opened as a real file must be that file.
-static void reuse(const char* name, void (*close_it)(int)) {
-  const int fd = open_bus(O_RDWR);
-  close_it(fd);
-  char path[] = "/tmp/hil-preload-probe-XXXXXX";
-  const int real = mkstemp(path);  // the lowest free number: the one just closed
+/// The file at `path` was opened as number `real`; it must be `fd`, and a write to `fd` must
+/// reach the file (not an emulated device's stale session).
+static void expect_real_file(const char* name, int fd, int real, const char* path) {
   const ssize_t n = write(fd, "abc", 3);
   struct stat st;
   stat(path, &st);
@@ -200,6 +196,16 @@ static void reuse(const char* name, void (*close_it)(int)) {
   snprintf(detail, sizeof detail, "the file got number %d (the bus had %d), write returned %zd, the file has %lld bytes",
            real, fd, n, (long long)st.st_size);
   expect(name, real == fd && n == 3 && st.st_size == 3, detail);
+}
+
+/// After the emulated file behind a number is closed in a way the bridge must notice, the same
+/// number opened as a real file must be that file.
+static void reuse(const char* name, void (*close_it)(int)) {
+  const int fd = open_bus(O_RDWR);
+  close_it(fd);
+  char path[] = "/tmp/hil-preload-probe-XXXXXX";
+  const int real = mkstemp(path);  // the lowest free number: the one just closed
+  expect_real_file(name, fd, real, path);
   close(real);
   unlink(path);
 }
@@ -233,13 +239,7 @@ static void after_exec(int fd) {
     fds[k++] = real;
     real = open(path, O_RDWR);
   }
-  const ssize_t n = write(fd, "abc", 3);
-  struct stat st;
-  stat(path, &st);
-  char detail[160];
-  snprintf(detail, sizeof detail, "the file got number %d (the bus had %d), write returned %zd, the file has %lld bytes",
-           real, fd, n, (long long)st.st_size);
-  expect("reuse_after_exec", real == fd && n == 3 && st.st_size == 3, detail);
+  expect_real_file("reuse_after_exec", fd, real, path);
   while (k > 0) close(fds[--k]);
   close(real);
   unlink(path);
