@@ -8,6 +8,7 @@ import socket
 import stat
 import struct
 import subprocess
+import sys
 import tempfile
 import time
 import unittest
@@ -155,8 +156,8 @@ class ServerAbuseTest(unittest.TestCase):
 
     def test_acquisitions_end_with_their_client_and_the_server_stays_bounded(self):
         # A soak: clients that start an AI acquisition at 250 kS/s and vanish, write to fresh
-        # registers, stall half-frames; the server's memory stays bounded and a well-behaved
-        # client is served within its timeout throughout.
+        # (address, register) keys, hold half-frames open; the server's memory stays bounded and
+        # a well-behaved client is served within its timeout throughout.
         seconds = float(os.environ.get("HIL_SOAK_SECONDS", "20"))
         with Emulator(DAQ_BENCH, extra=["--time", "wall"]) as emu:
             def start_ai():
@@ -174,17 +175,33 @@ class ServerAbuseTest(unittest.TestCase):
             base = rss_kb(emu.proc.pid)
             end = time.monotonic() + seconds
             n = 0
+            keys = 0
             worst = 0.0
+            stalled = []
             while time.monotonic() < end:
                 n += 1
                 c = connect(emu.socket)
                 c.sendall(hello() + start_ai())
                 recv_frame(c)
                 recv_frame(c)
-                c.close()  # without stopping it
+                # 50 writes to (address, register) pairs never used before (pacing statistics
+                # keys: bounded, the rest in an "others" bucket).
+                batch = b""
+                for _ in range(50):
+                    addr, reg = 0x08 + keys % 0x70, (keys // 0x70) % 256
+                    batch += frame(3, struct.pack("<QBB", SERVER_CLOCK, 1, 1) + struct.pack("<HHH", addr, 0, 2)
+                                   + bytes([reg, 0x55]), seq=2 + keys % 1000)
+                    keys += 1
+                c.sendall(batch)
+                for _ in range(50):
+                    recv_frame(c)
+                c.close()  # without stopping the acquisition
+                # Half-frames held open (up to 40 at a time, each for 40 cycles), then dropped.
                 stall = connect(emu.socket)
                 stall.sendall(hello()[:9])
-                stall.close()
+                stalled.append(stall)
+                if len(stalled) > 40:
+                    stalled.pop(0).close()
                 probe = connect(emu.socket)
                 t0 = time.monotonic()
                 probe.sendall(hello("probe") + read_md25(SERVER_CLOCK))
@@ -192,8 +209,13 @@ class ServerAbuseTest(unittest.TestCase):
                 recv_frame(probe, timeout=1.0)
                 worst = max(worst, time.monotonic() - t0)
                 probe.close()
+            for st in stalled:
+                st.close()
             grown = rss_kb(emu.proc.pid) - base
+            print(f"soak: {n} cycles in {seconds:g} s, {keys} fresh keys, RSS +{grown} KiB, slowest probe {worst:.3f} s",
+                  file=sys.stderr)
             self.assertGreater(n, 20)
+            self.assertGreater(keys, 1000)
             self.assertLess(grown, 64 * 1024, f"the server grew by {grown} KiB over {n} cycles")
             self.assertLess(worst, 1.0)
 
