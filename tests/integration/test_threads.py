@@ -65,6 +65,21 @@ class ThreadsTest(unittest.TestCase):
         times = [float(re.match(r"telemetry t=(\d+\.\d+)", l).group(1)) for l in lines]
         self.assertEqual(times, sorted(times))
 
+    def test_a_helper_thread_that_reads_the_clock_first_and_waits_in_poll_and_select(self):
+        # The clock belongs to no thread: a helper that reads it before the control thread has
+        # opened a device takes nothing from it (once, the control thread was then refused).
+        # Its poll() and select() timeouts are virtual waits: exact, and the same 20 times.
+        r = self.repeat(os.path.join(BIN, "threads_probe"), "--poll")
+        self.assertRegex(r.stdout, r"threads_probe: 250 cycles with a poll/select thread")
+        waits = [re.match(r"worker (poll|select) t=(\d+\.\d+) waited (\d+\.\d+)", l).groups()
+                 for l in r.stdout.splitlines() if l.startswith("worker ")]
+        self.assertGreater(len(waits), 150)  # 5 s of alternating 15 ms and 25 ms waits
+        for kind, _, waited in waits[:-1]:
+            want = 0.015 if kind == "poll" else 0.025
+            self.assertGreaterEqual(float(waited), want)
+            self.assertLess(float(waited), want + 0.001, (kind, waited))  # + the calls' fixed cost
+        self.assertEqual([k for k, _, _ in waits[:4]], ["poll", "select", "poll", "select"])
+
     def test_the_cpp_standard_library_runs_deterministically(self):
         r = self.repeat(os.path.join(BIN, "threads_cpp_probe"))
         self.assertRegex(r.stdout, r"threads_cpp_probe: 167 units of work")

@@ -14,6 +14,10 @@
 //   threads_probe --reuse         one worker after another, each joined; libc reuses a joined
 //                                 thread's handle, and each join must wait for its own worker
 //                                 (which sleeps 10 ms and reads the MD25), then runs until SIGINT.
+//   threads_probe --poll          a helper thread reads the clock before the control thread has
+//                                 opened a device (during its first sleep), then waits in poll() and select()
+//                                 timeouts and prints; the control thread runs a 20 ms I2C loop
+//                                 until SIGINT.
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -25,7 +29,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <poll.h>
 #include <sys/ioctl.h>
+#include <sys/select.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -230,6 +236,62 @@ static int run_pipe(void) {
   return 0;
 }
 
+static volatile int helper_read_clock;
+static void* poller(void* arg) {
+  (void)arg;
+  const double t0 = mono();  // the first bridge call of the process: this thread's, not main's
+  helper_read_clock = 1;
+  for (int i = 0; !__atomic_load_n(&quit, __ATOMIC_ACQUIRE); i++) {
+    const double before = mono();
+    if (i % 2 == 0) {
+      poll(NULL, 0, 15);
+    } else {
+      struct timeval tv = {0, 25000};
+      select(0, NULL, NULL, NULL, &tv);
+    }
+    printf("worker %s t=%.6f waited %.6f (first clock read at %.6f)\n", i % 2 == 0 ? "poll" : "select", mono(),
+           mono() - before, t0);
+  }
+  return NULL;
+}
+
+static int run_poll(void) {
+  pthread_t t;
+  pthread_create(&t, NULL, poller, NULL);
+  // A new thread starts at its creator's next wait: this sleep lets the helper read the clock
+  // before this thread has opened a device.
+  struct timespec d = {0, 5000000};
+  nanosleep(&d, NULL);
+  if (!helper_read_clock) {
+    fprintf(stderr, "threads_probe: the helper did not run during the control thread's first sleep\n");
+    return 5;
+  }
+  const int fd = open("/dev/i2c-1", O_RDWR);
+  if (fd < 0 || ioctl(fd, I2C_SLAVE, 0x58) != 0) {
+    perror("threads_probe: /dev/i2c-1");
+    return 2;
+  }
+  struct timespec next;
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  while (!stop) {
+    if (md25_revision(fd) < 0) {
+      perror("threads_probe: MD25");
+      return 4;
+    }
+    cycles++;
+    next.tv_nsec += 20000000;
+    if (next.tv_nsec >= 1000000000) {
+      next.tv_nsec -= 1000000000;
+      next.tv_sec++;
+    }
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
+  }
+  __atomic_store_n(&quit, 1, __ATOMIC_RELEASE);
+  pthread_join(t, NULL);
+  printf("threads_probe: %ld cycles with a poll/select thread, t=%.6f\n", cycles, mono());
+  return 0;
+}
+
 int main(int argc, char** argv) {
   setvbuf(stdout, NULL, _IOLBF, 0);
   struct sigaction sa;
@@ -241,6 +303,7 @@ int main(int argc, char** argv) {
   if (argc > 1 && strcmp(argv[1], "--deadlock") == 0) return run_deadlock();
   if (argc > 1 && strcmp(argv[1], "--reuse") == 0) return run_reuse();
   if (argc > 1 && strcmp(argv[1], "--pipe") == 0) return run_pipe();
-  fprintf(stderr, "usage: threads_probe --telemetry | --semaphore | --deadlock | --reuse | --pipe\n");
+  if (argc > 1 && strcmp(argv[1], "--poll") == 0) return run_poll();
+  fprintf(stderr, "usage: threads_probe --telemetry | --semaphore | --deadlock | --reuse | --pipe | --poll\n");
   return 64;
 }
