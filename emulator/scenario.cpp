@@ -769,8 +769,11 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
     }
   }
   {
-    static const std::vector<std::string> kKnown{"name", "description", "time", "plant", "bus", "device", "wire",
-                                                 "run", "trace", "assert"};
+    // Not a static: a controller's thread may load the scenario (its first bus call) while the
+    // process exits, and a function-local static would be destroyed under it (found by TSan,
+    // tests/CMakeLists.txt exit_race_tsan).
+    const std::vector<std::string> kKnown{"name", "description", "time", "plant", "bus", "device", "wire",
+                                          "run", "trace", "assert"};
     for (const auto& [k, v] : *root) {
       const std::string key(k.str());
       if (std::find(kKnown.begin(), kKnown.end(), key) == kKnown.end())

@@ -51,7 +51,7 @@ if ((QUICK == 0)); then
 
   echo "== the bridge runtime's threads under ThreadSanitizer (clang) =="
   CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIL_TSAN=ON -DHIL_BENCH=OFF >/dev/null
-  cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1
+  cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1 exit_race_tsan
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 run_ctest build-tsan -R bridge_threads
 
   echo "== fuzzing (${HIL_FUZZ_SECONDS:-60} s per target) =="

@@ -46,3 +46,19 @@ foreach(mode 0 1)
   target_compile_definitions(${name} PRIVATE HIL_THREADS_SERVED=${mode})
   target_link_libraries(${name} PRIVATE hil_i2c_session hil_bridge_clock hil_in_process hil_server ${CMAKE_DL_LIBS})
 endforeach()
+
+# The exit race (tests/integration/exit_race_probe.c: threads opening and using the bus while
+# main returns) with the preload's interposers linked into the program itself, so that under
+# ThreadSanitizer (HIL_TSAN) every lock of the fd table, the sessions and the runtime is seen,
+# also through the interposed write() of the run's files at exit. Without TSan it is not built.
+if(HIL_TSAN)
+  add_executable(exit_race_tsan integration/exit_race_probe.c ${PROJECT_SOURCE_DIR}/bridge/preload/preload.cpp
+    ${PROJECT_SOURCE_DIR}/bridge/preload/runtime.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/scheduler.cpp
+    ${PROJECT_SOURCE_DIR}/bridge/preload/virtual_time.cpp)
+  target_include_directories(exit_race_tsan PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(exit_race_tsan PRIVATE hil_i2c_session hil_bridge_clock hil_in_process pthread ${CMAKE_DL_LIBS})
+  add_test(NAME bridge_threads.exit_race_tsan
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bridge/run_exit_race.sh $<TARGET_FILE:exit_race_tsan>
+            ${PROJECT_SOURCE_DIR}/scenarios/md25_bench.toml 20)
+  set_tests_properties(bridge_threads.exit_race_tsan PROPERTIES LABELS unit TIMEOUT 600)
+endif()

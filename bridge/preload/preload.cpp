@@ -18,7 +18,9 @@
 //
 // Lock order (no deadlock): State (fd table) → I2cSession → Link → the runtime. Nothing that
 // runs under the runtime's lock (the in-process engine, finalize) comes back through these
-// interposers: with t_in_runtime set they go straight to libc.
+// interposers: with t_in_runtime set they go straight to libc. ThreadSanitizer checks this
+// order, with these interposers linked into the exit-race probe (tests/CMakeLists.txt,
+// exit_race_tsan; TSan's lock-order-inversion report is its deadlock detector).
 #include <dirent.h>
 #include <dlfcn.h>
 #include <fcntl.h>
