@@ -111,6 +111,12 @@ class VerdictTest(unittest.TestCase):
                     self.assert_verdict(r, s, "FAIL", "controller_killed", 1)
                     self.assertIn("was killed by SIGSEGV", s["verdict"]["why"])
                     self.assertEqual(s["controller"]["signal"], "SIGSEGV")
+                    # The run's files were finished before the signal's default action (in-process:
+                    # the bridge's fatal-signal handler): results to 0.5 s, every file complete.
+                    self.assertIn("assertions", s)
+                    self.assertAlmostEqual(s["engine_time_s"], 0.5, delta=0.05)
+                    for name, f in s["files"].items():
+                        self.assertTrue(f["complete"], (name, f))
 
     def test_a_controller_that_exits_0_before_the_end_ended_early(self):
         r, s = self.run_probe("--until", "2.5", "--then", "exit:0")
