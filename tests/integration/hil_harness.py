@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT
 """Starts `hil serve` on a private socket and runs programs through `hil exec`."""
 import os
+import resource
 import signal
 import socket
 import subprocess
@@ -40,7 +41,8 @@ def wait_connectable(endpoint, timeout=10.0):
 class Emulator:
     """`with Emulator() as emu:` serves a scenario for the duration of the block."""
 
-    def __init__(self, scenario=BENCH, extra=(), tcp=False):
+    def __init__(self, scenario=BENCH, extra=(), tcp=False, max_fds=None):
+        self.max_fds = max_fds  # RLIMIT_NOFILE of the server, to reach its fd limit on purpose
         self.scenario = scenario
         self.extra = list(extra)
         self.tmp = tempfile.TemporaryDirectory(prefix="hil-test-")
@@ -61,7 +63,9 @@ class Emulator:
         self.log_file = open(self.log, "w")
         self.proc = subprocess.Popen(
             [HIL, "--log-level", "debug", "serve", self.scenario, "--listen", self.endpoint] + self.extra,
-            stdout=self.log_file, stderr=subprocess.STDOUT)
+            stdout=self.log_file, stderr=subprocess.STDOUT,
+            preexec_fn=(lambda: resource.setrlimit(resource.RLIMIT_NOFILE, (self.max_fds, self.max_fds)))
+            if self.max_fds else None)
         wait_connectable(self.endpoint)
 
     def stop(self):

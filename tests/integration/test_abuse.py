@@ -73,6 +73,12 @@ def connect(path):
     return c
 
 
+def cpu_s(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
 def rss_kb(pid):
     with open(f"/proc/{pid}/status") as f:
         for line in f:
@@ -153,6 +159,29 @@ class ServerAbuseTest(unittest.TestCase):
             again = connect(emu.socket)
             again.sendall(hello())
             self.assertEqual(recv_frame(again)[0], 2)
+
+    def test_at_the_fd_limit_accept_backs_off_with_one_log_line_and_recovers(self):
+        # RLIMIT_NOFILE 32: the connections past what the server can open fail in accept()
+        # (EMFILE) while --max-connections (64) is not reached. It must not spin on the pending
+        # connection, log once per outage, and accept again when fds are free.
+        with Emulator(PROBE, extra=["--time", "wall"], max_fds=32) as emu:
+            held = [connect(emu.socket) for _ in range(40)]
+            time.sleep(0.3)  # the outage starts
+            cpu0 = cpu_s(emu.proc.pid)
+            time.sleep(1.0)
+            busy = cpu_s(emu.proc.pid) - cpu0
+            self.assertLess(busy, 0.2, f"the server used {busy:.2f} s of CPU in 1 s at its fd limit")
+            log = emu.log_text()
+            self.assertEqual(log.count("accept failed"), 1, log[-2000:])
+            self.assertIn("retrying every 100 ms", log)
+            for c in held:
+                c.close()
+            time.sleep(0.5)
+            again = connect(emu.socket)
+            again.sendall(hello("after") + read_md25(SERVER_CLOCK))
+            self.assertEqual(recv_frame(again, timeout=5)[0], 2)
+            self.assertEqual(recv_frame(again, timeout=5)[0], 4)
+            self.assertIn("accepting connections again", emu.log_text())
 
     def test_acquisitions_end_with_their_client_and_the_server_stays_bounded(self):
         # A soak: clients that start an AI acquisition at 250 kS/s and vanish, write to fresh
