@@ -260,6 +260,29 @@ class VerdictTest(unittest.TestCase):
         self.assertIn("LD_PRELOAD cannot reach it", r.stderr)
         self.assertFalse(os.path.exists(self.out))
 
+    def test_set_id_programs_and_a_script_on_a_static_interpreter_are_named_before_they_start(self):
+        if os.geteuid() != 0:
+            self.skipTest("needs root to give a program another owner")
+        setuid = os.path.join(self.tmp.name, "setuid_probe")
+        shutil.copy(os.path.join(BIN, "verdict_probe"), setuid)
+        os.chown(setuid, 65534, -1)
+        os.chmod(setuid, 0o4755)
+        setgid = os.path.join(self.tmp.name, "setgid_probe")
+        shutil.copy(os.path.join(BIN, "verdict_probe"), setgid)
+        os.chown(setgid, -1, 65534)
+        os.chmod(setgid, 0o2755)
+        script = self.write("on_static.sh", f"#!{os.path.join(BIN, 'verdict_probe_static')} --until 1\n")
+        os.chmod(script, 0o755)
+        for program, words in ((setuid, "is set-user-ID (owner uid 65534)"), (setgid, "is set-group-ID (gid 65534)"),
+                               (script, "verdict_probe_static is statically linked")):
+            with self.subTest(program=os.path.basename(program)):
+                out = program + "-run"
+                r = hil("run", PROBE, "--out", out, "--", program)
+                self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+                self.assertIn(words, r.stderr)
+                self.assertIn("LD_PRELOAD", r.stderr)
+                self.assertFalse(os.path.exists(out))
+
     def test_a_missing_program_is_named(self):
         r = hil("run", PROBE, "--out", self.out, "--", "no-such-controller-here")
         self.assertEqual(r.returncode, 2, r.stderr)
