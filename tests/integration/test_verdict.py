@@ -3,6 +3,7 @@
 exit codes, one-shot programs, unique run directories, binaries the bridge cannot reach."""
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -299,6 +300,8 @@ class VerdictTest(unittest.TestCase):
             self.assertEqual(p.returncode, 0, out + err)
         runs = sorted(os.listdir(os.path.join(self.tmp.name, "runs")))
         self.assertEqual(len(runs), 10, runs)
+        # Ten starts span at most a few seconds: names collided and were made unique (-2, -3, …).
+        self.assertTrue(any(re.search(r"-\d{8}-\d{6}-\d+$", d) for d in runs), runs)
         for d in runs:
             s = summary_of(os.path.join(self.tmp.name, "runs", d))
             self.assertEqual(s["verdict"]["result"], "PASS", d)
