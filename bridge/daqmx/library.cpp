@@ -372,7 +372,6 @@ std::optional<std::int64_t> timeout_ns(double timeout, const char* what) {
   return static_cast<std::int64_t>(timeout * 1e9);
 }
 
-/// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
 namespace {
 /// How long one fetch of a read may wait for the engine: in wall time what is left of the read's
 /// DAQmx timeout (at least 100 ms, one round trip for a timeout of 0), so a hung server costs the
@@ -384,6 +383,7 @@ std::chrono::milliseconds fetch_timeout(std::int64_t deadline_ns) {
 }
 }  // namespace
 
+/// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
 std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_t& scans) {
   if (n < -1)
     throw Failure{DAQmxErrorInvalidAttributeValue,

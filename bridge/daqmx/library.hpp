@@ -97,10 +97,11 @@ void wait_until(std::int64_t deadline);
 /// ever (nullopt); another negative value or NaN is an error naming `what`.
 std::optional<std::int64_t> timeout_ns(double timeout, const char* what);
 
-/// The emulator's answer to one DAQ request; throws Failure on an error status or a lost link.
-/// The engine's answer, waited for at most `timeout` of wall time (a hung server then costs
-/// the call that long; reads pass what is left of their DAQmx timeout).
+/// How long a DAQ request waits for the engine unless the call says otherwise.
 inline constexpr std::chrono::milliseconds kDaqCallTimeout{5000};
+/// The emulator's answer to one DAQ request, waited for at most `timeout` of wall time (a hung
+/// server costs the call that long; reads pass what is left of their DAQmx timeout); throws
+/// Failure on an error status or a lost link.
 wire::DaqReply daq(wire::DaqRequest request, std::chrono::milliseconds timeout = kDaqCallTimeout);
 const std::vector<wire::BoardInfo>& boards();
 /// The board named `name`, or Failure −200220 listing the known ones.
