@@ -98,6 +98,31 @@ nlohmann::json read_json(const fs::path& p) {
   return j.is_discarded() ? nlohmann::json(nullptr) : j;
 }
 
+/// The bridge's report, with the processes of the run that were refused the in-process engine
+/// because another hosts it (their ".refused" lines): each of their device calls failed, so the
+/// run did not test what was asked.
+nlohmann::json read_bridge_report(const fs::path& dir) {
+  nlohmann::json bridge = read_json(dir / "bridge.json");
+  std::ifstream in(dir / "bridge.json.refused");
+  std::string line;
+  nlohmann::json foreign = nlohmann::json::array();
+  while (std::getline(in, line)) {
+    const auto space = line.find(' ');
+    if (space == std::string::npos) continue;
+    foreign.push_back({{"pid", std::atoll(line.substr(0, space).c_str())}, {"program", line.substr(space + 1)}});
+  }
+  if (foreign.empty()) return bridge;
+  if (!bridge.is_object()) bridge = nlohmann::json::object();
+  bridge["foreign_processes"] = foreign;
+  if (!bridge.contains("refused") || !bridge["refused"].is_string())
+    bridge["refused"] = fmt::format(
+        "{} (pid {}) used a device while another process of the run hosted the in-process engine, so each of its "
+        "device calls failed (ENODEV); with a wrapper script, make the controller the first program to use a device, or "
+        "run with --engine served",
+        foreign[0]["program"].get<std::string>(), foreign[0]["pid"].get<long long>());
+  return bridge;
+}
+
 }  // namespace
 
 /// What the files of the run directory say, and which of them are not whole: {files json,
@@ -388,7 +413,7 @@ int run(const RunOptions& o) {
     const nlohmann::json engine = served ? nlohmann::json(nullptr) : read_json(dir / "engine.json");
     if (engine.is_object()) summary.update(engine);
     summary.update(base);
-    const nlohmann::json bridge = read_json(dir / "bridge.json");
+    const nlohmann::json bridge = read_bridge_report(dir);
     if (!bridge.is_null()) summary["bridge"] = bridge;
     auto [files, problems] = files_report(dir, engine, false);
     summary["files"] = files;
@@ -412,6 +437,7 @@ int run(const RunOptions& o) {
     fs::remove(dir / "engine.json", ec);
     fs::remove(dir / "bridge.json", ec);
     fs::remove(dir / "bridge.json.owner", ec);
+    fs::remove(dir / "bridge.json.refused", ec);
     fs::remove(dir / ".hil-reserve", ec);
     write_atomically(dir / "summary.json", summary.dump(2) + "\n");
     ::_exit(0);
@@ -675,7 +701,7 @@ int run(const RunOptions& o) {
   ::getrusage(RUSAGE_CHILDREN, &children);
 
   // --- what happened --------------------------------------------------------------------------
-  const nlohmann::json bridge = read_json(dir / "bridge.json");
+  const nlohmann::json bridge = read_bridge_report(dir);
   ControllerEnd end;
   end.exited = WIFEXITED(status);
   end.exit_code = end.exited ? WEXITSTATUS(status) : -1;
@@ -762,6 +788,7 @@ int run(const RunOptions& o) {
   fs::remove(dir / "engine.json", ec);
   fs::remove(dir / "bridge.json", ec);
   fs::remove(dir / "bridge.json.owner", ec);
+  fs::remove(dir / "bridge.json.refused", ec);
   const bool summary_written = write_summary(summary);
   if (!sock_dir.empty()) fs::remove_all(sock_dir);
 

@@ -70,6 +70,11 @@ Verdict decide(const Inputs& in) {
   // The controller's end against the scenario's rule.
   const bool reached_end = !c.stop_signals.empty() || (in.end_s >= 0 && in.end_s >= s.duration_s - 1e-9);
   const double t = in.end_s;
+  // No results, but the run's files say how far it got, and nobody stopped it: it ended there by
+  // itself (e.g. the exit_group system call, which skips the C library's exit and the bridge's
+  // end of run). Its missing results are then its own doing, not the engine's.
+  const bool ended_short_by_itself = !have_results && in.engine_started && c.started && c.status_known && c.exited &&
+                                     c.stop_signals.empty() && in.end_s >= 0 && in.end_s < s.duration_s - 1e-3;
   if (c.started && c.status_known && !c.runner_killed) {
     const bool ours = std::find(c.stop_signals.begin(), c.stop_signals.end(), c.signal) != c.stop_signals.end();
     const std::string status =
@@ -80,10 +85,11 @@ Verdict decide(const Inputs& in) {
                         "busy loop, or blocked on real I/O)",
                         at_time(t, s.duration_s)));
     } else if (s.ends == emulator::RunEnds::kAtDuration) {
-      if (!reached_end && !have_results && in.engine_started && c.exited && c.exit_code == s.expect_exit) {
-        // The engine ran but left no results, so how far the run got is not known: the missing
+      if (!reached_end && !have_results && in.engine_started && c.exited && c.exit_code == s.expect_exit &&
+          !ended_short_by_itself) {
+        // The engine ran but left no results and no file says how far the run got: the missing
         // results are the cause (engine_failed below). A controller that never started the
-        // engine ended early for certain: nothing stopped it.
+        // engine, or whose files end early with nobody having stopped it, ended early for certain.
       } else if (!reached_end) {
         if (c.exited && c.exit_code == s.expect_exit)
           cause("fail", "ended_early",
@@ -102,6 +108,16 @@ Verdict decide(const Inputs& in) {
         cause("fail", "did_not_stop",
               "the controller ignored SIGINT and SIGTERM at the end of the run and was killed (SIGKILL): its shutdown "
               "path never ran");
+      }
+      if (have_results && !c.stop_signals.empty() && t >= 0 && t < s.duration_s - 1e-3) {
+        // Stopped at the end, but the emulation stopped long before: the process that hosted the
+        // in-process engine (the first of the run to use a device) ended early, and the
+        // controller ran on without devices.
+        cause("fail", "ended_early",
+              fmt::format("the emulation ended at t = {:.6f} s of {} s, although the controller ran until it was "
+                          "stopped: the process that hosted the in-process engine (the first of the run to use a "
+                          "device, e.g. a probe in a wrapper script) ended early",
+                          t, s.duration_s));
       }
     } else {  // by_itself
       if (reached_end && c.stop_signals.size() > 0)
@@ -151,21 +167,33 @@ Verdict decide(const Inputs& in) {
   // was killed (then the loss is a consequence, already a cause).
   if (!have_results && in.engine_started && !c.runner_killed && in.disk_free < 0) {
     const bool killed = c.started && c.status_known && !c.exited;
-    if (!killed)
+    if (!killed && !ended_short_by_itself)
       cause("error", "engine_failed",
             "the engine wrote no results (engine.json missing): assertions could not be evaluated");
   }
   // A controller that never used an emulated device tested nothing: by the engine's request
   // counts, or because it never made a bridge call at all (the in-process engine never started).
-  const bool no_requests = have_results && in.engine.contains("requests") &&
-                           in.engine["requests"].value("i2c", 0) + in.engine["requests"].value("daq", 0) == 0;
+  // A transfer that failed (an address NACK: a wrong address) tested no device either.
+  long long i2c = 0, daq = 0, i2c_failed = 0;
+  if (have_results && in.engine.contains("requests")) {
+    i2c = in.engine["requests"].value("i2c", 0LL);
+    daq = in.engine["requests"].value("daq", 0LL);
+    if (in.engine.contains("failures") && in.engine["failures"].is_object())
+      for (const auto& [what, n] : in.engine["failures"].items())
+        if (what.starts_with("i2c-") && n.is_number_integer()) i2c_failed += n.get<long long>();
+  }
+  const bool no_requests = have_results && in.engine.contains("requests") && i2c + daq == 0;
+  const bool none_answered = have_results && in.engine.contains("requests") && i2c > 0 && daq == 0 && i2c_failed >= i2c;
   const bool never_called = !have_results && !in.engine_started;
-  if (c.started && s.require_device_use && (no_requests || never_called))
+  if (c.started && s.require_device_use && (no_requests || never_called || none_answered))
     cause("fail", "idle",
-          never_called ? "the controller made no bridge call (no emulated device opened): nothing was tested ([run] "
-                         "require_device_use = false allows it)"
-                       : "the controller made no I2C transfer and no DAQmx request: nothing was tested ([run] "
-                         "require_device_use = false allows it)");
+          never_called    ? "the controller made no bridge call (no emulated device opened): nothing was tested ([run] "
+                            "require_device_use = false allows it)"
+          : none_answered ? fmt::format("no device answered: each of the controller's {} I2C transfer(s) failed (a wrong "
+                                        "address?) and it made no DAQmx request: nothing was tested",
+                                        i2c)
+                          : "the controller made no I2C transfer and no DAQmx request: nothing was tested ([run] "
+                            "require_device_use = false allows it)");
   if (have_results) {
     std::vector<std::string> failed;
     for (const auto& a : in.engine["assertions"])

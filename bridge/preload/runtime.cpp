@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
@@ -93,6 +94,7 @@ bool PreloadRuntime::activate_locked() {
         activation_failed_ = true;
         want_virtual_ = false;
         say(kForeignEngine);
+        note_foreign_process();
         return false;
       }
       try {
@@ -633,6 +635,23 @@ void PreloadRuntime::finalize() {
     socket_->call(request, reply, std::chrono::milliseconds(2000), error);
   }
   write_report();
+}
+
+void PreloadRuntime::note_foreign_process() {
+  // hil run reads these lines into the verdict (refused): this process's device calls all fail.
+  if (report_path_.empty()) return;
+  char name[64] = "?";
+  if (FILE* f = std::fopen("/proc/self/comm", "re")) {
+    if (std::fgets(name, sizeof name, f) != nullptr) name[std::strcspn(name, "\n")] = 0;
+    std::fclose(f);
+  }
+  const std::string line = fmt::format("{} {}\n", ::getpid(), name);
+  const int fd = ::open((report_path_ + ".refused").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  if (::write(fd, line.data(), line.size()) < 0) {
+    // nothing more to do: stderr already says it
+  }
+  ::close(fd);
 }
 
 bool PreloadRuntime::claim_report() {

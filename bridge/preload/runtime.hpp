@@ -242,6 +242,9 @@ class PreloadRuntime final : public Runtime {
   /// Claims the run's bridge report (HIL_REPORT.owner, created exclusively): false if another
   /// process of the run holds it.
   bool claim_report();
+  /// A process of the run that may not host the engine (another does) leaves its pid and name
+  /// in the report's ".refused" file for hil run's verdict.
+  void note_foreign_process();
   void write_report();
   /// Every 0.5 s of wall time (checked every 256 calls): if `hil run` (HIL_PARENT_PID) is gone,
   /// end the run here rather than outlive it.

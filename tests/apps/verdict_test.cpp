@@ -124,6 +124,27 @@ std::vector<Case> cases() {
     add("the engine left no results", scenario(), in, "ERROR", 3, "engine_failed");
   }
   {
+    // exit_group() at 0.14 s: no results, the trace ends there, nobody stopped it.
+    Inputs in = inputs(exited(0), json(), 0.14);
+    add("ended by itself without results, files to 0.14 s", scenario(), in, "FAIL", 1, "ended_early");
+    in = inputs(exited(9), json(), 0.14);
+    add("exit 9 by itself without results, files to 0.14 s", scenario(), in, "FAIL", 1, "controller_failed");
+  }
+  // A wrapper's probe hosted the in-process engine and exited at 0.033 s; the controller ran on
+  // without devices until it was stopped at the end.
+  add("stopped at the end, emulation ended at 0.033 s", scenario(), inputs(stopped_by_sigint(), engine(0.033), 0.033),
+      "FAIL", 1, "ended_early");
+  {
+    json nacked = engine(10, true, 500);
+    nacked["failures"] = {{"i2c-1: address NACK at 0x50", 500}};
+    add("every I2C transfer NACKed", scenario(), inputs(stopped_by_sigint(), nacked, 10), "FAIL", 1, "idle");
+    nacked["failures"] = {{"i2c-1: address NACK at 0x50", 499}};
+    add("one I2C transfer answered", scenario(), inputs(stopped_by_sigint(), nacked, 10), "PASS", 0, "");
+    nacked["failures"] = {{"i2c-1: address NACK at 0x50", 500}};
+    nacked["requests"]["daq"] = 3;
+    add("I2C NACKed but DAQ used", scenario(), inputs(stopped_by_sigint(), nacked, 10), "PASS", 0, "");
+  }
+  {
     // The false PASS this test was written for: no bridge call, no engine, no assertion.
     Inputs in = inputs(exited(0), json(), -1);
     in.engine_started = false;

@@ -179,6 +179,34 @@ class VerdictTest(unittest.TestCase):
                 s = summary_of(out)
                 self.assert_verdict(r, s, "FAIL", "idle", 1)
 
+    def test_a_wrapper_whose_probe_hosts_the_in_process_engine_is_not_a_pass(self):
+        # `sh -c "i2cget ...; exec CONTROLLER"`: the probe is the first to use a device, so it
+        # hosts the in-process engine and ends it when it exits; the controller after it gets
+        # ENODEV on every call (wall time: nothing else would stop the run).
+        probe = "i2cget -y 1 0x58 13; exec "
+        r = hil("run", PROBE, "--out", self.out + "-ctl", "--time", "wall", "--",
+                "sh", "-c", probe + os.path.join(BIN, "verdict_probe"))
+        s = summary_of(self.out + "-ctl")
+        self.assert_verdict(r, s, "INVALID", "refused", 2)
+        self.assertIn("used a device while another process of the run hosted the in-process engine", s["verdict"]["why"])
+        self.assertEqual(s["bridge"]["foreign_processes"][0]["program"], "verdict_probe")
+        # A controller that never notices (ignores its errors): the emulation's early end fails it.
+        r = hil("run", PROBE, "--out", self.out + "-sleep", "--time", "wall", "--", "sh", "-c", probe + "sleep 30")
+        s = summary_of(self.out + "-sleep")
+        self.assert_verdict(r, s, "FAIL", "ended_early", 1)
+        self.assertIn("the emulation ended at t = 0.0", s["verdict"]["why"])
+        # With --engine served the same wrapper is one client after another, and passes.
+        r = hil("run", PROBE, "--out", self.out + "-served", "--time", "wall", "--engine", "served", "--",
+                "sh", "-c", probe + os.path.join(BIN, "verdict_probe"))
+        self.assert_verdict(r, summary_of(self.out + "-served"), "PASS", None, 0)
+
+    def test_a_program_whose_every_transfer_is_nacked_tested_nothing(self):
+        # A wrong address: every transfer NACKed, no device answered. (A wrong bus is idle too.)
+        r = hil("run", ONE_SHOT, "--out", self.out, "--", "sh", "-c", "i2cget -y 1 0x50 13; exit 0")
+        s = summary_of(self.out)
+        self.assert_verdict(r, s, "FAIL", "idle", 1)
+        self.assertIn("no device answered: each of the controller's 1 I2C transfer(s) failed", s["verdict"]["why"])
+
     def test_what_the_controller_starts_and_leaves_behind_is_stopped(self):
         r, s = self.run_probe("--until", "1", "--then", "spawn")
         self.assert_verdict(r, s, "PASS", None, 0)
@@ -189,8 +217,11 @@ class VerdictTest(unittest.TestCase):
 
     def test_a_program_the_controller_starts_gets_no_second_in_process_engine(self):
         r, s = self.run_probe("--until", "1", "--then", "child")
-        self.assert_verdict(r, s, "PASS", None, 0)  # the controller's own run is unharmed
-        self.assertIn("child status 2", r.stdout)  # its child could not open /dev/i2c-1
+        # The controller's own run is unharmed, but its child could not open /dev/i2c-1: the run
+        # did not emulate what the program does (INVALID, naming the child), not a PASS.
+        self.assert_verdict(r, s, "INVALID", "refused", 2)
+        self.assertEqual(len(s["bridge"]["foreign_processes"]), 1, s["bridge"])
+        self.assertIn("child status 2", r.stdout)
         self.assertIn("another process of this run hosts the in-process engine", r.stderr)
         self.assertIn("--engine served", r.stderr)
         self.assertFalse(os.path.exists(os.path.join(self.out, "bridge.json.owner")))
