@@ -2,7 +2,9 @@
 // `hil`: the command line. serve (emulator server), exec (run a program through the bridge),
 // check (validate a scenario file), plant linearize.
 #include <limits.h>
+#include <poll.h>
 #include <signal.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -12,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -112,9 +115,31 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   sigemptyset(&sa.sa_mask);
   for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2}) ::sigaction(sig, &sa, nullptr);
   note("client_start", {{"pid", child}, {"program", command[0]}});
+  // A wall-time run with a duration (hil serve --run-dir): hil exec stops its program at the
+  // run's end as hil run does — SIGINT, SIGTERM 2 s and SIGKILL 3 s later — so the verdict
+  // judges its shutdown (virtual time: the program's bridge does it at the run's virtual end).
+  using Clock = std::chrono::steady_clock;
+  std::optional<Clock::time_point> end_at;
+  if (watching && watch.hello()->time.mode == 0 && watch.hello()->time.duration_ns > watch.hello()->time.now_ns)
+    end_at = Clock::now() + std::chrono::nanoseconds(watch.hello()->time.duration_ns - watch.hello()->time.now_ns);
+  const int pidfd = end_at ? static_cast<int>(::syscall(SYS_pidfd_open, child, 0)) : -1;
+  constexpr int kStops[] = {SIGINT, SIGTERM, SIGKILL};
+  constexpr std::chrono::seconds kAfter[] = {std::chrono::seconds(0), std::chrono::seconds(2), std::chrono::seconds(3)};
+  int sent = 0;
   int status = 0;
-  while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+  for (;;) {
+    if (pidfd >= 0) {
+      while (sent < 3 && Clock::now() >= *end_at + kAfter[sent]) ::kill(child, kStops[sent++]);
+      const auto wait = sent < 3 ? std::chrono::ceil<std::chrono::milliseconds>(*end_at + kAfter[sent] - Clock::now())
+                                 : std::chrono::milliseconds(-1);
+      pollfd p{pidfd, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(std::max<std::int64_t>(wait.count(), sent < 3 ? 0 : -1))) == 0) continue;
+    }
+    const pid_t r = ::waitpid(child, &status, pidfd >= 0 ? WNOHANG : 0);
+    if (r == child) break;
+    if (r < 0 && errno != EINTR) break;
   }
+  if (pidfd >= 0) ::close(pidfd);
   nlohmann::json end{{"pid", child}, {"program", command[0]}};
   if (WIFSIGNALED(status)) {
     const char* abbrev = ::sigabbrev_np(WTERMSIG(status));

@@ -84,16 +84,19 @@ int serve(const ServeOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   const auto duration = std::chrono::duration<double>(scenario.duration_s);
   if (bounded) {
-    // Wall time: the run ends at its duration. Virtual time: the clients' bridges stop them
-    // there (SIGINT, then SIGTERM and SIGKILL 2 and 3 s later); past that the run is over. A run
-    // nobody came to ends after --client-wait-s.
+    // The clients are stopped at the duration (SIGINT, then SIGTERM and SIGKILL 2 and 3 s later:
+    // wall time by their hil exec, virtual time by their bridges); past that the run is over. A
+    // run nobody came to ends after --client-wait-s.
     server->set_tick_hook([&] {
       if (is_run && o.client_wait_s > 0 && !server->attended() &&
           std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(o.client_wait_s)) {
         spdlog::warn("no client connected in {} s (--client-wait-s); ending the run", o.client_wait_s);
         return true;
       }
-      if (!engine->virtual_time()) return std::chrono::steady_clock::now() - start >= duration;
+      // Wall time: the clients' hil exec stops them at the duration (SIGINT, SIGTERM, SIGKILL 2
+      // and 3 s later); the run ends when the last has left, at the latest 4 s after the end.
+      if (!engine->virtual_time())
+        return std::chrono::steady_clock::now() - start >= duration + std::chrono::seconds(4);
       return engine->world().now() >= emulator::SimTime(std::llround((scenario.duration_s + 3.5) * 1e9));
     });
   }

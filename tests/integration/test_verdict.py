@@ -633,12 +633,30 @@ class ServeRunTest(unittest.TestCase):
     def test_a_wall_clock_run_ends_at_its_duration(self):
         endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
         server = self.serve(endpoint, "--time", "wall", "--duration", "1.0")
-        c = self.client(endpoint)  # loops until the server goes away
+        c = self.client(endpoint)  # loops until it is stopped
         out, err = server.communicate(timeout=60)
         self.assertEqual(server.returncode, 0, out + err + c.stdout + c.stderr)
         s = summary_of(self.out)
         self.assertEqual(s["verdict"]["result"], "PASS")
         self.assertGreaterEqual(s["engine_time_s"], 0.95)
+        # Its hil exec stopped it at the end with SIGINT, and it shut down cleanly (status 0).
+        self.assertEqual(c.returncode, 0, c.stdout + c.stderr)
+        self.assertEqual(s["client_exits"][0].get("exit_code"), 0, s["client_exits"])
+        self.assertGreaterEqual(s["client_exits"][0]["t_s"], 1.0)
+
+    def test_a_remote_controller_ignoring_the_stop_in_wall_time_did_not_stop(self):
+        # Wall time: hil exec sends SIGINT at the run's end, SIGTERM 2 s and SIGKILL 3 s later (as
+        # hil run does); a client that ignores both is judged, not cut off by the server's close.
+        endpoint = "unix:" + os.path.join(self.tmp.name, "h.sock")
+        server = self.serve(endpoint, "--time", "wall", "--duration", "1.0")
+        c = self.client(endpoint, "--until", "0", "--then", "ignore")
+        out, err = server.communicate(timeout=60)
+        self.assertEqual(server.returncode, 1, out + err)
+        s = summary_of(self.out)
+        self.assertEqual(s["verdict"]["how"], "did_not_stop", s["verdict"])
+        self.assertEqual(s["client_exits"][0]["signal"], "SIGKILL")
+        self.assertGreater(s["client_exits"][0]["t_s"], 1.0 + 2.9)  # SIGKILL 3 s after the end (engine clock)
+        self.assertEqual(c.returncode, -signal.SIGKILL)  # hil exec ends as its program did
 
     def test_a_second_server_does_not_take_a_live_socket_and_a_file_is_never_deleted(self):
         path = os.path.join(self.tmp.name, "h.sock")
