@@ -120,6 +120,13 @@ nlohmann::json Recorder::summary(const nlohmann::json& extra) const {
   out["samples"] = samples_;
   out["trace_rate_hz"] = s.trace_rate_hz;
   nlohmann::json asserts = nlohmann::json::array();
+  // Why a window saw no plant step: the run ended before it, or it lies between two steps.
+  const double ended_s = seconds(std::min(world_.now(), end_));
+  const auto no_samples = [&](const AssertionSpec& a) {
+    return a.from_s >= ended_s ? fmt::format("no samples in the window (the run ended at t = {:.6f} s, before it)", ended_s)
+                               : fmt::format("no samples in the window: no plant step (every {} s) falls in [{}, {}] s",
+                                             s.step_s, a.from_s, a.to_s);
+  };
   for (const AssertionSpec& a : s.assertions) {
     nlohmann::json j{{"name", a.name}};
     if (!a.no_event.empty()) {
@@ -143,7 +150,7 @@ nlohmann::json Recorder::summary(const nlohmann::json& extra) const {
           j["samples"] = c.evaluated;
           j["overshoot_pct"] = c.overshoot * 100.0;
           if (settled) j["settling_s"] = settle;
-          j["detail"] = c.evaluated == 0 ? std::string("no samples in the window (run ended before it)")
+          j["detail"] = c.evaluated == 0 ? no_samples(a)
                         : settled ? fmt::format("overshoot {:.2f} %, {}% settling {:.3f} s", c.overshoot * 100.0,
                                                 a.settle_band * 100.0, settle)
                                   : fmt::format("overshoot {:.2f} %, never settled within {}% by t = {:.3f} s",
@@ -158,7 +165,7 @@ nlohmann::json Recorder::summary(const nlohmann::json& extra) const {
           j["detail"] = fmt::format("first violated at t = {:.3f} s (value {:.4g})", *c.first_violation_t,
                                     *c.first_violation_value);
         else if (c.evaluated == 0)
-          j["detail"] = "no samples in the window (run ended before it)";
+          j["detail"] = no_samples(a);
       }
     }
     asserts.push_back(j);

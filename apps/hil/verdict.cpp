@@ -132,7 +132,10 @@ Verdict decide(const Inputs& in) {
     }
   }
 
-  if (in.no_client) cause("fail", "no_client", "no client connected during the run: nothing was tested");
+  if (in.no_client)
+    cause("fail", "no_client",
+          "no client made a device or time request during the run (a connection that only watched a program, such as "
+          "hil exec's, does not count): nothing was tested");
   // Served runs: how each program `hil exec` ran ended, judged like hil run's controller.
   if (!c.started && in.engine.is_object() && in.engine.contains("client_exits"))
     for (const auto& e : in.engine["client_exits"]) {

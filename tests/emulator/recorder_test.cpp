@@ -41,6 +41,17 @@ signal = "plant.y"
 max = 0.55
 [[assert]]
 no_event = "i2c_nack"
+[[assert]]
+name = "between two plant steps"
+signal = "plant.y"
+max = 10
+from_s = 0.5002
+to_s = 0.5008
+[[assert]]
+name = "after the run"
+signal = "plant.y"
+max = 10
+from_s = 2.0
 )";
   World world(parse_scenario(clock, "clock.toml"));
   const auto path = std::filesystem::temp_directory_path() / "hil_recorder_test.csv";
@@ -58,6 +69,13 @@ no_event = "i2c_nack"
     EXPECT_NE(summary["assertions"][1]["detail"].get<std::string>().find("t = 0.551"), std::string::npos)
         << summary.dump();
     EXPECT_TRUE(summary["assertions"][2]["passed"].get<bool>());
+    // A window without samples fails, saying why: no 1 ms step falls in it, or the run ended first.
+    EXPECT_FALSE(summary["assertions"][3]["passed"].get<bool>());
+    EXPECT_EQ(summary["assertions"][3]["detail"], "no samples in the window: no plant step (every 0.001 s) falls in "
+                                                  "[0.5002, 0.5008] s");
+    EXPECT_FALSE(summary["assertions"][4]["passed"].get<bool>());
+    EXPECT_EQ(summary["assertions"][4]["detail"],
+              "no samples in the window (the run ended at t = 1.000000 s, before it)");
     EXPECT_FALSE(summary["passed"].get<bool>());
   }
   std::ifstream in(path);
