@@ -61,6 +61,24 @@ static int md25_revision(int fd) {
   return data.byte;
 }
 
+static void add_ns(struct timespec* t, long ns) {
+  t->tv_nsec += ns;
+  while (t->tv_nsec >= 1000000000) {
+    t->tv_nsec -= 1000000000;
+    t->tv_sec++;
+  }
+}
+
+/// /dev/i2c-1 with the MD25 (0x58) selected, or -1 (after saying why).
+static int open_md25(void) {
+  const int fd = open("/dev/i2c-1", O_RDWR);
+  if (fd < 0 || ioctl(fd, I2C_SLAVE, 0x58) != 0) {
+    perror("threads_probe: /dev/i2c-1");
+    return -1;
+  }
+  return fd;
+}
+
 static void* telemetry(void* arg) {
   (void)arg;
   pthread_setname_np(pthread_self(), "telemetry");
@@ -68,11 +86,7 @@ static void* telemetry(void* arg) {
     pthread_mutex_lock(&lock);
     struct timespec deadline;
     clock_gettime(CLOCK_REALTIME, &deadline);  // the default clock of a condition variable
-    deadline.tv_nsec += 50000000;
-    if (deadline.tv_nsec >= 1000000000) {
-      deadline.tv_nsec -= 1000000000;
-      deadline.tv_sec++;
-    }
+    add_ns(&deadline, 50000000);
     const int r = pthread_cond_timedwait(&wake, &lock, &deadline);
     if (r == ETIMEDOUT) timeouts++;
     else signalled++;
@@ -86,11 +100,8 @@ static void* telemetry(void* arg) {
 }
 
 static int run_telemetry(void) {
-  const int fd = open("/dev/i2c-1", O_RDWR);
-  if (fd < 0 || ioctl(fd, I2C_SLAVE, 0x58) != 0) {
-    perror("threads_probe: /dev/i2c-1");
-    return 2;
-  }
+  const int fd = open_md25();
+  if (fd < 0) return 2;
   pthread_t t;
   pthread_create(&t, NULL, telemetry, NULL);
   struct timespec next;
@@ -103,11 +114,7 @@ static int run_telemetry(void) {
     pthread_mutex_lock(&lock);
     if (++cycles % 5 == 0) pthread_cond_signal(&wake);
     pthread_mutex_unlock(&lock);
-    next.tv_nsec += 20000000;
-    if (next.tv_nsec >= 1000000000) {
-      next.tv_nsec -= 1000000000;
-      next.tv_sec++;
-    }
+    add_ns(&next, 20000000);
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
   }
   pthread_mutex_lock(&lock);
@@ -173,11 +180,8 @@ static void* worker(void* arg) {
 }
 
 static int run_reuse(void) {
-  bus_fd = open("/dev/i2c-1", O_RDWR);
-  if (bus_fd < 0 || ioctl(bus_fd, I2C_SLAVE, 0x58) != 0) {
-    perror("threads_probe: /dev/i2c-1");
-    return 2;
-  }
+  bus_fd = open_md25();
+  if (bus_fd < 0) return 2;
   pthread_t previous = 0;
   int reused = 0;
   const double start = mono();
@@ -211,9 +215,10 @@ static void* pipe_reader(void* arg) {
 }
 
 static int run_pipe(void) {
-  bus_fd = open("/dev/i2c-1", O_RDWR);
-  if (bus_fd < 0 || ioctl(bus_fd, I2C_SLAVE, 0x58) != 0 || pipe(pipe_fds) != 0) {
-    perror("threads_probe: /dev/i2c-1 or pipe");
+  bus_fd = open_md25();
+  if (bus_fd < 0) return 2;
+  if (pipe(pipe_fds) != 0) {
+    perror("threads_probe: pipe");
     return 2;
   }
   const pid_t writer = fork();
@@ -266,11 +271,8 @@ static int run_poll(void) {
     fprintf(stderr, "threads_probe: the helper did not run during the control thread's first sleep\n");
     return 5;
   }
-  const int fd = open("/dev/i2c-1", O_RDWR);
-  if (fd < 0 || ioctl(fd, I2C_SLAVE, 0x58) != 0) {
-    perror("threads_probe: /dev/i2c-1");
-    return 2;
-  }
+  const int fd = open_md25();
+  if (fd < 0) return 2;
   struct timespec next;
   clock_gettime(CLOCK_MONOTONIC, &next);
   while (!stop) {
@@ -279,11 +281,7 @@ static int run_poll(void) {
       return 4;
     }
     cycles++;
-    next.tv_nsec += 20000000;
-    if (next.tv_nsec >= 1000000000) {
-      next.tv_nsec -= 1000000000;
-      next.tv_sec++;
-    }
+    add_ns(&next, 20000000);
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
   }
   __atomic_store_n(&quit, 1, __ATOMIC_RELEASE);
