@@ -99,24 +99,37 @@ static void* telemetry(void* arg) {
   }
 }
 
-static int run_telemetry(void) {
-  const int fd = open_md25();
-  if (fd < 0) return 2;
-  pthread_t t;
-  pthread_create(&t, NULL, telemetry, NULL);
+/// The 20 ms control loop until SIGINT: read the MD25, run `each` (without one: count the cycle),
+/// sleep to the next period. 0, or -1 if a read failed.
+static int control_loop(int fd, void (*each)(void)) {
   struct timespec next;
   clock_gettime(CLOCK_MONOTONIC, &next);
   while (!stop) {
     if (md25_revision(fd) < 0) {
       perror("threads_probe: MD25");
-      return 4;
+      return -1;
     }
-    pthread_mutex_lock(&lock);
-    if (++cycles % 5 == 0) pthread_cond_signal(&wake);
-    pthread_mutex_unlock(&lock);
+    if (each != NULL) each();
+    else cycles++;
     add_ns(&next, 20000000);
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
   }
+  return 0;
+}
+
+/// Counts the cycle and wakes the telemetry thread every 5th.
+static void wake_telemetry(void) {
+  pthread_mutex_lock(&lock);
+  if (++cycles % 5 == 0) pthread_cond_signal(&wake);
+  pthread_mutex_unlock(&lock);
+}
+
+static int run_telemetry(void) {
+  const int fd = open_md25();
+  if (fd < 0) return 2;
+  pthread_t t;
+  pthread_create(&t, NULL, telemetry, NULL);
+  if (control_loop(fd, wake_telemetry) != 0) return 4;
   pthread_mutex_lock(&lock);
   quit = 1;
   pthread_cond_signal(&wake);
@@ -273,17 +286,7 @@ static int run_poll(void) {
   }
   const int fd = open_md25();
   if (fd < 0) return 2;
-  struct timespec next;
-  clock_gettime(CLOCK_MONOTONIC, &next);
-  while (!stop) {
-    if (md25_revision(fd) < 0) {
-      perror("threads_probe: MD25");
-      return 4;
-    }
-    cycles++;
-    add_ns(&next, 20000000);
-    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
-  }
+  if (control_loop(fd, NULL) != 0) return 4;
   __atomic_store_n(&quit, 1, __ATOMIC_RELEASE);
   pthread_join(t, NULL);
   printf("threads_probe: %ld cycles with a poll/select thread, t=%.6f\n", cycles, mono());
