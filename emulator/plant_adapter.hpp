@@ -14,7 +14,7 @@
 #include <Eigen/Core>
 #include <boost/numeric/odeint.hpp>
 
-#include "emulator/world.hpp"
+#include "emulator/plant_model.hpp"
 
 namespace hil::emulator {
 
@@ -106,6 +106,13 @@ class PlantAdapter final : public PlantModel {
 
   Spec spec_;
 };
+
+/// The IMU-facing outputs every robot-like plant provides, in this order (a plant wired to an
+/// IMU names them so).
+inline constexpr std::array<std::string_view, 10> kImuOutputs{
+    "imu_accel_x_mps2", "imu_accel_y_mps2", "imu_accel_z_mps2", "imu_gyro_x_radps",
+    "imu_gyro_y_radps", "imu_gyro_z_radps", "imu_field_x_ut",   "imu_field_y_ut",
+    "imu_field_z_ut",   "imu_temperature_c"};
 
 /// Rows of a matrix (the Jacobians' layout).
 std::vector<std::vector<double>> matrix_rows(const Eigen::MatrixXd& m);

@@ -9,7 +9,6 @@
 
 #include <fmt/format.h>
 
-#include "emulator/device_nodes.hpp"
 #include "emulator/devices/pci6221.hpp"
 
 namespace hil::emulator {
@@ -29,8 +28,8 @@ World::World(const Scenario& scenario) : scenario_(scenario) {
     // same)
     const std::uint64_t seed = scenario_.seed * 0x9E3779B97F4A7C15ull + nodes_.size() + 1;
     I2cBus* bus = d.on_i2c ? buses_.at(d.bus).get() : nullptr;
-    nodes_.push_back(make_device(d, bus, *this, seed));
-    if (Pci6221* board = nodes_.back()->daq_board()) boards_.push_back(board);
+    DeviceContext context{d, bus, *this, seed, boards_};
+    nodes_.push_back(make_device(context));
     node_names_.push_back(d.name);
   }
 
@@ -231,7 +230,7 @@ TransferResult World::transfer(std::uint8_t bus, std::span<protocol::I2cMessage>
 }
 
 Pci6221* World::daq_board(std::string_view name) const {
-  for (Pci6221* b : boards_)
+  for (Pci6221* b : boards_.all())
     if (b->name() == name) return b;
   return nullptr;
 }

@@ -16,6 +16,7 @@
 #include "emulator/device_node.hpp"
 #include "emulator/event_sink.hpp"
 #include "emulator/i2c_bus.hpp"
+#include "emulator/plant_model.hpp"
 #include "emulator/scenario.hpp"
 #include "protocol/emulator_wire.hpp"
 
@@ -30,53 +31,6 @@ struct Event {
   std::string kind;
   std::string detail;
 };
-
-/// A plant behind named signals; owns nothing but parameters (state lives in the World).
-class PlantModel {
- public:
-  PlantModel() = default;
-  virtual ~PlantModel() = default;
-  PlantModel(const PlantModel&) = delete;
-  PlantModel& operator=(const PlantModel&) = delete;
-  [[nodiscard]] virtual std::span<const std::string_view> input_names() const = 0;
-  [[nodiscard]] virtual std::span<const std::string_view> output_names() const = 0;
-  [[nodiscard]] virtual std::span<const std::string_view> state_names() const = 0;
-  [[nodiscard]] virtual std::vector<double> initial_state() const = 0;
-  /// One fixed step of length h from x under constant u (the World's integrator policy).
-  virtual void step(std::vector<double>& x, const std::vector<double>& u, double h) const = 0;
-  virtual void measure(const std::vector<double>& x, const std::vector<double>& u,
-                       std::vector<double>& y) const = 0;
-  /// A constraint the plant hit during the last step (the robot's body reaching the floor).
-  struct ConstraintEvent {
-    std::string kind;
-    std::string detail;
-  };
-  /// Every event kind constrain() can report ("fell", "end_stop", "lost").
-  [[nodiscard]] virtual std::span<const std::string_view> event_kinds() const = 0;
-  /// Applies constraints after a step (may change x); returns what newly happened.
-  virtual std::vector<ConstraintEvent> constrain(std::vector<double>& x) const {
-    (void)x;
-    return {};
-  }
-  /// The operating point a control engineer linearises at (upright, an equilibrium) and the
-  /// exact Jacobians ∂f/∂x, ∂f/∂u there (rows); std::nullopt if the model has none.
-  struct Jacobians {
-    std::vector<double> x0, u0;
-    std::vector<std::vector<double>> A, B;
-  };
-  [[nodiscard]] virtual std::optional<Jacobians> jacobians() const { return std::nullopt; }
-};
-
-/// A plant linearised at its operating point: A, B exact (AutoDiff), C, D of the plant's outputs
-/// by central differences of measure(), open-loop eigenvalues.
-struct PlantLinearization {
-  std::vector<std::string> states, inputs, outputs;
-  std::vector<double> x0, u0;
-  std::vector<std::vector<double>> A, B, C, D;
-  std::vector<std::pair<double, double>> eigenvalues;  ///< (re, im)
-};
-/// Throws std::invalid_argument if the plant has no linearisation.
-PlantLinearization linearize_plant(const PlantModel& plant, const std::string& type);
 
 class World final : public EventSink {
  public:
@@ -96,7 +50,7 @@ class World final : public EventSink {
   [[nodiscard]] std::vector<protocol::wire::BusInfo> bus_info() const;
   [[nodiscard]] const Scenario& scenario() const { return scenario_; }
   /// DAQ boards in scenario order ("Dev1", "Dev2", …); daq_board() is nullptr for an unknown name.
-  [[nodiscard]] const std::vector<Pci6221*>& daq_boards() const { return boards_; }
+  [[nodiscard]] const std::vector<Pci6221*>& daq_boards() const { return boards_.all(); }
   [[nodiscard]] Pci6221* daq_board(std::string_view name) const;
 
   /// Current value of a plant signal or device port by name ("plant.left_rate_radps");
@@ -151,7 +105,7 @@ class World final : public EventSink {
   std::unique_ptr<PlantModel> plant_;
   std::vector<std::unique_ptr<DeviceNode>> nodes_;
   std::vector<std::string> node_names_;
-  std::vector<Pci6221*> boards_;
+  DaqBoards boards_;
   std::vector<Wire> wires_;
   std::vector<double> x_, u_, y_;
   SimTime now_{0};
@@ -177,8 +131,5 @@ inline constexpr std::array<std::string_view, 5> kBridgeEventKinds{
     "daqmx_error", "refused", "client_start", "client_exit", "no_such_bus"};
 /// Event kinds of the engine itself (source "engine"): a virtual-clock owner that went silent.
 inline constexpr std::array<std::string_view, 1> kEngineEventKinds{"clock_released"};
-
-/// Builds the plant named by a scenario (the one factory map of plant types).
-std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params);
 
 }  // namespace hil::emulator

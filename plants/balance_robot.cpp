@@ -7,30 +7,8 @@
 #include <Eigen/Geometry>
 
 namespace hil::plants {
-namespace {
-void positive(double v, const char* name) {
-  if (!(v > 0.0))
-    throw std::invalid_argument(std::string("plant parameter '") + name + "' must be > 0");
-}
-}  // namespace
-
 void BalanceRobotParams::validate() const {
-  positive(gravity_mps2, "gravity_mps2");
-  positive(wheel_radius_m, "wheel_radius_m");
-  positive(wheel_mass_kg, "wheel_mass_kg");
-  positive(body_mass_kg, "body_mass_kg");
-  positive(com_height_m, "com_height_m");
-  positive(wheel_inertia_kgm2, "wheel_inertia_kgm2");
-  positive(body_inertia_kgm2, "body_inertia_kgm2");
-  if (!(torque_nm_per_a >= 0.0))
-    throw std::invalid_argument("plant parameter 'torque_nm_per_a' must be >= 0");
-  if (!(back_emf_vs_per_rad >= 0.0))
-    throw std::invalid_argument("plant parameter 'back_emf_vs_per_rad' must be >= 0");
-  positive(resistance_ohm, "resistance_ohm");
-  positive(track_width_m, "track_width_m");
-  positive(yaw_inertia_kgm2, "yaw_inertia_kgm2");
-  if (!(fall_angle_deg > 0.0 && fall_angle_deg <= 90.0))
-    throw std::invalid_argument("plant parameter 'fall_angle_deg' must be in (0, 90]");
+  validate_params<BalanceRobotParams>(kBalanceRobotParams, *this, "plant parameter");
 }
 
 BalanceRobot::BalanceRobot(BalanceRobotParams params) : p_(params) { p_.validate(); }

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "plants/linearize.hpp"
+#include "plants/param_table.hpp"
 
 namespace hil::plants {
 
@@ -40,6 +41,29 @@ struct BalanceRobotParams {
   double fall_angle_deg = 60.0;  ///< |φ| at which the body rests on the floor.
   void validate() const;         ///< Throws std::invalid_argument naming the parameter.
 };
+
+/// BalanceRobotParams as a scenario's [plant.params] names them (docs/types.md).
+inline constexpr std::array<Param<BalanceRobotParams>, 13> kBalanceRobotParams{{
+    {"gravity_mps2", &BalanceRobotParams::gravity_mps2, 0.1, 100.0, "m/s^2", "g"},
+    {"wheel_radius_m", &BalanceRobotParams::wheel_radius_m, 1e-3, 10.0, "m", "r"},
+    {"wheel_mass_kg", &BalanceRobotParams::wheel_mass_kg, 1e-6, 1e3, "kg", "M_w, each wheel"},
+    {"body_mass_kg", &BalanceRobotParams::body_mass_kg, 1e-6, 1e3, "kg", "M_p"},
+    {"com_height_m", &BalanceRobotParams::com_height_m, 1e-4, 10.0, "m",
+     "l: wheel axle to the body's centre of mass"},
+    {"wheel_inertia_kgm2", &BalanceRobotParams::wheel_inertia_kgm2, 1e-12, 1e3, "kg m^2",
+     "I_w, each wheel"},
+    {"body_inertia_kgm2", &BalanceRobotParams::body_inertia_kgm2, 1e-12, 1e3, "kg m^2",
+     "I_p: pitch, about the centre of mass"},
+    {"torque_nm_per_a", &BalanceRobotParams::torque_nm_per_a, 0.0, 1e3, "N m/A", "k_m"},
+    {"back_emf_vs_per_rad", &BalanceRobotParams::back_emf_vs_per_rad, 0.0, 1e3, "V s/rad", "k_e"},
+    {"resistance_ohm", &BalanceRobotParams::resistance_ohm, 1e-6, 1e6, "ohm", "R, each motor"},
+    {"track_width_m", &BalanceRobotParams::track_width_m, 1e-3, 10.0, "m",
+     "D: between the wheels (ours, for yaw)"},
+    {"yaw_inertia_kgm2", &BalanceRobotParams::yaw_inertia_kgm2, 1e-12, 1e3, "kg m^2",
+     "I_z: the body about the vertical (ours)"},
+    {"fall_angle_deg", &BalanceRobotParams::fall_angle_deg, 1.0, 90.0, "deg",
+     "|tilt| at which the body rests on the floor (a fell event)"},
+}};
 
 class BalanceRobot final {
  public:

@@ -16,12 +16,7 @@ namespace {
 }  // namespace
 
 void Emg30Params::validate() const {
-  if (!(resistance_ohm > 0)) bad("motor.resistance_ohm", "must be > 0");
-  if (!(back_emf_vs_per_rad > 0)) bad("motor.back_emf_vs_per_rad", "must be > 0");
-  if (!(torque_nm_per_a > 0)) bad("motor.torque_nm_per_a", "must be > 0");
-  if (!(inertia_kgm2 > 0)) bad("motor.inertia_kgm2", "must be > 0");
-  if (!(coulomb_nm >= 0)) bad("motor.coulomb_nm", "must be >= 0");
-  if (!(viscous_nms_per_rad >= 0)) bad("motor.viscous_nms_per_rad", "must be >= 0");
+  validate_params<Emg30Params>(kEmg30Params, *this, "plant parameter", "motor.");
   if (!(coulomb_smoothing_radps > 0)) bad("motor.coulomb_smoothing_radps", "must be > 0");
 }
 
@@ -37,9 +32,8 @@ double Emg30Params::steady_rate(double voltage) const {
 
 void BenchParams::validate() const {
   motor.validate();
+  validate_params<BenchParams>(kBenchParams, *this, "plant parameter");
   if (!(gravity_mps2 > 0)) bad("gravity_mps2", "must be > 0");
-  for (double a : {imu_roll_deg, imu_pitch_deg, imu_yaw_deg})
-    if (!std::isfinite(a)) bad("imu_roll_deg/imu_pitch_deg/imu_yaw_deg", "must be finite");
 }
 
 Bench::Bench(BenchParams params) : params_(params) {

@@ -27,6 +27,19 @@ struct BenchParams {
   void validate() const;
 };
 
+/// BenchParams as a scenario's [plant.params] names them (the motor's: kEmg30Params, under
+/// [plant.params.motor]; docs/types.md).
+inline constexpr std::array<Param<BenchParams>, 5> kBenchParams{{
+    {"imu_roll_deg", &BenchParams::imu_roll_deg, -360.0, 360.0, "deg",
+     "the IMU mount about world X (sensor = Rz(yaw) Ry(pitch) Rx(roll))"},
+    {"imu_pitch_deg", &BenchParams::imu_pitch_deg, -360.0, 360.0, "deg", "about world Y"},
+    {"imu_yaw_deg", &BenchParams::imu_yaw_deg, -360.0, 360.0, "deg", "about world Z (up)"},
+    {"field_ut", &BenchParams::field_ut, -1e4, 1e4, "uT",
+     "the local field, world frame (X north, Y west, Z up)"},
+    {"die_temperature_c", &BenchParams::die_temperature_c, -40.0, 85.0, "degC",
+     "the IMU's die temperature"},
+}};
+
 class Bench final {
  public:
   static constexpr int kNumStates = 4, kNumInputs = 2;

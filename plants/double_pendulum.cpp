@@ -5,32 +5,8 @@
 #include <string>
 
 namespace hil::plants {
-namespace {
-void positive(double v, const char* name) {
-  if (!(v > 0.0))
-    throw std::invalid_argument(std::string("plant parameter '") + name + "' must be > 0");
-}
-void non_negative(double v, const char* name) {
-  if (!(v >= 0.0))
-    throw std::invalid_argument(std::string("plant parameter '") + name + "' must be >= 0");
-}
-}  // namespace
-
 void DoublePendulumParams::validate() const {
-  positive(gravity_mps2, "gravity_mps2");
-  positive(cart_mass_kg, "cart_mass_kg");
-  positive(rod1_mass_kg, "rod1_mass_kg");
-  positive(rod2_mass_kg, "rod2_mass_kg");
-  positive(rod1_length_m, "rod1_length_m");
-  positive(rod1_com_m, "rod1_com_m");
-  positive(rod2_com_m, "rod2_com_m");
-  non_negative(rod1_inertia_kgm2, "rod1_inertia_kgm2");
-  non_negative(rod2_inertia_kgm2, "rod2_inertia_kgm2");
-  non_negative(joint1_friction_nms, "joint1_friction_nms");
-  non_negative(joint2_friction_nms, "joint2_friction_nms");
-  non_negative(drive_damping_ns_per_m, "drive_damping_ns_per_m");
-  positive(motor_rad_per_m, "motor_rad_per_m");
-  positive(travel_limit_m, "travel_limit_m");
+  validate_params<DoublePendulumParams>(kDoublePendulumParams, *this, "plant parameter");
   if (rod1_com_m > rod1_length_m)
     throw std::invalid_argument("plant parameter 'rod1_com_m' must be <= rod1_length_m");
 }

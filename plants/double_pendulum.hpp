@@ -19,6 +19,7 @@
 #include <Eigen/LU>
 
 #include "plants/linearize.hpp"
+#include "plants/param_table.hpp"
 
 namespace hil::plants {
 
@@ -43,6 +44,33 @@ struct DoublePendulumParams {
   double travel_limit_m = 0.25;  ///< the cart's end stops at ±this
   void validate() const;         ///< Throws std::invalid_argument naming the parameter.
 };
+
+/// DoublePendulumParams as a scenario's [plant.params] names them (docs/types.md).
+inline constexpr std::array<Param<DoublePendulumParams>, 15> kDoublePendulumParams{{
+    {"gravity_mps2", &DoublePendulumParams::gravity_mps2, 0.1, 100.0, "m/s^2", "g"},
+    {"cart_mass_kg", &DoublePendulumParams::cart_mass_kg, 1e-6, 1e3, "kg", "m0"},
+    {"rod1_mass_kg", &DoublePendulumParams::rod1_mass_kg, 1e-6, 1e3, "kg", "m1"},
+    {"rod2_mass_kg", &DoublePendulumParams::rod2_mass_kg, 1e-6, 1e3, "kg", "m2"},
+    {"rod1_length_m", &DoublePendulumParams::rod1_length_m, 1e-4, 10.0, "m", "L1: pivot to elbow"},
+    {"rod1_com_m", &DoublePendulumParams::rod1_com_m, 1e-4, 10.0, "m",
+     "l1: pivot to rod 1's centre of mass (<= rod1_length_m)"},
+    {"rod2_com_m", &DoublePendulumParams::rod2_com_m, 1e-4, 10.0, "m",
+     "l2: elbow to rod 2's centre of mass"},
+    {"rod1_inertia_kgm2", &DoublePendulumParams::rod1_inertia_kgm2, 0.0, 1e3, "kg m^2",
+     "J1 about its centre of mass"},
+    {"rod2_inertia_kgm2", &DoublePendulumParams::rod2_inertia_kgm2, 0.0, 1e3, "kg m^2",
+     "J2 about its centre of mass"},
+    {"joint1_friction_nms", &DoublePendulumParams::joint1_friction_nms, 0.0, 1e3, "N m s", "c1"},
+    {"joint2_friction_nms", &DoublePendulumParams::joint2_friction_nms, 0.0, 1e3, "N m s", "c2"},
+    {"drive_gain_n_per_v", &DoublePendulumParams::drive_gain_n_per_v, -1e4, 1e4, "N/V",
+     "k2: cart force per volt of Sabertooth control voltage"},
+    {"drive_damping_ns_per_m", &DoublePendulumParams::drive_damping_ns_per_m, 0.0, 1e5, "N s/m",
+     "c0 + k1 k3: the drive's damping of the cart"},
+    {"motor_rad_per_m", &DoublePendulumParams::motor_rad_per_m, 1e-3, 1e6, "rad/m",
+     "k1: motor shaft angle per metre of cart travel"},
+    {"travel_limit_m", &DoublePendulumParams::travel_limit_m, 1e-3, 100.0, "m",
+     "the cart's end stops at ±this (end_stop events)"},
+}};
 
 class DoublePendulum final {
  public:

@@ -7,6 +7,8 @@
 
 #include <cmath>
 
+#include "plants/param_table.hpp"
+
 namespace hil::plants {
 
 struct Emg30Params {
@@ -38,5 +40,19 @@ struct Emg30Params {
   /// Steady speed at constant `voltage` with no external load [rad/s] (solved numerically).
   double steady_rate(double voltage) const;
 };
+
+/// Emg30Params as a scenario's [plant.params.motor] names them (docs/types.md).
+inline constexpr std::array<Param<Emg30Params>, 6> kEmg30Params{{
+    {"resistance_ohm", &Emg30Params::resistance_ohm, 1e-6, 1e6, "ohm", "R"},
+    {"back_emf_vs_per_rad", &Emg30Params::back_emf_vs_per_rad, 0.0, 1e3, "V s/rad",
+     "k_e at the output shaft"},
+    {"torque_nm_per_a", &Emg30Params::torque_nm_per_a, 1e-9, 1e3, "N m/A",
+     "k_m at the output shaft"},
+    {"inertia_kgm2", &Emg30Params::inertia_kgm2, 1e-12, 1e3, "kg m^2",
+     "rotor through the gearbox, gearbox and wheel"},
+    {"coulomb_nm", &Emg30Params::coulomb_nm, 0.0, 1e3, "N m", "Coulomb friction"},
+    {"viscous_nms_per_rad", &Emg30Params::viscous_nms_per_rad, 0.0, 1e3, "N m s/rad",
+     "viscous friction"},
+}};
 
 }  // namespace hil::plants

@@ -6,22 +6,8 @@
 
 namespace hil::plants {
 
-namespace {
-void positive(double v, const char* name) {
-  if (!(v > 0.0))
-    throw std::invalid_argument(std::string("plant parameter '") + name + "' must be > 0");
-}
-}  // namespace
-
 void MaglevParams::validate() const {
-  positive(mass_kg, "mass_kg");
-  positive(coil_resistance_ohm, "coil_resistance_ohm");
-  positive(coil_inductance_h, "coil_inductance_h");
-  positive(force_constant_nm2_per_a2, "force_constant_nm2_per_a2");
-  positive(gravity_mps2, "gravity_mps2");
-  positive(equilibrium_gap_m, "equilibrium_gap_m");
-  positive(equilibrium_current_a, "equilibrium_current_a");
-  positive(min_gap_m, "min_gap_m");
+  validate_params<MaglevParams>(kMaglevParams, *this, "plant parameter");
   if (!(max_gap_m > min_gap_m))
     throw std::invalid_argument("plant parameter 'max_gap_m' must be > min_gap_m");
   if (!(equilibrium_gap_m > min_gap_m && equilibrium_gap_m < max_gap_m))

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "plants/linearize.hpp"
+#include "plants/param_table.hpp"
 
 namespace hil::plants {
 
@@ -31,6 +32,24 @@ struct MaglevParams {
   double max_gap_m = 0.025;  ///< the stand the ball rests on
   void validate() const;     ///< Throws std::invalid_argument naming the parameter.
 };
+
+/// MaglevParams as a scenario's [plant.params] names them (docs/types.md).
+inline constexpr std::array<Param<MaglevParams>, 9> kMaglevParams{{
+    {"mass_kg", &MaglevParams::mass_kg, 1e-6, 1e3, "kg", "m: the ball"},
+    {"coil_resistance_ohm", &MaglevParams::coil_resistance_ohm, 1e-6, 1e6, "ohm", "R"},
+    {"coil_inductance_h", &MaglevParams::coil_inductance_h, 1e-9, 1e3, "H", "L"},
+    {"force_constant_nm2_per_a2", &MaglevParams::force_constant_nm2_per_a2, 1e-12, 1.0, "N m^2/A^2",
+     "C in f = C (i/x)^2"},
+    {"gravity_mps2", &MaglevParams::gravity_mps2, 0.1, 100.0, "m/s^2", "g"},
+    {"equilibrium_gap_m", &MaglevParams::equilibrium_gap_m, 1e-5, 1.0, "m",
+     "x0: the linearisation's gap (between min_gap_m and max_gap_m)"},
+    {"equilibrium_current_a", &MaglevParams::equilibrium_current_a, 1e-6, 1e3, "A",
+     "i0: the current holding the ball at x0"},
+    {"min_gap_m", &MaglevParams::min_gap_m, 1e-5, 1.0, "m",
+     "the magnet face (ours; reaching it is a lost event)"},
+    {"max_gap_m", &MaglevParams::max_gap_m, 1e-5, 1.0, "m",
+     "the stand (ours; > min_gap_m; reaching it is a lost event)"},
+}};
 
 class Maglev final {
  public:

@@ -282,6 +282,14 @@ int main(int argc, char** argv) {
   signals->add_option("scenario", signals_path, "scenario TOML file")->required();
   signals->add_flag("--json", signals_as_json, "as one JSON object");
 
+  std::string types_only;
+  bool types_as_json = false, types_as_markdown = false;
+  auto* types = app.add_subcommand(
+      "types", "every device and plant type: options, parameters, ports, defaults, ranges, units");
+  types->add_option("type", types_only, "only this type (md25, maglev, ...)");
+  types->add_flag("--json", types_as_json, "as one JSON object");
+  types->add_flag("--markdown", types_as_markdown, "as docs/types.md");
+
   std::string plant_name;
   std::vector<std::string> plant_sets;
   auto* plant = app.add_subcommand("plant", "inspect a plant model");
@@ -343,6 +351,16 @@ int main(int argc, char** argv) {
         std::cout << hil::app::signals_json(world).dump(2) << "\n";
       else
         std::cout << hil::app::signals_text(world);
+      return 0;
+    }
+    if (*types) {
+      const nlohmann::json j = hil::app::types_json(types_only);
+      if (types_as_json)
+        std::cout << j.dump(2) << "\n";
+      else if (types_as_markdown)
+        std::cout << hil::app::types_markdown(j);
+      else
+        std::cout << hil::app::types_text(j);
       return 0;
     }
     if (*serve) {

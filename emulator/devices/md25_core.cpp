@@ -35,18 +35,7 @@ std::array<int, 2> mix(int speed, int turn) {
 }  // namespace
 
 void Md25Options::validate() const {
-  auto fail = [](const char* key, const std::string& why) {
-    throw std::invalid_argument(fmt::format("md25 option '{}': {}", key, why));
-  };
-  if (!(battery_open_circuit_v > 0.0 && battery_open_circuit_v < 30.0))
-    fail("battery_open_circuit_v", "must be in (0, 30) V");
-  if (!(battery_internal_resistance_ohm >= 0.0))
-    fail("battery_internal_resistance_ohm", "must be >= 0");
-  if (!(logic_current_a >= 0.0)) fail("logic_current_a", "must be >= 0");
-  if (!(counts_per_turn > 0.0)) fail("counts_per_turn", "must be > 0");
-  if (!(regulation_full_scale_rpm > 0.0)) fail("regulation_full_scale_rpm", "must be > 0");
-  if (!(regulation_kp >= 0.0)) fail("regulation_kp", "must be >= 0");
-  if (!(regulation_ki >= 0.0)) fail("regulation_ki", "must be >= 0");
+  plants::validate_params<Md25Options>(md25::kOptions, *this, "md25 option");
 }
 
 Md25Core::Md25Core(Md25Options options, EventSink& events, std::string name)

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "emulator/event_sink.hpp"
+#include "plants/param_table.hpp"
 
 namespace hil::emulator {
 
@@ -27,6 +28,27 @@ struct Md25Options {
   double regulation_ki = 6.0;  ///< Duty per second per unit of (speed error / full scale).
   void validate() const;       ///< Throws std::invalid_argument naming the bad option.
 };
+
+namespace md25 {
+/// The options of Md25Options as a scenario's [device.options] names them (docs/types.md).
+inline constexpr std::array<plants::Param<Md25Options>, 8> kOptions{{
+    {"software_revision", &Md25Options::software_revision, 0, 255, "",
+     "register 13 (the I2C page says 1, the serial page 4)"},
+    {"battery_open_circuit_v", &Md25Options::battery_open_circuit_v, 0.1, 30.0, "V", "battery EMF"},
+    {"battery_internal_resistance_ohm", &Md25Options::battery_internal_resistance_ohm, 0.0, 10.0,
+     "ohm", "battery source resistance (the voltage sags under load)"},
+    {"logic_current_a", &Md25Options::logic_current_a, 0.0, 5.0, "A",
+     "board and encoders' draw on the battery"},
+    {"counts_per_turn", &Md25Options::counts_per_turn, 1.0, 1e6, "",
+     "encoder counts per output-shaft turn (EMG30: 360)"},
+    {"regulation_full_scale_rpm", &Md25Options::regulation_full_scale_rpm, 1.0, 1e5, "rpm",
+     "speed regulation (ours): the speed level ±127 demands"},
+    {"regulation_kp", &Md25Options::regulation_kp, 0.0, 100.0, "",
+     "speed regulation (ours): duty per unit of speed error / full scale"},
+    {"regulation_ki", &Md25Options::regulation_ki, 0.0, 1000.0, "1/s",
+     "speed regulation (ours): duty per second per unit of speed error / full scale"},
+}};
+}  // namespace md25
 
 /// Outputs at the device edge, SI units.
 struct Md25Outputs {

@@ -68,7 +68,7 @@ struct EncoderSpec {
 };
 
 struct Pci6221Options {
-  std::uint32_t serial_number = 0x01234567;
+  std::uint32_t serial_number = 0x01A2B3C4;
   std::vector<EncoderSpec> encoders;
 };
 

@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "emulator/daq_service.hpp"
-#include "emulator/device_nodes.hpp"
 #include "emulator/devices/pci6221.hpp"
+#include "emulator/devices/signal_chain.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/world.hpp"
 #include "test_support.hpp"

@@ -228,7 +228,7 @@ TEST(Pci6221Test, Port0LinesAreInputsUntilDrivenAsOutputs) {
 
 // The DAQ service and the Sabertooth element, through a World built from a scenario.
 #include "emulator/daq_service.hpp"
-#include "emulator/device_nodes.hpp"
+#include "emulator/devices/signal_chain.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/world.hpp"
 #include "test_support.hpp"

@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
 // The generic plant adapter (emulator/plant_adapter.hpp) on the smallest plant there is: a
-// first-order lag τ ẋ = u − x with a hold timer. Adding a plant is this spec plus one line in the
-// plant factory map (emulator/plant_models.cpp) — docs/adding-a-plant.md.
+// first-order lag τ ẋ = u − x with a hold timer. Adding a plant is this spec, its parameter table
+// and one line in the plant factory map (emulator/plant_models.cpp) — docs/adding-a-plant.md.
 #include "emulator/plant_adapter.hpp"
+
+#include "emulator/params.hpp"
 
 #include <gtest/gtest.h>
 
@@ -45,6 +47,37 @@ struct LagSpec {
     return PlantModel::Jacobians{{0.0}, {0.0}, {{-1.0 / tau_s}}, {{1.0 / tau_s}}};
   }
 };
+
+/// The lag's parameters, once: the scenario reader, the validation and `hil types` use this table.
+constexpr std::array<Param<LagSpec>, 2> kLagParams{{
+    {"tau_ms", &LagSpec::tau_s, 0.1, 1e6, "ms", "the time constant", 1.0, 1000.0},
+    {"hold_s", &LagSpec::hold_s, 0.0, 1e6, "s", "x is held until then"},
+}};
+
+TEST(PlantAdapterTest, TheParameterTableReadsChecksAndDescribesTheSpec) {
+  Options o = options_from_assignments({"tau_ms=250"});
+  LagSpec lag;
+  read_params<LagSpec>(o, kLagParams, lag);
+  o.finish();
+  EXPECT_DOUBLE_EQ(lag.tau_s, 0.25);  // ms in the file, s in the spec
+  EXPECT_EQ(lag.hold_s, 0.0);         // the struct's default
+  Options bad = options_from_assignments({"tau_ms=0.01"});
+  try {
+    read_params<LagSpec>(bad, kLagParams, lag);
+    FAIL() << "accepted";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("'tau_ms'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside 0.1..1000000"), std::string::npos) << e.what();
+  }
+  LagSpec wrong;
+  wrong.tau_s = 2e4;  // 2e7 ms
+  EXPECT_THROW(plants::validate_params<LagSpec>(kLagParams, wrong, "lag parameter"),
+               std::invalid_argument);
+  const auto docs = describe_params<LagSpec>(kLagParams, LagSpec{});
+  ASSERT_EQ(docs.size(), 2u);
+  EXPECT_EQ(docs[0].default_value, "500");  // 0.5 s in ms
+  EXPECT_EQ(docs[0].unit, "ms");
+}
 
 TEST(PlantAdapterTest, NamesStatesAndEventsComeFromTheSpecOnce) {
   const PlantAdapter<LagSpec> lag(LagSpec{});

@@ -166,6 +166,37 @@ class EventKindsDocTest(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
 
 
+class TypesDocTest(unittest.TestCase):
+    """docs/types.md is what `hil types --markdown` prints from the type records."""
+
+    def test_the_file_is_what_the_records_say(self):
+        r = subprocess.run([HIL, "types", "--markdown"], capture_output=True, text=True, timeout=60)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(read("docs/types.md"), r.stdout,
+                         "docs/types.md is stale: regenerate it with `hil types --markdown > docs/types.md`")
+
+    def test_every_type_the_loader_knows_is_described(self):
+        types = json.loads(subprocess.run([HIL, "types", "--json"], capture_output=True, text=True,
+                                          timeout=60).stdout)
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "t.toml")
+            with open(bad, "w") as f:
+                f.write('[plant]\ntype = "bench"\n[[device]]\nname = "d"\ntype = "x"\n')
+            devices = re.search(r"device types: ([\w, ]+)\)", subprocess.run(
+                [HIL, "check", bad], capture_output=True, text=True).stderr).group(1).split(", ")
+        self.assertEqual([t["type"] for t in types["devices"]], devices)
+        for t in types["devices"] + types["plants"]:
+            rows = t.get("options", t.get("params"))
+            self.assertTrue(rows, t["type"])
+            self.assertEqual(len({row["key"] for row in rows}), len(rows), t["type"])
+
+    def test_an_unknown_type_is_an_error_with_a_suggestion(self):
+        r = subprocess.run([HIL, "types", "mpu9251"], capture_output=True, text=True, timeout=60)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn('did you mean "mpu9250"', r.stderr)
+        self.assertEqual(r.stdout, "")
+
+
 def source_files():
     """Every source and documentation file of the repository (not build trees or runs)."""
     for root, dirs, files in os.walk(SRC):

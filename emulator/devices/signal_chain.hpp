@@ -1,22 +1,16 @@
 // SPDX-License-Identifier: MIT
-// Device models behind named ports, built from scenario entries (the one device factory).
+// Signal-chain elements between the DAQ board and the plant, as the rigs have them
+// (docs/references/rigs.md): the Sabertooth 2x20 in analog mode (double pendulum), the optical gap
+// sensor and the coil's power amplifier (maglev). Each is a transfer function of volts; the nodes
+// and their scenario records are in signal_chain.cpp.
 #pragma once
 
-#include <memory>
-
-#include "emulator/device_node.hpp"
-#include "emulator/world.hpp"
+#include <cstdint>
 
 namespace hil::emulator {
 
-/// Builds, configures and attaches the device `spec` describes; `seed` is its default noise seed.
-/// Throws ScenarioError for bad options (naming the key).
-/// `bus` is the device's I2C bus, nullptr for devices on none (DAQ boards, signal-chain elements).
-std::unique_ptr<DeviceNode> make_device(DeviceSpec& spec, I2cBus* bus, EventSink& events,
-                                        std::uint64_t seed);
-
-/// The Sabertooth 2x20 analog-mode transfer (exposed for tests): clip `in` to 0-5 V, subtract
-/// `stop_v`, zero within ±`deadband_v`.
+/// The Sabertooth 2x20 analog-mode transfer: clip `in` to 0-5 V, subtract `stop_v`, zero within
+/// ±`deadband_v`.
 double sabertooth_transfer(double in, double stop_v, double deadband_v);
 
 /// The maglev rig's optical gap sensor (docs/references/rigs.md §3): volts = offset + B (x0 − gap),
@@ -27,6 +21,7 @@ struct OpticalSensorOptions {
   double offset_v = 5.0;
   double min_v = 0.0, max_v = 10.0;
   double noise_v_rms = 0.0;
+  std::uint64_t seed = 1;  ///< of the noise generator
 };
 double optical_sensor_volts(const OpticalSensorOptions& o, double gap_m);
 

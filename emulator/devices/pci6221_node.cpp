@@ -1,0 +1,175 @@
+// SPDX-License-Identifier: MIT
+// The PCI-6221 as a scenario device type: its analog inputs, encoders and DIO lines wired to the
+// plant, its options (an encoder per counter), its factory. It registers its board with the
+// World's DAQ boards, where the DAQ front end finds it by name.
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "emulator/device_node.hpp"
+#include "emulator/devices/pci6221.hpp"
+
+namespace hil::emulator {
+namespace {
+
+/// TTL input threshold (V_IH) for the DIO lines [D].
+constexpr double kHighV = 2.0;
+
+constexpr std::array<Param<Pci6221Options>, 1> kBoardOptions{{
+    {"serial_number", &Pci6221Options::serial_number, 0, 0xFFFFFFFF, "",
+     "what DAQmxGetDevSerialNum reports"},
+}};
+
+/// An encoder on counter N, given by `ctrN_pulses_per_rev` (a plant signal in rad) or
+/// `ctrN_pulses_per_m` (in m), on the counter's default PFI terminals.
+struct CounterEncoder {
+  double pulses_per_rev = 0.0, pulses_per_m = 0.0;
+  std::int64_t index_every_pulses = 0;
+  bool zero_at_signal_zero = true;
+};
+enum EncoderRow : std::size_t { kPerRev, kPerM, kIndexEvery, kZeroAtZero };
+constexpr std::array<Param<CounterEncoder>, 4> kEncoderOptions{{
+    {"pulses_per_rev", &CounterEncoder::pulses_per_rev, 1, 1e7, "",
+     "an encoder on counter N: A pulses per revolution of a signal in rad"},
+    {"pulses_per_m", &CounterEncoder::pulses_per_m, 1, 1e9, "1/m",
+     "or: A pulses per metre of a signal in m (not both)"},
+    {"index_every_pulses", &CounterEncoder::index_every_pulses, 0, 1e9, "",
+     "A pulses between Z pulses (default: one revolution; 0: no Z)"},
+    {"zero_at_signal_zero", &CounterEncoder::zero_at_signal_zero, 0, 0, "",
+     "a counter armed reads as if zeroed with the signal at 0"},
+}};
+
+/// Ports a PCI-6221 can have; `ctrN_encoder` exists only on a counter given an encoder.
+constexpr std::array<PortDoc, 7> kPortDocs{{
+    {"ai0 .. ai15", true, "V", "analog input volts (ai8..ai15 are the DIFF pairs' negative side)"},
+    {"ctr0_encoder", true, "rad or m", "the position counter 0's encoder follows"},
+    {"ctr1_encoder", true, "rad or m", "the position counter 1's encoder follows"},
+    {"port0_line0 .. port0_line7", true, "V", "DIO line level while an input (>= 2.0 V high)"},
+    {"ao0", false, "V", "analog output volts"},
+    {"ao1", false, "V", "analog output volts"},
+    {"port0_line0 .. port0_line7", false, "V", "0 or 5 V while a DO task drives the line"},
+}};
+
+constexpr std::array<std::string_view, 16> kAi{"ai0",  "ai1",  "ai2",  "ai3", "ai4",  "ai5",
+                                               "ai6",  "ai7",  "ai8",  "ai9", "ai10", "ai11",
+                                               "ai12", "ai13", "ai14", "ai15"};
+constexpr std::array<std::string_view, 2> kEncoders{"ctr0_encoder", "ctr1_encoder"};
+constexpr std::array<std::string_view, 10> kOutputs{
+    "ao0",         "ao1",         "port0_line0", "port0_line1", "port0_line2",
+    "port0_line3", "port0_line4", "port0_line5", "port0_line6", "port0_line7"};
+
+/// Only counters the scenario gives an encoder have a `ctrN_encoder` input, so a wire to another
+/// is an error; the inputs are therefore a list built at construction, not a fixed table.
+class Pci6221Node final : public DeviceNode {
+ public:
+  Pci6221Node(const Pci6221Options& o, std::array<int, 2> encoder_of_counter, EventSink& events,
+              const std::string& name)
+      : board_(o, events, name) {
+    for (int i = 0; i < Pci6221::kAiChannels; ++i)
+      add_input(kAi[static_cast<std::size_t>(i)], Port::kAi, i);
+    for (std::size_t c = 0; c < 2; ++c)
+      if (encoder_of_counter[c] >= 0)
+        add_input(kEncoders[c], Port::kEncoder, encoder_of_counter[c]);
+    for (int l = 0; l < Pci6221::kDioLines; ++l)
+      add_input(kOutputs[2 + static_cast<std::size_t>(l)], Port::kLine, l);
+  }
+  Pci6221& board() { return board_; }
+  std::span<const std::string_view> input_ports() const override { return input_names_; }
+  std::span<const std::string_view> output_ports() const override { return kOutputs; }
+  void set_input(std::size_t port, double v) override { inputs_[port].pending = v; }
+  void commit_inputs() override {
+    for (const Input& in : inputs_) {
+      switch (in.kind) {
+        case Port::kAi:
+          board_.set_ai_input(in.index, in.pending);
+          break;
+        case Port::kEncoder:
+          board_.set_encoder_position(static_cast<std::size_t>(in.index), in.pending);
+          break;
+        case Port::kLine:
+          board_.set_dio_input(in.index, in.pending >= kHighV);
+          break;
+      }
+    }
+  }
+  double output(std::size_t port) const override {
+    if (port < 2) return board_.ao_output(static_cast<int>(port));
+    return board_.dio_output(static_cast<int>(port - 2)) ? 5.0 : 0.0;
+  }
+  void advance(SimTime now) override { board_.advance(now); }
+  std::vector<std::string_view> event_kinds() const override {
+    return {Pci6221::kEventKinds.begin(), Pci6221::kEventKinds.end()};
+  }
+
+ private:
+  enum class Port : std::uint8_t { kAi, kEncoder, kLine };
+  struct Input {
+    Port kind;
+    int index;  // AI channel, encoder (board order), DIO line
+    double pending = 0.0;
+  };
+  void add_input(std::string_view name, Port kind, int index) {
+    input_names_.push_back(name);
+    inputs_.push_back(Input{kind, index});
+  }
+  Pci6221 board_;
+  std::vector<std::string_view> input_names_;
+  std::vector<Input> inputs_;
+};
+
+std::unique_ptr<DeviceNode> make(DeviceContext& c) {
+  Options& o = c.spec.options;
+  Pci6221Options b;
+  read_params<Pci6221Options>(o, kBoardOptions, b);
+  std::array<int, 2> encoder_of_counter{-1, -1};
+  for (int ctr = 0; ctr < 2; ++ctr) {
+    const std::string k = fmt::format("ctr{}_", ctr);
+    const bool per_rev = o.has(k + "pulses_per_rev"), per_m = o.has(k + "pulses_per_m");
+    if (per_rev && per_m)
+      o.fail(k + "pulses_per_m",
+             fmt::format("give {0}pulses_per_rev or {0}pulses_per_m, not both", k));
+    if (!per_rev && !per_m) continue;
+    CounterEncoder ce;
+    read_param(o, kEncoderOptions[per_rev ? kPerRev : kPerM], ce, k);
+    EncoderSpec e;
+    const auto& pfi = Pci6221::kDefaultCounterPfi[static_cast<std::size_t>(ctr)];
+    e.a_pfi = pfi[0];
+    e.b_pfi = pfi[1];
+    e.z_pfi = pfi[2];
+    if (per_rev) {
+      e.cycles_per_unit = ce.pulses_per_rev / (2.0 * std::numbers::pi);
+      ce.index_every_pulses = std::llround(ce.pulses_per_rev);
+    } else {
+      e.cycles_per_unit = ce.pulses_per_m;
+    }
+    read_param(o, kEncoderOptions[kIndexEvery], ce, k);
+    read_param(o, kEncoderOptions[kZeroAtZero], ce, k);
+    e.index_every = ce.index_every_pulses;
+    e.zero_at_signal_zero = ce.zero_at_signal_zero;
+    encoder_of_counter[static_cast<std::size_t>(ctr)] = static_cast<int>(b.encoders.size());
+    b.encoders.push_back(e);
+  }
+  o.finish();
+  auto node = std::make_unique<Pci6221Node>(b, encoder_of_counter, c.events, c.spec.name);
+  c.daq_boards.add(node->board());
+  return node;
+}
+
+std::vector<ParamDoc> options() {
+  std::vector<ParamDoc> docs = describe_params<Pci6221Options>(kBoardOptions, Pci6221Options{});
+  for (ParamDoc& d : describe_params<CounterEncoder>(kEncoderOptions, CounterEncoder{}, "ctrN_"))
+    docs.push_back(std::move(d));
+  return docs;
+}
+
+}  // namespace
+
+extern constinit const DeviceType kPci6221Device{
+    {"pci6221", false, 0, 0, 0, ""},
+    "NI PCI-6221 multifunction DAQ board",
+    &make,
+    &options,
+    [] { return std::vector<PortDoc>(kPortDocs.begin(), kPortDocs.end()); },
+};
+
+}  // namespace hil::emulator
