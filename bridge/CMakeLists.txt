@@ -20,7 +20,7 @@ target_include_directories(hil_in_process PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hil_in_process PUBLIC hil::emulator fmt::fmt)
 set_target_properties(hil_in_process PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(hil_preload SHARED preload/preload.cpp preload/process.cpp preload/runtime.cpp preload/scheduler.cpp
+add_library(hil_preload SHARED preload/preload.cpp preload/process.cpp preload/preload_runtime.cpp preload/scheduler.cpp
   preload/threads.cpp preload/virtual_time.cpp)
 target_link_libraries(hil_preload PRIVATE hil_i2c_session hil_bridge_clock hil_in_process ${CMAKE_DL_LIBS})
 set_target_properties(hil_preload PROPERTIES

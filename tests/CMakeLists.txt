@@ -41,7 +41,7 @@ set(bridge_threads_prefix_0 in_process)
 set(bridge_threads_prefix_1 served)
 foreach(mode 0 1)
   set(name bridge_threads_test_${mode})
-  hil_unit_test(${name} PREFIX "bridge_threads.${bridge_threads_prefix_${mode}}." bridge/runtime_threads_test.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/runtime.cpp
+  hil_unit_test(${name} PREFIX "bridge_threads.${bridge_threads_prefix_${mode}}." bridge/runtime_threads_test.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/preload_runtime.cpp
     ${PROJECT_SOURCE_DIR}/bridge/preload/scheduler.cpp)
   target_compile_definitions(${name} PRIVATE HIL_THREADS_SERVED=${mode})
   target_link_libraries(${name} PRIVATE hil_i2c_session hil_bridge_clock hil_in_process hil_server ${CMAKE_DL_LIBS})
@@ -53,7 +53,7 @@ endforeach()
 # also through the interposed write() of the run's files at exit. Without TSan it is not built.
 if(HIL_TSAN)
   add_executable(exit_race_tsan integration/exit_race_probe.c ${PROJECT_SOURCE_DIR}/bridge/preload/preload.cpp
-    ${PROJECT_SOURCE_DIR}/bridge/preload/runtime.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/scheduler.cpp
+    ${PROJECT_SOURCE_DIR}/bridge/preload/preload_runtime.cpp ${PROJECT_SOURCE_DIR}/bridge/preload/scheduler.cpp
     ${PROJECT_SOURCE_DIR}/bridge/preload/virtual_time.cpp)
   target_include_directories(exit_race_tsan PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(exit_race_tsan PRIVATE hil_i2c_session hil_bridge_clock hil_in_process pthread ${CMAKE_DL_LIBS})

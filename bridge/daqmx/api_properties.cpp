@@ -2,7 +2,7 @@
 // libnidaqmx.so.1 entry points: error strings, device reset, and the system, device, task,
 // channel and timing property getters a C or Python client uses to enumerate and inspect.
 #include "bridge/daqmx/library.hpp"
-#include "protocol/pci6221.hpp"
+#include "protocol/pci6221_facts.hpp"
 
 using namespace hil::daqmx;
 namespace pci6221 = hil::protocol::pci6221;

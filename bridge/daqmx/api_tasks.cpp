@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "bridge/daqmx/library.hpp"
-#include "protocol/pci6221.hpp"
+#include "protocol/pci6221_facts.hpp"
 
 using namespace hil::daqmx;
 namespace pci6221 = hil::protocol::pci6221;

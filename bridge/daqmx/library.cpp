@@ -11,7 +11,7 @@
 #include <cstdlib>
 #include <numbers>
 
-#include "protocol/pci6221.hpp"
+#include "protocol/pci6221_facts.hpp"
 
 namespace hil::daqmx {
 

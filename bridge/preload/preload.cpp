@@ -51,8 +51,8 @@
 #include <vector>
 
 #include "bridge/preload/i2c_session.hpp"
+#include "bridge/preload/preload_runtime.hpp"
 #include "bridge/preload/real_sync.hpp"
-#include "bridge/preload/runtime.hpp"
 #include "bridge/preload/user_memory.hpp"
 
 #define HIL_EXPORT extern "C" __attribute__((visibility("default")))

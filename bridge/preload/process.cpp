@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "bridge/preload/runtime.hpp"
+#include "bridge/preload/preload_runtime.hpp"
 #include "bridge/real_libc.hpp"
 
 #define HIL_EXPORT extern "C" __attribute__((visibility("default")))

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// The scheduler of the controller's threads in virtual time (runtime.hpp, docs/virtual-time.md
-// "Threads"): one thread runs at a time; waits are served in deadline order, then thread
-// creation order; what cannot be served deterministically is refused, named, every time.
+// The scheduler of the controller's threads in virtual time (preload_runtime.hpp,
+// docs/virtual-time.md "Threads"): one thread runs at a time; waits are served in deadline
+// order, then thread creation order; what cannot be served deterministically is refused, named,
+// every time.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/syscall.h>
@@ -15,7 +16,7 @@
 
 #include <fmt/format.h>
 
-#include "bridge/preload/runtime.hpp"
+#include "bridge/preload/preload_runtime.hpp"
 #include "bridge/real_libc.hpp"
 
 namespace hil::bridge {

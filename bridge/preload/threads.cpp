@@ -1,14 +1,14 @@
 // SPDX-License-Identifier: MIT
 // The pthread interposers of libhil_preload.so: in virtual time the controller's threads are
-// scheduled by the runtime (runtime.hpp), so thread start and end, joins, mutex contention and
-// condition-variable waits (with virtual timeouts) are bridge waits. Otherwise, and for threads
+// scheduled by the runtime (preload_runtime.hpp), so thread start and end, joins, mutex contention
+// and condition-variable waits (with virtual timeouts) are bridge waits. Otherwise, and for threads
 // the runtime does not schedule, every call is libc's.
 #include <errno.h>
 #include <pthread.h>
 #include <time.h>
 
+#include "bridge/preload/preload_runtime.hpp"
 #include "bridge/preload/real_sync.hpp"
-#include "bridge/preload/runtime.hpp"
 #include "bridge/real_libc.hpp"
 
 #define HIL_EXPORT extern "C" __attribute__((visibility("default")))

@@ -18,7 +18,7 @@
 #include <cstring>
 #include <string>
 
-#include "bridge/preload/runtime.hpp"
+#include "bridge/preload/preload_runtime.hpp"
 #include "bridge/preload/user_memory.hpp"
 #include "bridge/real_libc.hpp"
 

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "emulator/event_sink.hpp"
-#include "protocol/pci6221.hpp"
+#include "protocol/pci6221_facts.hpp"
 
 namespace hil::emulator {
 

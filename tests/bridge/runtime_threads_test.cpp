@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "bridge/preload/runtime.hpp"
+#include "bridge/preload/preload_runtime.hpp"
 #include "emulator/engine.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/server/server.hpp"

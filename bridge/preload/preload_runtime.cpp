@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "bridge/preload/runtime.hpp"
+#include "bridge/preload/preload_runtime.hpp"
 #include "bridge/preload/user_memory.hpp"
 
 #include <fcntl.h>
