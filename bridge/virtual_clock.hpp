@@ -52,7 +52,9 @@ class VirtualClock {
   /// cost of one call (fixed mode), times cpu_scale.
   void charge_cpu(std::int64_t cpu_ns);
   void charge_call();
-  [[nodiscard]] bool fixed_cost() const { return config_.cpu_time == 1; }
+  [[nodiscard]] bool fixed_cost() const {
+    return config_.cpu_time == protocol::wire::TimeConfig::kFixedCost;
+  }
 
   /// The end of the run: SIGINT at the duration, SIGTERM 2 s later, SIGKILL 1 s after that (as
   /// `hil run` does in wall-clock mode). Engine time of the next one still due, or kNever.

@@ -8,6 +8,7 @@
 namespace hil::emulator {
 
 namespace wire = protocol::wire;
+namespace daq = protocol::daq;
 
 namespace {
 
@@ -16,21 +17,6 @@ constexpr std::uint64_t kMinConversionNs = 4000;
 /// divided by the 32-bit counter's largest count, 2^32 ticks = 42 950 s (2.33e-5 S/s).
 constexpr std::uint64_t kMaxClockPeriodNs = (std::uint64_t{1} << 32) * 10'000;
 constexpr std::uint64_t kMaxBufferScans = 1u << 24;
-
-const char* kind_name(std::uint8_t kind) {
-  switch (kind) {
-    case 1:
-      return "ai";
-    case 2:
-      return "ao";
-    case 3:
-      return "ctr";
-    case 4:
-      return "port";
-    default:
-      return "?";
-  }
-}
 
 wire::DaqReply fail(std::int32_t status, std::string message) {
   wire::DaqReply r;
@@ -58,14 +44,13 @@ wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q, std::uint64_t 
     return fail(daq_status::kInvalidDeviceId, fmt::format("Device \"{}\" does not exist", q.board));
   std::vector<DaqChannel> channels;
   for (const wire::DaqChannelSpec& c : q.channels) {
-    if (c.kind < 1 || c.kind > 4 || c.terminal > 2)
+    if (!daq::valid(c.kind) || !daq::valid(c.terminal))
       return fail(daq_status::kInvalidAttributeValue,
                   fmt::format("{}: bad channel kind or terminal", q.board));
-    DaqChannel ch{static_cast<DaqChannel::Kind>(c.kind), c.index,
-                  static_cast<AiTerminal>(c.terminal), c.range};
+    DaqChannel ch{c.kind, c.index, c.terminal, c.range};
     if (const std::int32_t st = board->check(ch); st != daq_status::kOk)
       return fail(st, fmt::format("Physical channel {}/{}{} does not exist on this {}", q.board,
-                                  kind_name(c.kind), c.index, Pci6221::kProductType));
+                                  daq::prefix(c.kind), c.index, Pci6221::kProductType));
     channels.push_back(ch);
   }
   wire::DaqReply r;
@@ -83,9 +68,9 @@ wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q, std::uint64_t 
         else if (ch.kind == DaqChannel::Kind::kDio)
           board->write_dio(static_cast<std::uint8_t>(q.channels[i].value));
         else
-          return fail(daq_status::kInvalidAttributeValue,
-                      fmt::format("{}/{}{} is not an output", q.board,
-                                  kind_name(q.channels[i].kind), ch.index));
+          return fail(
+              daq_status::kInvalidAttributeValue,
+              fmt::format("{}/{}{} is not an output", q.board, daq::prefix(ch.kind), ch.index));
       }
       return r;
     case wire::DaqOp::kSetDio:
@@ -96,22 +81,20 @@ wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q, std::uint64_t 
       if (!need_channels(1) || channels[0].kind != DaqChannel::Kind::kCounter)
         return fail(daq_status::kInvalidAttributeValue, "arm needs a counter channel");
       const wire::DaqCounterSetup& s = q.counter;
-      if ((s.mode != 1 && s.mode != 2 && s.mode != 4 && s.mode != 5 && s.mode != 6) ||
-          s.a_pfi >= Pci6221::kPfiLines || s.b_pfi >= Pci6221::kPfiLines ||
-          s.z_pfi >= Pci6221::kPfiLines || s.z_phase > 3 || s.direction > 2)
+      if (!daq::valid(s.mode) || s.a_pfi >= Pci6221::kPfiLines || s.b_pfi >= Pci6221::kPfiLines ||
+          s.z_pfi >= Pci6221::kPfiLines || !daq::valid(s.z_phase) || !daq::valid(s.direction))
         return fail(daq_status::kInvalidAttributeValue,
                     fmt::format("{}/ctr{}: bad counter setup", q.board, channels[0].index));
       CounterConfig c;
-      c.mode = static_cast<CounterMode>(s.mode);
+      c.mode = s.mode;
       c.a_pfi = s.a_pfi;
       c.b_pfi = s.b_pfi;
       c.z_pfi = s.z_pfi;
       c.z_enable = s.z_enable != 0;
-      c.z_phase = static_cast<IndexPhase>(s.z_phase);
+      c.z_phase = s.z_phase;
       c.z_value = s.z_value;
       c.initial = s.initial;
-      c.count_down = s.direction == 1;
-      c.ext_direction = s.direction == 2;
+      c.direction = s.direction;
       c.falling_edge = s.falling != 0;
       board->arm_counter(channels[0].index, c);
       return r;
@@ -146,7 +129,7 @@ wire::DaqReply serve_daq(World& world, const wire::DaqRequest& q, std::uint64_t 
             st,
             fmt::format("The specified resource is reserved: another task on {} already uses its "
                         "{} timing (one timed task per subsystem)",
-                        q.board, kind_name(q.channels[0].kind)));
+                        q.board, daq::prefix(channels[0].kind)));
       else if (st != daq_status::kOk)
         return fail(st, fmt::format("{}: a buffer of {} scans of {} channel(s) is more than {} MiB",
                                     q.board, std::max(q.buffer, q.count), channels.size(),

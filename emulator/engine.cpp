@@ -159,12 +159,13 @@ SimTime Engine::wall_now() const {
 wire::HelloReply Engine::hello() const {
   wire::HelloReply h{scenario_.name, world_->bus_info(), board_info(*world_), {}};
   wire::TimeConfig& t = h.time;
-  t.mode = virtual_ ? 1 : 0;
+  t.mode = virtual_ ? wire::TimeConfig::kVirtual : wire::TimeConfig::kWallClock;
   t.now_ns = static_cast<std::uint64_t>(virtual_ ? world_->now().count() : wall_now().count());
   t.epoch_ns = epoch_ns_;
   t.monotonic_ns = kVirtualMonotonicBaseNs;
   t.duration_ns = options_.stop_at_duration ? static_cast<std::uint64_t>(duration_.count()) : 0;
-  t.cpu_time = scenario_.cpu_time == "fixed" ? 1 : 0;
+  t.cpu_time =
+      scenario_.cpu_time == "fixed" ? wire::TimeConfig::kFixedCost : wire::TimeConfig::kMeasured;
   t.call_cost_ns = scenario_.call_cost_ns;
   t.cpu_scale = scenario_.cpu_scale;
   return h;
@@ -408,7 +409,9 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
         } else if constexpr (std::is_same_v<T, wire::DaqRequest>) {
           world_->advance_to(request_time(body.time_ns));
           const std::uint64_t first =
-              body.channels.empty() ? 0 : (body.channels[0].kind << 8) | body.channels[0].index;
+              body.channels.empty()
+                  ? 0
+                  : (std::uint64_t(body.channels[0].kind) << 8) | body.channels[0].index;
           const std::uint64_t key = (std::uint64_t{1} << 63) | (std::uint64_t(body.op) << 48) |
                                     (first << 32) |
                                     (std::hash<std::string>{}(body.board) & 0xFFFFFFFFull);
@@ -418,11 +421,11 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
                   "?",           "sample", "write",      "arm counter", "disarm counter",
                   "start clock", "fetch",  "stop clock", "reset",       "set DIO"};
               const auto op = static_cast<std::size_t>(body.op);
-              static constexpr const char* kKinds[] = {"?", "ai", "ao", "ctr", "port"};
               std::string what = fmt::format("DAQ {} {}", body.board.substr(0, 64),
                                              op < std::size(kOps) ? kOps[op] : "?");
-              if (!body.channels.empty() && body.channels[0].kind < std::size(kKinds))
-                what += fmt::format(" {}{}", kKinds[body.channels[0].kind], body.channels[0].index);
+              if (!body.channels.empty())
+                what += fmt::format(" {}{}", protocol::daq::prefix(body.channels[0].kind),
+                                    body.channels[0].index);
               return what;
             });
           ++daq_requests_;

@@ -129,12 +129,12 @@ void encode_body(Writer& w, const Body& body) {
             w.u32(board.serial_number);
           }
           const TimeConfig& t = b.time;
-          w.u8(t.mode);
+          w.u8(static_cast<std::uint8_t>(t.mode));
           w.u64(t.now_ns);
           w.u64(t.epoch_ns);
           w.u64(t.monotonic_ns);
           w.u64(t.duration_ns);
-          w.u8(t.cpu_time);
+          w.u8(static_cast<std::uint8_t>(t.cpu_time));
           w.u64(t.call_cost_ns);
           w.u64(std::bit_cast<std::uint64_t>(t.cpu_scale));
         } else if constexpr (std::is_same_v<T, I2cTransfer>) {
@@ -168,16 +168,18 @@ void encode_body(Writer& w, const Body& body) {
           w.u64(b.count);
           w.u64(b.buffer);
           const DaqCounterSetup& c = b.counter;
-          for (std::uint8_t v :
-               {c.mode, c.a_pfi, c.b_pfi, c.z_pfi, c.z_enable, c.z_phase, c.direction, c.falling})
-            w.u8(v);
+          w.u8(static_cast<std::uint8_t>(c.mode));
+          for (std::uint8_t v : {c.a_pfi, c.b_pfi, c.z_pfi, c.z_enable}) w.u8(v);
+          w.u8(static_cast<std::uint8_t>(c.z_phase));
+          w.u8(static_cast<std::uint8_t>(c.direction));
+          w.u8(c.falling);
           w.u32(c.z_value);
           w.u32(c.initial);
           w.u8(static_cast<std::uint8_t>(b.channels.size()));
           for (const DaqChannelSpec& ch : b.channels) {
-            w.u8(ch.kind);
+            w.u8(static_cast<std::uint8_t>(ch.kind));
             w.u8(ch.index);
-            w.u8(ch.terminal);
+            w.u8(static_cast<std::uint8_t>(ch.terminal));
             w.u8(ch.range);
             w.u32(ch.value);
           }
@@ -300,15 +302,15 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
         h.boards.push_back(std::move(board));
       }
       TimeConfig& t = h.time;
-      t.mode = r.u8();
+      t.mode = static_cast<TimeConfig::Mode>(r.u8());
       t.now_ns = r.u64();
       t.epoch_ns = r.u64();
       t.monotonic_ns = r.u64();
       t.duration_ns = r.u64();
-      t.cpu_time = r.u8();
+      t.cpu_time = static_cast<TimeConfig::CpuTime>(r.u8());
       t.call_cost_ns = r.u64();
       t.cpu_scale = std::bit_cast<double>(r.u64());
-      if (t.mode > 1 || t.cpu_time > 1) {
+      if (t.mode > TimeConfig::kVirtual || t.cpu_time > TimeConfig::kFixedCost) {
         error = "unknown time mode";
         return std::nullopt;
       }
@@ -401,17 +403,20 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
       q.count = r.u64();
       q.buffer = r.u64();
       DaqCounterSetup& c = q.counter;
-      for (std::uint8_t* v : {&c.mode, &c.a_pfi, &c.b_pfi, &c.z_pfi, &c.z_enable, &c.z_phase,
-                              &c.direction, &c.falling})
-        *v = r.u8();
+      // Any byte is kept (the service rejects what is no mode, phase or direction).
+      c.mode = static_cast<daq::CounterMode>(r.u8());
+      for (std::uint8_t* v : {&c.a_pfi, &c.b_pfi, &c.z_pfi, &c.z_enable}) *v = r.u8();
+      c.z_phase = static_cast<daq::IndexPhase>(r.u8());
+      c.direction = static_cast<daq::CountDirection>(r.u8());
+      c.falling = r.u8();
       c.z_value = r.u32();
       c.initial = r.u32();
       const std::uint8_t n = r.u8();
       for (std::uint8_t i = 0; i < n && r.ok(); ++i) {
         DaqChannelSpec ch;
-        ch.kind = r.u8();
+        ch.kind = static_cast<daq::ChannelKind>(r.u8());  // any byte; the service checks valid()
         ch.index = r.u8();
-        ch.terminal = r.u8();
+        ch.terminal = static_cast<daq::AiTerminal>(r.u8());
         ch.range = r.u8();
         ch.value = r.u32();
         q.channels.push_back(ch);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "protocol/adapter_profile.hpp"
+#include "protocol/daq.hpp"
 #include "protocol/i2c_message.hpp"
 
 namespace hil::protocol::wire {
@@ -69,13 +70,16 @@ struct BoardInfo {
 
 /// How the engine keeps time (docs/architecture.md "Time"; docs/virtual-time.md).
 struct TimeConfig {
-  std::uint8_t mode = 0;           ///< 0 wall clock, 1 virtual
+  /// Unscoped, so the byte compares as a number too (the encoding: WIRE.md "HelloReply").
+  enum Mode : std::uint8_t { kWallClock = 0, kVirtual = 1 };
+  enum CpuTime : std::uint8_t { kMeasured = 0, kFixedCost = 1 };
+  Mode mode = kWallClock;
   std::uint64_t now_ns = 0;        ///< engine time when the HelloReply was made
   std::uint64_t epoch_ns = 0;      ///< virtual CLOCK_REALTIME at engine time 0 (ns since 1970)
   std::uint64_t monotonic_ns = 0;  ///< virtual CLOCK_MONOTONIC at engine time 0
   std::uint64_t duration_ns = 0;   ///< the run's duration (the bridge stops the controller there)
-  std::uint8_t cpu_time = 0;       ///< 0 measured thread CPU time, 1 a fixed cost per bridge call
-  std::uint64_t call_cost_ns = 0;  ///< the fixed cost (cpu_time 1)
+  CpuTime cpu_time = kMeasured;    ///< measured thread CPU time, or a fixed cost per bridge call
+  std::uint64_t call_cost_ns = 0;  ///< the fixed cost (kFixedCost)
   double cpu_scale = 1.0;          ///< charged time = cpu_scale × (measured CPU | fixed cost)
   friend bool operator==(const TimeConfig&, const TimeConfig&) = default;
 };
@@ -120,24 +124,24 @@ struct Pong {
   friend bool operator==(const Pong&, const Pong&) = default;
 };
 
-/// One channel of a DAQ operation (kinds and terminal values: WIRE.md).
+/// One channel of a DAQ operation (the vocabulary: protocol/daq.hpp; the bytes: WIRE.md).
 struct DaqChannelSpec {
-  std::uint8_t kind = 1;      ///< 1 AI, 2 AO, 3 counter, 4 DIO port
-  std::uint8_t index = 0;     ///< ai0..15, ao0..1, ctr0..1, port0
-  std::uint8_t terminal = 0;  ///< AI: 0 RSE, 1 NRSE, 2 DIFF
-  std::uint8_t range = 0;     ///< AI: 0 ±10 V, 1 ±5 V, 2 ±1 V, 3 ±0.2 V
-  std::uint32_t value = 0;    ///< write operations: the raw code / levels
+  daq::ChannelKind kind = daq::ChannelKind::kAi;
+  std::uint8_t index = 0;                            ///< ai0..15, ao0..1, ctr0..1, port0
+  daq::AiTerminal terminal = daq::AiTerminal::kRse;  ///< AI only
+  std::uint8_t range = 0;                            ///< AI: 0 ±10 V, 1 ±5 V, 2 ±1 V, 3 ±0.2 V
+  std::uint32_t value = 0;                           ///< write operations: the raw code / levels
   friend bool operator==(const DaqChannelSpec&, const DaqChannelSpec&) = default;
 };
 
 /// Counter programming (DaqOp::kArmCounter).
 struct DaqCounterSetup {
-  std::uint8_t mode = 4;  ///< 1 X1, 2 X2, 4 X4, 5 two-pulse, 6 edge counting
+  daq::CounterMode mode = daq::CounterMode::kX4;
   std::uint8_t a_pfi = 8, b_pfi = 10, z_pfi = 9;
-  std::uint8_t z_enable = 0,
-               z_phase = 0;    ///< phase: 0 AHighBHigh, 1 AHighBLow, 2 ALowBHigh, 3 ALowBLow
-  std::uint8_t direction = 0;  ///< edge counting: 0 up, 1 down, 2 external (B high = up)
-  std::uint8_t falling = 0;    ///< edge counting on falling edges
+  std::uint8_t z_enable = 0;
+  daq::IndexPhase z_phase = daq::IndexPhase::kAHighBHigh;
+  daq::CountDirection direction = daq::CountDirection::kUp;  ///< edge counting
+  std::uint8_t falling = 0;                                  ///< edge counting on falling edges
   std::uint32_t z_value = 0, initial = 0;
   friend bool operator==(const DaqCounterSetup&, const DaqCounterSetup&) = default;
 };
@@ -168,7 +172,7 @@ struct DaqRequest {
 };
 
 struct DaqReply {
-  std::int32_t status = 0;     ///< 0, or a negative NI-DAQmx status code
+  std::int32_t status = 0;     ///< 0, or a negative NI-DAQmx status code (daq::status)
   std::uint64_t time_ns = 0;   ///< engine time the operation happened at
   std::uint32_t id = 0;        ///< acquisition id (kStartClock)
   std::uint64_t acquired = 0;  ///< scans taken so far (kFetch)

@@ -125,17 +125,17 @@ HIL_EXPORT int32 DAQmxCreateAIVoltageChan(TaskHandle h, const char physicalChann
           DAQmxErrorMinNotLessThanMax,
           fmt::format("Minimum is not less than maximum.\nMinimum: {}\nMaximum: {}\nChannel: {}",
                       minVal, maxVal, physicalChannel ? physicalChannel : "")};
-    std::uint8_t terminal = 0;
+    AiTerminal terminal = AiTerminal::kRse;
     switch (terminalConfig) {
       case DAQmx_Val_Cfg_Default:
       case DAQmx_Val_RSE:
-        terminal = 0;
+        terminal = AiTerminal::kRse;
         break;
       case DAQmx_Val_NRSE:
-        terminal = 1;
+        terminal = AiTerminal::kNrse;
         break;
       case DAQmx_Val_Diff:
-        terminal = 2;
+        terminal = AiTerminal::kDiff;
         break;
       default:
         throw Failure{
@@ -144,7 +144,7 @@ HIL_EXPORT int32 DAQmxCreateAIVoltageChan(TaskHandle h, const char physicalChann
                 "terminal configuration {} is not supported by the PCI-6221 (RSE, NRSE, Diff)",
                 terminalConfig)};
     }
-    const auto phys = parse_physical(physicalChannel, "ai", terminal == 2 ? 8 : 16);
+    const auto phys = parse_physical(physicalChannel, "ai", terminal == AiTerminal::kDiff ? 8 : 16);
     const auto range = pci6221::ai_range_for(minVal, maxVal);
     if (!range)
       throw Failure{DAQmxErrorInvalidAttributeValue,
@@ -650,7 +650,7 @@ HIL_EXPORT int32 DAQmxWriteDigitalU32(TaskHandle h, int32 numSampsPerChan, bool3
         const Channel& ch = t.channels[c];
         port |= (v & ((1u << ch.line_count) - 1u)) << ch.line_lo;
       }
-      write_outputs(t, {{4, 0, 0, 0, port}}, autoStart != 0);
+      write_outputs(t, {{.kind = ChannelKind::kDio, .value = port}}, autoStart != 0);
       if (sampsPerChanWritten != nullptr) *sampsPerChanWritten = static_cast<int32>(s + 1);
     }
     return 0;

@@ -18,6 +18,14 @@ namespace hil::daqmx {
 namespace pci6221 = hil::protocol::pci6221;
 constexpr double kPi = std::numbers::pi;
 
+// The board's status codes (protocol/daq.hpp) reach the controller as NI's own.
+static_assert(DAQmxErrorInvalidAttributeValue == daq_status::kInvalidAttributeValue);
+static_assert(DAQmxErrorInvalidTask == daq_status::kInvalidTask);
+static_assert(DAQmxErrorPhysicalChanDoesNotExist == daq_status::kPhysicalChanDoesNotExist);
+static_assert(DAQmxErrorInvalidDeviceID == daq_status::kInvalidDeviceId);
+static_assert(DAQmxErrorSamplesNoLongerAvailable == daq_status::kSamplesNoLongerAvailable);
+static_assert(DAQmxErrorPALResourceReserved == daq_status::kResourceReserved);
+
 thread_local std::string g_extended;
 
 Library& lib() {
@@ -104,7 +112,7 @@ wire::DaqReply daq(wire::DaqRequest request, std::chrono::milliseconds timeout) 
   if (r == nullptr)
     throw Failure{DAQmxErrorDevCannotBeAccessed,
                   "hil-bridge NI-DAQmx: unexpected reply from the emulator"};
-  if (r->status != 0) throw Failure{r->status, r->message, true};
+  if (r->status != daq_status::kOk) throw Failure{r->status, r->message, true};
   return std::move(*r);
 }
 
@@ -252,19 +260,19 @@ wire::DaqChannelSpec spec_of(const Channel& c) {
   s.index = c.index;
   switch (c.type) {
     case ChanType::kAi:
-      s.kind = 1;
+      s.kind = ChannelKind::kAi;
       s.terminal = c.terminal;
       s.range = c.range;
       break;
     case ChanType::kAo:
-      s.kind = 2;
+      s.kind = ChannelKind::kAo;
       break;
     case ChanType::kCi:
-      s.kind = 3;
+      s.kind = ChannelKind::kCounter;
       break;
     case ChanType::kDi:
     case ChanType::kDo:
-      s.kind = 4;
+      s.kind = ChannelKind::kDio;
       s.index = 0;
       break;
   }
@@ -375,19 +383,22 @@ void start(Task& t, bool implicit) {
       s.b_pfi = c.pfi[1];
       s.z_pfi = c.pfi[2];
       if (c.ci == CiKind::kEdges) {
-        s.mode = 6;
-        s.direction = c.direction == DAQmx_Val_CountDown       ? 1
-                      : c.direction == DAQmx_Val_ExtControlled ? 2
-                                                               : 0;
+        s.mode = CounterMode::kCountEdges;
+        s.direction = c.direction == DAQmx_Val_CountDown       ? CountDirection::kDown
+                      : c.direction == DAQmx_Val_ExtControlled ? CountDirection::kExternal
+                                                               : CountDirection::kUp;
         s.falling = c.edge == DAQmx_Val_Falling ? 1 : 0;
         s.initial = c.initial_count;
       } else {
-        s.mode = c.decoding == DAQmx_Val_X1   ? 1
-                 : c.decoding == DAQmx_Val_X2 ? 2
-                 : c.decoding == DAQmx_Val_X4 ? 4
-                                              : 5;
+        s.mode = c.decoding == DAQmx_Val_X1   ? CounterMode::kX1
+                 : c.decoding == DAQmx_Val_X2 ? CounterMode::kX2
+                 : c.decoding == DAQmx_Val_X4 ? CounterMode::kX4
+                                              : CounterMode::kTwoPulse;
         s.z_enable = c.z_enable ? 1 : 0;
-        s.z_phase = static_cast<std::uint8_t>(c.z_phase - DAQmx_Val_AHighBHigh);
+        s.z_phase = c.z_phase == DAQmx_Val_AHighBLow   ? IndexPhase::kAHighBLow
+                    : c.z_phase == DAQmx_Val_ALowBHigh ? IndexPhase::kALowBHigh
+                    : c.z_phase == DAQmx_Val_ALowBLow  ? IndexPhase::kALowBLow
+                                                       : IndexPhase::kAHighBHigh;
         s.z_value = counts_of(c, c.z_value);
       }
       daq(q);
@@ -400,7 +411,7 @@ void start(Task& t, bool implicit) {
     wire::DaqRequest q;
     q.op = wire::DaqOp::kSetDio;
     q.board = first.device;
-    q.channels = {{4, 0, 0, 0, mask}};
+    q.channels = {{.kind = ChannelKind::kDio, .value = mask}};
     daq(q);
   }
   if (t.timed && t.mode != DAQmx_Val_HWTimedSinglePoint) {

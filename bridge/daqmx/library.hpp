@@ -21,11 +21,19 @@
 
 #include "bridge/daqmx/NIDAQmx.h"
 #include "bridge/runtime.hpp"
+#include "protocol/daq.hpp"
 #include "protocol/emulator_wire.hpp"
 
 namespace hil::daqmx {
 
 namespace wire = hil::protocol::wire;
+// The DAQ vocabulary of the wire requests (protocol/daq.hpp; `daq` is the request function).
+using hil::protocol::daq::AiTerminal;
+using hil::protocol::daq::ChannelKind;
+using hil::protocol::daq::CountDirection;
+using hil::protocol::daq::CounterMode;
+using hil::protocol::daq::IndexPhase;
+namespace daq_status = hil::protocol::daq::status;
 
 /// A DAQmx failure: status code and the extended message.
 struct Failure {
@@ -46,7 +54,8 @@ struct Channel {
   std::string name, physical, device;
   std::uint8_t index = 0;
   // AI / AO
-  std::uint8_t terminal = 0, range = 0;
+  AiTerminal terminal = AiTerminal::kRse;
+  std::uint8_t range = 0;
   int32 terminal_config = DAQmx_Val_Cfg_Default;
   double min = -10, max = 10;
   // CI

@@ -142,7 +142,7 @@ bool PreloadRuntime::activate_locked() {
     return false;
   }
   activated_ = true;
-  const bool engine_virtual = hello_->time.mode == 1;
+  const bool engine_virtual = hello_->time.mode == wire::TimeConfig::kVirtual;
   if (engine_virtual && !clock_) clock_.emplace(hello_->time);
   want_virtual_ = engine_virtual;
   return true;

@@ -139,8 +139,9 @@ void Pci6221::on_quadrature_step(std::size_t index, std::int64_t before, std::in
         if (k.a_pfi != e.spec.a_pfi) break;  // the Source terminal carries this encoder's A
         const bool edge = k.falling_edge ? (a0 && !a1) : (!a0 && a1);
         if (!edge) break;
-        bool down = k.count_down;
-        if (k.ext_direction) down = !(k.b_pfi == e.spec.b_pfi ? b1 : pfi_level(k.b_pfi));
+        bool down = k.direction == CountDirection::kDown;
+        if (k.direction == CountDirection::kExternal)
+          down = !(k.b_pfi == e.spec.b_pfi ? b1 : pfi_level(k.b_pfi));
         delta = down ? -1 : 1;
         break;
       }
@@ -160,8 +161,7 @@ void Pci6221::arm_counter(int counter, const CounterConfig& config) {
   c.armed = true;
   c.config = config;
   c.count = config.initial;
-  if (config.mode == CounterMode::kX1 || config.mode == CounterMode::kX2 ||
-      config.mode == CounterMode::kX4) {
+  if (protocol::daq::is_quadrature(config.mode)) {
     for (const Encoder& e : encoders_) {
       if (e.spec.a_pfi != config.a_pfi || e.spec.b_pfi != config.b_pfi ||
           !e.spec.zero_at_signal_zero)

@@ -16,43 +16,29 @@
 #include <vector>
 
 #include "emulator/event_sink.hpp"
+#include "protocol/daq.hpp"
 #include "protocol/pci6221_facts.hpp"
 
 namespace hil::emulator {
 
-/// Negative NI-DAQmx status codes the board itself produces (docs/references/devices.md §3.5).
-namespace daq_status {
-inline constexpr std::int32_t kOk = 0;
-inline constexpr std::int32_t kInvalidAttributeValue = -200077;
-inline constexpr std::int32_t kPhysicalChanDoesNotExist = -200170;
-inline constexpr std::int32_t kInvalidDeviceId = -200220;
-inline constexpr std::int32_t kSamplesNoLongerAvailable = -200279;
-inline constexpr std::int32_t kResourceReserved = -50103;
-inline constexpr std::int32_t kInvalidTask = -200088;
-inline constexpr std::int32_t kMemoryFull =
-    -50352;  ///< "The requested memory could not be allocated."
-}  // namespace daq_status
-
-enum class AiTerminal : std::uint8_t { kRse = 0, kNrse = 1, kDiff = 2 };
-enum class CounterMode : std::uint8_t { kX1 = 1, kX2 = 2, kX4 = 4, kTwoPulse = 5, kCountEdges = 6 };
-/// A/B state in which a Z pulse reloads the counter.
-enum class IndexPhase : std::uint8_t {
-  kAHighBHigh = 0,
-  kAHighBLow = 1,
-  kALowBHigh = 2,
-  kALowBLow = 3
-};
+/// The DAQ vocabulary (protocol/daq.hpp): the NI-DAQmx status codes the board produces
+/// (docs/references/devices.md §3.5), AI terminal configurations, counter modes, index phases,
+/// edge-count directions.
+namespace daq_status = protocol::daq::status;
+using protocol::daq::AiTerminal;
+using protocol::daq::CountDirection;
+using protocol::daq::CounterMode;
+using protocol::daq::IndexPhase;
 
 struct CounterConfig {
   CounterMode mode = CounterMode::kX4;
   std::uint8_t a_pfi = 8, b_pfi = 10, z_pfi = 9;  ///< ctr0 defaults; ctr1: 3, 11, 4
   bool z_enable = false;
   IndexPhase z_phase = IndexPhase::kAHighBHigh;
-  std::uint32_t z_value = 0;   ///< count loaded at the index
-  std::uint32_t initial = 0;   ///< count when armed
-  bool count_down = false;     ///< edge counting: fixed direction down
-  bool ext_direction = false;  ///< edge counting: B (aux) high = up, low = down
-  bool falling_edge = false;   ///< edge counting: count falling instead of rising edges
+  std::uint32_t z_value = 0;                       ///< count loaded at the index
+  std::uint32_t initial = 0;                       ///< count when armed
+  CountDirection direction = CountDirection::kUp;  ///< edge counting (kExternal: B high = up)
+  bool falling_edge = false;  ///< edge counting: count falling instead of rising edges
 };
 
 /// An encoder wired to three PFI lines of a board (the scenario places it on a counter's
@@ -74,7 +60,7 @@ struct Pci6221Options {
 
 /// One channel of a sample (on demand or at a sample-clock edge).
 struct DaqChannel {
-  enum class Kind : std::uint8_t { kAi = 1, kAo = 2, kCounter = 3, kDio = 4 };
+  using Kind = protocol::daq::ChannelKind;
   Kind kind = Kind::kAi;
   std::uint8_t index = 0;
   AiTerminal terminal = AiTerminal::kRse;

@@ -9,12 +9,12 @@ namespace {
 
 protocol::wire::TimeConfig config() {
   protocol::wire::TimeConfig c;
-  c.mode = 1;
+  c.mode = protocol::wire::TimeConfig::kVirtual;
   c.now_ns = 0;
   c.epoch_ns = 1'767'225'600'000'000'000ull;  // 2026-01-01T00:00:00Z
   c.monotonic_ns = 100'000'000'000ull;
   c.duration_ns = 10'000'000'000ull;
-  c.cpu_time = 1;
+  c.cpu_time = protocol::wire::TimeConfig::kFixedCost;
   c.call_cost_ns = 2'000;
   c.cpu_scale = 1.0;
   return c;

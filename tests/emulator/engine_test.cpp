@@ -34,11 +34,11 @@ wire::Frame read_version(std::uint64_t t) {
 TEST(EngineTest, HelloCarriesTheTimeConfiguration) {
   Engine e(virtual_bench(), {});
   const wire::HelloReply h = e.hello();
-  EXPECT_EQ(h.time.mode, 1);
+  EXPECT_EQ(h.time.mode, wire::TimeConfig::kVirtual);
   EXPECT_EQ(h.time.epoch_ns, 1'767'225'600'000'000'000ull);
   EXPECT_EQ(h.time.monotonic_ns, kVirtualMonotonicBaseNs);
   EXPECT_EQ(h.time.duration_ns, 4'000'000'000ull);
-  EXPECT_EQ(h.time.cpu_time, 1);
+  EXPECT_EQ(h.time.cpu_time, wire::TimeConfig::kFixedCost);
   EXPECT_EQ(h.time.call_cost_ns, 1'500u);
   EXPECT_EQ(h.time.cpu_scale, 2.0);
   EXPECT_EQ(h.time.now_ns, 0u);
@@ -215,7 +215,7 @@ TEST(EngineTest, APlainServerTellsClientsNoDuration) {
 TEST(EngineTest, WallModeIgnoresRequestTimes) {
   Scenario s = load_scenario(HIL_SOURCE_DIR "/scenarios/md25_bench.toml");
   Engine e(s, {});
-  EXPECT_EQ(e.hello().time.mode, 0);
+  EXPECT_EQ(e.hello().time.mode, wire::TimeConfig::kWallClock);
   e.handle(read_version(5'000'000'000), 1);
   EXPECT_LT(e.world().now(), SimTime(1'000'000'000));  // the wall clock since the engine started
 }

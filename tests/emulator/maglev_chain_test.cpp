@@ -16,6 +16,7 @@ namespace hil::emulator {
 namespace {
 
 namespace wire = protocol::wire;
+using protocol::daq::ChannelKind;
 using namespace std::chrono_literals;
 
 TEST(OpticalSensorTest, VoltsRiseAsTheGapShrinks) {
@@ -77,7 +78,7 @@ TEST(MaglevChainTest, SensorVoltsReachTheAiQuantisedOnTheChosenRange) {
   // Ball held at 7.5 mm: 5 + 1.14 × 0.5 = 5.57 V.
   EXPECT_NEAR(world.signal("sensor.volts"), 5.57, 1e-12);
   // ±10 V range, 20 V / 65536 = 305.18 µV per code: 5.57 V → code round(18251.78) = 18252.
-  auto q = request(wire::DaqOp::kSample, {{1, 0, 0, 0, 0}});
+  auto q = request(wire::DaqOp::kSample, {{.kind = ChannelKind::kAi, .index = 0}});
   auto r = serve_daq(world, q);
   ASSERT_EQ(r.status, 0) << r.message;
   EXPECT_EQ(static_cast<std::int32_t>(r.values.at(0)), 18252);
@@ -94,7 +95,8 @@ TEST(MaglevChainTest, AoCodeThroughTheAmplifierWithItsSlewLimit) {
   const std::int32_t code = Pci6221::ao_code_for(5.32);
   EXPECT_EQ(code, 17433);
   auto r = serve_daq(
-      world, request(wire::DaqOp::kWrite, {{2, 0, 0, 0, static_cast<std::uint32_t>(code)}}));
+      world, request(wire::DaqOp::kWrite,
+                     {{.kind = ChannelKind::kAo, .value = static_cast<std::uint32_t>(code)}}));
   ASSERT_EQ(r.status, 0) << r.message;
   const double target = 4.0 * 17433 * 20.0 / 65536.0;
   // 0.01 V/µs = 10 V/ms: from 0 V the output needs 2.128 ms to reach 21.28 V.

@@ -166,7 +166,7 @@ TEST(Pci6221Test, EdgeCountingCountsRisingAEdgesInTheConfiguredDirection) {
   b.set_encoder_position(0, 10.0 * kTwoPi / 2000.0 + 1e-9);  // 10 A cycles forward
   b.set_encoder_position(0, 0.0 + 1e-9);                     // and back: 10 more rising edges
   EXPECT_EQ(b.counter_value(0), 20u);
-  c.count_down = true;
+  c.direction = CountDirection::kDown;
   c.initial = 5;
   b.arm_counter(0, c);
   b.set_encoder_position(0, 3.0 * kTwoPi / 2000.0 + 1e-9);
@@ -237,6 +237,7 @@ namespace hil::emulator {
 namespace {
 
 namespace wire = protocol::wire;
+using protocol::daq::ChannelKind;
 
 TEST(SabertoothTest, AnalogModeIsVoltsAboveTheStopPointClippedToZeroToFive) {
   EXPECT_DOUBLE_EQ(sabertooth_transfer(2.5, 2.5, 0.0), 0.0);
@@ -288,24 +289,26 @@ TEST(DaqServiceTest, AoThroughTheSabertoothTurnsAShaftThatCtr1Counts) {
   World world(parse_scenario(kDaqScenario, "daq.toml"));
   ASSERT_EQ(board_info(world).size(), 1u);
   EXPECT_EQ(board_info(world)[0].product_type, "PCI-6221");
-  auto arm = request(wire::DaqOp::kArmCounter, {{3, 1, 0, 0, 0}});
-  arm.counter = wire::DaqCounterSetup{4, 3, 11, 4, 0, 0, 0, 0, 0, 0};  // ctr1's default PFI lines
+  auto arm = request(wire::DaqOp::kArmCounter, {{.kind = ChannelKind::kCounter, .index = 1}});
+  arm.counter = wire::DaqCounterSetup{
+      .mode = CounterMode::kX4, .a_pfi = 3, .b_pfi = 11, .z_pfi = 4};  // ctr1's default PFI lines
   ASSERT_EQ(serve_daq(world, arm).status, 0);
   // 3.5 V into the Sabertooth = 1 V above stop = 1 rad/s on this plant. The AO sat at 0 V (its
   // reset value) during the first 1 ms step: full reverse, −2.5 rad/s — as on the real rig,
   // where a controller must write 2.5 V before anything else.
   ASSERT_EQ(
-      serve_daq(world,
-                request(wire::DaqOp::kWrite,
-                        {{2, 0, 0, 0, static_cast<std::uint32_t>(Pci6221::ao_code_for(3.5))}}))
+      serve_daq(world, request(wire::DaqOp::kWrite,
+                               {{.kind = ChannelKind::kAo,
+                                 .value = static_cast<std::uint32_t>(Pci6221::ao_code_for(3.5))}}))
           .status,
       0);
   world.advance_to(std::chrono::milliseconds(500));
   const double dac_v = 11469 * 20.0 / 65536.0;  // 3.5 V → code 11469 → 3.500061 V
   const double shaft = -2.5 * 0.001 + (dac_v - 2.5) * 0.499;
   EXPECT_NEAR(world.signal("plant.shaft_rad"), shaft, 1e-9);
-  const auto r =
-      serve_daq(world, request(wire::DaqOp::kSample, {{3, 1, 0, 0, 0}, {1, 4, 0, 1, 0}}));
+  const auto r = serve_daq(
+      world, request(wire::DaqOp::kSample, {{.kind = ChannelKind::kCounter, .index = 1},
+                                            {.kind = ChannelKind::kAi, .index = 4, .range = 1}}));
   ASSERT_EQ(r.status, 0);
   // X4: floor(0.496530 rad · 8000 / 2π) = floor(632.2) edges.
   EXPECT_EQ(r.values[0], static_cast<std::uint32_t>(std::floor(shaft * 8000.0 / kTwoPi)));
@@ -315,7 +318,7 @@ TEST(DaqServiceTest, AoThroughTheSabertoothTurnsAShaftThatCtr1Counts) {
 
 TEST(DaqServiceTest, BadRequestsGetDaqmxCodesNamingTheItem) {
   World world(parse_scenario(kDaqScenario, "daq.toml"));
-  auto q = request(wire::DaqOp::kSample, {{1, 16, 0, 0, 0}});
+  auto q = request(wire::DaqOp::kSample, {{.kind = ChannelKind::kAi, .index = 16}});
   auto r = serve_daq(world, q);
   EXPECT_EQ(r.status, daq_status::kPhysicalChanDoesNotExist);
   EXPECT_NE(r.message.find("Dev1/ai16"), std::string::npos) << r.message;
@@ -325,7 +328,8 @@ TEST(DaqServiceTest, BadRequestsGetDaqmxCodesNamingTheItem) {
   EXPECT_NE(r.message.find("Dev9"), std::string::npos);
   // A clock faster than the board's 250 kS/s or slower than its slowest, or a buffer beyond what
   // the emulator holds.
-  auto clock = request(wire::DaqOp::kStartClock, {{1, 0, 0, 0, 0}, {1, 1, 0, 0, 0}});
+  auto clock = request(wire::DaqOp::kStartClock, {{.kind = ChannelKind::kAi, .index = 0},
+                                                  {.kind = ChannelKind::kAi, .index = 1}});
   clock.period_ns = 5000;
   EXPECT_EQ(serve_daq(world, clock).status, daq_status::kInvalidAttributeValue);
   // Slower than 2^32 ticks of the 100 kHz timebase (42 949.67296 s): no clock the board makes.
@@ -341,27 +345,60 @@ TEST(DaqServiceTest, BadRequestsGetDaqmxCodesNamingTheItem) {
   EXPECT_EQ(serve_daq(world, fetch).status, daq_status::kInvalidTask);
 }
 
+TEST(DaqServiceTest, BytesThatNameNothingAreRefused) {
+  // The wire carries any byte (EmulatorWireTest.DaqBytesThatNameNothingStillDecode).
+  World world(parse_scenario(kDaqScenario, "daq.toml"));
+  for (const int kind : {0, 5, 255}) {
+    const auto r =
+        serve_daq(world, request(wire::DaqOp::kSample, {{.kind = static_cast<ChannelKind>(kind)}}));
+    EXPECT_EQ(r.status, daq_status::kInvalidAttributeValue) << kind;
+    EXPECT_NE(r.message.find("bad channel kind or terminal"), std::string::npos) << r.message;
+  }
+  EXPECT_EQ(serve_daq(world,
+                      request(wire::DaqOp::kSample,
+                              {{.kind = ChannelKind::kAi, .terminal = static_cast<AiTerminal>(3)}}))
+                .status,
+            daq_status::kInvalidAttributeValue);
+  auto arm = request(wire::DaqOp::kArmCounter, {{.kind = ChannelKind::kCounter, .index = 0}});
+  for (const int mode : {0, 3, 7}) {
+    arm.counter = {};
+    arm.counter.mode = static_cast<CounterMode>(mode);
+    EXPECT_EQ(serve_daq(world, arm).status, daq_status::kInvalidAttributeValue) << mode;
+  }
+  arm.counter = {};
+  arm.counter.z_phase = static_cast<IndexPhase>(4);
+  EXPECT_EQ(serve_daq(world, arm).status, daq_status::kInvalidAttributeValue);
+  arm.counter = {};
+  arm.counter.direction = static_cast<CountDirection>(3);
+  const auto r = serve_daq(world, arm);
+  EXPECT_EQ(r.status, daq_status::kInvalidAttributeValue);
+  EXPECT_NE(r.message.find("Dev1/ctr0: bad counter setup"), std::string::npos) << r.message;
+  arm.counter = {};
+  EXPECT_EQ(serve_daq(world, arm).status, daq_status::kOk);
+}
+
 TEST(DaqServiceTest, OneTimedTaskPerSubsystemAndAClientsAcquisitionsEndWithIt) {
   World world(parse_scenario(kDaqScenario, "daq.toml"));
-  auto ai = request(wire::DaqOp::kStartClock, {{1, 0, 0, 0, 0}});
+  auto ai = request(wire::DaqOp::kStartClock, {{.kind = ChannelKind::kAi, .index = 0}});
   ai.period_ns = 1'000'000;
   ai.buffer = 1000;
   const auto first = serve_daq(world, ai, 1);
   ASSERT_EQ(first.status, 0);
   // NI reserves the AI converter for one timed task: a second one, from any client, is refused.
   auto second = ai;
-  second.channels = {{1, 3, 0, 0, 0}};
+  second.channels = {{.kind = ChannelKind::kAi, .index = 3}};
   const auto refused = serve_daq(world, second, 2);
   EXPECT_EQ(refused.status, daq_status::kResourceReserved);
   EXPECT_EQ(refused.status, -50103);
   EXPECT_NE(refused.message.find("reserved"), std::string::npos) << refused.message;
-  auto ctr = request(wire::DaqOp::kStartClock, {{3, 0, 0, 0, 0}});  // ctr0: another subsystem
+  auto ctr = request(wire::DaqOp::kStartClock,
+                     {{.kind = ChannelKind::kCounter, .index = 0}});  // ctr0: another subsystem
   ctr.period_ns = 1'000'000;
   ctr.buffer = 1000;
   ASSERT_EQ(serve_daq(world, ctr, 2).status, 0);
   EXPECT_EQ(world.daq_board("Dev1")->acquisitions(), 2u);
   // A buffer beyond 32 MiB: the board cannot allocate it.
-  auto huge = request(wire::DaqOp::kStartClock, {{2, 0, 0, 0, 0}});
+  auto huge = request(wire::DaqOp::kStartClock, {{.kind = ChannelKind::kAo, .index = 0}});
   huge.period_ns = 1'000'000;
   huge.buffer = 16u << 20;  // 16 Mi scans × 1 channel × 4 bytes = 64 MiB
   EXPECT_EQ(serve_daq(world, huge, 3).status, daq_status::kMemoryFull);

@@ -30,11 +30,12 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
                          BusInfo{3, {AdapterKind::kGeneric, 400'000}, "other"}},
                         {BoardInfo{"Dev1", "PCI-6221", 0x1234}, BoardInfo{"Dev2", "PCI-6221", 7}},
                         {}});
-  round_trip(HelloReply{"maglev",
-                        {},
-                        {BoardInfo{"Dev1", "PCI-6221", 1}},
-                        TimeConfig{1, 5'000, 1'767'225'600'000'000'000, 100'000'000'000,
-                                   1'600'000'000, 1, 2'000, 2.5}});
+  round_trip(
+      HelloReply{"maglev",
+                 {},
+                 {BoardInfo{"Dev1", "PCI-6221", 1}},
+                 TimeConfig{TimeConfig::kVirtual, 5'000, 1'767'225'600'000'000'000, 100'000'000'000,
+                            1'600'000'000, TimeConfig::kFixedCost, 2'000, 2.5}});
   I2cTransfer t{1, {{0x68, 0, {0x3B}}, {0x68, msg_flags::kRead, std::vector<std::uint8_t>(14)}}};
   round_trip(t);
   t.time_ns = 123'456'789;
@@ -55,8 +56,18 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
   q.period_ns = 5'000'000;
   q.count = 100;
   q.buffer = 1000;
-  q.counter = DaqCounterSetup{2, 3, 11, 4, 1, 2, 0, 1, 0xFFFFFFFF, 12};
-  q.channels = {{1, 15, 2, 3, 0}, {3, 1, 0, 0, 0xDEADBEEF}};
+  q.counter = DaqCounterSetup{.mode = daq::CounterMode::kX2,
+                              .a_pfi = 3,
+                              .b_pfi = 11,
+                              .z_pfi = 4,
+                              .z_enable = 1,
+                              .z_phase = daq::IndexPhase::kALowBHigh,
+                              .direction = daq::CountDirection::kUp,
+                              .falling = 1,
+                              .z_value = 0xFFFFFFFF,
+                              .initial = 12};
+  q.channels = {{daq::ChannelKind::kAi, 15, daq::AiTerminal::kDiff, 3, 0},
+                {daq::ChannelKind::kCounter, 1, daq::AiTerminal::kRse, 0, 0xDEADBEEF}};
   round_trip(q);
   q.time_ns = 2'000'000;
   round_trip(q);
@@ -106,11 +117,36 @@ TEST(EmulatorWireTest, RequestTimeLeadsThePayloadAndDefaultsToTheServerClock) {
   EXPECT_EQ(DaqRequest{}.time_ns, kServerClock);
 }
 
+TEST(EmulatorWireTest, DaqBytesThatNameNothingStillDecode) {
+  // The decoder keeps any byte of the DAQ vocabulary; the DAQ service refuses what daq::valid()
+  // does not name (DaqServiceTest.BytesThatNameNothingAreRefused).
+  DaqRequest q;
+  q.counter.mode = static_cast<daq::CounterMode>(3);
+  q.counter.z_phase = static_cast<daq::IndexPhase>(4);
+  q.counter.direction = static_cast<daq::CountDirection>(0xFF);
+  q.channels = {{static_cast<daq::ChannelKind>(0), 0, static_cast<daq::AiTerminal>(3), 0, 0},
+                {static_cast<daq::ChannelKind>(5), 0, daq::AiTerminal::kRse, 0, 0}};
+  round_trip(q);
+  EXPECT_FALSE(daq::valid(q.counter.mode));
+  EXPECT_FALSE(daq::valid(q.counter.z_phase));
+  EXPECT_FALSE(daq::valid(q.counter.direction));
+  EXPECT_FALSE(daq::valid(q.channels[0].kind));
+  EXPECT_FALSE(daq::valid(q.channels[0].terminal));
+  EXPECT_FALSE(daq::valid(q.channels[1].kind));
+  const DaqCounterSetup defaults;
+  EXPECT_TRUE(daq::valid(defaults.mode) && daq::valid(defaults.z_phase) &&
+              daq::valid(defaults.direction));
+}
+
 TEST(EmulatorWireTest, HelloReplyRejectsUnknownTimeModesAndBadScales) {
   HelloReply h;
-  h.time.mode = 2;
+  h.time.mode = static_cast<TimeConfig::Mode>(2);
   EXPECT_EQ(rejection(encode(Frame{1, h})), "unknown time mode");
-  h.time.mode = 1;
+  h.time.mode = TimeConfig::kWallClock;
+  h.time.cpu_time = static_cast<TimeConfig::CpuTime>(2);
+  EXPECT_EQ(rejection(encode(Frame{1, h})), "unknown time mode");
+  h.time.cpu_time = TimeConfig::kMeasured;
+  h.time.mode = TimeConfig::kVirtual;
   h.time.cpu_scale = -1.0;
   EXPECT_EQ(rejection(encode(Frame{1, h})), "cpu_scale out of range");
   h.time.cpu_scale = std::numeric_limits<double>::quiet_NaN();
