@@ -83,7 +83,11 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   std::string error;
   // Unreachable: the program runs anyway and its bridge reports it on first use.
   const bool watching = watch.connect(error) == 0;
-  if (watching) ::setenv("HIL_TIME", watch.hello()->time.mode == 1 ? "virtual" : "wall", 1);
+  if (watching)
+    ::setenv(
+        "HIL_TIME",
+        watch.hello()->time.mode == hil::protocol::wire::TimeConfig::kVirtual ? "virtual" : "wall",
+        1);
   // The drop-in libnidaqmx.so.1 is in the preload's folder: DAQmx programs find it first.
   std::string library_path = preload.parent_path().string();
   if (const char* old = std::getenv("LD_LIBRARY_PATH"); old != nullptr && *old != '\0')
@@ -127,7 +131,7 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   // judges its shutdown (virtual time: the program's bridge does it at the run's virtual end).
   using Clock = std::chrono::steady_clock;
   std::optional<Clock::time_point> end_at;
-  if (watching && watch.hello()->time.mode == 0 &&
+  if (watching && watch.hello()->time.mode == hil::protocol::wire::TimeConfig::kWallClock &&
       watch.hello()->time.duration_ns > watch.hello()->time.now_ns)
     end_at = Clock::now() +
              std::chrono::nanoseconds(watch.hello()->time.duration_ns - watch.hello()->time.now_ns);
