@@ -841,6 +841,38 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
   return s;
 }
 
+void apply_overrides(Scenario& s, const ScenarioOverrides& o) {
+  toml::table empty;
+  toml::table& root = s.resolved ? *s.resolved : empty;
+  auto table = [&](const char* name) -> toml::table& {
+    if (!root.contains(name) || !root[name].is_table()) root.insert_or_assign(name, toml::table{});
+    return *root[name].as_table();
+  };
+  if (o.time_mode) {
+    if (*o.time_mode != "wall" && *o.time_mode != "virtual")
+      throw ScenarioError(
+          fmt::format("time mode \"{}\": expected \"wall\" or \"virtual\"", *o.time_mode));
+    s.time_mode = *o.time_mode;
+    table("time").insert_or_assign("mode", s.time_mode);
+  }
+  if (o.bus_timing) {
+    s.bus_timing = *o.bus_timing;
+    table("time").insert_or_assign("bus_timing", s.bus_timing);
+  }
+  if (o.duration_s) {
+    if (!(std::isfinite(*o.duration_s) && *o.duration_s > 0.0))
+      throw ScenarioError(fmt::format("duration {} s: expected a positive number", *o.duration_s));
+    s.duration_s = *o.duration_s;
+    table("run").insert_or_assign("duration_s", s.duration_s);
+  }
+  if (o.command) {
+    s.command = *o.command;
+    toml::array a;
+    for (const std::string& c : s.command) a.push_back(c);
+    table("run").insert_or_assign("command", std::move(a));
+  }
+}
+
 std::string resolved_toml(const Scenario& scenario) {
   std::stringstream out;
   out << "# " << scenario.path.string() << " as resolved by hil (every default filled in)\n";

@@ -178,6 +178,19 @@ std::string name_list(const std::vector<std::string>& names, std::size_t most = 
 /// as a string), e.g. `hil plant linearize double_pendulum --set rod2_mass_kg=0.4`.
 Options options_from_assignments(const std::vector<std::string>& assignments);
 
+/// What a command line changes in a loaded scenario (`hil run` / `hil serve`: --time,
+/// --bus-timing, --duration, the controller after --).
+struct ScenarioOverrides {
+  std::optional<std::string> time_mode;  ///< "wall" or "virtual"
+  std::optional<bool> bus_timing;
+  std::optional<double> duration_s;
+  std::optional<std::vector<std::string>> command;
+};
+/// The one place overrides are applied: to `scenario` and to its resolved record, so the resolved
+/// scenario (a run directory's scenario.toml) is what ran and replays it. Throws ScenarioError
+/// for a time mode other than "wall"/"virtual" or a duration that is not positive and finite.
+void apply_overrides(Scenario& scenario, const ScenarioOverrides& overrides);
+
 /// The resolved scenario as TOML text.
 std::string resolved_toml(const Scenario& scenario);
 /// The resolved scenario as JSON text (toml++'s JSON formatter).

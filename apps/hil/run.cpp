@@ -292,14 +292,18 @@ nlohmann::json provenance(const emulator::Scenario& scenario, const std::string&
 std::optional<PreparedScenario> prepare_scenario(const fs::path& path, const std::string& time,
                                                  const std::string& bus_timing,
                                                  std::optional<double> duration_s,
+                                                 const std::vector<std::string>& command,
                                                  const char* who) {
   PreparedScenario p;
+  emulator::ScenarioOverrides o;
+  if (time != "scenario") p.overrides["time.mode"] = *(o.time_mode = time);
+  if (bus_timing != "scenario")
+    p.overrides["time.bus_timing"] = *(o.bus_timing = bus_timing == "on");
+  if (duration_s) p.overrides["run.duration_s"] = *(o.duration_s = duration_s);
+  if (!command.empty()) p.overrides["run.command"] = *(o.command = command);
   try {
     p.scenario = emulator::load_scenario(path);
-    if (time != "scenario") p.overrides["time.mode"] = p.scenario.time_mode = time;
-    if (bus_timing != "scenario")
-      p.overrides["time.bus_timing"] = p.scenario.bus_timing = bus_timing == "on";
-    if (duration_s) p.overrides["run.duration_s"] = p.scenario.duration_s = *duration_s;
+    emulator::apply_overrides(p.scenario, o);
     const emulator::World check(p.scenario);  // the whole rig, as `hil check` builds it
     p.resolved = emulator::resolved_toml(check.scenario());
     p.scenario = check.scenario();
@@ -343,7 +347,8 @@ int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force,
 
 int run(const RunOptions& o) {
   // --- what to run -------------------------------------------------------------------------
-  auto prepared = prepare_scenario(o.scenario, o.time, o.bus_timing, std::nullopt, "run");
+  auto prepared =
+      prepare_scenario(o.scenario, o.time, o.bus_timing, std::nullopt, o.command, "run");
   if (!prepared) return kExitInvalid;
   emulator::Scenario& scenario = prepared->scenario;
   nlohmann::json& overrides = prepared->overrides;
@@ -351,8 +356,7 @@ int run(const RunOptions& o) {
   if (o.engine != "in-process") overrides["engine"] = o.engine;
   const bool virtual_time = scenario.time_mode == "virtual";
   const bool served = o.engine == "served";
-  std::vector<std::string> command = o.command.empty() ? scenario.command : o.command;
-  if (!o.command.empty()) overrides["run.command"] = o.command;
+  std::vector<std::string> command = scenario.command;
   if (command.empty()) {
     std::cerr << fmt::format(
         "hil run: {}: no controller to run: give one after -- or set [run] command\n",
@@ -579,9 +583,10 @@ int run(const RunOptions& o) {
   if (served) {
     env_strings.push_back("HIL_CONNECT=" + listen);
   } else {
-    env_strings.push_back("HIL_SCENARIO=" + fs::absolute(o.scenario).string());
+    // The resolved scenario (every default filled, the overrides applied), not the original file:
+    // the engine builds exactly the rig that was checked and recorded.
+    env_strings.push_back("HIL_SCENARIO=" + fs::absolute(dir / "scenario.toml").string());
     env_strings.push_back("HIL_RUN_DIR=" + dir.string());
-    if (o.bus_timing != "scenario") env_strings.push_back("HIL_BUS_TIMING=" + o.bus_timing);
   }
   // The drop-in libnidaqmx.so.1 sits next to the preload; DAQmx controllers find it first.
   std::string library_path = o.preload.parent_path().string();

@@ -40,10 +40,9 @@ struct PreparedScenario {
   std::string resolved;                                 ///< the resolved scenario as TOML
   nlohmann::json overrides = nlohmann::json::object();  ///< what the command line changed
 };
-std::optional<PreparedScenario> prepare_scenario(const std::filesystem::path& path,
-                                                 const std::string& time,
-                                                 const std::string& bus_timing,
-                                                 std::optional<double> duration_s, const char* who);
+std::optional<PreparedScenario> prepare_scenario(
+    const std::filesystem::path& path, const std::string& time, const std::string& bus_timing,
+    std::optional<double> duration_s, const std::vector<std::string>& command, const char* who);
 
 /// Opens the run directory (`out`, or a new one under runs/), and writes scenario.toml, a
 /// placeholder summary.json (verdict INCOMPLETE) and the space reserved for the verdict.

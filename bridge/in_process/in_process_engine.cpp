@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <fstream>
+#include <stdexcept>
 
 #include <fmt/format.h>
 
@@ -27,10 +28,13 @@ void say(const std::string& line) {
 }  // namespace
 
 InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config) {
-  emulator::Scenario scenario = emulator::load_scenario(config.scenario);
-  if (!config.time.empty()) scenario.time_mode = config.time;
+  const emulator::Scenario scenario = emulator::load_scenario(config.scenario);
+  if (!config.time.empty() && config.time != scenario.time_mode)
+    throw std::runtime_error(
+        fmt::format("the bridge serves {} time (HIL_TIME) but {} says time.mode = \"{}\"",
+                    config.time, config.scenario, scenario.time_mode));
   emulator::EngineOptions o;
-  o.bus_timing = config.bus_timing.empty() ? scenario.bus_timing : config.bus_timing == "on";
+  o.bus_timing = scenario.bus_timing;
   if (config.start_ns >= 0) {
     // steady_clock is CLOCK_MONOTONIC: hil run's start, in this process's clock.
     const auto now = std::chrono::steady_clock::now();

@@ -19,10 +19,13 @@ class Engine;
 namespace hil::bridge {
 
 struct InProcessConfig {
-  std::string scenario;  ///< HIL_SCENARIO: the scenario file
-  std::string run_dir;   ///< HIL_RUN_DIR: where trace.csv, bus.pcapng, events.jsonl go ("" = none)
-  std::string time;      ///< HIL_TIME: "wall" / "virtual" overrides the scenario ("" = keep)
-  std::string bus_timing;  ///< HIL_BUS_TIMING: "on" / "off" overrides the scenario ("" = keep)
+  /// HIL_SCENARIO: the scenario file (under `hil run`: the run directory's resolved scenario.toml,
+  /// overrides applied)
+  std::string scenario;
+  std::string run_dir;  ///< HIL_RUN_DIR: where trace.csv, bus.pcapng, events.jsonl go ("" = none)
+  /// HIL_TIME: the time mode the bridge serves ("" = none said). The scenario is the one source of
+  /// the time mode; a bridge that assumes another is refused, never silently reconciled.
+  std::string time;
   /// HIL_START_NS: CLOCK_MONOTONIC (ns) when the run started; wall time counts from there, not
   /// from this engine's creation at the controller's first bridge call. < 0: now.
   std::int64_t start_ns = -1;

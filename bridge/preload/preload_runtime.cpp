@@ -61,7 +61,6 @@ PreloadRuntime::PreloadRuntime() {
   scenario_ = env("HIL_SCENARIO");
   run_dir_ = env("HIL_RUN_DIR");
   time_ = env("HIL_TIME");
-  bus_timing_ = env("HIL_BUS_TIMING");
   report_path_ = env("HIL_REPORT");
   parent_pid_ = static_cast<pid_t>(std::atoi(env("HIL_PARENT_PID").c_str()));
   parent_fd_ = env("HIL_PARENT_FD").empty() ? -1 : std::atoi(env("HIL_PARENT_FD").c_str());
@@ -101,7 +100,7 @@ bool PreloadRuntime::activate_locked() {
       }
       try {
         in_process_ = std::make_unique<InProcessEngine>(
-            InProcessConfig{scenario_, run_dir_, time_, bus_timing_, start_ns_});
+            InProcessConfig{scenario_, run_dir_, time_, start_ns_});
       } catch (const std::exception& e) {
         say(fmt::format("cannot start the in-process engine: {}", e.what()));
         activation_failed_ = true;

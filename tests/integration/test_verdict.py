@@ -675,3 +675,58 @@ class ServeRunTest(unittest.TestCase):
         self.assertIn("exists and is not a socket", r.stderr)
         with open(not_a_socket) as f:
             self.assertEqual(f.read(), "precious")
+
+
+class ResolvedScenarioTest(unittest.TestCase):
+    """The engine of `hil run` builds the run directory's resolved scenario.toml, overrides applied:
+    the file says what ran, and running it again replays the run byte for byte."""
+
+    SCENARIO = os.path.join(SRC, "scenarios", "balance_robot.toml")  # virtual time, bus timing on
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="hil-resolved-")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def run_to(self, name, scenario, *extra):
+        out = os.path.join(self.tmp.name, name)
+        r = hil("run", scenario, "--out", out, *extra)
+        self.assertTrue(os.path.exists(os.path.join(out, "summary.json")), r.stdout + r.stderr)
+        return out
+
+    def read(self, out, name):
+        with open(os.path.join(out, name), "rb") as f:
+            return f.read()
+
+    def test_an_override_is_in_scenario_toml_and_the_file_replays_the_run(self):
+        default = self.run_to("default", self.SCENARIO)
+        off = self.run_to("off", self.SCENARIO, "--bus-timing", "off")
+        resolved = self.read(off, "scenario.toml").decode()
+        self.assertRegex(resolved, r"(?m)^bus_timing = false$")
+        self.assertEqual(summary_of(off)["provenance"]["overrides"], {"time.bus_timing": False})
+        # The override reached the engine: transfers no longer take bus time.
+        self.assertNotEqual(self.read(default, "bus.pcapng"), self.read(off, "bus.pcapng"))
+        replay = self.run_to("replay", os.path.join(off, "scenario.toml"))
+        for f in ("trace.csv", "bus.pcapng", "events.jsonl"):
+            self.assertEqual(self.read(off, f), self.read(replay, f), f)
+        self.assertEqual(summary_of(replay)["verdict"]["result"], summary_of(off)["verdict"]["result"])
+
+    def test_a_time_mode_override_is_what_the_engine_ran_and_what_the_file_says(self):
+        out = self.run_to("wall", self.SCENARIO, "--time", "wall")
+        self.assertRegex(self.read(out, "scenario.toml").decode(), r"(?m)^mode = 'wall'$")
+        self.assertEqual(summary_of(out)["time_mode"], "wall")
+
+    def test_the_controller_given_on_the_command_line_is_the_recorded_command(self):
+        out = self.run_to("cmd", self.SCENARIO, "--", "balance_pid", "--controller", "pid")
+        m = re.search(r"(?m)^command = \[(.*)\]$", self.read(out, "scenario.toml").decode())
+        self.assertIsNotNone(m)
+        self.assertEqual(re.findall(r"'([^']*)'", m.group(1)), ["balance_pid", "--controller", "pid"])
+
+    def test_a_bridge_assuming_another_time_mode_is_refused(self):
+        # HIL_TIME is the bridge's side; the scenario is the one source of the time mode.
+        env = dict(os.environ, LD_PRELOAD=os.path.join(BIN, "..", "lib", "libhil_preload.so"),
+                   HIL_SCENARIO=self.SCENARIO, HIL_TIME="wall")
+        r = subprocess.run([os.path.join(BIN, "i2c_errno_probe")], env=env, capture_output=True, text=True,
+                           timeout=60)
+        self.assertIn('says time.mode = "virtual"', r.stderr)
