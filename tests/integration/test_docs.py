@@ -131,10 +131,12 @@ class EventKindsDocTest(unittest.TestCase):
             if m:
                 table[(m.group(1), m.group(2))] = re.findall(r"`(\w+)`", m.group(3))
         seen = {}
-        for scenario in ("md25_bench.toml", "balance_robot.toml", "double_pendulum.toml", "maglev.toml",
-                         "balance_robot_linear_thesis.toml", "imu9250_bench.toml"):
+        for scenario in sorted(os.listdir(SCENARIOS)):  # every shipped scenario: a new type needs no edit here
+            if not scenario.endswith(".toml"):
+                continue
             r = subprocess.run([HIL, "signals", os.path.join(SCENARIOS, scenario), "--json"], capture_output=True,
                                text=True, timeout=60)
+            self.assertEqual(r.returncode, 0, f"{scenario}: {r.stderr}")
             for e in json.loads(r.stdout)["events"]:
                 what = e["what"]
                 if what.startswith("plant "):
@@ -163,6 +165,9 @@ class EventKindsDocTest(unittest.TestCase):
                                                                               text=True).stderr).group(1).split(", ")
         self.assertEqual(sorted(k[1] for k in table if k[0] == "plant"), sorted(plants))
         self.assertEqual(sorted(k[1] for k in table if k[0] == "device"), sorted(devices))
+        # Every type's row was checked against what the code declares (a shipped scenario uses it).
+        self.assertEqual(sorted(k[1] for k in seen if k[0] == "device"), sorted(devices))
+        self.assertEqual(sorted(k[1] for k in seen if k[0] == "plant"), sorted(plants))
         self.assertNotEqual(r.returncode, 0)
 
 
