@@ -890,6 +890,22 @@ Scenario load_scenario(const std::filesystem::path& path) {
   return parse_scenario(read_scenario_file(path, ""), path.string());
 }
 
+std::string scenario_fingerprint(std::string_view text) {
+  std::uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a offset basis and prime (64 bits)
+  for (const char c : text) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
+  return fmt::format("{:016x}", h);
+}
+
+Scenario load_scenario(const std::filesystem::path& path, const std::string& fingerprint) {
+  const std::string text = read_scenario_file(path, "");
+  if (const std::string now = scenario_fingerprint(text); now != fingerprint)
+    throw ScenarioError(fmt::format(
+        "{}: changed after hil run checked and recorded it (fingerprint {}, expected {}); the "
+        "run's rig would not be the recorded one",
+        path.string(), now, fingerprint));
+  return parse_scenario(text, path.string());
+}
+
 Options options_from_assignments(const std::vector<std::string>& assignments) {
   auto table = std::make_shared<toml::table>();
   for (const std::string& a : assignments) {

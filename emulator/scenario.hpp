@@ -202,6 +202,12 @@ std::string resolved_json(const Scenario& scenario);
 /// [[bus]] by `number`, [[device]] and [[assert]] by `name`, [[wire]] by `to`; an entry with
 /// `remove = true` drops the base's entry, `replace = true` replaces it whole.
 Scenario load_scenario(const std::filesystem::path& path);
+/// A fingerprint of a scenario's text (FNV-1a, 64 bits, as 16 hex digits): `hil run` passes the
+/// one of the run directory's scenario.toml to the engine it starts (HIL_SCENARIO_FINGERPRINT).
+std::string scenario_fingerprint(std::string_view text);
+/// load_scenario of a file that must still be the text `fingerprint` was taken of; throws
+/// ScenarioError naming the file if it changed.
+Scenario load_scenario(const std::filesystem::path& path, const std::string& fingerprint);
 Scenario parse_scenario(const std::string& text, const std::string& file_name);
 
 }  // namespace hil::emulator

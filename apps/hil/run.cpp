@@ -548,7 +548,7 @@ int run(const RunOptions& o) {
     const std::string kv = *e;
     bool drop = false;
     for (const char* k : {"LD_PRELOAD=", "HIL_CONNECT=", "LD_LIBRARY_PATH=", "HIL_SCENARIO=",
-                          "HIL_RUN_DIR=", "HIL_TIME=", "HIL_BUS_TIMING=", "HIL_REPORT=",
+                          "HIL_RUN_DIR=", "HIL_TIME=", "HIL_SCENARIO_FINGERPRINT=", "HIL_REPORT=",
                           "HIL_PARENT_PID=", "HIL_PARENT_FD=", "HIL_START_NS="})
       drop = drop || kv.starts_with(k);
     if (!drop) env_strings.push_back(kv);
@@ -586,6 +586,7 @@ int run(const RunOptions& o) {
     // The resolved scenario (every default filled, the overrides applied), not the original file:
     // the engine builds exactly the rig that was checked and recorded.
     env_strings.push_back("HIL_SCENARIO=" + fs::absolute(dir / "scenario.toml").string());
+    env_strings.push_back("HIL_SCENARIO_FINGERPRINT=" + emulator::scenario_fingerprint(resolved));
     env_strings.push_back("HIL_RUN_DIR=" + dir.string());
   }
   // The drop-in libnidaqmx.so.1 sits next to the preload; DAQmx controllers find it first.

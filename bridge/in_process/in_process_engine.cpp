@@ -28,7 +28,9 @@ void say(const std::string& line) {
 }  // namespace
 
 InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config) {
-  const emulator::Scenario scenario = emulator::load_scenario(config.scenario);
+  const emulator::Scenario scenario =
+      config.fingerprint.empty() ? emulator::load_scenario(config.scenario)
+                                 : emulator::load_scenario(config.scenario, config.fingerprint);
   if (!config.time.empty() && config.time != scenario.time_mode)
     throw std::runtime_error(
         fmt::format("the bridge serves {} time (HIL_TIME) but {} says time.mode = \"{}\"",

@@ -26,6 +26,9 @@ struct InProcessConfig {
   /// HIL_TIME: the time mode the bridge serves ("" = none said). The scenario is the one source of
   /// the time mode; a bridge that assumes another is refused, never silently reconciled.
   std::string time;
+  /// HIL_SCENARIO_FINGERPRINT: the scenario file's text as hil run recorded it
+  /// (emulator::scenario_fingerprint); a file that changed since is refused. "" = not checked.
+  std::string fingerprint;
   /// HIL_START_NS: CLOCK_MONOTONIC (ns) when the run started; wall time counts from there, not
   /// from this engine's creation at the controller's first bridge call. < 0: now.
   std::int64_t start_ns = -1;

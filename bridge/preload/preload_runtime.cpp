@@ -64,6 +64,7 @@ PreloadRuntime::PreloadRuntime() {
   report_path_ = env("HIL_REPORT");
   parent_pid_ = static_cast<pid_t>(std::atoi(env("HIL_PARENT_PID").c_str()));
   parent_fd_ = env("HIL_PARENT_FD").empty() ? -1 : std::atoi(env("HIL_PARENT_FD").c_str());
+  fingerprint_ = env("HIL_SCENARIO_FINGERPRINT");
   start_ns_ = env("HIL_START_NS").empty() ? -1 : std::atoll(env("HIL_START_NS").c_str());
   want_virtual_ = time_ == "virtual" && (!connect_.empty() || !scenario_.empty());
 }
@@ -100,7 +101,7 @@ bool PreloadRuntime::activate_locked() {
       }
       try {
         in_process_ = std::make_unique<InProcessEngine>(
-            InProcessConfig{scenario_, run_dir_, time_, start_ns_});
+            InProcessConfig{scenario_, run_dir_, time_, fingerprint_, start_ns_});
       } catch (const std::exception& e) {
         say(fmt::format("cannot start the in-process engine: {}", e.what()));
         activation_failed_ = true;
@@ -112,6 +113,7 @@ bool PreloadRuntime::activate_locked() {
       if (report_path_.empty()) {
         ::unsetenv("HIL_SCENARIO");
         ::unsetenv("HIL_RUN_DIR");
+        ::unsetenv("HIL_SCENARIO_FINGERPRINT");
       }
       owner_pid_ = ::getpid();
       base_ = in_process_.get();

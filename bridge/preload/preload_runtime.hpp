@@ -264,7 +264,7 @@ class PreloadRuntime final : public Runtime {
   void check_parent();
 
   mutable real::RecursiveMutex mutex_;
-  std::string connect_, scenario_, run_dir_, time_, report_path_;
+  std::string connect_, scenario_, run_dir_, time_, fingerprint_, report_path_;
   pid_t parent_pid_ = 0;
   int parent_fd_ = -1;           // HIL_PARENT_FD: end of file when hil run is gone
   std::int64_t start_ns_ = -1;   // HIL_START_NS: CLOCK_MONOTONIC when the run started (wall time)

@@ -34,7 +34,8 @@ constexpr std::array<Param<CounterEncoder>, 4> kEncoderOptions{{
     {"pulses_per_m", &CounterEncoder::pulses_per_m, 1, 1e9, "1/m",
      "or: A pulses per metre of a signal in m (not both)"},
     {"index_every_pulses", &CounterEncoder::index_every_pulses, 0, 1e9, "",
-     "A pulses between Z pulses (default: one revolution; 0: no Z)"},
+     "A pulses between Z pulses (default: one revolution with pulses_per_rev, none with "
+     "pulses_per_m; 0: no Z)"},
     {"zero_at_signal_zero", &CounterEncoder::zero_at_signal_zero, 0, 0, "",
      "a counter armed reads as if zeroed with the signal at 0"},
 }};
@@ -128,7 +129,14 @@ std::unique_ptr<DeviceNode> make(DeviceContext& c) {
     if (per_rev && per_m)
       o.fail(k + "pulses_per_m",
              fmt::format("give {0}pulses_per_rev or {0}pulses_per_m, not both", k));
-    if (!per_rev && !per_m) continue;
+    if (!per_rev && !per_m) {
+      for (const char* other : {"index_every_pulses", "zero_at_signal_zero"})
+        if (o.has(k + other))
+          o.fail(k + other, fmt::format("counter {} has no encoder: give {}pulses_per_rev or "
+                                        "{}pulses_per_m first",
+                                        ctr, k, k));
+      continue;
+    }
     CounterEncoder ce;
     read_param(o, kEncoderOptions[per_rev ? kPerRev : kPerM], ce, k);
     EncoderSpec e;
@@ -157,8 +165,11 @@ std::unique_ptr<DeviceNode> make(DeviceContext& c) {
 
 std::vector<ParamDoc> options() {
   std::vector<ParamDoc> docs = describe_params<Pci6221Options>(kBoardOptions, Pci6221Options{});
-  for (ParamDoc& d : describe_params<CounterEncoder>(kEncoderOptions, CounterEncoder{}, "ctrN_"))
+  for (ParamDoc& d : describe_params<CounterEncoder>(kEncoderOptions, CounterEncoder{}, "ctrN_")) {
+    if (d.key.ends_with("pulses_per_rev") || d.key.ends_with("pulses_per_m"))
+      d.default_value = "none";  // absent: the counter has no encoder
     docs.push_back(std::move(d));
+  }
   return docs;
 }
 

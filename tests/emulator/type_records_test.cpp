@@ -114,6 +114,12 @@ TEST(TypeRecordsTest, EveryDeviceOptionRefusesAValueOutsideItsRangeNamingTheKey)
   }
 }
 
+TEST(TypeRecordsTest, ACounterOptionWithoutItsEncoderSaysWhatIsMissing) {
+  const std::string e = error_of(device_scenario("pci6221", "ctr1_index_every_pulses = 10\n"));
+  EXPECT_NE(e.find("'device[0].options.ctr1_index_every_pulses'"), std::string::npos) << e;
+  EXPECT_NE(e.find("give ctr1_pulses_per_rev or ctr1_pulses_per_m first"), std::string::npos) << e;
+}
+
 TEST(TypeRecordsTest, EveryDeviceTypeDocumentsItsPorts) {
   for (const DeviceType* t : device_registry()) {
     SCOPED_TRACE(std::string(t->info.name));

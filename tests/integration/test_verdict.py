@@ -194,7 +194,10 @@ class VerdictTest(unittest.TestCase):
         r = hil("run", PROBE, "--out", self.out + "-sleep", "--time", "wall", "--", "sh", "-c", probe + "sleep 30")
         s = summary_of(self.out + "-sleep")
         self.assert_verdict(r, s, "FAIL", "ended_early", 1)
-        self.assertIn("the emulation ended at t = 0.0", s["verdict"]["why"])
+        # Ended at the probe's exit, long before the 5 s (wall time: how long i2cget takes varies).
+        ended = re.search(r"the emulation ended at t = (\d+\.\d+) s of 5 s", s["verdict"]["why"])
+        self.assertIsNotNone(ended, s["verdict"]["why"])
+        self.assertLess(float(ended.group(1)), 2.5)
         # With --engine served the same wrapper is one client after another, and passes.
         r = hil("run", PROBE, "--out", self.out + "-served", "--time", "wall", "--engine", "served", "--",
                 "sh", "-c", probe + os.path.join(BIN, "verdict_probe"))
@@ -730,3 +733,19 @@ class ResolvedScenarioTest(unittest.TestCase):
         r = subprocess.run([os.path.join(BIN, "i2c_errno_probe")], env=env, capture_output=True, text=True,
                            timeout=60)
         self.assertIn('says time.mode = "virtual"', r.stderr)
+
+    def test_a_scenario_toml_changed_before_the_engine_starts_is_refused_not_run(self):
+        # The engine starts at the controller's first bridge call; a file changed before then
+        # (here by the wrapper, deterministically) must not become the rig, least of all a
+        # passing one: this scenario fails (45 deg), the edited one would pass.
+        hard = os.path.join(self.tmp.name, "hard.toml")
+        with open(hard, "w") as f:
+            f.write(f'extends = "{self.SCENARIO}"\n[plant.params]\ninitial_tilt_deg = 45.0\n'
+                    '[run]\nduration_s = 3.0\n')
+        out = os.path.join(self.tmp.name, "tampered")
+        edit = (f"sed -i 's/initial_tilt_deg = 45.0/initial_tilt_deg = 3.0/' {out}/scenario.toml; "
+                f"exec {os.path.join(BIN, 'balance_pid')}")
+        r = hil("run", hard, "--time", "wall", "--out", out, "--", "/bin/sh", "-c", edit)
+        self.assertIn("changed after hil run checked and recorded it", r.stderr)
+        self.assertNotEqual(summary_of(out)["verdict"]["result"], "PASS", r.stdout)
+        self.assertNotEqual(r.returncode, 0)
