@@ -51,8 +51,8 @@ void read_param(Options& o, const Param<T>& p, T& t, const std::string& prefix =
             const double x = got[i];
             const bool integral = std::is_same_v<V, std::array<std::uint8_t, 3>>;
             if (!(x >= p.min && x <= p.max) || (integral && x != std::floor(x)))
-              o.fail(key, fmt::format("entry {} is {}, outside {}..{}{}", i + 1, x, p.min, p.max,
-                                      integral ? " (an integer)" : ""));
+              o.fail(key, fmt::format("entry {} is {}: expected {} in {}..{}", i + 1, x,
+                                      integral ? "an integer" : "a number", p.min, p.max));
             v[i] = static_cast<typename V::value_type>(integral ? x : x * p.mul / p.div);
           }
         } else {  // an integer member
