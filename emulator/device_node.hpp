@@ -3,6 +3,7 @@
 // one record per device type the factory, the scenario loader, `hil check` and the docs read.
 #pragma once
 
+#include <any>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -32,8 +33,6 @@ class DeviceNode {
   virtual void commit_inputs() = 0;
   [[nodiscard]] virtual double output(std::size_t port) const = 0;
   virtual void advance(SimTime now) = 0;
-  /// Every event kind this device emits (under its name or "name.part"); World::emit checks.
-  [[nodiscard]] virtual std::vector<std::string_view> event_kinds() const = 0;
 };
 
 /// One port of a device type as `hil types` and docs/types.md list it.
@@ -105,32 +104,61 @@ class DaqBoards {
   std::vector<Pci6221*> boards_;
 };
 
-/// What a device type's factory is given: its scenario entry (options are read and checked from
-/// it), its I2C bus (nullptr for devices on none), the World's event sink, a default seed and the
-/// registry DAQ boards join.
+/// What a device's options resolve to before any model is built (the scenario resolver's product,
+/// DeviceSpec::config): the ports a wire may name, in the order the node will have them; every
+/// event kind the device can emit (under its name or "name.part"; World::emit checks); and the
+/// type's own settings, which only its factory reads.
+struct DeviceConfig {
+  std::vector<std::string_view> inputs, outputs, event_kinds;
+  std::any settings;
+};
+
+/// The config of a device whose ports are its two tables (a PortedNode).
+template <class In, class Out>
+DeviceConfig ported_config(std::span<const InputPort<In>> in, std::span<const OutputPort<Out>> out,
+                           std::vector<std::string_view> event_kinds, std::any settings) {
+  DeviceConfig c{{}, {}, std::move(event_kinds), std::move(settings)};
+  for (const auto& p : in) c.inputs.push_back(p.name);
+  for (const auto& p : out) c.outputs.push_back(p.name);
+  return c;
+}
+
+/// The settings configure() put into `config` (their type is the device type's own).
+template <class Settings>
+const Settings& settings_of(const DeviceConfig& config) {
+  return std::any_cast<const Settings&>(config.settings);
+}
+
+/// What a device type's factory is given besides its config: its scenario entry (name, address),
+/// its I2C bus (nullptr for devices on none), the World's event sink and the registry DAQ boards
+/// join.
 struct DeviceContext {
-  DeviceSpec& spec;
+  const DeviceSpec& spec;
   I2cBus* bus;
   EventSink& events;
-  std::uint64_t seed;
   DaqBoards& daq_boards;
 };
 
 /// One device type, described once beside its model (emulator/devices/*_node.cpp): the loader's
-/// facts (DeviceTypeInfo: name, bus, addresses), a summary line, its factory, its option table and
-/// its port table. The factory, the scenario loader, `hil check`, `hil types` and docs/types.md
-/// all read this record.
+/// facts (DeviceTypeInfo: name, bus, addresses), a summary line, how its options resolve, its
+/// factory, its option table and its port table. The scenario resolver, the factory, `hil check`,
+/// `hil types` and docs/types.md all read this record.
 struct DeviceType {
   DeviceTypeInfo info;
   std::string_view summary;
-  std::unique_ptr<DeviceNode> (*make)(DeviceContext& context);
+  /// Reads and checks every option (each default is filled into the resolved scenario);
+  /// `default_seed` is the device's seed unless an option gives one. Throws ScenarioError
+  /// naming the key.
+  DeviceConfig (*configure)(Options& options, std::uint64_t default_seed);
+  /// Builds and attaches the device from what configure() returned.
+  std::unique_ptr<DeviceNode> (*make)(const DeviceConfig& config, DeviceContext& context);
   std::vector<ParamDoc> (*options)();
   std::vector<PortDoc> (*ports)();
 };
+
 /// Every device type, in the order the docs list them (emulator/device_nodes.cpp).
 std::span<const DeviceType* const> device_registry();
-/// Builds, configures and attaches the device `context.spec` describes. Throws ScenarioError for
-/// an unknown type or bad options (naming the key).
-std::unique_ptr<DeviceNode> make_device(DeviceContext& context);
+/// The record of `spec.type`; throws ScenarioError naming the entry for an unknown type.
+const DeviceType& device_type_of(const DeviceSpec& spec);
 
 }  // namespace hil::emulator

@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: MIT
 // The one factory map of device types: each type's record is defined beside its model in
-// emulator/devices/*_node.cpp; this file lists them and builds from them.
+// emulator/devices/*_node.cpp; this file lists them.
 #include <algorithm>
 #include <array>
-#include <stdexcept>
 
 #include <fmt/format.h>
 
@@ -36,23 +35,13 @@ std::span<const DeviceTypeInfo> device_types() {
   return kInfos;
 }
 
-std::unique_ptr<DeviceNode> make_device(DeviceContext& context) {
-  const DeviceSpec& spec = context.spec;
+const DeviceType& device_type_of(const DeviceSpec& spec) {
   const auto type = std::find_if(kRegistry.begin(), kRegistry.end(),
                                  [&](const DeviceType* t) { return t->info.name == spec.type; });
   if (type == kRegistry.end())
     throw ScenarioError(
         fmt::format("{}: device \"{}\": unknown type \"{}\"", spec.where, spec.name, spec.type));
-  if ((*type)->info.on_i2c && context.bus == nullptr)
-    throw ScenarioError(
-        fmt::format("{}: device \"{}\": a {} needs an I2C bus", spec.where, spec.name, spec.type));
-  try {
-    return (*type)->make(context);
-  } catch (const ScenarioError&) {
-    throw;
-  } catch (const std::invalid_argument& e) {
-    throw ScenarioError(fmt::format("{}: device \"{}\": {}", spec.where, spec.name, e.what()));
-  }
+  return **type;
 }
 
 }  // namespace hil::emulator

@@ -523,7 +523,10 @@ constexpr std::int64_t kLatestEpochS = 7'258'118'400;  // 2200-01-01T00:00:00Z
 
 // --- the scenario ----------------------------------------------------------------------------
 
-Scenario parse_scenario(const std::string& text, const std::string& file_name) {
+namespace {
+
+/// The scenario as its text says, before resolve_scenario.
+Scenario parse_text(const std::string& text, const std::string& file_name) {
   Scenario s;
   s.path = file_name;
   s.files.push_back(file_name);
@@ -841,6 +844,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file_name) {
   return s;
 }
 
+/// The one place overrides are applied: to the scenario and to its resolved record, so the
+/// resolved scenario (a run directory's scenario.toml) is what ran and replays it.
 void apply_overrides(Scenario& s, const ScenarioOverrides& o) {
   toml::table empty;
   toml::table& root = s.resolved ? *s.resolved : empty;
@@ -873,6 +878,8 @@ void apply_overrides(Scenario& s, const ScenarioOverrides& o) {
   }
 }
 
+}  // namespace
+
 std::string resolved_toml(const Scenario& scenario) {
   std::stringstream out;
   out << "# " << scenario.path.string() << " as resolved by hil (every default filled in)\n";
@@ -886,8 +893,17 @@ std::string resolved_json(const Scenario& scenario) {
   return out.str();
 }
 
-Scenario load_scenario(const std::filesystem::path& path) {
-  return parse_scenario(read_scenario_file(path, ""), path.string());
+Scenario load_scenario(const std::filesystem::path& path, const ScenarioOverrides& overrides) {
+  Scenario s = parse_text(read_scenario_file(path, ""), path.string());
+  apply_overrides(s, overrides);
+  resolve_scenario(s);
+  return s;
+}
+
+Scenario parse_scenario(const std::string& text, const std::string& file_name) {
+  Scenario s = parse_text(text, file_name);
+  resolve_scenario(s);
+  return s;
 }
 
 std::string scenario_fingerprint(std::string_view text) {

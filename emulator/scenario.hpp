@@ -23,6 +23,9 @@ class table;
 
 namespace hil::emulator {
 
+struct DeviceConfig;
+class PlantModel;
+
 /// A user error in a scenario file; what() reads "FILE:LINE:COL: key 'a.b': message".
 class ScenarioError final : public std::invalid_argument {
  public:
@@ -83,6 +86,8 @@ struct DeviceSpec {
   std::uint8_t address = 0;
   Options options;
   std::string where;  ///< "FILE:LINE:COL" of the [[device]] entry.
+  /// What its options resolved to (set by resolve_scenario; the World builds the device from it).
+  std::shared_ptr<const DeviceConfig> config;
 };
 
 struct WireSpec {
@@ -91,6 +96,13 @@ struct WireSpec {
   std::string where;       ///< "FILE:LINE:COL" of the [[wire]] entry.
   std::string from_where;  ///< of its `from` key
   std::string to_where;    ///< of its `to` key
+  /// One end as resolve_scenario found it: the plant (its output for `from`, its input for `to`)
+  /// or device `node` (index in Scenario::devices), and the signal's or port's index.
+  struct End {
+    bool plant = false;
+    std::size_t node = 0, port = 0;
+  };
+  End source, sink;
 };
 
 /// A pass/fail check on a traced signal over a time window, or on the absence of an event.
@@ -135,6 +147,8 @@ struct Scenario {
   double max_request_advance_s = 0.0;
   std::string plant_type;
   Options plant_params;
+  /// The plant its parameters built (set by resolve_scenario; stateless, shared by copies).
+  std::shared_ptr<const PlantModel> plant;
   std::vector<BusSpec> buses;
   std::vector<DeviceSpec> devices;
   std::vector<WireSpec> wires;
@@ -149,7 +163,7 @@ struct Scenario {
   // [trace]
   double trace_rate_hz = 100.0;
   std::vector<AssertionSpec> assertions;
-  /// Every value as read, defaults filled in (grows as the World reads plant/device options).
+  /// Every value as read, every default filled in (complete once resolve_scenario has run).
   std::shared_ptr<toml::table> resolved;
   /// Every file read, the scenario first and then each base it extends (provenance).
   std::vector<std::filesystem::path> files;
@@ -178,36 +192,42 @@ std::string name_list(const std::vector<std::string>& names, std::size_t most = 
 /// as a string), e.g. `hil plant linearize double_pendulum --set rod2_mass_kg=0.4`.
 Options options_from_assignments(const std::vector<std::string>& assignments);
 
-/// What a command line changes in a loaded scenario (`hil run` / `hil serve`: --time,
-/// --bus-timing, --duration, the controller after --).
+/// What a command line changes in a scenario (`hil run` / `hil serve`: --time, --bus-timing,
+/// --duration, the controller after --).
 struct ScenarioOverrides {
   std::optional<std::string> time_mode;  ///< "wall" or "virtual"
   std::optional<bool> bus_timing;
   std::optional<double> duration_s;
   std::optional<std::vector<std::string>> command;
 };
-/// The one place overrides are applied: to `scenario` and to its resolved record, so the resolved
-/// scenario (a run directory's scenario.toml) is what ran and replays it. Throws ScenarioError
-/// for a time mode other than "wall"/"virtual" or a duration that is not positive and finite.
-void apply_overrides(Scenario& scenario, const ScenarioOverrides& overrides);
 
 /// The resolved scenario as TOML text.
 std::string resolved_toml(const Scenario& scenario);
 /// The resolved scenario as JSON text (toml++'s JSON formatter).
 std::string resolved_json(const Scenario& scenario);
 
-/// Parses a scenario file. Throws ScenarioError on syntax errors, wrong types, out-of-range or
-/// non-finite values, unknown keys, duplicate names/addresses/wires, a base that is not a
-/// regular file or that extends itself. `extends` merges (docs/scenarios.md): tables key by key;
-/// [[bus]] by `number`, [[device]] and [[assert]] by `name`, [[wire]] by `to`; an entry with
-/// `remove = true` drops the base's entry, `replace = true` replaces it whole.
-Scenario load_scenario(const std::filesystem::path& path);
+/// Loads a scenario file, applies `overrides` and resolves it (resolve_scenario): the product is
+/// complete and checked, and no World is built. Throws ScenarioError on syntax errors, wrong
+/// types, out-of-range or non-finite values, unknown keys, duplicate names/addresses/wires, a
+/// base that is not a regular file or that extends itself, bad device options or plant
+/// parameters, a wire or assertion naming what the rig does not have, an override out of range.
+/// `extends` merges (docs/scenarios.md): tables key by key; [[bus]] by `number`, [[device]] and
+/// [[assert]] by `name`, [[wire]] by `to`; an entry with `remove = true` drops the base's entry,
+/// `replace = true` replaces it whole.
+Scenario load_scenario(const std::filesystem::path& path, const ScenarioOverrides& overrides = {});
 /// A fingerprint of a scenario's text (FNV-1a, 64 bits, as 16 hex digits): `hil run` passes the
 /// one of the run directory's scenario.toml to the engine it starts (HIL_SCENARIO_FINGERPRINT).
 std::string scenario_fingerprint(std::string_view text);
 /// load_scenario of a file that must still be the text `fingerprint` was taken of; throws
 /// ScenarioError naming the file if it changed.
 Scenario load_scenario(const std::filesystem::path& path, const std::string& fingerprint);
+/// load_scenario of a text (tests, fuzzers); `file_name` is what errors name.
 Scenario parse_scenario(const std::string& text, const std::string& file_name);
+
+/// Completes a parsed scenario without building a World (emulator/scenario_resolve.cpp): builds
+/// the plant from its parameters, reads and checks every device's options into its config (each
+/// default is written into `resolved`), resolves each wire's ends and checks every assertion's
+/// signal, window and event kind. Throws ScenarioError naming the file, line and key.
+void resolve_scenario(Scenario& scenario);
 
 }  // namespace hil::emulator

@@ -4,8 +4,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <set>
-#include <tuple>
+#include <stdexcept>
 
 #include <fmt/format.h>
 
@@ -13,162 +12,42 @@
 
 namespace hil::emulator {
 
-World::World(const Scenario& scenario) : scenario_(scenario) {
+World::World(const Scenario& scenario) : scenario_(scenario), plant_(scenario.plant) {
+  if (!plant_)
+    throw std::logic_error("World: the scenario is not resolved (load_scenario resolves it)");
   step_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.step_s * 1e9)));
   for (const BusSpec& b : scenario_.buses) buses_[b.number] = std::make_unique<I2cBus>(b.profile);
 
-  plant_ = make_plant(scenario_.plant_type, scenario_.plant_params);
   x_ = plant_->initial_state();
   u_.assign(plant_->input_names().size(), 0.0);
   y_.assign(plant_->output_names().size(), 0.0);
 
-  for (DeviceSpec d : scenario_.devices) {
-    // Each device's default seed is derived from the scenario's: same scenario, same noise.
-    // (a 64-bit pattern; the resolved scenario writes it as a signed integer, which reads back the
-    // same)
-    const std::uint64_t seed = scenario_.seed * 0x9E3779B97F4A7C15ull + nodes_.size() + 1;
+  for (const DeviceSpec& d : scenario_.devices) {
     I2cBus* bus = d.on_i2c ? buses_.at(d.bus).get() : nullptr;
-    DeviceContext context{d, bus, *this, seed, boards_};
-    nodes_.push_back(make_device(context));
+    DeviceContext context{d, bus, *this, boards_};
+    nodes_.push_back(device_type_of(d).make(*d.config, context));
+    // The wires were resolved against the config's port lists: the node must have the same.
+    const auto& n = *nodes_.back();
+    if (!std::ranges::equal(n.input_ports(), d.config->inputs) ||
+        !std::ranges::equal(n.output_ports(), d.config->outputs))
+      throw std::logic_error(
+          fmt::format("device \"{}\" ({}): its ports differ from its config's", d.name, d.type));
     node_names_.push_back(d.name);
   }
-
-  auto find = [](std::span<const std::string_view> names,
-                 std::string_view n) -> std::optional<std::size_t> {
-    const auto it = std::find(names.begin(), names.end(), n);
-    if (it == names.end()) return std::nullopt;
-    return static_cast<std::size_t>(it - names.begin());
-  };
-  for (const WireSpec& w : scenario_.wires) {
-    Wire wire;
-    auto split = [&](const std::string& end, const std::string& at, const char* key) {
-      const auto dot = end.find('.');
-      if (dot == std::string::npos || dot == 0 || dot + 1 == end.size())
-        throw ScenarioError(
-            fmt::format("{}: key '{}': wire end \"{}\" must be \"plant.SIGNAL\" or \"DEVICE.PORT\"",
-                        at, key, end));
-      return std::pair{end.substr(0, dot), end.substr(dot + 1)};
-    };
-    // One end of a wire: the plant's outputs (sources) or inputs (sinks), or a device's
-    // output or input ports. Returns {is_plant, node, port}.
-    auto resolve_end = [&](const std::string& end, bool source) {
-      const std::string& at = source ? w.from_where : w.to_where;
-      const char* key = source ? "from" : "to";
-      const auto parts = split(end, at, key);
-      const std::string& obj = parts.first;
-      const std::string& sig = parts.second;
-      const char* dir = source ? "output" : "input";
-      auto choices = [&](std::span<const std::string_view> names) {
-        std::vector<std::string> v(names.begin(), names.end());
-        return fmt::format("\"{}\"{} ({}s: {})", sig, did_you_mean(sig, v), dir,
-                           v.empty() ? "none" : name_list(v));
-      };
-      if (obj == "plant") {
-        const auto names = source ? plant_->output_names() : plant_->input_names();
-        const auto i = find(names, sig);
-        if (!i)
-          throw ScenarioError(fmt::format("{}: key '{}': plant '{}' has no {} {}", at, key,
-                                          scenario_.plant_type, dir, choices(names)));
-        return std::tuple{true, std::size_t{0}, *i};
-      }
-      const auto n = std::find(node_names_.begin(), node_names_.end(), obj);
-      if (n == node_names_.end()) {
-        std::vector<std::string> objects{"plant"};
-        objects.insert(objects.end(), node_names_.begin(), node_names_.end());
-        throw ScenarioError(fmt::format("{}: key '{}': no device named \"{}\"{} (devices: {})", at,
-                                        key, obj, did_you_mean(obj, objects),
-                                        node_names_.empty() ? "none" : name_list(node_names_)));
-      }
-      const auto node = static_cast<std::size_t>(n - node_names_.begin());
-      const auto names = source ? nodes_[node]->output_ports() : nodes_[node]->input_ports();
-      const auto i = find(names, sig);
-      if (!i)
-        throw ScenarioError(fmt::format("{}: key '{}': device \"{}\" has no {} port {}", at, key,
-                                        obj, dir, choices(names)));
-      return std::tuple{false, node, *i};
-    };
-    std::tie(wire.from_plant, wire.from_node, wire.from_port) = resolve_end(w.from, true);
-    std::tie(wire.to_plant, wire.to_node, wire.to_port) = resolve_end(w.to, false);
-    if (wire.from_plant == wire.to_plant && wire.from_plant)
-      throw ScenarioError(
-          fmt::format("{}: a wire from the plant to the plant does nothing", w.where));
-    wires_.push_back(wire);
-  }
-  check_assertions();
+  for (const WireSpec& w : scenario_.wires) wires_.push_back(Wire{w.source, w.sink});
   scatter_outputs();
   for (auto& n : nodes_) n->advance(now_);
 }
 
 World::~World() = default;
 
-void World::check_assertions() const {
-  const std::vector<std::string> signals = signal_names();
-  const std::vector<std::string> kinds = event_kinds();
-  for (const AssertionSpec& a : scenario_.assertions) {
-    if (!a.signal.empty() && !resolve(a.signal)) {
-      const auto dot = a.signal.find('.');
-      const std::string obj = dot == std::string::npos ? a.signal : a.signal.substr(0, dot);
-      std::vector<std::string> of_obj;  // the same object's signals first: the likely intent
-      for (const auto& n : signals)
-        if (n.starts_with(obj + ".")) of_obj.push_back(n);
-      throw ScenarioError(fmt::format(
-          "{}: key 'signal': no signal \"{}\" in this scenario{}; {}: {}", a.signal_where, a.signal,
-          did_you_mean(a.signal, signals), of_obj.empty() ? "signals" : "signals of " + obj,
-          name_list(of_obj.empty() ? signals : of_obj)));
-    }
-    if (a.no_event.empty() && a.from_s >= scenario_.duration_s)
-      throw ScenarioError(fmt::format(
-          "{}: key 'from_s': the window of \"{}\" starts at {} s, at or after the end of the "
-          "run (duration_s = {} s): it would never be evaluated",
-          a.where, a.name, a.from_s, scenario_.duration_s));
-    if (!a.no_event.empty() && std::find(kinds.begin(), kinds.end(), a.no_event) == kinds.end())
-      throw ScenarioError(fmt::format(
-          "{}: key 'no_event': nothing in this scenario can emit a \"{}\" event{}, so the "
-          "assertion could never fail; event kinds here: {}",
-          a.event_where, a.no_event, did_you_mean(a.no_event, kinds),
-          kinds.empty() ? "none" : name_list(kinds)));
-  }
-}
-
-std::vector<std::string> World::signal_names() const {
-  std::vector<std::string> out;
-  auto add = [&](std::string name) {
-    if (std::find(out.begin(), out.end(), name) == out.end()) out.push_back(std::move(name));
-  };
-  for (auto n : plant_->output_names()) add("plant." + std::string(n));
-  for (auto n : plant_->input_names()) add("plant." + std::string(n));
-  for (auto n : plant_->state_names()) add("plant." + std::string(n));
-  for (std::size_t i = 0; i < nodes_.size(); ++i)
-    for (auto p : nodes_[i]->output_ports()) add(node_names_[i] + "." + std::string(p));
-  return out;
-}
+std::vector<std::string> World::signal_names() const { return emulator::signal_names(scenario_); }
 
 std::vector<World::EventSource> World::event_sources() const {
-  std::vector<EventSource> out;
-  const auto pk = plant_->event_kinds();
-  out.push_back({"plant", "plant " + scenario_.plant_type, {pk.begin(), pk.end()}});
-  for (std::size_t i = 0; i < nodes_.size(); ++i)
-    out.push_back({node_names_[i],
-                   fmt::format("device {} ({})", node_names_[i], scenario_.devices[i].type),
-                   nodes_[i]->event_kinds()});
-  for (const auto& [number, bus] : buses_)
-    out.push_back({fmt::format("i2c-{}", number),
-                   fmt::format("I2C bus {}", number),
-                   {kBusEventKinds.begin(), kBusEventKinds.end()}});
-  out.push_back({"bridge",
-                 "the bridge in the controller",
-                 {kBridgeEventKinds.begin(), kBridgeEventKinds.end()}});
-  out.push_back(
-      {"engine", "the engine (hil serve)", {kEngineEventKinds.begin(), kEngineEventKinds.end()}});
-  return out;
+  return emulator::event_sources(scenario_);
 }
 
-std::vector<std::string> World::event_kinds() const {
-  std::set<std::string> kinds;
-  for (const EventSource& e : event_sources())
-    for (auto k : e.kinds) kinds.emplace(k);
-  return {kinds.begin(), kinds.end()};
-}
+std::vector<std::string> World::event_kinds() const { return emulator::event_kinds(scenario_); }
 
 std::string unit_of(std::string_view signal) {
   // Longest suffix first ("_mps2" before "_s"); the project's unit-suffix convention
@@ -191,17 +70,17 @@ std::string unit_of(std::string_view signal) {
 void World::scatter_outputs() {
   plant_->measure(x_, u_, y_);
   for (const Wire& w : wires_) {
-    if (w.to_plant) continue;
-    const double v = w.from_plant ? y_[w.from_port] : nodes_[w.from_node]->output(w.from_port);
-    nodes_[w.to_node]->set_input(w.to_port, v);
+    if (w.to.plant) continue;
+    const double v = w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port);
+    nodes_[w.to.node]->set_input(w.to.port, v);
   }
   for (auto& n : nodes_) n->commit_inputs();
 }
 
 void World::step_plant(double h) {
   for (const Wire& w : wires_) {
-    if (!w.to_plant) continue;
-    u_[w.to_port] = w.from_plant ? y_[w.from_port] : nodes_[w.from_node]->output(w.from_port);
+    if (!w.to.plant) continue;
+    u_[w.to.port] = w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port);
   }
   plant_->step(x_, u_, h);
   for (auto& e : plant_->constrain(x_)) {

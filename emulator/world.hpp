@@ -18,6 +18,7 @@
 #include "emulator/i2c_bus.hpp"
 #include "emulator/plant_model.hpp"
 #include "emulator/scenario.hpp"
+#include "emulator/scenario_resolve.hpp"
 #include "protocol/emulator_wire.hpp"
 
 namespace hil::emulator {
@@ -34,8 +35,8 @@ struct Event {
 
 class World final : public EventSink {
  public:
-  /// Builds plant, buses and devices from the scenario. Throws ScenarioError on bad options or
-  /// wiring (the message names the file and key).
+  /// Builds buses and devices from a resolved scenario (load_scenario resolves; options, wires
+  /// and assertions were checked there). Throws std::logic_error for a scenario not resolved.
   explicit World(const Scenario& scenario);
   ~World() override;
 
@@ -69,13 +70,8 @@ class World final : public EventSink {
   [[nodiscard]] std::vector<std::pair<std::string, SignalRef>> all_signals() const;
   /// Every name resolve() accepts, in the order it tries them ("plant.tilt_deg", "md25.battery_v").
   [[nodiscard]] std::vector<std::string> signal_names() const;
-  /// Who can emit events in this World and which kinds: "plant", each device, each I2C bus
-  /// ("i2c-1": failed transfers).
-  struct EventSource {
-    std::string source;
-    std::string what;  ///< "plant balance_robot", "device md25 (md25)", "I2C bus 1"
-    std::vector<std::string_view> kinds;
-  };
+  /// Who can emit events in this World and which kinds (emulator/scenario_resolve.hpp).
+  using EventSource = emulator::EventSource;
   [[nodiscard]] std::vector<EventSource> event_sources() const;
   /// Every kind any source can emit (sorted, unique).
   [[nodiscard]] std::vector<std::string> event_kinds() const;
@@ -90,19 +86,16 @@ class World final : public EventSink {
   void on_event(std::function<void(const Event&)> fn) { event_listener_ = std::move(fn); }
 
  private:
+  /// A resolved wire (WireSpec's ends), kept compact for the per-step scatter.
   struct Wire {
-    bool from_plant = false;
-    std::size_t from_node = 0, from_port = 0;  // device output, or plant output index
-    bool to_plant = false;
-    std::size_t to_node = 0, to_port = 0;  // device input, or plant input index
+    WireSpec::End from, to;
   };
   void step_plant(double h);
   void scatter_outputs();
-  void check_assertions() const;
 
   Scenario scenario_;
   std::map<std::uint8_t, std::unique_ptr<I2cBus>> buses_;
-  std::unique_ptr<PlantModel> plant_;
+  std::shared_ptr<const PlantModel> plant_;
   std::vector<std::unique_ptr<DeviceNode>> nodes_;
   std::vector<std::string> node_names_;
   DaqBoards boards_;
@@ -119,17 +112,5 @@ class World final : public EventSink {
 /// The unit of a signal, from its name's unit suffix (docs/style.md: "tilt_deg", "rate_radps"); ""
 /// if the name carries none (a linear_state_space signal named by the user).
 std::string unit_of(std::string_view signal);
-
-/// Event kinds of an I2C bus (source "i2c-N"): a transfer that failed on the wire.
-inline constexpr std::array<std::string_view, 2> kBusEventKinds{"i2c_nack", "i2c_error"};
-/// Event kinds of the bridge in the controller's process (source "bridge", wire Note): an
-/// NI-DAQmx error the library returned, a call virtual time refused.
-/// client_start, client_exit: `hil exec` reports the program it runs and how it ended (detail: a
-/// JSON object with pid, program, and for the end exit_code or signal). no_such_bus: the program
-/// opened a /dev/i2c-N the rig does not declare.
-inline constexpr std::array<std::string_view, 5> kBridgeEventKinds{
-    "daqmx_error", "refused", "client_start", "client_exit", "no_such_bus"};
-/// Event kinds of the engine itself (source "engine"): a virtual-clock owner that went silent.
-inline constexpr std::array<std::string_view, 1> kEngineEventKinds{"clock_released"};
 
 }  // namespace hil::emulator

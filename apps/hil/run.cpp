@@ -302,11 +302,8 @@ std::optional<PreparedScenario> prepare_scenario(const fs::path& path, const std
   if (duration_s) p.overrides["run.duration_s"] = *(o.duration_s = duration_s);
   if (!command.empty()) p.overrides["run.command"] = *(o.command = command);
   try {
-    p.scenario = emulator::load_scenario(path);
-    emulator::apply_overrides(p.scenario, o);
-    const emulator::World check(p.scenario);  // the whole rig, as `hil check` builds it
-    p.resolved = emulator::resolved_toml(check.scenario());
-    p.scenario = check.scenario();
+    p.scenario = emulator::load_scenario(path, o);  // resolved and checked; no World built
+    p.resolved = emulator::resolved_toml(p.scenario);
   } catch (const emulator::ScenarioError& e) {
     std::cerr << "hil " << who << ": " << e.what() << "\n";
     return std::nullopt;

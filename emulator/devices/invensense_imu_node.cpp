@@ -75,14 +75,6 @@ class InvensenseImuNode final : public PortedNode<ImuInputs, NoOutputs> {
     mpu_.attach_to(bus, address);
   }
   void advance(SimTime now) override { mpu_.advance(now); }
-  std::vector<std::string_view> event_kinds() const override {
-    std::vector<std::string_view> k(RegisterDevice::kMisuseEventKinds.begin(),
-                                    RegisterDevice::kMisuseEventKinds.end());
-    k.insert(k.end(), InvensenseMpu::kEventKinds.begin(), InvensenseMpu::kEventKinds.end());
-    k.insert(k.end(), AkMagnetometer::kEventKinds.begin(), AkMagnetometer::kEventKinds.end() - 1);
-    if (mpu_.variant().magnetometer.soft_reset) k.push_back(AkMagnetometer::kEventKinds.back());
-    return k;
-  }
 
  private:
   void commit(const ImuInputs& in) override {
@@ -102,14 +94,30 @@ std::pair<MpuOptions, AkOptions> defaults_of(const MpuVariant& variant) {
   return {MpuOptions::of(variant), a};
 }
 
-std::unique_ptr<DeviceNode> make(DeviceContext& c, const MpuVariant& variant) {
-  Options& o = c.spec.options;
+/// What an IMU's options resolve to.
+struct ImuSettings {
+  MpuOptions mpu;
+  AkOptions mag;
+};
+
+DeviceConfig configure(Options& o, std::uint64_t seed, const MpuVariant& variant) {
   auto [m, a] = defaults_of(variant);
   read_params<AkOptions>(o, kMagOptions, a, "mag_");
-  m.seed = c.seed;
+  m.seed = seed;
   read_params<MpuOptions>(o, kMpuOptions, m);
   o.finish();
-  return std::make_unique<InvensenseImuNode>(variant, m, a, c.events, c.spec.name, *c.bus,
+  std::vector<std::string_view> k(RegisterDevice::kMisuseEventKinds.begin(),
+                                  RegisterDevice::kMisuseEventKinds.end());
+  k.insert(k.end(), InvensenseMpu::kEventKinds.begin(), InvensenseMpu::kEventKinds.end());
+  k.insert(k.end(), AkMagnetometer::kEventKinds.begin(), AkMagnetometer::kEventKinds.end() - 1);
+  if (variant.magnetometer.soft_reset) k.push_back(AkMagnetometer::kEventKinds.back());
+  return ported_config<ImuInputs, NoOutputs>(kInputs, {}, std::move(k), ImuSettings{m, a});
+}
+
+std::unique_ptr<DeviceNode> make(const DeviceConfig& config, DeviceContext& c,
+                                 const MpuVariant& variant) {
+  const auto& s = settings_of<ImuSettings>(config);
+  return std::make_unique<InvensenseImuNode>(variant, s.mpu, s.mag, c.events, c.spec.name, *c.bus,
                                              c.spec.address);
 }
 
@@ -128,14 +136,16 @@ std::vector<PortDoc> ports() { return port_docs<ImuInputs, NoOutputs>(kInputs, {
 extern constinit const DeviceType kMpu9150Device{
     {"mpu9150", true, InvensenseMpu::kDefaultAddress, 0x68, 0x69, "0x68 or 0x69 (AD0 low or high)"},
     "InvenSense MPU-9150 IMU with its AK8975 (I2C)",
-    [](DeviceContext& c) { return make(c, kMpu9150); },
+    [](Options& o, std::uint64_t seed) { return configure(o, seed, kMpu9150); },
+    [](const DeviceConfig& config, DeviceContext& c) { return make(config, c, kMpu9150); },
     [] { return options_of(kMpu9150); },
     &ports,
 };
 extern constinit const DeviceType kMpu9250Device{
     {"mpu9250", true, InvensenseMpu::kDefaultAddress, 0x68, 0x69, "0x68 or 0x69 (AD0 low or high)"},
     "InvenSense MPU-9250 IMU with its AK8963 (I2C)",
-    [](DeviceContext& c) { return make(c, kMpu9250); },
+    [](Options& o, std::uint64_t seed) { return configure(o, seed, kMpu9250); },
+    [](const DeviceConfig& config, DeviceContext& c) { return make(config, c, kMpu9250); },
     [] { return options_of(kMpu9250); },
     &ports,
 };

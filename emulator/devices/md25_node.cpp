@@ -39,13 +39,6 @@ class Md25Node final : public PortedNode<Md25Inputs, Md25Outputs> {
     i2c_.set_readdress_handler([this](std::uint8_t to) { return bus_.move(i2c_.address(), to); });
   }
   void advance(SimTime now) override { core_.advance(now); }
-  std::vector<std::string_view> event_kinds() const override {
-    std::vector<std::string_view> k(Md25Core::kEventKinds.begin(), Md25Core::kEventKinds.end());
-    k.insert(k.end(), RegisterDevice::kMisuseEventKinds.begin(),
-             RegisterDevice::kMisuseEventKinds.end());
-    k.insert(k.end(), Md25I2c::kEventKinds.begin(), Md25I2c::kEventKinds.end());
-    return k;
-  }
 
  private:
   void commit(const Md25Inputs& in) override { core_.set_inputs(in); }
@@ -56,12 +49,20 @@ class Md25Node final : public PortedNode<Md25Inputs, Md25Outputs> {
   I2cBus& bus_;
 };
 
-std::unique_ptr<DeviceNode> make(DeviceContext& c) {
-  Options& o = c.spec.options;
+DeviceConfig configure(Options& o, std::uint64_t) {
   Md25Options m;
   read_params<Md25Options>(o, md25::kOptions, m);
   o.finish();
-  return std::make_unique<Md25Node>(m, c.events, c.spec.name, *c.bus, c.spec.address);
+  std::vector<std::string_view> k(Md25Core::kEventKinds.begin(), Md25Core::kEventKinds.end());
+  k.insert(k.end(), RegisterDevice::kMisuseEventKinds.begin(),
+           RegisterDevice::kMisuseEventKinds.end());
+  k.insert(k.end(), Md25I2c::kEventKinds.begin(), Md25I2c::kEventKinds.end());
+  return ported_config<Md25Inputs, Md25Outputs>(kInputs, kOutputs, std::move(k), m);
+}
+
+std::unique_ptr<DeviceNode> make(const DeviceConfig& config, DeviceContext& c) {
+  return std::make_unique<Md25Node>(settings_of<Md25Options>(config), c.events, c.spec.name, *c.bus,
+                                    c.spec.address);
 }
 
 }  // namespace
@@ -71,6 +72,7 @@ extern constinit const DeviceType kMd25Device{
     {"md25", true, md25::kDefaultAddress, 0x58, 0x5F,
      "0x58..0x5F (set by the register-16 command sequence)"},
     "Devantech MD25 dual motor driver (I2C)",
+    &configure,
     &make,
     [] { return describe_params<Md25Options>(md25::kOptions, Md25Options{}); },
     [] { return port_docs<Md25Inputs, Md25Outputs>(kInputs, kOutputs); },

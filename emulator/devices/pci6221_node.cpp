@@ -59,20 +59,39 @@ constexpr std::array<std::string_view, 10> kOutputs{
     "ao0",         "ao1",         "port0_line0", "port0_line1", "port0_line2",
     "port0_line3", "port0_line4", "port0_line5", "port0_line6", "port0_line7"};
 
+/// What a board's options resolve to: the board's options with its encoders, and which encoder
+/// (in board order) each counter has (-1: none).
+struct BoardSettings {
+  Pci6221Options board;
+  std::array<int, 2> encoder_of_counter{-1, -1};
+};
+
+/// What a board's input port feeds.
+enum class InputKind : std::uint8_t { kAi, kEncoder, kLine };
+
 /// Only counters the scenario gives an encoder have a `ctrN_encoder` input, so a wire to another
-/// is an error; the inputs are therefore a list built at construction, not a fixed table.
+/// is an error; the inputs are therefore a list built from the settings, not a fixed table.
+/// `add(name, kind, index)` is called for each input in port order; index is the AI channel, the
+/// encoder (board order) or the DIO line.
+template <class Add>
+void for_each_input(const BoardSettings& s, Add add) {
+  for (int i = 0; i < Pci6221::kAiChannels; ++i)
+    add(kAi[static_cast<std::size_t>(i)], InputKind::kAi, i);
+  for (std::size_t c = 0; c < 2; ++c)
+    if (s.encoder_of_counter[c] >= 0)
+      add(kEncoders[c], InputKind::kEncoder, s.encoder_of_counter[c]);
+  for (int l = 0; l < Pci6221::kDioLines; ++l)
+    add(kOutputs[2 + static_cast<std::size_t>(l)], InputKind::kLine, l);
+}
+
 class Pci6221Node final : public DeviceNode {
  public:
-  Pci6221Node(const Pci6221Options& o, std::array<int, 2> encoder_of_counter, EventSink& events,
-              const std::string& name)
-      : board_(o, events, name) {
-    for (int i = 0; i < Pci6221::kAiChannels; ++i)
-      add_input(kAi[static_cast<std::size_t>(i)], Port::kAi, i);
-    for (std::size_t c = 0; c < 2; ++c)
-      if (encoder_of_counter[c] >= 0)
-        add_input(kEncoders[c], Port::kEncoder, encoder_of_counter[c]);
-    for (int l = 0; l < Pci6221::kDioLines; ++l)
-      add_input(kOutputs[2 + static_cast<std::size_t>(l)], Port::kLine, l);
+  Pci6221Node(const BoardSettings& s, EventSink& events, const std::string& name)
+      : board_(s.board, events, name) {
+    for_each_input(s, [this](std::string_view n, InputKind kind, int index) {
+      input_names_.push_back(n);
+      inputs_.push_back(Input{kind, index});
+    });
   }
   Pci6221& board() { return board_; }
   std::span<const std::string_view> input_ports() const override { return input_names_; }
@@ -81,13 +100,13 @@ class Pci6221Node final : public DeviceNode {
   void commit_inputs() override {
     for (const Input& in : inputs_) {
       switch (in.kind) {
-        case Port::kAi:
+        case InputKind::kAi:
           board_.set_ai_input(in.index, in.pending);
           break;
-        case Port::kEncoder:
+        case InputKind::kEncoder:
           board_.set_encoder_position(static_cast<std::size_t>(in.index), in.pending);
           break;
-        case Port::kLine:
+        case InputKind::kLine:
           board_.set_dio_input(in.index, in.pending >= kHighV);
           break;
       }
@@ -98,31 +117,22 @@ class Pci6221Node final : public DeviceNode {
     return board_.dio_output(static_cast<int>(port - 2)) ? 5.0 : 0.0;
   }
   void advance(SimTime now) override { board_.advance(now); }
-  std::vector<std::string_view> event_kinds() const override {
-    return {Pci6221::kEventKinds.begin(), Pci6221::kEventKinds.end()};
-  }
 
  private:
-  enum class Port : std::uint8_t { kAi, kEncoder, kLine };
   struct Input {
-    Port kind;
+    InputKind kind;
     int index;  // AI channel, encoder (board order), DIO line
     double pending = 0.0;
   };
-  void add_input(std::string_view name, Port kind, int index) {
-    input_names_.push_back(name);
-    inputs_.push_back(Input{kind, index});
-  }
   Pci6221 board_;
   std::vector<std::string_view> input_names_;
   std::vector<Input> inputs_;
 };
 
-std::unique_ptr<DeviceNode> make(DeviceContext& c) {
-  Options& o = c.spec.options;
-  Pci6221Options b;
+DeviceConfig configure(Options& o, std::uint64_t) {
+  BoardSettings s;
+  Pci6221Options& b = s.board;
   read_params<Pci6221Options>(o, kBoardOptions, b);
-  std::array<int, 2> encoder_of_counter{-1, -1};
   for (int ctr = 0; ctr < 2; ++ctr) {
     const std::string k = fmt::format("ctr{}_", ctr);
     const bool per_rev = o.has(k + "pulses_per_rev"), per_m = o.has(k + "pulses_per_m");
@@ -154,11 +164,22 @@ std::unique_ptr<DeviceNode> make(DeviceContext& c) {
     read_param(o, kEncoderOptions[kZeroAtZero], ce, k);
     e.index_every = ce.index_every_pulses;
     e.zero_at_signal_zero = ce.zero_at_signal_zero;
-    encoder_of_counter[static_cast<std::size_t>(ctr)] = static_cast<int>(b.encoders.size());
+    s.encoder_of_counter[static_cast<std::size_t>(ctr)] = static_cast<int>(b.encoders.size());
     b.encoders.push_back(e);
   }
   o.finish();
-  auto node = std::make_unique<Pci6221Node>(b, encoder_of_counter, c.events, c.spec.name);
+  DeviceConfig c{{},
+                 {kOutputs.begin(), kOutputs.end()},
+                 {Pci6221::kEventKinds.begin(), Pci6221::kEventKinds.end()},
+                 {}};
+  for_each_input(s, [&](std::string_view n, InputKind, int) { c.inputs.push_back(n); });
+  c.settings = s;
+  return c;
+}
+
+std::unique_ptr<DeviceNode> make(const DeviceConfig& config, DeviceContext& c) {
+  auto node =
+      std::make_unique<Pci6221Node>(settings_of<BoardSettings>(config), c.events, c.spec.name);
   c.daq_boards.add(node->board());
   return node;
 }
@@ -178,6 +199,7 @@ std::vector<ParamDoc> options() {
 extern constinit const DeviceType kPci6221Device{
     {"pci6221", false, 0, 0, 0, ""},
     "NI PCI-6221 multifunction DAQ board",
+    &configure,
     &make,
     &options,
     [] { return std::vector<PortDoc>(kPortDocs.begin(), kPortDocs.end()); },

@@ -66,7 +66,6 @@ class SabertoothNode final : public PortedNode<VoltsIn, VoltsOut> {
   explicit SabertoothNode(SabertoothOptions o)
       : PortedNode(kSabertoothIn, kSabertoothOut, VoltsIn{o.stop_v}), o_(o), input_(o.stop_v) {}
   void advance(SimTime) override {}
-  std::vector<std::string_view> event_kinds() const override { return {}; }
 
  private:
   void commit(const VoltsIn& in) override { input_ = in.v; }
@@ -77,11 +76,11 @@ class SabertoothNode final : public PortedNode<VoltsIn, VoltsOut> {
   double input_;
 };
 
-std::unique_ptr<DeviceNode> make_sabertooth(DeviceContext& c) {
+DeviceConfig configure_sabertooth(Options& o, std::uint64_t) {
   SabertoothOptions s;
-  read_params<SabertoothOptions>(c.spec.options, kSabertoothOptions, s);
-  c.spec.options.finish();
-  return std::make_unique<SabertoothNode>(s);
+  read_params<SabertoothOptions>(o, kSabertoothOptions, s);
+  o.finish();
+  return ported_config<VoltsIn, VoltsOut>(kSabertoothIn, kSabertoothOut, {}, s);
 }
 
 // --- optical gap sensor -----------------------------------------------------------------------
@@ -107,7 +106,6 @@ class OpticalSensorNode final : public PortedNode<VoltsIn, VoltsOut> {
   explicit OpticalSensorNode(OpticalSensorOptions o)
       : PortedNode(kOpticalIn, kOpticalOut), o_(o), rng_(o.seed) {}
   void advance(SimTime) override {}
-  std::vector<std::string_view> event_kinds() const override { return {}; }
 
  private:
   void commit(const VoltsIn& in) override {
@@ -123,14 +121,13 @@ class OpticalSensorNode final : public PortedNode<VoltsIn, VoltsOut> {
   double gap_ = 0.0, noise_ = 0.0;
 };
 
-std::unique_ptr<DeviceNode> make_optical(DeviceContext& c) {
-  Options& o = c.spec.options;
+DeviceConfig configure_optical(Options& o, std::uint64_t seed) {
   OpticalSensorOptions s;
-  s.seed = c.seed;
+  s.seed = seed;
   read_params<OpticalSensorOptions>(o, kOpticalOptions, s);
   if (!(s.max_v > s.min_v)) o.fail("max_v", "must be greater than min_v");
   o.finish();
-  return std::make_unique<OpticalSensorNode>(s);
+  return ported_config<VoltsIn, VoltsOut>(kOpticalIn, kOpticalOut, {}, s);
 }
 
 // --- coil amplifier ---------------------------------------------------------------------------
@@ -150,7 +147,6 @@ class CoilAmplifierNode final : public PortedNode<VoltsIn, VoltsOut> {
  public:
   explicit CoilAmplifierNode(CoilAmplifierOptions o)
       : PortedNode(kCoilIn, kCoilOut), o_(o), out_(coil_amplifier_volts(o, 0.0)) {}
-  std::vector<std::string_view> event_kinds() const override { return {}; }
   void advance(SimTime now) override {
     const double dt = std::chrono::duration<double>(now - last_).count();
     last_ = now;
@@ -169,13 +165,18 @@ class CoilAmplifierNode final : public PortedNode<VoltsIn, VoltsOut> {
   SimTime last_{0};
 };
 
-std::unique_ptr<DeviceNode> make_coil(DeviceContext& c) {
-  Options& o = c.spec.options;
+DeviceConfig configure_coil(Options& o, std::uint64_t) {
   CoilAmplifierOptions a;
   read_params<CoilAmplifierOptions>(o, kCoilOptions, a);
   if (!(a.max_v > a.min_v)) o.fail("max_v", "must be greater than min_v");
   o.finish();
-  return std::make_unique<CoilAmplifierNode>(a);
+  return ported_config<VoltsIn, VoltsOut>(kCoilIn, kCoilOut, {}, a);
+}
+
+/// The factory of an element: its node built from the options configure() read.
+template <class Node, class Settings>
+std::unique_ptr<DeviceNode> make(const DeviceConfig& config, DeviceContext&) {
+  return std::make_unique<Node>(settings_of<Settings>(config));
 }
 
 template <class T, std::size_t N>
@@ -188,21 +189,24 @@ std::vector<ParamDoc> describe(const std::array<Param<T>, N>& table) {
 extern constinit const DeviceType kSabertoothDevice{
     {"sabertooth", false, 0, 0, 0, ""},
     "Sabertooth 2x20 motor driver, analog mode",
-    &make_sabertooth,
+    &configure_sabertooth,
+    &make<SabertoothNode, SabertoothOptions>,
     [] { return describe(kSabertoothOptions); },
     [] { return port_docs<VoltsIn, VoltsOut>(kSabertoothIn, kSabertoothOut); },
 };
 extern constinit const DeviceType kOpticalGapSensorDevice{
     {"optical_gap_sensor", false, 0, 0, 0, ""},
     "optical gap sensor (gap to volts)",
-    &make_optical,
+    &configure_optical,
+    &make<OpticalSensorNode, OpticalSensorOptions>,
     [] { return describe(kOpticalOptions); },
     [] { return port_docs<VoltsIn, VoltsOut>(kOpticalIn, kOpticalOut); },
 };
 extern constinit const DeviceType kCoilAmplifierDevice{
     {"coil_amplifier", false, 0, 0, 0, ""},
     "coil power amplifier",
-    &make_coil,
+    &configure_coil,
+    &make<CoilAmplifierNode, CoilAmplifierOptions>,
     [] { return describe(kCoilOptions); },
     [] { return port_docs<VoltsIn, VoltsOut>(kCoilIn, kCoilOut); },
 };

@@ -3,6 +3,7 @@
 #include "emulator/scenario.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "emulator/world.hpp"
 
@@ -41,6 +42,54 @@ TEST(ScenarioTest, ShippedBenchScenarioLoads) {
   EXPECT_NE(world.bus(1).target_at(0x58), nullptr);
   EXPECT_NE(world.bus(1).target_at(0x68), nullptr);
   EXPECT_EQ(world.bus(1).target_at(0x0C), nullptr);
+}
+
+// The loader's product is complete before any World exists (issue #13 item 5): every device
+// option's default and every plant parameter is in the resolved record, every device has its
+// config, every wire its ends; a World built from it adds nothing to the record.
+TEST(ScenarioResolveTest, LoadingResolvesEverythingWithoutAWorld) {
+  for (const char* name :
+       {"balance_robot", "double_pendulum", "maglev", "daq_bench", "imu9250_bench", "md25_bench"}) {
+    SCOPED_TRACE(name);
+    const Scenario s = load_scenario(std::string(HIL_SOURCE_DIR "/scenarios/") + name + ".toml");
+    ASSERT_NE(s.plant, nullptr);
+    for (const DeviceSpec& d : s.devices) {
+      ASSERT_NE(d.config, nullptr) << d.name;
+      EXPECT_FALSE(d.config->inputs.empty() && d.config->outputs.empty()) << d.name;
+    }
+    for (const WireSpec& w : s.wires) {
+      const auto& names = w.source.plant
+                              ? std::vector<std::string_view>(s.plant->output_names().begin(),
+                                                              s.plant->output_names().end())
+                              : s.devices[w.source.node].config->outputs;
+      ASSERT_LT(w.source.port, names.size());
+      EXPECT_EQ(w.from.substr(w.from.find('.') + 1), names[w.source.port]) << w.where;
+    }
+    const std::string before = resolved_toml(s);
+    const auto record = nlohmann::json::parse(resolved_json(s));
+    ASSERT_EQ(record["device"].size(), s.devices.size());
+    for (std::size_t i = 0; i < s.devices.size(); ++i)  // every type has at least one option
+      EXPECT_FALSE(record["device"][i]["options"].empty()) << s.devices[i].name;
+    EXPECT_FALSE(record["plant"]["params"].empty());
+    const World world(s);
+    EXPECT_EQ(resolved_toml(world.scenario()), before);
+  }
+}
+
+TEST(ScenarioResolveTest, DefaultsOfADeviceAreRecordedAtLoad) {
+  const Scenario s = parse_scenario(std::string(kMinimal) + R"(
+[[device]]
+name = "m"
+type = "md25"
+)",
+                                    "t.toml");
+  const std::string text = resolved_toml(s);
+  // md25::kOptions rows, with their defaults, before any World.
+  EXPECT_NE(text.find("battery_open_circuit_v = 12.0"), std::string::npos) << text;
+}
+
+TEST(ScenarioResolveTest, AWorldRefusesAnUnresolvedScenario) {
+  EXPECT_THROW(World{Scenario{}}, std::logic_error);
 }
 
 TEST(ScenarioTest, SyntaxErrorNamesFileAndLine) {
