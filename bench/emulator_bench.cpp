@@ -37,6 +37,46 @@ void BM_WorldRegisterRead(benchmark::State& state) {
 }
 BENCHMARK(BM_WorldRegisterRead);
 
+/// md25_bench with ten faults declared whose windows never open: five on the IMU's address (the
+/// transfer BM_WorldRegisterRead makes) and five on wired signals. Compare with the runs without
+/// (issue #14: a register read ≤ 1.1×, a second of the World ≤ 1.1×).
+emulator::Scenario with_ten_idle_faults() {
+  std::string text = "extends = \"" HIL_SOURCE_DIR "/scenarios/md25_bench.toml\"\n";
+  // kind and its keys, for the IMU's address and for five wired signals
+  const char* bus_kinds[] = {"nack_address\"", "timeout\"", "stale\"", "bitflip\"\nbit_rate = 0.1",
+                             "delay\"\ndelay_ms = 1"};
+  const char* signals[] = {"plant.left_voltage_v", "plant.right_voltage_v", "plant.left_angle_rad",
+                           "plant.right_angle_rad", "plant.left_current_a"};
+  for (int i = 0; i < 5; ++i)
+    text += "[[fault]]\nname = \"bus" + std::to_string(i) +
+            "\"\ntarget = \"i2c-1/0x68\"\nfrom_s = 1e6\nkind = \"" + bus_kinds[i] + "\n";
+  for (int i = 0; i < 5; ++i)
+    text += "[[fault]]\nname = \"signal" + std::to_string(i) + "\"\ntarget = \"" + signals[i] +
+            "\"\nfrom_s = 1e6\nkind = \"" +
+            (i % 2 != 0 ? "noise\"\nstddev = 0.1" : "offset\"\noffset = 1") + "\n";
+  return emulator::parse_scenario(text, HIL_SOURCE_DIR "/scenarios/bench_idle_faults.toml");
+}
+
+void BM_WorldRegisterReadTenIdleFaults(benchmark::State& state) {
+  emulator::World world(with_ten_idle_faults());
+  std::vector<protocol::I2cMessage> t{{0x68, 0, {0x75}}, {0x68, protocol::msg_flags::kRead, {0}}};
+  for (auto _ : state) {
+    t[1].data.assign(1, 0);
+    benchmark::DoNotOptimize(world.transfer(1, t));
+  }
+}
+BENCHMARK(BM_WorldRegisterReadTenIdleFaults);
+
+void BM_WorldAdvanceOneSecondTenIdleFaults(benchmark::State& state) {
+  emulator::World world(with_ten_idle_faults());
+  emulator::SimTime t{0};
+  for (auto _ : state) {
+    t += std::chrono::seconds(1);
+    world.advance_to(t);
+  }
+}
+BENCHMARK(BM_WorldAdvanceOneSecondTenIdleFaults)->Unit(benchmark::kMillisecond);
+
 void BM_WorldAdvanceOneSecond(benchmark::State& state) {
   emulator::World world(emulator::load_scenario(HIL_SOURCE_DIR "/scenarios/md25_bench.toml"));
   emulator::SimTime t{0};

@@ -139,6 +139,11 @@ Engine::Engine(const Scenario& scenario, EngineOptions options)
   }
   if (options_.events_path) events_.emplace(*options_.events_path);
   world_->on_event([this](const Event& e) { write_event(e); });
+  if (FaultInjector* f = world_->faults()) {
+    // Only a run with faults has the file (a run without has nothing to record in it).
+    if (options_.faults_path) faults_.emplace(*options_.faults_path);
+    f->on_record([this](const FaultRecord& r) { write_fault(r); });
+  }
   if (options_.trace_path) {
     recorder_ = std::make_unique<Recorder>(*world_, *options_.trace_path);
     if (options_.stop_at_duration)
@@ -149,6 +154,7 @@ Engine::Engine(const Scenario& scenario, EngineOptions options)
 Engine::~Engine() {
   flush();
   world_->on_event({});
+  if (FaultInjector* f = world_->faults()) f->on_record({});
   recorder_.reset();
 }
 
@@ -217,6 +223,10 @@ void Engine::record_transfer(std::uint8_t bus, std::span<const protocol::I2cMess
           comment = fmt::format("transfer failed: {}", protocol::to_string(result.status));
           break;
       }
+      if (!result.fault.empty())
+        comment += fmt::format(" (injected by fault \"{}\")", result.fault);
+      if (!result.fault.empty())
+        comment += fmt::format(" (injected by fault \"{}\")", result.fault);
       protocol::pcap::append_message(record_, ts, bus, m, result.failed_bytes, comment);
     }
     pcap_->append(std::string_view(reinterpret_cast<const char*>(record_.data()), record_.size()),
@@ -232,6 +242,7 @@ void Engine::record_transfer(std::uint8_t bus, std::span<const protocol::I2cMess
         fmt::format("{} at 0x{:02x} ({} of {} byte(s), message {} of {})",
                     protocol::to_string(result.status), m.address, m.is_read() ? "read" : "write",
                     m.data.size(), result.failed_message + 1, messages.size());
+    if (!result.fault.empty()) detail += fmt::format(" [fault \"{}\"]", result.fault);
     note_failure(fmt::format("i2c-{}", bus), nack ? "i2c_nack" : "i2c_error", key,
                  std::move(detail));
   }
@@ -264,10 +275,20 @@ void Engine::write_event(const Event& e) {
   if (options_.on_event) options_.on_event(e);
 }
 
+void Engine::write_fault(const FaultRecord& r) {
+  if (!faults_) return;
+  nlohmann::json j{{"t", seconds(r.time)},       {"seq", r.seq},
+                   {"fault", r.fault->name},     {"target", r.fault->target},
+                   {"kind", r.fault->kind_name}, {"effect", r.effect}};
+  if (r.value) j["value"] = *r.value;
+  faults_->append(j.dump() + "\n", seconds(r.time));
+}
+
 void Engine::flush() {
   if (recorder_) recorder_->flush();
   if (pcap_) pcap_->flush();
   if (events_) events_->flush();
+  if (faults_) faults_->flush();
 }
 
 nlohmann::json Engine::files() const {
@@ -284,6 +305,7 @@ nlohmann::json Engine::files() const {
   if (recorder_) describe(recorder_->trace());
   if (pcap_) describe(*pcap_);
   if (events_) describe(*events_);
+  if (faults_) describe(*faults_);
   return out;
 }
 
@@ -291,6 +313,7 @@ std::string Engine::write_error() const {
   if (recorder_ && !recorder_->trace().error().empty()) return recorder_->trace().error();
   if (pcap_ && !pcap_->error().empty()) return pcap_->error();
   if (events_ && !events_->error().empty()) return events_->error();
+  if (faults_ && !faults_->error().empty()) return faults_->error();
   return "";
 }
 
@@ -400,7 +423,9 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
           const TransferResult r = world_->transfer(body.bus, messages);
           const std::uint64_t bus_ns = world_->bus(body.bus).bit_time_ns(r.bits);
           record_transfer(body.bus, messages, r);
-          wire::I2cReply reply{r.status, bus_ns, options_.bus_timing ? bus_ns : 0, {}};
+          // An injected delay holds the reply (the caller blocks) with or without bus timing.
+          wire::I2cReply reply{
+              r.status, bus_ns, (options_.bus_timing ? bus_ns : 0) + r.delay_ns, {}};
           if (r.status == protocol::I2cStatus::kOk) {
             for (auto& m : messages)
               if (m.is_read()) reply.read_data.push_back(std::move(m.data));
@@ -501,6 +526,26 @@ nlohmann::json Engine::summary(const nlohmann::json& extra) const {
                            {"epoch_utc_ns", scenario_.epoch_ns}};
   }
   out["pacing"] = pacing_.summary();
+  if (const FaultInjector* f = world_->faults()) {
+    nlohmann::json list = nlohmann::json::array();
+    for (std::size_t i = 0; i < f->size(); ++i) {
+      const FaultSpec& s = f->spec(i);
+      const FaultCount& c = f->count(i);
+      nlohmann::json j{{"name", s.name},
+                       {"target", s.target},
+                       {"kind", s.kind_name},
+                       {"optional", s.optional},
+                       {"applied", c.applied},
+                       {"from_s", s.from_s},
+                       {"for_s", s.for_s < 1e299 ? nlohmann::json(s.for_s) : nlohmann::json()}};
+      if (c.applied > 0) {
+        j["first_s"] = seconds(c.first);
+        j["last_s"] = seconds(c.last);
+      }
+      list.push_back(std::move(j));
+    }
+    out["faults"] = {{"seed", scenario_.fault_seed}, {"declared", std::move(list)}};
+  }
   out["failures"] = failure_totals_;
   out["requests"] = {{"i2c", i2c_requests_}, {"daq", daq_requests_}};
   out["bridge_notes"] = note_totals_;

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// The Engine: a World plus what a run records (bus.pcapng, events.jsonl, trace.csv, loop pacing),
+// The Engine: a World plus what a run records (bus.pcapng, events.jsonl, trace.csv, faults.jsonl,
+// loop pacing),
 // answering bridge frames. One class behind both front doors: `hil serve` (frames from sockets)
 // and the in-process engine (frames from a function call inside the controller's process), so
 // the two give identical run directories for the same virtual-time scenario.
@@ -34,7 +35,14 @@ std::string printable(std::string_view text, std::size_t most = 200);
 
 struct EngineOptions {
   bool bus_timing = true;
-  std::optional<std::filesystem::path> pcap_path, events_path, trace_path;
+  std::optional<std::filesystem::path> pcap_path, events_path, trace_path, faults_path;
+  /// Every run file in `dir`: bus.pcapng, events.jsonl, trace.csv, faults.jsonl.
+  void write_into(const std::filesystem::path& dir) {
+    pcap_path = dir / "bus.pcapng";
+    events_path = dir / "events.jsonl";
+    trace_path = dir / "trace.csv";
+    faults_path = dir / "faults.jsonl";
+  }
   /// Called for every device/plant event as it happens (the server logs them).
   std::function<void(const Event&)> on_event;
   /// Virtual time: tell clients the run's duration, so their bridge stops them there (`hil run`).
@@ -127,6 +135,7 @@ class Engine final {
   void note_failure(const std::string& source, std::string_view kind, std::uint64_t key,
                     std::string detail);
   void write_event(const Event& e);
+  void write_fault(const FaultRecord& r);
 
   Scenario scenario_;
   EngineOptions options_;
@@ -136,7 +145,7 @@ class Engine final {
   SimTime duration_{0};
   std::chrono::steady_clock::time_point start_;
   std::uint64_t epoch_ns_ = 0;  ///< CLOCK_REALTIME at engine time 0 (pcap timestamps)
-  std::optional<RecordFile> pcap_, events_;
+  std::optional<RecordFile> pcap_, events_, faults_;
   std::vector<std::uint8_t> record_;
   struct FailureCount {
     std::uint64_t count = 0;

@@ -43,7 +43,8 @@ std::uint64_t I2cBus::bit_time_ns(std::uint32_t bits) const {
   return std::uint64_t{bits} * 1'000'000'000ull / std::max<std::uint32_t>(profile_.clock_hz, 1);
 }
 
-TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages) {
+TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages,
+                                const BusInjection* injection) {
   TransferResult result;
   result.status = profile_.check(messages);
   if (result.status != I2cStatus::kOk) result.on_wire = false;
@@ -62,6 +63,11 @@ TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages) {
     result.failed_message = static_cast<std::size_t>(&m - messages.data());
     result.failed_bytes = 0;
     result.bits += 1 + 9;  // (repeated) START, then address byte + ACK
+    const bool injected = injection != nullptr && injection->message == result.failed_message;
+    if (injected && injection->status != I2cStatus::kDataNack) {
+      result.status = injection->status;  // at the address byte: no target sees the message
+      break;
+    }
     I2cTarget* const target = m.address < targets_.size() ? targets_[m.address] : nullptr;
     const Direction dir = m.is_read() ? Direction::kRead : Direction::kWrite;
     if (target == nullptr) {
@@ -101,6 +107,10 @@ TransferResult I2cBus::transfer(std::span<protocol::I2cMessage> messages) {
       for (const std::uint8_t b : m.data) {
         result.bits += 9;
         ++result.failed_bytes;
+        if (injected && result.failed_bytes == injection->byte) {
+          nacked = true;  // refused by the fault: the target never takes the byte
+          break;
+        }
         if (target->on_write(b) == Ack::kNack) {
           nacked = true;
           break;

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <span>
+#include <string_view>
 
 #include "emulator/i2c_target.hpp"
 #include "protocol/adapter_profile.hpp"
@@ -20,6 +21,20 @@ struct TransferResult {
   /// On failure, the message where it stopped and how many of its data bytes were on the wire
   /// (a NACKed byte counts: it was sent); messages after it never went out.
   std::size_t failed_message = 0, failed_bytes = 0;
+  /// Extra time the transfer takes beyond its bits (an injected delay), in nanoseconds.
+  std::uint64_t delay_ns = 0;
+  /// The fault that made the transfer fail, if one did ("" otherwise).
+  std::string_view fault;
+};
+
+/// A failure the fault injector (emulator/faults.hpp) makes the bus produce at one message of a
+/// transfer: kAddressNack, kTimeout or kArbitrationLost at the message's address byte (no target
+/// sees the message), or kDataNack at its data byte `byte` (1-based; the bytes before it reach
+/// the target, that one does not).
+struct BusInjection {
+  protocol::I2cStatus status = protocol::I2cStatus::kOk;
+  std::size_t message = 0;
+  std::size_t byte = 0;
 };
 
 /// A bus with 7-bit addresses. Sequencing is the bus's job: repeated START between messages,
@@ -41,7 +56,8 @@ class I2cBus final {
 
   /// One transaction. Read messages are filled in place; a kRecvLen read is resized to
   /// [count, data...].
-  TransferResult transfer(std::span<protocol::I2cMessage> messages);
+  TransferResult transfer(std::span<protocol::I2cMessage> messages,
+                          const BusInjection* injection = nullptr);
 
   [[nodiscard]] const protocol::AdapterProfile& profile() const { return profile_; }
   /// Bit time of `bits` SCL periods at this bus's clock, in nanoseconds.

@@ -298,12 +298,14 @@ void Options::record_into(std::shared_ptr<toml::table> keep_alive, toml::table* 
   impl_->out = node;
 }
 
-void Options::finish() const {
+void Options::finish(const std::string& what) const {
   if (impl_->table == nullptr) return;
   const std::vector<std::string> known(impl_->used.begin(), impl_->used.end());
   for (const auto& [k, v] : *impl_->table) {
     const std::string key(k.str());
-    if (!impl_->used.contains(key)) fail(key, "unknown key" + did_you_mean(key, known));
+    if (!impl_->used.contains(key))
+      fail(key, "unknown key" + did_you_mean(key, known) +
+                    (what.empty() ? "" : fmt::format(" (keys of {}: {})", what, name_list(known))));
   }
 }
 
@@ -348,7 +350,7 @@ struct MergedArray {
   const char* key;  ///< the identity of an entry
 };
 constexpr MergedArray kMergedArrays[] = {
-    {"bus", "number"}, {"device", "name"}, {"wire", "to"}, {"assert", "name"}};
+    {"bus", "number"}, {"device", "name"}, {"wire", "to"}, {"assert", "name"}, {"fault", "name"}};
 
 const MergedArray* merged_array(std::string_view key) {
   for (const auto& m : kMergedArrays)
@@ -827,12 +829,35 @@ Scenario parse_text(const std::string& text, const std::string& file_name) {
       s.assertions.push_back(std::move(a));
     }
   }
+  s.fault_seed = s.seed;
+  if (root->contains("faults") || root->contains("fault")) {
+    // Defaulted from the run's seed, and then recorded: scenario.toml and summary.json carry it.
+    Options faults = top.table("faults");
+    s.fault_seed = static_cast<std::uint64_t>(
+        faults.integer("seed", static_cast<std::int64_t>(s.seed), 0, INT64_MAX));
+    faults.finish();
+  }
+  if (const auto* list = array_of_tables("fault")) {
+    std::size_t i = 0;
+    std::set<std::string> fault_names;
+    for (const toml::node& n : *list) {
+      const auto prefix = fmt::format("fault[{}].", i++);
+      auto t = std::shared_ptr<const toml::table>(root, n.as_table());
+      Options o(t, file_name, prefix);
+      record_element(o, "fault");
+      FaultSpec f = read_fault(o, where(file_name, n.source()));
+      if (!fault_names.insert(f.name).second)
+        o.fail("name", fmt::format("fault name \"{}\" used twice", f.name));
+      s.faults.push_back(std::move(f));
+    }
+  }
   {
     // Not a static: a controller's thread may load the scenario (its first bus call) while the
     // process exits, and a function-local static would be destroyed under it (found by TSan,
     // tests/CMakeLists.txt exit_race_tsan).
-    const std::vector<std::string> kKnown{"name",   "description", "time", "plant", "bus",
-                                          "device", "wire",        "run",  "trace", "assert"};
+    const std::vector<std::string> kKnown{"name",  "description", "time",   "plant",
+                                          "bus",   "device",      "wire",   "run",
+                                          "trace", "assert",      "faults", "fault"};
     for (const auto& [k, v] : *root) {
       const std::string key(k.str());
       if (std::find(kKnown.begin(), kKnown.end(), key) == kKnown.end())

@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "emulator/fault_spec.hpp"
 #include "protocol/adapter_profile.hpp"
 
 namespace toml {
@@ -56,8 +57,9 @@ class Options {
   /// A nested table (empty Options if absent).
   Options table(const std::string& key);
   bool has(const std::string& key) const;
-  /// Throws for keys present in the file but never read.
-  void finish() const;
+  /// Throws for keys present in the file but never read; with `what` ("a stuck fault"), the
+  /// message lists the keys that were.
+  void finish(const std::string& what = "") const;
   /// Every value read from now on (file value or default) is also written into `node`, so the
   /// scenario can be saved "as resolved". `keep_alive` owns the tree `node` belongs to.
   void record_into(std::shared_ptr<toml::table> keep_alive, toml::table* node);
@@ -163,6 +165,9 @@ struct Scenario {
   // [trace]
   double trace_rate_hz = 100.0;
   std::vector<AssertionSpec> assertions;
+  // [faults], [[fault]] (docs/faults.md)
+  std::uint64_t fault_seed = 0;  ///< every fault's random stream derives from it and its name
+  std::vector<FaultSpec> faults;
   /// Every value as read, every default filled in (complete once resolve_scenario has run).
   std::shared_ptr<toml::table> resolved;
   /// Every file read, the scenario first and then each base it extends (provenance).

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "emulator/device_node.hpp"
+#include "emulator/faults.hpp"
 #include "emulator/plant_model.hpp"
 
 namespace hil::emulator {
@@ -120,6 +121,7 @@ void resolve_scenario(Scenario& s) {
       throw ScenarioError(
           fmt::format("{}: a wire from the plant to the plant does nothing", w.where));
   }
+  check_fault_targets(s);
   check_assertions(s);
 }
 

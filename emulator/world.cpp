@@ -34,7 +34,11 @@ World::World(const Scenario& scenario) : scenario_(scenario), plant_(scenario.pl
           fmt::format("device \"{}\" ({}): its ports differ from its config's", d.name, d.type));
     node_names_.push_back(d.name);
   }
-  for (const WireSpec& w : scenario_.wires) wires_.push_back(Wire{w.source, w.sink});
+  if (!scenario_.faults.empty()) faults_ = std::make_unique<FaultInjector>(scenario_);
+  for (std::size_t i = 0; i < scenario_.wires.size(); ++i) {
+    const WireSpec& w = scenario_.wires[i];
+    wires_.push_back(Wire{w.source, w.sink, faults_ ? faults_->chain_of_wire(i) : -1});
+  }
   scatter_outputs();
   for (auto& n : nodes_) n->advance(now_);
 }
@@ -72,7 +76,7 @@ void World::scatter_outputs() {
   for (const Wire& w : wires_) {
     if (w.to.plant) continue;
     const double v = w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port);
-    nodes_[w.to.node]->set_input(w.to.port, v);
+    nodes_[w.to.node]->set_input(w.to.port, carry(w, v));
   }
   for (auto& n : nodes_) n->commit_inputs();
 }
@@ -80,7 +84,8 @@ void World::scatter_outputs() {
 void World::step_plant(double h) {
   for (const Wire& w : wires_) {
     if (!w.to.plant) continue;
-    u_[w.to.port] = w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port);
+    u_[w.to.port] =
+        carry(w, w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port));
   }
   plant_->step(x_, u_, h);
   for (auto& e : plant_->constrain(x_)) {
@@ -105,7 +110,11 @@ void World::advance_to(SimTime t) {
 }
 
 TransferResult World::transfer(std::uint8_t bus, std::span<protocol::I2cMessage> messages) {
-  return buses_.at(bus)->transfer(messages);
+  ++transfers_;
+  I2cBus& b = *buses_.at(bus);
+  if (faults_ && faults_->touches_bus(bus, now_))
+    return faults_->transfer(b, bus, messages, now_, transfers_);
+  return b.transfer(messages);
 }
 
 Pci6221* World::daq_board(std::string_view name) const {

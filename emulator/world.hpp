@@ -15,6 +15,7 @@
 
 #include "emulator/device_node.hpp"
 #include "emulator/event_sink.hpp"
+#include "emulator/faults.hpp"
 #include "emulator/i2c_bus.hpp"
 #include "emulator/plant_model.hpp"
 #include "emulator/scenario.hpp"
@@ -84,12 +85,22 @@ class World final : public EventSink {
   [[nodiscard]] const std::vector<Event>& events() const { return events_; }
   /// Called for every event as it happens (the server logs them).
   void on_event(std::function<void(const Event&)> fn) { event_listener_ = std::move(fn); }
+  /// The scenario's faults (docs/faults.md); nullptr if it declares none.
+  [[nodiscard]] FaultInjector* faults() { return faults_.get(); }
+  [[nodiscard]] const FaultInjector* faults() const { return faults_.get(); }
 
  private:
   /// A resolved wire (WireSpec's ends), kept compact for the per-step scatter.
   struct Wire {
     WireSpec::End from, to;
+    int faults = -1;  ///< the fault injector's chain for this wire, -1 if none
   };
+  /// The value a wire carries at `now`, its signal faults applied.
+  double carry(const Wire& w, double value) {
+    return w.faults < 0 || !faults_->touches(w.faults, now_)
+               ? value
+               : faults_->signal(w.faults, now_, value);
+  }
   void step_plant(double h);
   void scatter_outputs();
 
@@ -100,6 +111,8 @@ class World final : public EventSink {
   std::vector<std::string> node_names_;
   DaqBoards boards_;
   std::vector<Wire> wires_;
+  std::unique_ptr<FaultInjector> faults_;
+  std::uint64_t transfers_ = 0;  ///< I2C transfers so far (a fault record's sequence number)
   std::vector<double> x_, u_, y_;
   SimTime now_{0};
   SimTime plant_time_{0};

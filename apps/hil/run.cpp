@@ -525,9 +525,7 @@ int run(const RunOptions& o) {
     listen = "unix:" + (sock_dir / "hil.sock").string();
     emulator::EngineOptions eo;
     eo.bus_timing = scenario.bus_timing;
-    eo.pcap_path = dir / "bus.pcapng";
-    eo.events_path = dir / "events.jsonl";
-    eo.trace_path = dir / "trace.csv";
+    eo.write_into(dir);
     eo.on_event = emulator::log_event;
     try {
       engine.emplace(scenario, eo);

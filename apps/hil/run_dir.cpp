@@ -224,6 +224,8 @@ nlohmann::json check_run_files(const fs::path& dir) {
   out["trace.csv"] = check_lines(dir / "trace.csv", true);
   out["events.jsonl"] = check_lines(dir / "events.jsonl", false);
   out["bus.pcapng"] = check_pcapng(dir / "bus.pcapng");
+  if (fs::exists(dir / "faults.jsonl"))
+    out["faults.jsonl"] = check_lines(dir / "faults.jsonl", false);
   return out;
 }
 

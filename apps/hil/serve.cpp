@@ -49,9 +49,7 @@ int serve(const ServeOptions& o) {
   emulator::EngineOptions eo;
   eo.bus_timing = scenario.bus_timing;
   if (is_run) {
-    eo.pcap_path = dir->path() / "bus.pcapng";
-    eo.events_path = dir->path() / "events.jsonl";
-    eo.trace_path = dir->path() / "trace.csv";
+    eo.write_into(dir->path());
   } else {
     if (!o.pcap.empty()) eo.pcap_path = o.pcap;
     if (!o.events.empty()) eo.events_path = o.events;

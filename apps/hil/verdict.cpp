@@ -249,6 +249,33 @@ Verdict decide(const Inputs& in) {
                               "assertion evaluated");
   }
 
+  // A fault that was asked for and never took effect: the run did not test what it claims
+  // (docs/faults.md). Unless the fault is marked optional.
+  if (have_results && !s.faults.empty()) {
+    const bool reported = in.engine.contains("faults") && in.engine["faults"].is_object() &&
+                          in.engine["faults"].contains("declared") &&
+                          in.engine["faults"]["declared"].is_array() &&
+                          in.engine["faults"]["declared"].size() == s.faults.size();
+    if (!reported)
+      cause("invalid", "fault_not_applied",
+            "the engine did not report how often each declared fault took effect");
+    else
+      for (const auto& f : in.engine["faults"]["declared"]) {
+        if (f.value("applied", std::uint64_t{0}) > 0 || f.value("optional", false)) continue;
+        const double from = f.value("from_s", 0.0);
+        const std::string window =
+            f.contains("for_s") && f["for_s"].is_number()
+                ? fmt::format("[{}, {}) s", from, from + f["for_s"].get<double>())
+                : fmt::format("from {} s on", from);
+        cause("invalid", "fault_not_applied",
+              fmt::format("fault \"{}\" ({} on {}) never took effect in its window {} of a {} s "
+                          "run: the run did not test what the scenario asks (optional = true "
+                          "allows it)",
+                          f.value("name", std::string("?")), f.value("kind", std::string("?")),
+                          f.value("target", std::string("?")), window, s.duration_s));
+      }
+  }
+
   if (v.causes.empty()) {
     v.result = "PASS";
     v.exit_code = kExitPass;

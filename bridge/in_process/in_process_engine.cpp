@@ -45,9 +45,7 @@ InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config
   }
   if (!config.run_dir.empty()) {
     const fs::path dir = config.run_dir;
-    o.pcap_path = dir / "bus.pcapng";
-    o.events_path = dir / "events.jsonl";
-    o.trace_path = dir / "trace.csv";
+    o.write_into(dir);
   }
   o.on_event = [](const emulator::Event& e) {
     say(fmt::format("hil: event t={:.6f}s {} {}: {}", static_cast<double>(e.time.count()) * 1e-9,

@@ -403,6 +403,16 @@ void PreloadRuntime::wait_until_monotonic(std::int64_t deadline_ns) {
 
 // --- requests ----------------------------------------------------------------------------------
 
+void PreloadRuntime::charge_timeout(wire::Frame& reply, std::chrono::milliseconds timeout) {
+  // A transfer the adapter gave up on (an injected timeout, docs/faults.md) returns after the
+  // fd's I2C_TIMEOUT, as i2c-dev's does: held in wall time, charged in virtual time.
+  auto* r = std::get_if<wire::I2cReply>(&reply.body);
+  if (r == nullptr || r->status != protocol::I2cStatus::kTimeout) return;
+  const auto ns = static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count());
+  r->hold_ns = std::max(r->hold_ns, ns);
+}
+
 int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
                          std::chrono::milliseconds timeout, std::string& error) {
   std::lock_guard lock(mutex_);
@@ -413,7 +423,9 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
   check_parent();
   if (!clock_) {
     InRuntime guard;
-    return base_->call(request, reply, timeout, error);
+    const int rc = base_->call(request, reply, timeout, error);
+    if (rc == 0) charge_timeout(reply, timeout);
+    return rc;
   }
   const char* what = std::holds_alternative<wire::DaqRequest>(request.body) ? "a DAQmx function"
                                                                             : "an I2C transfer";
@@ -427,6 +439,7 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
     rc = base_->call(request, reply, timeout, error);
   }
   if (rc == 0) {
+    charge_timeout(reply, timeout);
     if (auto* r = std::get_if<wire::I2cReply>(&reply.body)) {
       clock_->advance_by(
           static_cast<std::int64_t>(r->hold_ns));  // the bus time, on the controller's clock

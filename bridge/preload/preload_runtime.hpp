@@ -258,6 +258,8 @@ class PreloadRuntime final : public Runtime {
   /// A device call that cannot be served: why (the error it fails with). In a process refused
   /// the engine, the first one also says so and records it for the verdict.
   std::string refuse_device_call();
+  /// An I2C reply whose adapter timed out is held (wall) or charged (virtual) for `timeout`.
+  static void charge_timeout(protocol::wire::Frame& reply, std::chrono::milliseconds timeout);
   void write_report();
   /// Every 0.5 s of wall time (checked every 256 calls): if `hil run` (HIL_PARENT_PID) is gone,
   /// end the run here rather than outlive it.

@@ -2,6 +2,7 @@
 # programs, run through `hil exec` against `hil serve scenarios/md25_bench.toml`.
 add_executable(i2c_errno_probe i2c_errno_probe.c)
 add_executable(i2c_loop_probe i2c_loop_probe.c)
+add_executable(fault_probe fault_probe.c)
 # Virtual-time test controllers: libc only.
 add_executable(vtime_probe vtime_probe.c)
 target_link_libraries(vtime_probe PRIVATE pthread)
@@ -18,12 +19,12 @@ target_link_libraries(threads_cpp_probe PRIVATE pthread)
 # The same program linked statically: LD_PRELOAD cannot reach it (hil run must say so).
 add_executable(verdict_probe_static verdict_probe.c)
 target_link_options(verdict_probe_static PRIVATE -static)
-set_target_properties(i2c_errno_probe i2c_loop_probe vtime_probe cpu_burner verdict_probe verdict_probe_static threads_probe threads_cpp_probe preload_probe exit_race_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set_target_properties(i2c_errno_probe i2c_loop_probe fault_probe vtime_probe cpu_burner verdict_probe verdict_probe_static threads_probe threads_cpp_probe preload_probe exit_race_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 if(NOT HIL_SANITIZE)
   foreach(module test_golden_runs test_i2c_tools test_python_clients test_faults test_pcap test_balance_robot test_imu_driver
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
-                 test_docs test_abuse test_preload)
+                 test_docs test_abuse test_preload test_fault_injection)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 run_module.py ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,161 @@
+// SPDX-License-Identifier: MIT
+#include "emulator/fault_spec.hpp"
+
+#include <algorithm>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "emulator/scenario.hpp"
+
+namespace hil::emulator {
+namespace {
+
+/// The kinds' names for one class of target, for messages.
+std::vector<std::string> kind_names(bool on_bus) {
+  std::vector<std::string> out;
+  for (const FaultKindInfo& k : kFaultKinds)
+    if (k.on_bus == on_bus) out.emplace_back(k.name);
+  return out;
+}
+
+}  // namespace
+
+FaultSpec read_fault(Options& o, std::string where) {
+  FaultSpec f;
+  f.where = std::move(where);
+  f.name = o.string("name", "");
+  if (f.name.empty())
+    o.fail("name", "every fault needs a name (its random stream derives from it)");
+  f.target = o.string("target", "");
+  f.target_where = o.where("target");
+  if (f.target.empty())
+    o.fail("target",
+           "every fault needs a target: \"i2c-N\", \"i2c-N/0xAA\", \"i2c-N/0xAA/0xRR[..0xSS]\", "
+           "\"plant.SIGNAL\" or \"DEVICE.PORT\"");
+  f.on_bus = f.target.starts_with("i2c-");
+  if (!f.on_bus && (f.target.find('/') != std::string::npos || f.target == "loop"))
+    o.fail("target",
+           fmt::format("\"{}\": faults on DAQ channels and on the controller loop are not "
+                       "supported yet; supported targets: an I2C bus, address or register range "
+                       "(\"i2c-1\", \"i2c-1/0x68\", \"i2c-1/0x68/0x3b..0x48\") and a plant or "
+                       "device signal (\"plant.SIGNAL\", \"DEVICE.PORT\")",
+                       f.target));
+  f.kind_name = o.string("kind", "");
+  f.kind_where = o.where("kind");
+  const auto kind = std::find_if(kFaultKinds.begin(), kFaultKinds.end(), [&](const auto& k) {
+    return k.name == f.kind_name && k.on_bus == f.on_bus;
+  });
+  if (kind == kFaultKinds.end()) {
+    const auto here = kind_names(f.on_bus), there = kind_names(!f.on_bus);
+    const bool other = std::find(there.begin(), there.end(), f.kind_name) != there.end();
+    o.fail("kind",
+           fmt::format("\"{}\" {}; kinds on {}: {}", f.kind_name,
+                       other ? fmt::format("acts on {}, not on \"{}\"",
+                                           f.on_bus ? "a signal" : "an I2C target", f.target)
+                             : "is not a fault kind" + did_you_mean(f.kind_name, here),
+                       f.on_bus ? "an I2C target" : "a signal", name_list(here)));
+  }
+  f.kind = kind->kind;
+
+  // When.
+  f.from_s = o.number("from_s", 0.0, 0.0, 1e9);
+  if (o.has("for_s")) f.for_s = o.number("for_s", 0.0, 1e-9, 1e9);
+  f.optional = o.boolean("optional", false);
+  const bool picks = f.on_bus || f.kind == FaultKind::kSpike;
+  int triggers = 0;
+  if (o.has("at_transfer")) {
+    if (!f.on_bus) o.fail("at_transfer", "at_transfer counts I2C transfers: a bus fault's trigger");
+    f.at_transfer = static_cast<std::uint64_t>(o.integer("at_transfer", 1, 1, INT64_MAX));
+    ++triggers;
+  }
+  if (o.has("every_n")) {
+    if (!picks)
+      o.fail("every_n", fmt::format("a {} fault acts at every plant step of its window; every_n "
+                                    "picks transfers (bus faults) or steps (spike)",
+                                    f.kind_name));
+    f.every_n = static_cast<std::uint64_t>(o.integer("every_n", 1, 1, INT64_MAX));
+    ++triggers;
+  }
+  if (o.has("probability")) {
+    if (!picks)
+      o.fail("probability",
+             fmt::format("a {} fault acts at every plant step of its window; probability picks "
+                         "transfers (bus faults) or steps (spike)",
+                         f.kind_name));
+    f.probability = o.number("probability", 1.0, 0.0, 1.0);
+    ++triggers;
+  }
+  if (triggers > 1)
+    o.fail(o.has("probability") ? "probability" : "every_n",
+           "give at most one of at_transfer, every_n and probability");
+  if (f.kind == FaultKind::kSpike && triggers == 0)
+    o.fail("kind", "a spike needs every_n or probability (which plant steps it hits)");
+
+  // What.
+  switch (f.kind) {
+    case FaultKind::kNackData:
+      f.byte = static_cast<std::uint32_t>(o.integer("byte", 1, 1, 8192));
+      break;
+    case FaultKind::kBusDelay: {
+      if (!o.has("delay_ms")) o.fail("delay_ms", "a delay needs delay_ms");
+      f.delay.ms = o.number("delay_ms", 0.0, 0.0, 60'000.0);
+      const std::string shape = o.string("distribution", "constant");
+      if (shape == "constant") {
+        f.delay.shape = DelayDistribution::Shape::kConstant;
+      } else if (shape == "uniform" || shape == "normal") {
+        f.delay.shape = shape == "uniform" ? DelayDistribution::Shape::kUniform
+                                           : DelayDistribution::Shape::kNormal;
+        if (!o.has("jitter_ms"))
+          o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms", shape));
+        f.delay.jitter_ms = o.number("jitter_ms", 0.0, 0.0, 60'000.0);
+        if (f.delay.shape == DelayDistribution::Shape::kUniform && f.delay.jitter_ms > f.delay.ms)
+          o.fail("jitter_ms",
+                 fmt::format("{} ms is more than delay_ms {}: a uniform delay on [delay_ms - "
+                             "jitter_ms, delay_ms + jitter_ms] would be negative",
+                             f.delay.jitter_ms, f.delay.ms));
+      } else {
+        o.fail("distribution",
+               fmt::format("\"{}\"{}: expected \"constant\", \"uniform\" or \"normal\"", shape,
+                           did_you_mean(shape, {"constant", "uniform", "normal"})));
+      }
+      break;
+    }
+    case FaultKind::kBitflip:
+      if (!o.has("bit_rate")) o.fail("bit_rate", "a bitflip needs bit_rate (per reply bit)");
+      f.bit_rate = o.number("bit_rate", 0.0, 1e-12, 1.0);
+      break;
+    case FaultKind::kStuck:
+      if (o.has("value")) f.value = o.number("value", 0.0, -1e300, 1e300);
+      break;
+    case FaultKind::kOffset:
+      if (!o.has("offset")) o.fail("offset", "an offset fault needs offset");
+      f.offset = o.number("offset", 0.0, -1e300, 1e300);
+      break;
+    case FaultKind::kScale:
+      if (!o.has("scale")) o.fail("scale", "a scale fault needs scale");
+      f.scale = o.number("scale", 1.0, -1e300, 1e300);
+      break;
+    case FaultKind::kNoise:
+      if (!o.has("stddev")) o.fail("stddev", "a noise fault needs stddev");
+      f.stddev = o.number("stddev", 0.0, 0.0, 1e300);
+      break;
+    case FaultKind::kSpike:
+      if (!o.has("amplitude")) o.fail("amplitude", "a spike needs amplitude");
+      f.amplitude = o.number("amplitude", 0.0, -1e300, 1e300);
+      break;
+    case FaultKind::kTransportDelay:
+      if (!o.has("delay_ms")) o.fail("delay_ms", "a delay needs delay_ms");
+      f.delay_ms = o.number("delay_ms", 0.0, 0.0, 60'000.0);
+      break;
+    case FaultKind::kNackAddress:
+    case FaultKind::kTimeout:
+    case FaultKind::kArbitrationLost:
+    case FaultKind::kStale:
+      break;
+  }
+  o.finish(fmt::format("a {} fault on {}", f.kind_name, f.on_bus ? "an I2C target" : "a signal"));
+  return f;
+}
+
+}  // namespace hil::emulator

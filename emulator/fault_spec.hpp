@@ -1,0 +1,101 @@
+// SPDX-License-Identifier: MIT
+// A scenario's faults as its file declares them ([faults], [[fault]]): what is hit, how, when.
+// The exact semantics of every kind, target and trigger are in docs/faults.md; the runtime is
+// emulator/faults.hpp.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace hil::emulator {
+
+class Options;
+
+/// What a fault does. Bus kinds act on an I2C transfer; signal kinds on a plant or device signal
+/// as it passes along the scenario's wires, once per plant step.
+enum class FaultKind : std::uint8_t {
+  // bus
+  kNackAddress,      ///< the address byte of the first message to the target is not acknowledged
+  kNackData,         ///< data byte `byte` of the first write to the target is not acknowledged
+  kTimeout,          ///< the adapter gives up at the first message to the target
+  kArbitrationLost,  ///< another master wins the bus at the first message to the target
+  kBusDelay,         ///< the transfer completes `delay` late (the caller blocks)
+  kBitflip,          ///< each bit of the reply flips with probability `bit_rate`
+  kStale,            ///< the reply repeats the previous reply to the same request
+  // signal
+  kStuck,           ///< the signal holds `value` (or its value when the fault began)
+  kOffset,          ///< signal + `offset`
+  kScale,           ///< signal × `scale`
+  kNoise,           ///< signal + white noise of `stddev`, a new draw each plant step
+  kSpike,           ///< signal + `amplitude` at the steps the trigger picks
+  kTransportDelay,  ///< the signal as it was `delay_ms` earlier (a delay line)
+};
+
+/// A kind as a scenario names it, what it acts on and one line of doc (docs/faults.md).
+struct FaultKindInfo {
+  FaultKind kind;
+  std::string_view name;
+  bool on_bus;  ///< true: an I2C target ("i2c-N[/0xAA[/0xRR[..0xSS]]]"); false: a signal
+  std::string_view doc;
+};
+/// Every kind. "delay" names two: kBusDelay on a bus target, kTransportDelay on a signal.
+inline constexpr std::array<FaultKindInfo, 13> kFaultKinds{{
+    {FaultKind::kNackAddress, "nack_address", true, "the address byte is not acknowledged"},
+    {FaultKind::kNackData, "nack_data", true, "data byte `byte` of a write is not acknowledged"},
+    {FaultKind::kTimeout, "timeout", true,
+     "the adapter gives up; the caller waits its fd's I2C_TIMEOUT"},
+    {FaultKind::kArbitrationLost, "arbitration_lost", true, "another master wins the bus"},
+    {FaultKind::kBusDelay, "delay", true, "the transfer completes late (the caller blocks)"},
+    {FaultKind::kBitflip, "bitflip", true, "reply bits flip, each with probability bit_rate"},
+    {FaultKind::kStale, "stale", true, "the reply repeats the previous one to the same request"},
+    {FaultKind::kStuck, "stuck", false, "holds `value`, or the value when the fault began"},
+    {FaultKind::kOffset, "offset", false, "adds `offset`"},
+    {FaultKind::kScale, "scale", false, "multiplies by `scale`"},
+    {FaultKind::kNoise, "noise", false, "adds white noise of `stddev` (a draw per plant step)"},
+    {FaultKind::kSpike, "spike", false, "adds `amplitude` at the plant steps the trigger picks"},
+    {FaultKind::kTransportDelay, "delay", false, "the value `delay_ms` earlier (a delay line)"},
+}};
+
+/// A delay's distribution: every draw is `ms` ("constant"), uniform on [ms − jitter, ms +
+/// jitter] ("uniform"; jitter ≤ ms), or normal of mean ms and standard deviation jitter,
+/// truncated to [max(0, ms − 3 jitter), ms + 3 jitter] by redrawing ("normal").
+struct DelayDistribution {
+  enum class Shape : std::uint8_t { kConstant, kUniform, kNormal } shape = Shape::kConstant;
+  double ms = 0.0, jitter_ms = 0.0;
+};
+
+/// One [[fault]] entry.
+struct FaultSpec {
+  std::string name;
+  std::string target;  ///< "i2c-1", "i2c-1/0x68", "i2c-1/0x68/0x3b..0x48", "plant.x", "imu.port"
+  std::string kind_name;
+  FaultKind kind = FaultKind::kNackAddress;  ///< from kind_name and the target's class
+  bool on_bus = false;                       ///< the target is an I2C bus, address or register
+  // When: the window [from_s, from_s + for_s), then at most one of these within it.
+  double from_s = 0.0, for_s = 1e300;
+  std::uint64_t at_transfer = 0;  ///< bus: only the n-th matching transfer (1-based; 0: not given)
+  std::uint64_t every_n = 0;      ///< every n-th match (0: not given)
+  std::optional<double> probability;  ///< each match with this probability
+  bool optional = false;              ///< a fault that never took effect does not void the run
+  // What: the kind's parameters.
+  std::uint32_t byte = 1;                ///< nack_data: the data byte refused (1-based)
+  DelayDistribution delay;               ///< delay (bus)
+  double delay_ms = 0.0;                 ///< delay (signal)
+  double bit_rate = 0.0;                 ///< bitflip
+  std::optional<double> value;           ///< stuck
+  double offset = 0.0, scale = 1.0;      ///< offset, scale
+  double stddev = 0.0, amplitude = 0.0;  ///< noise, spike
+  // Where the file says it.
+  std::string where, target_where, kind_where;
+};
+
+/// Reads one [[fault]] table: the target's class (a bus target starts with "i2c-", a signal is
+/// "plant.NAME" or "DEVICE.PORT") picks the kind; only the keys of that kind and its triggers
+/// are accepted. Whether the bus, address or signal exists is checked by resolve_scenario.
+/// Throws ScenarioError naming the key.
+FaultSpec read_fault(Options& o, std::string where);
+
+}  // namespace hil::emulator

@@ -1,0 +1,464 @@
+// SPDX-License-Identifier: MIT
+#include "emulator/faults.hpp"
+
+#include <string.h>
+
+#include <algorithm>
+#include <charconv>
+#include <climits>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "emulator/device_node.hpp"
+#include "emulator/plant_model.hpp"
+#include "emulator/random.hpp"
+
+namespace hil::emulator {
+
+using protocol::I2cMessage;
+using protocol::I2cStatus;
+
+namespace {
+
+std::optional<unsigned> parse_number(std::string_view t, unsigned max) {
+  unsigned v = 0;
+  int base = 10;
+  if (t.starts_with("0x") || t.starts_with("0X")) {
+    t.remove_prefix(2);
+    base = 16;
+  }
+  if (t.empty()) return std::nullopt;
+  const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v, base);
+  if (ec != std::errc() || end != t.data() + t.size() || v > max) return std::nullopt;
+  return v;
+}
+
+/// A uniform draw in [0, 1) from the raw 53 bits (toolchain-independent, like random.hpp).
+double uniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+/// The stream of fault `name`: FNV-1a of the name mixed with the seed (SplitMix64's finaliser),
+/// so adding or renaming one fault never changes another's draws.
+std::uint64_t stream_seed(std::uint64_t seed, std::string_view name) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const char c : name) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
+  std::uint64_t z = seed ^ h;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
+std::int64_t to_ns(double s) {
+  return s >= 9.2e9 ? INT64_MAX : static_cast<std::int64_t>(std::llround(s * 1e9));
+}
+
+/// The index of the first message of `messages` the target addresses, if any does.
+std::optional<std::size_t> first_message(const BusTarget& t, std::span<const I2cMessage> messages) {
+  for (std::size_t i = 0; i < messages.size(); ++i)
+    if (!t.address || messages[i].address == *t.address) return i;
+  return std::nullopt;
+}
+
+/// Whether the transfer is one the target names: on its address, and for a register range, the
+/// first message to it a write whose first byte (the register pointer) is in the range.
+bool matches(const BusTarget& t, std::span<const I2cMessage> messages) {
+  const auto i = first_message(t, messages);
+  if (!i) return false;
+  if (!t.registers) return true;
+  const I2cMessage& m = messages[*i];
+  return !m.is_read() && !m.data.empty() && m.data[0] >= t.registers->first &&
+         m.data[0] <= t.registers->second;
+}
+
+/// What a request was, for the stale fault's memory: address, written bytes and read lengths.
+std::string request_key(std::span<const I2cMessage> messages) {
+  std::string k;
+  for (const I2cMessage& m : messages) {
+    k += static_cast<char>(m.address);
+    k += m.is_read() ? 'r' : 'w';
+    if (m.is_read())
+      k += std::to_string(m.data.size());
+    else
+      k.append(m.data.begin(), m.data.end());
+    k += ';';
+  }
+  return k;
+}
+
+std::string errno_name(int e) {
+  const char* n = ::strerrorname_np(e);
+  return n != nullptr ? n : std::to_string(e);
+}
+
+double draw_delay_ms(const DelayDistribution& d, std::mt19937_64& rng) {
+  switch (d.shape) {
+    case DelayDistribution::Shape::kConstant:
+      return d.ms;
+    case DelayDistribution::Shape::kUniform:
+      return d.ms - d.jitter_ms + 2.0 * d.jitter_ms * uniform(rng);
+    case DelayDistribution::Shape::kNormal: {
+      const double lo = std::max(0.0, d.ms - 3.0 * d.jitter_ms), hi = d.ms + 3.0 * d.jitter_ms;
+      for (;;) {  // redraw outside the truncation (at most 0.3 % of draws)
+        const double x = d.ms + d.jitter_ms * standard_normal(rng);
+        if (x >= lo && x <= hi) return x;
+      }
+    }
+  }
+  return d.ms;
+}
+
+}  // namespace
+
+std::optional<BusTarget> parse_bus_target(std::string_view text) {
+  if (!text.starts_with("i2c-")) return std::nullopt;
+  text.remove_prefix(4);
+  std::vector<std::string_view> parts;
+  for (std::size_t at = 0;;) {
+    const auto slash = text.find('/', at);
+    parts.push_back(text.substr(at, slash == std::string_view::npos ? slash : slash - at));
+    if (slash == std::string_view::npos) break;
+    at = slash + 1;
+  }
+  if (parts.size() > 3) return std::nullopt;
+  BusTarget t;
+  const auto bus = parse_number(parts[0], 127);
+  if (!bus || parts[0].starts_with("0x")) return std::nullopt;
+  t.bus = static_cast<std::uint8_t>(*bus);
+  if (parts.size() > 1) {
+    const auto a = parse_number(parts[1], 0x7F);
+    if (!a) return std::nullopt;
+    t.address = static_cast<std::uint8_t>(*a);
+  }
+  if (parts.size() > 2) {
+    const auto dots = parts[2].find("..");
+    const auto lo = parse_number(parts[2].substr(0, dots), 0xFF);
+    const auto hi =
+        dots == std::string_view::npos ? lo : parse_number(parts[2].substr(dots + 2), 0xFF);
+    if (!lo || !hi || *hi < *lo) return std::nullopt;
+    t.registers = {static_cast<std::uint8_t>(*lo), static_cast<std::uint8_t>(*hi)};
+  }
+  return t;
+}
+
+std::vector<std::size_t> fault_wires(const Scenario& s, const FaultSpec& f) {
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < s.wires.size(); ++i)
+    if (s.wires[i].from == f.target || s.wires[i].to == f.target) out.push_back(i);
+  return out;
+}
+
+void check_fault_targets(const Scenario& s) {
+  for (const FaultSpec& f : s.faults) {
+    auto fail = [&](const std::string& why) {
+      throw ScenarioError(
+          fmt::format("{}: key 'target': fault \"{}\": {}", f.target_where, f.name, why));
+    };
+    if (f.on_bus) {
+      const auto t = parse_bus_target(f.target);
+      if (!t)
+        fail(
+            fmt::format("\"{}\": expected \"i2c-N\", \"i2c-N/0xAA\", \"i2c-N/0xAA/0xRR\" or "
+                        "\"i2c-N/0xAA/0xRR..0xSS\" (bus number, 7-bit address, register range)",
+                        f.target));
+      const auto bus = std::find_if(s.buses.begin(), s.buses.end(),
+                                    [&](const BusSpec& b) { return b.number == t->bus; });
+      if (bus == s.buses.end()) fail(fmt::format("bus {} is not declared in a [[bus]]", t->bus));
+      if (t->address) {
+        const auto d = std::find_if(s.devices.begin(), s.devices.end(), [&](const DeviceSpec& x) {
+          return x.on_i2c && x.bus == t->bus && x.address == *t->address;
+        });
+        // (A device may answer at a second address too, the MPU's magnetometer in bypass: such an
+        // address is accepted, since it cannot be known here whether the controller enables it.)
+        const bool second = std::any_of(s.devices.begin(), s.devices.end(), [&](const auto& x) {
+          return x.on_i2c && x.bus == t->bus && (x.type == "mpu9150" || x.type == "mpu9250") &&
+                 *t->address == 0x0C;
+        });
+        if (d == s.devices.end() && !second)
+          fail(
+              fmt::format("no device answers at 0x{:02x} on bus {}: a fault there would change "
+                          "nothing",
+                          *t->address, t->bus));
+      }
+      if (t->registers && !t->address) fail("a register range needs an address");
+    } else {
+      const auto dot = f.target.find('.');
+      if (dot == std::string::npos || dot == 0 || dot + 1 == f.target.size())
+        fail(fmt::format("\"{}\": a signal is \"plant.SIGNAL\" or \"DEVICE.PORT\"", f.target));
+      if (fault_wires(s, f).empty()) {
+        std::vector<std::string> ends;
+        for (const WireSpec& w : s.wires) {
+          if (std::find(ends.begin(), ends.end(), w.from) == ends.end()) ends.push_back(w.from);
+          if (std::find(ends.begin(), ends.end(), w.to) == ends.end()) ends.push_back(w.to);
+        }
+        fail(fmt::format(
+            "\"{}\" is on no wire, so a fault on it would act on nothing{}; wired "
+            "signals: {}",
+            f.target, did_you_mean(f.target, ends), ends.empty() ? "none" : name_list(ends)));
+      }
+    }
+  }
+}
+
+FaultInjector::FaultInjector(const Scenario& s)
+    : step_ns_(std::max<std::int64_t>(1, std::llround(s.step_s * 1e9))) {
+  chain_of_wire_.assign(s.wires.size(), -1);
+  faults_.reserve(s.faults.size());  // bus_faults_ points into it
+  for (const FaultSpec& spec : s.faults) {
+    State f;
+    f.spec = &spec;
+    f.rng.seed(stream_seed(s.fault_seed, spec.name));
+    f.from_ns = to_ns(spec.from_s);
+    f.until_ns = spec.for_s >= 1e299 ? INT64_MAX : f.from_ns + to_ns(spec.for_s);
+    const std::size_t index = faults_.size();
+    if (spec.on_bus) {
+      f.bus = *parse_bus_target(spec.target);  // checked at resolve
+      if (std::find(buses_with_faults_.begin(), buses_with_faults_.end(), f.bus.bus) ==
+          buses_with_faults_.end())
+        buses_with_faults_.push_back(f.bus.bus);
+    } else {
+      for (const std::size_t w : fault_wires(s, spec)) {
+        if (chain_of_wire_[w] < 0) {
+          chain_of_wire_[w] = static_cast<int>(chains_.size());
+          chains_.emplace_back();
+        }
+        Chain& c = chains_[static_cast<std::size_t>(chain_of_wire_[w])];
+        c.faults.push_back(index);
+        c.from_ns =
+            std::min(c.from_ns, spec.kind == FaultKind::kTransportDelay ? INT64_MIN : f.from_ns);
+        c.until_ns = std::max(c.until_ns, f.until_ns);
+      }
+    }
+    faults_.push_back(std::move(f));
+    if (spec.on_bus) {
+      bus_faults_.push_back(&faults_.back());
+      bus_from_ns_ = std::min(bus_from_ns_, faults_.back().from_ns);
+      bus_until_ns_ = std::max(bus_until_ns_, faults_.back().until_ns);
+    }
+  }
+}
+
+bool FaultInjector::picks(State& f) {
+  ++f.matches;
+  const FaultSpec& s = *f.spec;
+  if (s.at_transfer != 0) return f.matches == s.at_transfer;
+  if (s.every_n != 0) return f.matches % s.every_n == 0;
+  if (s.probability) return uniform(f.rng) < *s.probability;
+  return true;
+}
+
+void FaultInjector::on_record(std::function<void(const FaultRecord&)> fn) {
+  listener_ = std::move(fn);
+  if (!listener_) return;
+  heard_ = true;
+  for (const FaultRecord& r : unheard_) listener_(r);
+  unheard_.clear();
+}
+
+void FaultInjector::record(FaultRecord r) {
+  if (listener_)
+    listener_(r);
+  else if (!heard_ && unheard_.size() < kMaxUnheard)  // a World nobody listens to keeps a few
+    unheard_.push_back(std::move(r));
+}
+
+void FaultInjector::applied(State& f, SimTime now, std::uint64_t seq, std::string effect,
+                            std::optional<double> value) {
+  if (f.count.applied++ == 0) f.count.first = now;
+  f.count.last = now;
+  record(FaultRecord{now, seq, f.spec, std::move(effect), value});
+}
+
+TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
+                                       std::span<I2cMessage> messages, SimTime now,
+                                       std::uint64_t seq) {
+  // Which faults this transfer meets; the first failure in declaration order is the one injected.
+  std::optional<BusInjection> injection;
+  State* failing = nullptr;
+  after_.clear();  // delay, bitflip, stale: applied to the outcome
+  bool stale = false;
+  for (State* fp : bus_faults_) {
+    State& f = *fp;
+    if (f.bus.bus != number || !in_window(f, now) || !matches(f.bus, messages)) continue;
+    const auto at = *first_message(f.bus, messages);
+    BusInjection inj;
+    inj.message = at;
+    switch (f.spec->kind) {
+      case FaultKind::kNackAddress:
+        inj.status = I2cStatus::kAddressNack;
+        break;
+      case FaultKind::kTimeout:
+        inj.status = I2cStatus::kTimeout;
+        break;
+      case FaultKind::kArbitrationLost:
+        inj.status = I2cStatus::kArbitrationLost;
+        break;
+      case FaultKind::kNackData: {
+        // The first write to the target with that many data bytes; none: nothing to refuse.
+        std::optional<std::size_t> write;
+        for (std::size_t i = at; i < messages.size() && !write; ++i)
+          if (!messages[i].is_read() && messages[i].address == messages[at].address &&
+              messages[i].data.size() >= f.spec->byte)
+            write = i;
+        if (!write) continue;
+        inj.status = I2cStatus::kDataNack;
+        inj.message = *write;
+        inj.byte = f.spec->byte;
+        break;
+      }
+      default:
+        stale = stale || f.spec->kind == FaultKind::kStale;
+        after_.push_back(&f);
+        continue;
+    }
+    if (injection || !picks(f)) continue;  // one failure per transfer; later ones do not count
+    injection = inj;
+    failing = &f;
+  }
+
+  // The stale faults' memory is keyed by the request as it was, before the bus fills it.
+  const std::string key = stale ? request_key(messages) : std::string();
+  TransferResult r = bus.transfer(messages, injection ? &*injection : nullptr);
+  if (failing != nullptr) {
+    r.fault = failing->spec->name;
+    const int e = bus.profile().to_errno(r.status);
+    applied(*failing, now, seq,
+            fmt::format("{} ({}) at message {}", protocol::to_string(r.status), errno_name(e),
+                        r.failed_message + 1));
+  }
+  for (State* f : after_) {
+    const FaultKind k = f->spec->kind;
+    if (k == FaultKind::kBusDelay) {
+      if (!picks(*f)) continue;
+      const double ms = draw_delay_ms(f->spec->delay, f->rng);
+      r.delay_ns += static_cast<std::uint64_t>(std::llround(ms * 1e6));
+      applied(*f, now, seq, "late", ms);
+      continue;
+    }
+    if (r.status != I2cStatus::kOk) continue;  // nothing was read
+    if (k == FaultKind::kStale) {
+      // The first reply to a request inside the window is fresh; every later one repeats it.
+      auto [it, first] = f->replies.try_emplace(key);
+      if (first) {
+        for (const I2cMessage& m : messages)
+          if (m.is_read()) it->second.push_back(m.data);
+      } else if (picks(*f)) {
+        std::size_t j = 0;
+        for (I2cMessage& m : messages)
+          if (m.is_read()) m.data = it->second[j++];
+        applied(*f, now, seq, "stale reply");
+      }
+      continue;
+    }
+    if (k == FaultKind::kBitflip && picks(*f)) {
+      std::string flipped;
+      std::size_t bit = 0, n = 0;
+      for (I2cMessage& m : messages) {
+        if (!m.is_read()) continue;
+        for (std::uint8_t& b : m.data)
+          for (int i = 7; i >= 0; --i, ++bit)
+            if (uniform(f->rng) < f->spec->bit_rate) {
+              b = static_cast<std::uint8_t>(b ^ (1u << i));
+              flipped += fmt::format("{}{}", n++ ? "," : "", bit);
+            }
+      }
+      if (n > 0) applied(*f, now, seq, "bits " + flipped + " flipped", static_cast<double>(n));
+    }
+  }
+  return r;
+}
+
+int FaultInjector::chain_of_wire(std::size_t wire) const {
+  return wire < chain_of_wire_.size() ? chain_of_wire_[wire] : -1;
+}
+
+double FaultInjector::signal(int chain, SimTime now, double value) {
+  Chain& c = chains_[static_cast<std::size_t>(chain)];
+  c.live = false;
+  for (const std::size_t i : c.faults) {
+    value = apply_signal(faults_[i], now, value);
+    c.live = c.live || faults_[i].active;
+  }
+  return value;
+}
+
+double FaultInjector::apply_signal(State& f, SimTime now, double v) {
+  const auto step_no = static_cast<std::uint64_t>(now.count() / step_ns_);
+  // Several wires from one source: one effect per step, the same on each.
+  if (f.cache_t == now.count() && f.cache_in == v) return f.cache_out;
+  f.cache_t = now.count();
+  f.cache_in = v;
+  const FaultSpec& s = *f.spec;
+  double out = v;
+  if (s.kind == FaultKind::kTransportDelay) {
+    f.history.emplace_back(now.count(), v);
+    const std::int64_t back = now.count() - to_ns(s.delay_ms * 1e-3);
+    while (f.history.size() > 2 && f.history[1].first <= back) f.history.pop_front();
+    if (in_window(f, now)) {
+      const auto& [t0, v0] = f.history.front();
+      out = v0;  // before the first sample: the first value
+      if (f.history.size() > 1 && back > t0) {
+        const auto& [t1, v1] = f.history[1];
+        out = back >= t1
+                  ? v1
+                  : v0 + (v1 - v0) * static_cast<double>(back - t0) / static_cast<double>(t1 - t0);
+      }
+    }
+  }
+  const bool active = in_window(f, now);
+  if (!active) {
+    if (f.active) {
+      f.active = false;
+      if (s.kind != FaultKind::kNoise && s.kind != FaultKind::kSpike)
+        record(FaultRecord{now, step_no, &s, "off", std::nullopt});
+    }
+    f.cache_out = v;
+    return v;
+  }
+  const bool began = !f.active;
+  f.active = true;
+  switch (s.kind) {
+    case FaultKind::kStuck:
+      if (began) f.held = s.value.value_or(v);
+      out = f.held;
+      break;
+    case FaultKind::kOffset:
+      out = v + s.offset;
+      break;
+    case FaultKind::kScale:
+      out = v * s.scale;
+      break;
+    case FaultKind::kNoise: {
+      const double d = s.stddev * standard_normal(f.rng);
+      out = v + d;
+      applied(f, now, step_no, "noise", d);
+      break;
+    }
+    case FaultKind::kSpike:
+      if (picks(f)) {
+        out = v + s.amplitude;
+        applied(f, now, step_no, "spike", s.amplitude);
+      }
+      break;
+    default:
+      break;
+  }
+  if (s.kind != FaultKind::kNoise && s.kind != FaultKind::kSpike) {
+    // Continuous effects: one record when they begin, one when they end; each step counts.
+    if (began) {
+      const std::optional<double> shown =
+          s.kind == FaultKind::kStuck            ? std::optional<double>(f.held)
+          : s.kind == FaultKind::kOffset         ? std::optional<double>(s.offset)
+          : s.kind == FaultKind::kScale          ? std::optional<double>(s.scale)
+          : s.kind == FaultKind::kTransportDelay ? std::optional<double>(s.delay_ms)
+                                                 : std::nullopt;
+      applied(f, now, step_no, "on", shown);
+    } else {
+      ++f.count.applied;
+      f.count.last = now;
+    }
+  }
+  f.cache_out = out;
+  return out;
+}
+
+}  // namespace hil::emulator

@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: MIT
+// The faults of a run (docs/faults.md): each draws from its own random stream (derived from the
+// scenario's fault seed and the fault's name), acts on the I2C transfers or the wired signals it
+// targets inside its window, and reports every effect it applied (faults.jsonl) and how often.
+#pragma once
+
+#include <algorithm>
+#include <climits>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <optional>
+#include <random>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "emulator/event_sink.hpp"
+#include "emulator/i2c_bus.hpp"
+#include "emulator/scenario.hpp"
+
+namespace hil::emulator {
+
+/// One effect a fault applied.
+struct FaultRecord {
+  SimTime time{0};
+  /// Bus faults: the World's transfer number (1-based); signal faults: the plant step number.
+  std::uint64_t seq = 0;
+  const FaultSpec* fault = nullptr;
+  std::string effect;  ///< "address NACK (EREMOTEIO)", "2.5 ms late", "on", "off", "draw", ...
+  std::optional<double> value;  ///< the drawn or applied value, if there is one
+};
+
+/// How often a fault took effect.
+struct FaultCount {
+  std::uint64_t applied = 0;
+  SimTime first{-1}, last{-1};
+};
+
+/// An I2C target of a fault: a bus, an address on it, a register range of that address.
+struct BusTarget {
+  std::uint8_t bus = 0;
+  std::optional<std::uint8_t> address;
+  std::optional<std::pair<std::uint8_t, std::uint8_t>> registers;  ///< first..last, inclusive
+};
+/// Parses "i2c-N", "i2c-N/0xAA", "i2c-N/0xAA/0xRR" or "i2c-N/0xAA/0xRR..0xSS"; std::nullopt if
+/// the text is none of them.
+std::optional<BusTarget> parse_bus_target(std::string_view text);
+
+/// The wires (indices in Scenario::wires) a signal fault acts on: those from its target if it is a
+/// plant or device output, the one into it if it is an input. `scenario` must have its wires
+/// resolved.
+std::vector<std::size_t> fault_wires(const Scenario& scenario, const FaultSpec& fault);
+
+/// Checks every fault's target against the resolved rig: the bus is declared, a device answers at
+/// the address, the signal is on a wire. Throws ScenarioError naming the fault's `target` key.
+void check_fault_targets(const Scenario& scenario);
+
+class FaultInjector {
+ public:
+  explicit FaultInjector(const Scenario& scenario);
+  [[nodiscard]] bool empty() const { return faults_.empty(); }
+  /// Whether a bus fault can act on a transfer on `bus` at `now` (false: the World hands the
+  /// transfer to the bus directly, so idle faults cost one comparison).
+  [[nodiscard]] bool touches_bus(std::uint8_t bus, SimTime now) const {
+    return now.count() >= bus_from_ns_ && now.count() < bus_until_ns_ &&
+           std::find(buses_with_faults_.begin(), buses_with_faults_.end(), bus) !=
+               buses_with_faults_.end();
+  }
+
+  /// One transfer on `bus` (number `number`) at `now`, the World's `seq`-th, with the bus
+  /// faults that match it applied.
+  TransferResult transfer(I2cBus& bus, std::uint8_t number,
+                          std::span<protocol::I2cMessage> messages, SimTime now, std::uint64_t seq);
+
+  /// The signal faults on wire `wire` (index in Scenario::wires), as a chain id; -1 if none.
+  [[nodiscard]] int chain_of_wire(std::size_t wire) const;
+  /// Whether chain `chain` can change a value at `now` (false: signal() would return it as is;
+  /// the World skips the call, so idle faults cost one comparison per wire and step).
+  [[nodiscard]] bool touches(int chain, SimTime now) const {
+    const Chain& c = chains_[static_cast<std::size_t>(chain)];
+    return c.live || (now.count() >= c.from_ns && now.count() < c.until_ns);
+  }
+  /// `value` on a wire with chain `chain` at `now` (a plant step boundary), the chain's faults
+  /// applied in declaration order.
+  double signal(int chain, SimTime now, double value);
+
+  /// Called for every applied effect; first with those applied before it was set (the World's
+  /// first sample at t = 0, taken while it is built).
+  void on_record(std::function<void(const FaultRecord&)> fn);
+  [[nodiscard]] const FaultCount& count(std::size_t fault) const { return faults_[fault].count; }
+  [[nodiscard]] std::size_t size() const { return faults_.size(); }
+  [[nodiscard]] const FaultSpec& spec(std::size_t fault) const { return *faults_[fault].spec; }
+
+ private:
+  struct State {
+    const FaultSpec* spec = nullptr;
+    std::mt19937_64 rng;
+    std::int64_t from_ns = 0, until_ns = 0;  ///< the window [from, until)
+    std::uint64_t matches = 0;               ///< matches inside the window
+    FaultCount count;
+    BusTarget bus;  ///< bus faults
+    // stale: the first reply to each request inside the window (key: address, written bytes,
+    // read lengths)
+    std::map<std::string, std::vector<std::vector<std::uint8_t>>> replies;
+    // signal faults
+    bool active = false;
+    double held = 0.0;                                    ///< stuck: the value held
+    std::deque<std::pair<std::int64_t, double>> history;  ///< delay: (t ns, value)
+    std::int64_t cache_t = -1;
+    double cache_in = 0.0, cache_out = 0.0;
+  };
+  [[nodiscard]] bool in_window(const State& f, SimTime now) const {
+    return now.count() >= f.from_ns && now.count() < f.until_ns;
+  }
+  /// A match inside the window: whether the trigger picks it (counts it; draws if probabilistic).
+  bool picks(State& f);
+  void applied(State& f, SimTime now, std::uint64_t seq, std::string effect,
+               std::optional<double> value = std::nullopt);
+  double apply_signal(State& f, SimTime now, double v);
+
+  /// The signal faults on one wire, and when any of them can act: from the earliest window start
+  /// (a delay line records always) to the latest end, or while one is active.
+  struct Chain {
+    std::vector<std::size_t> faults;
+    std::int64_t from_ns = INT64_MAX, until_ns = INT64_MIN;
+    bool live = false;
+  };
+  std::vector<State> faults_;
+  std::vector<State*> bus_faults_;  ///< in declaration order
+  std::vector<State*> after_;       ///< scratch: the faults that act on a transfer's outcome
+  std::int64_t step_ns_ = 1;        ///< the plant step: a signal record's seq is now / step
+  std::vector<Chain> chains_;
+  std::vector<int> chain_of_wire_;
+  std::vector<std::uint8_t> buses_with_faults_;
+  std::int64_t bus_from_ns_ = INT64_MAX, bus_until_ns_ = INT64_MIN;  ///< all bus faults' windows
+  std::function<void(const FaultRecord&)> listener_;
+  static constexpr std::size_t kMaxUnheard = 4096;
+  std::vector<FaultRecord> unheard_;  ///< records made before the first listener (at most 4096)
+  bool heard_ = false;                ///< a listener was set once: later records without one drop
+  void record(FaultRecord r);
+};
+
+}  // namespace hil::emulator

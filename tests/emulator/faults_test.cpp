@@ -1,0 +1,456 @@
+// SPDX-License-Identifier: MIT
+// Faults (docs/faults.md): each kind does exactly what it says inside its window and nothing
+// outside it; the errno is the adapter profile's; each fault's draws are its own; what cannot be
+// applied is refused at load naming the key.
+#include "emulator/faults.hpp"
+
+#include <cerrno>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "emulator/devices/pci6221.hpp"
+#include "emulator/world.hpp"
+
+namespace hil::emulator {
+namespace {
+
+using protocol::I2cMessage;
+using protocol::I2cStatus;
+using std::chrono::microseconds;
+using std::chrono::milliseconds;
+
+/// A bench rig: an MD25 at 0x58 and an MPU-9150 at 0x68 on bus 1 (bcm2835), plus `faults`.
+std::string rig(const std::string& faults, const std::string& seed = "7") {
+  return R"(
+[plant]
+type = "bench"
+[[bus]]
+number = 1
+[[device]]
+name = "md25"
+type = "md25"
+[[device]]
+name = "imu"
+type = "mpu9150"
+[faults]
+seed = )" +
+         seed + "\n" + faults;
+}
+
+/// A register read through the World (where bus faults act).
+struct Read {
+  TransferResult result;
+  std::vector<std::uint8_t> data;
+};
+Read read(World& w, std::uint8_t addr, std::uint8_t reg, std::size_t n = 1) {
+  std::vector<I2cMessage> t{{addr, 0, {reg}},
+                            {addr, protocol::msg_flags::kRead, std::vector<std::uint8_t>(n)}};
+  Read r{w.transfer(1, t), {}};
+  if (r.result.status == I2cStatus::kOk) r.data = t[1].data;
+  return r;
+}
+TransferResult write(World& w, std::uint8_t addr, std::vector<std::uint8_t> bytes) {
+  std::vector<I2cMessage> t{{addr, 0, std::move(bytes)}};
+  return w.transfer(1, t);
+}
+
+std::string error_of(const std::string& text) {
+  try {
+    World w(parse_scenario(text, "f.toml"));
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(BusFaultTest, AnAddressNackBurstFailsExactlyInItsWindowWithTheProfilesErrno) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "imu-nack-burst"
+target = "i2c-1/0x68"
+kind = "nack_address"
+from_s = 0.1
+for_s = 0.05
+)"),
+                         "f.toml"));
+  std::vector<FaultRecord> records;
+  w.faults()->on_record([&](const FaultRecord& r) { records.push_back(r); });
+  auto at = [&](double s) {
+    w.advance_to(std::chrono::nanoseconds(std::llround(s * 1e9)));
+    return read(w, 0x68, 0x75);  // WHO_AM_I
+  };
+  EXPECT_EQ(at(0.099999).data, std::vector<std::uint8_t>{0x68});
+  const Read in = at(0.1);
+  EXPECT_EQ(in.result.status, I2cStatus::kAddressNack);
+  EXPECT_EQ(in.result.failed_message, 0u);
+  EXPECT_EQ(in.result.fault, "imu-nack-burst");
+  // The bcm2835 profile reports every NACK as EREMOTEIO (i2c-bcm2835's ERR flag).
+  EXPECT_EQ(w.bus(1).profile().to_errno(in.result.status), EREMOTEIO);
+  EXPECT_EQ(read(w, 0x58, 13).result.status, I2cStatus::kOk);  // the MD25 is not in the target
+  EXPECT_EQ(at(0.149999).result.status, I2cStatus::kAddressNack);
+  EXPECT_EQ(at(0.15).data, std::vector<std::uint8_t>{0x68});  // the window is [0.1, 0.15)
+  ASSERT_EQ(records.size(), 2u);
+  EXPECT_EQ(records[0].time, milliseconds(100));
+  EXPECT_EQ(records[0].seq, 2u);  // the World's second transfer
+  EXPECT_EQ(records[0].effect, "address NACK (EREMOTEIO) at message 1");
+  EXPECT_EQ(w.faults()->count(0).applied, 2u);
+}
+
+TEST(BusFaultTest, ADataNackRefusesThatByteAndTheTargetNeverTakesIt) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "refuse-speed"
+target = "i2c-1/0x58"
+kind = "nack_data"
+byte = 2
+at_transfer = 1
+)"),
+                         "f.toml"));
+  // MD25 register 0 (speed 1) reads 128 (stop) after reset; the first write of 200 is refused
+  // at its value byte, the second is not.
+  const TransferResult r = write(w, 0x58, {0x00, 200});
+  EXPECT_EQ(r.status, I2cStatus::kDataNack);
+  EXPECT_EQ(r.failed_bytes, 2u);
+  EXPECT_EQ(read(w, 0x58, 0).data, std::vector<std::uint8_t>{128});
+  EXPECT_EQ(write(w, 0x58, {0x00, 200}).status, I2cStatus::kOk);
+  EXPECT_EQ(read(w, 0x58, 0).data, std::vector<std::uint8_t>{200});
+  EXPECT_EQ(w.faults()->count(0).applied, 1u);
+}
+
+TEST(BusFaultTest, TimeoutAndArbitrationLostStopAtTheAddressWithTheirErrnos) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "stuck-bus"
+target = "i2c-1/0x58"
+kind = "timeout"
+[[fault]]
+name = "other-master"
+target = "i2c-1/0x68"
+kind = "arbitration_lost"
+)"),
+                         "f.toml"));
+  const Read t = read(w, 0x58, 13);
+  EXPECT_EQ(t.result.status, I2cStatus::kTimeout);
+  EXPECT_EQ(w.bus(1).profile().to_errno(t.result.status), ETIMEDOUT);
+  const Read a = read(w, 0x68, 0x75);
+  EXPECT_EQ(a.result.status, I2cStatus::kArbitrationLost);
+  EXPECT_EQ(w.bus(1).profile().to_errno(a.result.status), EAGAIN);  // i2c fault-codes.rst
+}
+
+TEST(BusFaultTest, ADelayHoldsTheReplyAndAUniformDelayStaysInItsBounds) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "slow-md25"
+target = "i2c-1/0x58"
+kind = "delay"
+delay_ms = 2.5
+[[fault]]
+name = "jittery-imu"
+target = "i2c-1/0x68"
+kind = "delay"
+distribution = "uniform"
+delay_ms = 2
+jitter_ms = 1
+)"),
+                         "f.toml"));
+  EXPECT_EQ(read(w, 0x58, 13).result.delay_ns, 2'500'000u);
+  double lo = 1e9, hi = 0, sum = 0;
+  const int n = 2000;
+  for (int i = 0; i < n; ++i) {
+    const Read r = read(w, 0x68, 0x75);
+    EXPECT_EQ(r.data, std::vector<std::uint8_t>{0x68});  // late, not wrong
+    const double ms = static_cast<double>(r.result.delay_ns) * 1e-6;
+    lo = std::min(lo, ms);
+    hi = std::max(hi, ms);
+    sum += ms;
+  }
+  EXPECT_GE(lo, 1.0);
+  EXPECT_LE(hi, 3.0);
+  EXPECT_LT(lo, 1.05);  // the whole interval is used
+  EXPECT_GT(hi, 2.95);
+  EXPECT_NEAR(sum / n, 2.0, 0.05);  // 3 standard errors of the mean: 3 × 0.577 / √2000 = 0.039
+}
+
+TEST(BusFaultTest, AStaleReplyRepeatsTheWindowsFirstReplyToTheSameRequest) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "frozen-speed"
+target = "i2c-1/0x58/0x00"
+kind = "stale"
+from_s = 0.1
+)"),
+                         "f.toml"));
+  EXPECT_EQ(write(w, 0x58, {0x00, 200}).status, I2cStatus::kOk);
+  EXPECT_EQ(read(w, 0x58, 0).data, std::vector<std::uint8_t>{200});
+  EXPECT_EQ(write(w, 0x58, {0x00, 100}).status, I2cStatus::kOk);
+  EXPECT_EQ(read(w, 0x58, 0).data, std::vector<std::uint8_t>{100});  // outside: fresh
+  w.advance_to(milliseconds(100));
+  EXPECT_EQ(read(w, 0x58, 0).data, std::vector<std::uint8_t>{100});  // the window's first: fresh
+  EXPECT_EQ(write(w, 0x58, {0x00, 50}).status, I2cStatus::kOk);      // a write: another request
+  EXPECT_EQ(read(w, 0x58, 0).data, std::vector<std::uint8_t>{100});  // stale: the register is 50
+  EXPECT_EQ(read(w, 0x58, 0).data, std::vector<std::uint8_t>{100});
+  EXPECT_EQ(read(w, 0x58, 13).data.size(), 1u);  // another register is not in the target
+  EXPECT_EQ(w.faults()->count(0).applied, 2u);
+}
+
+TEST(BusFaultTest, BitflipAtRateOneInvertsEveryReplyBit) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "noisy-line"
+target = "i2c-1/0x68/0x75"
+kind = "bitflip"
+bit_rate = 1.0
+)"),
+                         "f.toml"));
+  EXPECT_EQ(read(w, 0x68, 0x75).data, std::vector<std::uint8_t>{0x97});  // ~0x68
+  EXPECT_EQ(read(w, 0x68, 0x6B).data,
+            std::vector<std::uint8_t>{0x40});  // PWR_MGMT_1 reset: untouched
+}
+
+/// The times at which fault `name` took effect over 400 reads of each device.
+std::vector<std::int64_t> applications(const std::string& faults, const std::string& name,
+                                       const std::string& seed = "7") {
+  World w(parse_scenario(rig(faults, seed), "f.toml"));
+  std::vector<std::int64_t> out;
+  w.faults()->on_record([&](const FaultRecord& r) {
+    if (r.fault->name == name) out.push_back(r.time.count());
+  });
+  for (int i = 0; i < 400; ++i) {
+    w.advance_to(milliseconds(i));
+    read(w, 0x58, 13);
+    read(w, 0x68, 0x75);
+  }
+  return out;
+}
+
+TEST(FaultStreamTest, EachFaultDrawsFromItsOwnStreamSeededByTheScenario) {
+  const std::string imu = R"(
+[[fault]]
+name = "imu-drops"
+target = "i2c-1/0x68"
+kind = "nack_address"
+probability = 0.3
+)";
+  const std::string md25 = R"(
+[[fault]]
+name = "md25-drops"
+target = "i2c-1/0x58"
+kind = "nack_address"
+probability = 0.5
+)";
+  const auto alone = applications(imu, "imu-drops");
+  EXPECT_GT(alone.size(), 80u);  // 400 × 0.3 = 120 ± 9
+  EXPECT_LT(alone.size(), 160u);
+  EXPECT_EQ(applications(imu, "imu-drops"), alone);         // the same seed: the same
+  EXPECT_EQ(applications(md25 + imu, "imu-drops"), alone);  // another fault, declared first
+  EXPECT_NE(applications(imu, "imu-drops", "8"), alone);    // another seed: others
+}
+
+TEST(FaultTriggerTest, EveryNAndAtTransferCountMatchesInsideTheWindow) {
+  const auto every = applications(R"(
+[[fault]]
+name = "third"
+target = "i2c-1/0x68"
+kind = "nack_address"
+every_n = 3
+from_s = 0.1
+for_s = 0.03
+)",
+                                  "third");
+  // Reads of 0x68 at 100..129 ms are matches 1..30: the 3rd, 6th, ... fail.
+  ASSERT_EQ(every.size(), 10u);
+  EXPECT_EQ(every[0], 102'000'000);
+  EXPECT_EQ(every[9], 129'000'000);
+}
+
+// --- signal faults ---------------------------------------------------------------------------
+
+/// ẋ = u, y = x, u from the PCI-6221's ao0; `faults` on plant.u or plant.y.
+std::string integrator(const std::string& faults) {
+  return R"(
+[plant]
+type = "linear_state_space"
+[plant.params]
+states = ["x"]
+inputs = ["u"]
+outputs = ["y"]
+A = [[0]]
+B = [[1]]
+C = [[1]]
+D = [[0]]
+[[device]]
+name = "Dev1"
+type = "pci6221"
+[[wire]]
+from = "Dev1.ao0"
+to = "plant.u"
+[[wire]]
+from = "plant.y"
+to = "Dev1.ai0"
+)" + faults;
+}
+
+/// x(t) at each ms over 0.5 s with ao0 stepped to 1 V at 0.1 s.
+std::vector<double> step_response(const std::string& faults) {
+  World w(parse_scenario(integrator(faults), "lin.toml"));
+  std::vector<double> x;
+  for (int ms = 0; ms <= 500; ++ms) {
+    w.advance_to(milliseconds(ms));
+    if (ms == 100) w.daq_board("Dev1")->write_ao_code(0, Pci6221::ao_code_for(1.0));
+    x.push_back(w.plant_state()[0]);
+  }
+  return x;
+}
+
+TEST(SignalFaultTest, ATransportDelayOnThePlantInputShiftsTheResponseByExactlyD) {
+  const auto plain = step_response("");
+  const auto late = step_response(R"(
+[[fault]]
+name = "actuator-lag"
+target = "plant.u"
+kind = "delay"
+delay_ms = 20
+)");
+  ASSERT_GT(plain[300], 0.19);  // it moved
+  for (std::size_t ms = 0; ms + 20 < plain.size(); ++ms)
+    ASSERT_NEAR(late[ms + 20], plain[ms], 1e-12) << "at " << ms << " ms";
+}
+
+TEST(SignalFaultTest, ADelayBetweenStepsInterpolatesTheDelayLine) {
+  const auto plain = step_response("");
+  const auto late = step_response(R"(
+[[fault]]
+name = "half-step"
+target = "plant.u"
+kind = "delay"
+delay_ms = 10.5
+)");
+  // The input ramps from 0 to 1 over the half step it is late: x lags by 10.5 ms of a unit ramp.
+  EXPECT_NEAR(late[300], plain[300] - 0.0105, 1e-4);
+}
+
+TEST(SignalFaultTest, OffsetScaleAndStuckActInTheirWindowOnly) {
+  const auto offset = step_response(R"(
+[[fault]]
+name = "bias"
+target = "plant.u"
+kind = "offset"
+offset = 0.5
+from_s = 0.2
+for_s = 0.1
+)");
+  const auto plain = step_response("");
+  // 0.5 more for 0.1 s: 0.05 more from 0.3 s on.
+  EXPECT_NEAR(offset[150], plain[150], 1e-12);
+  EXPECT_NEAR(offset[400], plain[400] + 0.05, 1e-9);
+  const auto stuck = step_response(R"(
+[[fault]]
+name = "frozen"
+target = "plant.u"
+kind = "stuck"
+from_s = 0.05
+)");
+  EXPECT_NEAR(stuck[500], 0.0, 1e-12);  // stuck at its value when it began: 0 V
+  const auto scaled = step_response(R"(
+[[fault]]
+name = "weak"
+target = "plant.u"
+kind = "scale"
+scale = 0.5
+)");
+  EXPECT_NEAR(scaled[500], plain[500] * 0.5, 1e-6);
+}
+
+TEST(SignalFaultTest, NoiseDrawsOncePerStepAndIsRecorded) {
+  World w(parse_scenario(integrator(R"(
+[[fault]]
+name = "hiss"
+target = "plant.y"
+kind = "noise"
+stddev = 0.01
+for_s = 0.1
+)"),
+                         "lin.toml"));
+  std::vector<double> draws;
+  w.faults()->on_record([&](const FaultRecord& r) { draws.push_back(r.value.value_or(NAN)); });
+  w.advance_to(milliseconds(300));
+  ASSERT_EQ(draws.size(), 100u);  // steps at 0..99 ms (the window [0, 0.1) s)
+  double sq = 0;
+  for (double d : draws) sq += d * d;
+  EXPECT_NEAR(std::sqrt(sq / 100.0), 0.01, 0.004);
+}
+
+// --- what cannot be applied is refused at load -------------------------------------------------
+
+TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
+  auto fault = [](const std::string& body) { return rig("[[fault]]\nname = \"f\"\n" + body); };
+  EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"stuck\"\n"))
+                .find("fault[0].kind': \"stuck\" acts on a signal, not on \"i2c-1/0x68\""),
+            std::string::npos)
+      << error_of(fault("target = \"i2c-1/0x68\"\nkind = \"stuck\"\n"));
+  EXPECT_NE(error_of(fault("target = \"Dev1/ai0\"\nkind = \"offset\"\noffset = 1\n"))
+                .find("not supported yet"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-2/0x68\"\nkind = \"timeout\"\n"))
+                .find("bus 2 is not declared"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1/0x50\"\nkind = \"timeout\"\n"))
+                .find("no device answers at 0x50 on bus 1"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"delay\"\ndelay_ms = 1\n"
+                           "jitter_ms = 1\n"))
+                .find("'fault[0].jitter_ms': unknown key (keys of a delay fault on an I2C "
+                      "target:"),
+            std::string::npos)
+      << error_of(
+             fault("target = \"i2c-1/0x68\"\nkind = \"delay\"\ndelay_ms = 1\njitter_ms = 1\n"));
+  EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"timeout\"\nevery_n = 2\n"
+                           "probability = 0.5\n"))
+                .find("at most one of at_transfer, every_n and probability"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"nack\"\n")).find("not a fault kind"),
+            std::string::npos);
+  EXPECT_NE(error_of(rig("[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"
+                         "[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"))
+                .find("fault name \"a\" used twice"),
+            std::string::npos);
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"plant.x\"\nkind = "
+                                "\"offset\"\noffset = 1\n"))
+                .find("\"plant.x\" is on no wire"),
+            std::string::npos)
+      << error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"plant.x\"\nkind = "
+                             "\"offset\"\noffset = 1\n"));
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"plant.u\"\nkind = "
+                                "\"offset\"\noffset = 1\nprobability = 0.5\n"))
+                .find("acts at every plant step of its window"),
+            std::string::npos);
+}
+
+TEST(FaultLoadTest, TheFaultSeedDefaultsToTheRunSeedAndIsRecorded) {
+  const Scenario s = parse_scenario(R"(
+[plant]
+type = "bench"
+[[bus]]
+number = 1
+[[device]]
+name = "imu"
+type = "mpu9150"
+[run]
+seed = 42
+[[fault]]
+name = "f"
+target = "i2c-1"
+kind = "timeout"
+)",
+                                    "f.toml");
+  EXPECT_EQ(s.fault_seed, 42u);
+  EXPECT_NE(resolved_toml(s).find("[faults]\nseed = 42"), std::string::npos) << resolved_toml(s);
+  // A scenario without faults records none (its resolved file is what it was before faults).
+  EXPECT_EQ(resolved_toml(parse_scenario(rig("").substr(0, rig("").find("[faults]")), "n.toml"))
+                .find("faults"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace hil::emulator
