@@ -225,8 +225,6 @@ void Engine::record_transfer(std::uint8_t bus, std::span<const protocol::I2cMess
       }
       if (!result.fault.empty())
         comment += fmt::format(" (injected by fault \"{}\")", result.fault);
-      if (!result.fault.empty())
-        comment += fmt::format(" (injected by fault \"{}\")", result.fault);
       protocol::pcap::append_message(record_, ts, bus, m, result.failed_bytes, comment);
     }
     pcap_->append(std::string_view(reinterpret_cast<const char*>(record_.data()), record_.size()),

@@ -100,6 +100,7 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kBusDelay: {
       if (!o.has("delay_ms")) o.fail("delay_ms", "a delay needs delay_ms");
       f.delay.ms = o.number("delay_ms", 0.0, 0.0, 60'000.0);
+      if (f.delay.ms == 0.0) o.fail("delay_ms", "a delay of 0 ms does nothing");
       const std::string shape = o.string("distribution", "constant");
       if (shape == "constant") {
         f.delay.shape = DelayDistribution::Shape::kConstant;
@@ -131,22 +132,27 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kOffset:
       if (!o.has("offset")) o.fail("offset", "an offset fault needs offset");
       f.offset = o.number("offset", 0.0, -1e300, 1e300);
+      if (f.offset == 0.0) o.fail("offset", "an offset of 0 does nothing");
       break;
     case FaultKind::kScale:
       if (!o.has("scale")) o.fail("scale", "a scale fault needs scale");
       f.scale = o.number("scale", 1.0, -1e300, 1e300);
+      if (f.scale == 1.0) o.fail("scale", "a scale of 1 does nothing");
       break;
     case FaultKind::kNoise:
       if (!o.has("stddev")) o.fail("stddev", "a noise fault needs stddev");
       f.stddev = o.number("stddev", 0.0, 0.0, 1e300);
+      if (f.stddev == 0.0) o.fail("stddev", "noise of stddev 0 does nothing");
       break;
     case FaultKind::kSpike:
       if (!o.has("amplitude")) o.fail("amplitude", "a spike needs amplitude");
       f.amplitude = o.number("amplitude", 0.0, -1e300, 1e300);
+      if (f.amplitude == 0.0) o.fail("amplitude", "a spike of amplitude 0 does nothing");
       break;
     case FaultKind::kTransportDelay:
       if (!o.has("delay_ms")) o.fail("delay_ms", "a delay needs delay_ms");
       f.delay_ms = o.number("delay_ms", 0.0, 0.0, 60'000.0);
+      if (f.delay_ms == 0.0) o.fail("delay_ms", "a delay of 0 ms does nothing");
       break;
     case FaultKind::kNackAddress:
     case FaultKind::kTimeout:

@@ -121,8 +121,12 @@ std::optional<BusTarget> parse_bus_target(std::string_view text) {
   }
   if (parts.size() > 3) return std::nullopt;
   BusTarget t;
+  // The bus in decimal as /dev/i2c-N names it (no leading zeros), address and registers in hex.
   const auto bus = parse_number(parts[0], 127);
-  if (!bus || parts[0].starts_with("0x")) return std::nullopt;
+  if (!bus || parts[0].starts_with("0x") || (parts[0].size() > 1 && parts[0][0] == '0'))
+    return std::nullopt;
+  for (std::size_t i = 1; i < parts.size(); ++i)
+    if (!parts[i].starts_with("0x")) return std::nullopt;
   t.bus = static_cast<std::uint8_t>(*bus);
   if (parts.size() > 1) {
     const auto a = parse_number(parts[1], 0x7F);
@@ -209,6 +213,7 @@ FaultInjector::FaultInjector(const Scenario& s)
     f.rng.seed(stream_seed(s.fault_seed, spec.name));
     f.from_ns = to_ns(spec.from_s);
     f.until_ns = spec.for_s >= 1e299 ? INT64_MAX : f.from_ns + to_ns(spec.for_s);
+    f.until_ns = std::min(f.until_ns, to_ns(s.duration_s));  // nothing acts after the run's end
     const std::size_t index = faults_.size();
     if (spec.on_bus) {
       f.bus = *parse_bus_target(spec.target);  // checked at resolve
@@ -280,6 +285,9 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
     State& f = *fp;
     if (f.bus.bus != number || !in_window(f, now) || !matches(f.bus, messages)) continue;
     const auto at = *first_message(f.bus, messages);
+    // A failure at an address nobody answers at changes nothing: not a match.
+    if (bus.target_at(messages[at].address) == nullptr && f.spec->kind != FaultKind::kBusDelay)
+      continue;
     BusInjection inj;
     inj.message = at;
     switch (f.spec->kind) {
@@ -318,6 +326,10 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
   // The stale faults' memory is keyed by the request as it was, before the bus fills it.
   const std::string key = stale ? request_key(messages) : std::string();
   TransferResult r = bus.transfer(messages, injection ? &*injection : nullptr);
+  // Credited only if the transfer ended as injected (the adapter may refuse it first).
+  if (failing != nullptr &&
+      (r.status != injection->status || r.failed_message != injection->message))
+    failing = nullptr;
   if (failing != nullptr) {
     r.fault = failing->spec->name;
     const int e = bus.profile().to_errno(r.status);
@@ -336,6 +348,9 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
     }
     if (r.status != I2cStatus::kOk) continue;  // nothing was read
     if (k == FaultKind::kStale) {
+      if (std::none_of(messages.begin(), messages.end(),
+                       [](const I2cMessage& m) { return m.is_read(); }))
+        continue;  // nothing read: nothing can be stale
       // The first reply to a request inside the window is fresh; every later one repeats it.
       auto [it, first] = f->replies.try_emplace(key);
       if (first) {

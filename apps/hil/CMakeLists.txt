@@ -11,7 +11,7 @@ add_library(hil_verdict STATIC verdict.cpp)
 target_include_directories(hil_verdict PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hil_verdict PUBLIC hil::emulator nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
 
-add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp run_dir.cpp provenance.cpp ${HIL_VERSION_CPP})
+add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp margin.cpp run_dir.cpp provenance.cpp ${HIL_VERSION_CPP})
 add_dependencies(hil hil_version_file)
 target_link_libraries(hil PRIVATE hil_verdict hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
   nlohmann_json::nlohmann_json OpenSSL::Crypto)

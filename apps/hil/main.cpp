@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/hil/inspect.hpp"
+#include "apps/hil/margin.hpp"
 #include "apps/hil/provenance.hpp"
 #include "apps/hil/run.hpp"
 #include "apps/hil/serve.hpp"
@@ -304,6 +305,32 @@ int main(int argc, char** argv) {
       ->required();
   linearize->add_option("--set", plant_sets, "override a parameter: key=value (repeatable)");
 
+  hil::app::MarginOptions margin_options;
+  auto* margin = app.add_subcommand("margin", "measure a stability margin of the controller");
+  margin->require_subcommand(1);
+  auto* margin_delay = margin->add_subcommand(
+      "delay", "the delay margin: bisection on an injected transport delay, each probe a run");
+  margin_delay->add_option("scenario", margin_options.scenario, "scenario TOML file")->required();
+  margin_delay->add_option("command", margin_options.command,
+                           "controller and arguments (after --); default: the scenario's");
+  margin_delay->add_option("--at", margin_options.at, "where the delay goes")
+      ->check(CLI::IsMember({"actuator", "sensor"}));
+  margin_delay->add_option(
+      "--signal", margin_options.signal,
+      "the plant input or output delayed (default: the only wired one; all: every wired one "
+      "on that side)");
+  margin_delay->add_option("--judge", margin_options.judge,
+                           "the trace column judged for growth (default: the delayed signal)");
+  margin_delay->add_option("--max-ms", margin_options.max_ms, "the largest delay tried")
+      ->check(CLI::PositiveNumber);
+  margin_delay
+      ->add_option("--resolution-ms", margin_options.resolution_ms,
+                   "stop when the bracket is this narrow")
+      ->check(CLI::PositiveNumber);
+  margin_delay->add_option("--out", margin_options.out,
+                           "directory for the probes' runs and margin.json");
+  margin_delay->add_flag("--json", margin_options.json, "print the result as JSON");
+
   app.set_version_flag("--version", hil::app::version_line());
 
   CLI11_PARSE(app, argc, argv);
@@ -322,6 +349,10 @@ int main(int argc, char** argv) {
       run_options.preload = find_preload();
       run_options.bin_dir = self_dir();
       return hil::app::run(run_options);
+    }
+    if (*margin_delay) {
+      margin_options.self = self_dir() / "hil";
+      return hil::app::margin_delay(margin_options);
     }
     if (*linearize) {
       hil::emulator::Options params = hil::emulator::options_from_assignments(plant_sets);

@@ -208,6 +208,56 @@ bit_rate = 1.0
             std::vector<std::uint8_t>{0x40});  // PWR_MGMT_1 reset: untouched
 }
 
+// A fault is credited only where it changed the outcome (adversarial review): an address nobody
+// answers at NACKs anyway, an adapter that refuses the transfer refuses it first, a write-only
+// transfer has no reply to make stale, and nothing acts after the end of the run.
+TEST(BusFaultTest, AFaultThatChangedNothingIsNotApplied) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "everything"
+target = "i2c-1"
+kind = "nack_address"
+[[fault]]
+name = "frozen"
+target = "i2c-1/0x58/0x00"
+kind = "stale"
+[[fault]]
+name = "at-the-end"
+target = "i2c-1/0x68"
+kind = "timeout"
+from_s = 10.0
+)") + "[run]\nduration_s = 10.0\n",
+                         "f.toml"));
+  EXPECT_EQ(read(w, 0x50, 0).result.status, I2cStatus::kAddressNack);  // nobody at 0x50
+  EXPECT_EQ(w.faults()->count(0).applied, 0u);
+  // bcm2835 refuses more than two messages before any traffic (EOPNOTSUPP).
+  std::vector<I2cMessage> four{{0x58, 0, {13}},
+                               {0x58, protocol::msg_flags::kRead, {0}},
+                               {0x68, 0, {0x75}},
+                               {0x68, protocol::msg_flags::kRead, {0}}};
+  EXPECT_EQ(w.transfer(1, four).status, I2cStatus::kUnsupported);
+  EXPECT_EQ(w.faults()->count(0).applied, 0u);
+  EXPECT_EQ(read(w, 0x58, 13).result.status, I2cStatus::kAddressNack);  // this one it changed
+  EXPECT_EQ(w.faults()->count(0).applied, 1u);
+  World quiet(parse_scenario(rig(R"(
+[[fault]]
+name = "frozen"
+target = "i2c-1/0x58/0x00"
+kind = "stale"
+[[fault]]
+name = "at-the-end"
+target = "i2c-1/0x68"
+kind = "timeout"
+from_s = 10.0
+)") + "[run]\nduration_s = 10.0\n",
+                             "f.toml"));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(write(quiet, 0x58, {0x00, 200}).status, I2cStatus::kOk);
+  EXPECT_EQ(quiet.faults()->count(0).applied, 0u);  // pointer writes read nothing
+  quiet.advance_to(std::chrono::seconds(10));
+  EXPECT_EQ(read(quiet, 0x68, 0x75).result.status, I2cStatus::kOk);  // the run has ended
+  EXPECT_EQ(quiet.faults()->count(1).applied, 0u);
+}
+
 /// The times at which fault `name` took effect over 400 reads of each device.
 std::vector<std::int64_t> applications(const std::string& faults, const std::string& name,
                                        const std::string& seed = "7") {
@@ -410,6 +460,16 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
                 .find("at most one of at_transfer, every_n and probability"),
             std::string::npos);
   EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"nack\"\n")).find("not a fault kind"),
+            std::string::npos);
+  // Addresses and registers in hex only (104 would silently be 0x68); no effect is no fault.
+  EXPECT_NE(
+      error_of(fault("target = \"i2c-1/104\"\nkind = \"timeout\"\n")).find("expected \"i2c-N\""),
+      std::string::npos);
+  EXPECT_NE(
+      error_of(fault("target = \"i2c-01/0x68\"\nkind = \"timeout\"\n")).find("expected \"i2c-N\""),
+      std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"delay\"\ndelay_ms = 0\n"))
+                .find("a delay of 0 ms does nothing"),
             std::string::npos);
   EXPECT_NE(error_of(rig("[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"
                          "[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"))

@@ -24,7 +24,7 @@ set_target_properties(i2c_errno_probe i2c_loop_probe fault_probe vtime_probe cpu
 if(NOT HIL_SANITIZE)
   foreach(module test_golden_runs test_i2c_tools test_python_clients test_faults test_pcap test_balance_robot test_imu_driver
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
-                 test_docs test_abuse test_preload test_fault_injection)
+                 test_docs test_abuse test_preload test_fault_injection test_margin)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 run_module.py ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
@@ -41,6 +41,10 @@ add_executable(daqmx_conformance daqmx_conformance.c)
 target_include_directories(daqmx_conformance PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
 target_link_libraries(daqmx_conformance PRIVATE hil_nidaqmx m)
 set_target_properties(daqmx_conformance PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin SKIP_BUILD_RPATH ON)
+add_executable(margin_p_controller margin_p_controller.c)
+target_include_directories(margin_p_controller PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
+target_link_libraries(margin_p_controller PRIVATE hil_nidaqmx)
+set_target_properties(margin_p_controller PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin SKIP_BUILD_RPATH ON)
 add_executable(daqmx_error_probe daqmx_error_probe.c)
 target_include_directories(daqmx_error_probe PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
 target_link_libraries(daqmx_error_probe PRIVATE hil_nidaqmx)
