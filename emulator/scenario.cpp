@@ -391,6 +391,21 @@ void merge_tables(toml::table& base, toml::table& child);
 /// base's entry; new identity or none → appended.
 void merge_array(toml::array& base, toml::array& child, const MergedArray& m,
                  const std::string& file) {
+  // Within one file an identity is unique: a second [[fault]] "f" is a mistake, not a merge.
+  for (std::size_t i = 0; i < child.size(); ++i) {
+    const toml::table* a = child[i].as_table();
+    const toml::node* ia = a != nullptr ? a->get(m.key) : nullptr;
+    for (std::size_t j = 0; ia != nullptr && j < i; ++j) {
+      const toml::table* b = child[j].as_table();
+      const toml::node* ib = b != nullptr ? b->get(m.key) : nullptr;
+      if (ib != nullptr && same_identity(*ia, *ib))
+        throw ScenarioError(
+            fmt::format("{}: key '{}[{}].{}': {} = {} is used twice in this file "
+                        "(first at {})",
+                        where(file, a->source()), m.array, i, m.key, m.key, identity_text(*ia),
+                        where(file, b->source())));
+    }
+  }
   for (std::size_t i = 0; i < child.size(); ++i) {
     toml::table* entry = child[i].as_table();
     const std::string prefix = fmt::format("{}[{}] (in {}).", m.array, i, file);

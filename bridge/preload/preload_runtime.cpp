@@ -441,8 +441,14 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
   if (rc == 0) {
     charge_timeout(reply, timeout);
     if (auto* r = std::get_if<wire::I2cReply>(&reply.body)) {
-      clock_->advance_by(
-          static_cast<std::int64_t>(r->hold_ns));  // the bus time, on the controller's clock
+      auto hold = static_cast<std::int64_t>(r->hold_ns);
+      // An adapter timeout (an injected fault, docs/faults.md) waits at most until the run's
+      // stop: a huge I2C_TIMEOUT must not carry the controller's clock (and the World) hours past
+      // the end.
+      const std::int64_t stop = clock_->next_stop();
+      if (r->status == protocol::I2cStatus::kTimeout && stop != kNever)
+        hold = std::clamp<std::int64_t>(stop - clock_->now(), 0, hold);
+      clock_->advance_by(hold);  // the bus time, on the controller's clock
       r->hold_ns = 0;
     }
   }

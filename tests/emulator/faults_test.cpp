@@ -473,7 +473,7 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
             std::string::npos);
   EXPECT_NE(error_of(rig("[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"
                          "[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"))
-                .find("fault name \"a\" used twice"),
+                .find("used twice"),
             std::string::npos);
   EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"plant.x\"\nkind = "
                                 "\"offset\"\noffset = 1\n"))

@@ -34,13 +34,13 @@ class FaultRunTest(unittest.TestCase):
     def tearDown(self):
         self.tmp.cleanup()
 
-    def scenario(self, faults, duration=1.0, name="faulty"):
+    def scenario(self, faults, duration=1.0, name="faulty", ends="by_itself"):
         """The bench rig in virtual time (fixed CPU cost: runs replay byte for byte), a one-shot
         controller, and `faults`."""
         path = os.path.join(self.tmp.name, name + ".toml")
         with open(path, "w") as f:
             f.write(f'extends = "{BENCH}"\nname = "{name}"\n[time]\nmode = "virtual"\n'
-                    f'cpu_time = "fixed"\n[run]\nduration_s = {duration}\nends = "by_itself"\n'
+                    f'cpu_time = "fixed"\n[run]\nduration_s = {duration}\nends = "{ends}"\n'
                     + faults)
         return path
 
@@ -95,6 +95,18 @@ class FaultRunTest(unittest.TestCase):
         self.assertLess(reads[0][2], 1.0)  # a good read takes its bus time
         self.assertEqual(summary["verdict"]["result"], "PASS", summary["verdict"])
 
+    def test_a_huge_i2c_timeout_ends_at_the_runs_stop_not_hours_later(self):
+        # I2C_TIMEOUT of 3e6 s: charged only up to the end of the 1 s run, where the probe is stopped.
+        sc = self.scenario('[[fault]]\nname = "md25-hangs"\ntarget = "i2c-1/0x58"\nkind = "timeout"\n'
+                           'at_transfer = 2\n', ends="at_duration")
+        out = os.path.join(self.tmp.name, "huge")
+        r, summary = self.run_probe(sc, out, "0x58", "13", "10", "1000", "300000000")
+        self.assertEqual(summary["faults"]["declared"][0]["applied"], 1, summary["verdict"])
+        self.assertEqual(summary["verdict"]["result"], "PASS", summary["verdict"])
+        # The first read printed; the second waited until the stop signal, which ended the probe.
+        self.assertEqual(len(self.reads(r.stdout)), 1, r.stdout)
+        self.assertAlmostEqual(summary["files"]["trace.csv"]["until_s"], 1.0, delta=0.02)
+
     def test_the_same_seed_gives_the_same_files_and_a_fault_that_never_fired_voids_the_run(self):
         faults = ('[[fault]]\nname = "flaky"\ntarget = "i2c-1/0x68"\nkind = "nack_address"\n'
                   'probability = 0.3\n[[fault]]\nname = "late"\ntarget = "i2c-1"\nkind = "delay"\n'
@@ -138,6 +150,13 @@ class FaultRunTest(unittest.TestCase):
         self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
         self.assertRegex(r.stderr, r"faulty\.toml:\d+:\d+: key 'fault\[0\]\.kind': \"stuck\" acts on a signal")
         self.assertFalse(os.path.exists(os.path.join(self.tmp.name, "bad")))  # nothing started
+        # Two faults of one name in a file that extends another: an error, not a silent merge.
+        twice = self.scenario('[[fault]]\nname = "f"\ntarget = "i2c-1/0x68"\nkind = "nack_address"\n'
+                              'at_transfer = 1\n[[fault]]\nname = "f"\ntarget = "i2c-1"\nkind = "delay"\n'
+                              'delay_ms = 1\n', name="twice")
+        r = hil("check", twice)
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        self.assertIn('name = "f" is used twice in this file', r.stderr)
 
 
 class FaultToolsTest(unittest.TestCase):
