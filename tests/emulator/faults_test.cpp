@@ -212,11 +212,7 @@ bit_rate = 1.0
 // answers at NACKs anyway, an adapter that refuses the transfer refuses it first, a write-only
 // transfer has no reply to make stale, and nothing acts after the end of the run.
 TEST(BusFaultTest, AFaultThatChangedNothingIsNotApplied) {
-  World w(parse_scenario(rig(R"(
-[[fault]]
-name = "everything"
-target = "i2c-1"
-kind = "nack_address"
+  const std::string stale_and_late = R"(
 [[fault]]
 name = "frozen"
 target = "i2c-1/0x58/0x00"
@@ -226,8 +222,12 @@ name = "at-the-end"
 target = "i2c-1/0x68"
 kind = "timeout"
 from_s = 10.0
-)") + "[run]\nduration_s = 10.0\n",
-                         "f.toml"));
+)";
+  const std::string ten_s = "[run]\nduration_s = 10.0\n";
+  World w(parse_scenario(
+      rig("[[fault]]\nname = \"everything\"\ntarget = \"i2c-1\"\nkind = \"nack_address\"\n") +
+          ten_s,
+      "f.toml"));
   EXPECT_EQ(read(w, 0x50, 0).result.status, I2cStatus::kAddressNack);  // nobody at 0x50
   EXPECT_EQ(w.faults()->count(0).applied, 0u);
   // bcm2835 refuses more than two messages before any traffic (EOPNOTSUPP).
@@ -239,18 +239,7 @@ from_s = 10.0
   EXPECT_EQ(w.faults()->count(0).applied, 0u);
   EXPECT_EQ(read(w, 0x58, 13).result.status, I2cStatus::kAddressNack);  // this one it changed
   EXPECT_EQ(w.faults()->count(0).applied, 1u);
-  World quiet(parse_scenario(rig(R"(
-[[fault]]
-name = "frozen"
-target = "i2c-1/0x58/0x00"
-kind = "stale"
-[[fault]]
-name = "at-the-end"
-target = "i2c-1/0x68"
-kind = "timeout"
-from_s = 10.0
-)") + "[run]\nduration_s = 10.0\n",
-                             "f.toml"));
+  World quiet(parse_scenario(rig(stale_and_late) + ten_s, "f.toml"));
   for (int i = 0; i < 3; ++i) EXPECT_EQ(write(quiet, 0x58, {0x00, 200}).status, I2cStatus::kOk);
   EXPECT_EQ(quiet.faults()->count(0).applied, 0u);  // pointer writes read nothing
   quiet.advance_to(std::chrono::seconds(10));
