@@ -160,7 +160,25 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kStale:
       break;
   }
-  o.finish(fmt::format("a {} fault on {}", f.kind_name, f.on_bus ? "an I2C target" : "a signal"));
+  // Every key this kind accepts, for the message about one it does not.
+  std::vector<std::string> keys{"name", "target", "kind", "from_s", "for_s", "optional"};
+  if (f.on_bus) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
+  if (f.kind == FaultKind::kSpike) keys.insert(keys.end(), {"every_n", "probability"});
+  static constexpr std::pair<FaultKind, std::string_view> kKeys[] = {
+      {FaultKind::kNackData, "byte"},          {FaultKind::kBusDelay, "delay_ms"},
+      {FaultKind::kBusDelay, "distribution"},  {FaultKind::kBusDelay, "jitter_ms"},
+      {FaultKind::kBitflip, "bit_rate"},       {FaultKind::kStuck, "value"},
+      {FaultKind::kOffset, "offset"},          {FaultKind::kScale, "scale"},
+      {FaultKind::kNoise, "stddev"},           {FaultKind::kSpike, "amplitude"},
+      {FaultKind::kTransportDelay, "delay_ms"}};
+  for (const auto& [k, key] : kKeys)
+    if (k == f.kind) keys.emplace_back(key);
+  o.finish(fmt::format(
+      "keys of a {} fault on {}: {}{}", f.kind_name, f.on_bus ? "an I2C target" : "a signal",
+      name_list(keys),
+      f.kind == FaultKind::kBusDelay && f.delay.shape == DelayDistribution::Shape::kConstant
+          ? "; jitter_ms only with distribution = \"uniform\" or \"normal\""
+          : ""));
   return f;
 }
 

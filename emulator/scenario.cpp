@@ -304,8 +304,7 @@ void Options::finish(const std::string& what) const {
   for (const auto& [k, v] : *impl_->table) {
     const std::string key(k.str());
     if (!impl_->used.contains(key))
-      fail(key, "unknown key" + did_you_mean(key, known) +
-                    (what.empty() ? "" : fmt::format(" (keys of {}: {})", what, name_list(known))));
+      fail(key, "unknown key" + did_you_mean(key, known) + (what.empty() ? "" : " (" + what + ")"));
   }
 }
 

@@ -57,8 +57,8 @@ class Options {
   /// A nested table (empty Options if absent).
   Options table(const std::string& key);
   bool has(const std::string& key) const;
-  /// Throws for keys present in the file but never read; with `what` ("a stuck fault"), the
-  /// message lists the keys that were.
+  /// Throws for keys present in the file but never read; `what` is added to the message (the
+  /// keys that would have been accepted).
   void finish(const std::string& what = "") const;
   /// Every value read from now on (file value or default) is also written into `node`, so the
   /// scenario can be saved "as resolved". `keep_alive` owns the tree `node` belongs to.

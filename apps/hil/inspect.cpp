@@ -81,6 +81,20 @@ std::string describe_scenario(const emulator::World& world) {
   out += fmt::format("  assertions ({}):\n", s.assertions.size());
   for (const auto& a : s.assertions)
     out += fmt::format("    \"{}\": {}   {}\n", a.name, assertion_text(a), a.where);
+  if (!s.faults.empty()) {
+    out += fmt::format("  faults ({}, seed {}):\n", s.faults.size(), s.fault_seed);
+    for (const auto& f : s.faults) {
+      const std::string window = f.for_s < 1e299
+                                     ? fmt::format("[{}, {}) s", f.from_s, f.from_s + f.for_s)
+                                     : fmt::format("from {} s", f.from_s);
+      const std::string pick = f.at_transfer != 0 ? fmt::format(", transfer {}", f.at_transfer)
+                               : f.every_n != 0   ? fmt::format(", every {}", f.every_n)
+                               : f.probability    ? fmt::format(", p = {}", *f.probability)
+                                                  : "";
+      out += fmt::format("    \"{}\": {} on {}, {}{}{}   {}\n", f.name, f.kind_name, f.target,
+                         window, pick, f.optional ? ", optional" : "", f.where);
+    }
+  }
   return out;
 }
 
