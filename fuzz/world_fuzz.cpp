@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // libFuzzer target: whatever a client sends, the emulated bench rig (MD25, MPU-9150, AK8975)
-// must not crash. Input: a sequence of transactions on bus 1, each
+// must not crash, with bus and signal faults acting on the transfers and wires (docs/faults.md). Input: a sequence of transactions on bus 1, each
 //   [time step byte][message count byte][per message: address, flags byte, length, data...].
 #include <cstdint>
 #include <vector>
@@ -30,6 +30,50 @@ to = "md25.encoder1_angle_rad"
 [[wire]]
 from = "plant.imu_accel_z_mps2"
 to = "imu.accel_z_mps2"
+[[fault]]
+name = "flaky-data"
+target = "i2c-1/0x58"
+kind = "nack_data"
+byte = 2
+probability = 0.3
+[[fault]]
+name = "hangs"
+target = "i2c-1/0x58"
+kind = "timeout"
+every_n = 11
+[[fault]]
+name = "stale-imu"
+target = "i2c-1/0x68/0x3b..0x48"
+kind = "stale"
+probability = 0.5
+[[fault]]
+name = "flips"
+target = "i2c-1/0x68"
+kind = "bitflip"
+bit_rate = 0.01
+[[fault]]
+name = "drops"
+target = "i2c-1/0x68"
+kind = "nack_address"
+every_n = 7
+[[fault]]
+name = "late"
+target = "i2c-1"
+kind = "delay"
+distribution = "normal"
+delay_ms = 1
+jitter_ms = 0.5
+probability = 0.2
+[[fault]]
+name = "lag"
+target = "plant.left_voltage_v"
+kind = "delay"
+delay_ms = 3.3
+[[fault]]
+name = "hiss"
+target = "imu.accel_z_mps2"
+kind = "noise"
+stddev = 0.1
 )";
 }  // namespace
 
