@@ -92,15 +92,19 @@ FaultSpec read_fault(Options& o, std::string where) {
   if (f.kind == FaultKind::kSpike && triggers == 0)
     o.fail("kind", "a spike needs every_n or probability (which plant steps it hits)");
 
-  // What.
+  // What. A parameter the kind needs: present, in range, and not the value that changes nothing.
+  auto effect = [&](const char* key, double min, double max, double idle) {
+    if (!o.has(key)) o.fail(key, fmt::format("a {} fault needs {}", f.kind_name, key));
+    const double v = o.number(key, idle, min, max);
+    if (v == idle) o.fail(key, fmt::format("{} = {} does nothing", key, idle));
+    return v;
+  };
   switch (f.kind) {
     case FaultKind::kNackData:
       f.byte = static_cast<std::uint32_t>(o.integer("byte", 1, 1, 8192));
       break;
     case FaultKind::kBusDelay: {
-      if (!o.has("delay_ms")) o.fail("delay_ms", "a delay needs delay_ms");
-      f.delay.ms = o.number("delay_ms", 0.0, 0.0, 60'000.0);
-      if (f.delay.ms == 0.0) o.fail("delay_ms", "a delay of 0 ms does nothing");
+      f.delay.ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
       const std::string shape = o.string("distribution", "constant");
       if (shape == "constant") {
         f.delay.shape = DelayDistribution::Shape::kConstant;
@@ -123,36 +127,25 @@ FaultSpec read_fault(Options& o, std::string where) {
       break;
     }
     case FaultKind::kBitflip:
-      if (!o.has("bit_rate")) o.fail("bit_rate", "a bitflip needs bit_rate (per reply bit)");
-      f.bit_rate = o.number("bit_rate", 0.0, 1e-12, 1.0);
+      f.bit_rate = effect("bit_rate", 0.0, 1.0, 0.0);  // per reply bit
       break;
     case FaultKind::kStuck:
       if (o.has("value")) f.value = o.number("value", 0.0, -1e300, 1e300);
       break;
     case FaultKind::kOffset:
-      if (!o.has("offset")) o.fail("offset", "an offset fault needs offset");
-      f.offset = o.number("offset", 0.0, -1e300, 1e300);
-      if (f.offset == 0.0) o.fail("offset", "an offset of 0 does nothing");
+      f.offset = effect("offset", -1e300, 1e300, 0.0);
       break;
     case FaultKind::kScale:
-      if (!o.has("scale")) o.fail("scale", "a scale fault needs scale");
-      f.scale = o.number("scale", 1.0, -1e300, 1e300);
-      if (f.scale == 1.0) o.fail("scale", "a scale of 1 does nothing");
+      f.scale = effect("scale", -1e300, 1e300, 1.0);
       break;
     case FaultKind::kNoise:
-      if (!o.has("stddev")) o.fail("stddev", "a noise fault needs stddev");
-      f.stddev = o.number("stddev", 0.0, 0.0, 1e300);
-      if (f.stddev == 0.0) o.fail("stddev", "noise of stddev 0 does nothing");
+      f.stddev = effect("stddev", 0.0, 1e300, 0.0);
       break;
     case FaultKind::kSpike:
-      if (!o.has("amplitude")) o.fail("amplitude", "a spike needs amplitude");
-      f.amplitude = o.number("amplitude", 0.0, -1e300, 1e300);
-      if (f.amplitude == 0.0) o.fail("amplitude", "a spike of amplitude 0 does nothing");
+      f.amplitude = effect("amplitude", -1e300, 1e300, 0.0);
       break;
     case FaultKind::kTransportDelay:
-      if (!o.has("delay_ms")) o.fail("delay_ms", "a delay needs delay_ms");
-      f.delay_ms = o.number("delay_ms", 0.0, 0.0, 60'000.0);
-      if (f.delay_ms == 0.0) o.fail("delay_ms", "a delay of 0 ms does nothing");
+      f.delay_ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
       break;
     case FaultKind::kNackAddress:
     case FaultKind::kTimeout:

@@ -458,7 +458,7 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
       error_of(fault("target = \"i2c-01/0x68\"\nkind = \"timeout\"\n")).find("expected \"i2c-N\""),
       std::string::npos);
   EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"delay\"\ndelay_ms = 0\n"))
-                .find("a delay of 0 ms does nothing"),
+                .find("delay_ms = 0 does nothing"),
             std::string::npos);
   EXPECT_NE(error_of(rig("[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"
                          "[[fault]]\nname = \"a\"\ntarget = \"i2c-1\"\nkind = \"timeout\"\n"))
