@@ -5,6 +5,7 @@
 
 #include <any>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string_view>
@@ -33,6 +34,9 @@ class DeviceNode {
   virtual void commit_inputs() = 0;
   [[nodiscard]] virtual double output(std::size_t port) const = 0;
   virtual void advance(SimTime now) = 0;
+  /// A device with a sample clock (DeviceConfig::fault_kinds has "dropout") asks `gate` at each
+  /// of its samples (time, the clock's sample count) whether to take it. Others never get one.
+  virtual void set_sample_gate(std::function<bool(SimTime, std::uint64_t)> /*gate*/) {}
 };
 
 /// One port of a device type as `hil types` and docs/types.md list it.
@@ -111,13 +115,15 @@ class DaqBoards {
 struct DeviceConfig {
   std::vector<std::string_view> inputs, outputs, event_kinds;
   std::any settings;
+  /// The device-level fault kinds it implements (docs/faults.md), e.g. "dropout".
+  std::vector<std::string_view> fault_kinds = {};
 };
 
 /// The config of a device whose ports are its two tables (a PortedNode).
 template <class In, class Out>
 DeviceConfig ported_config(std::span<const InputPort<In>> in, std::span<const OutputPort<Out>> out,
                            std::vector<std::string_view> event_kinds, std::any settings) {
-  DeviceConfig c{{}, {}, std::move(event_kinds), std::move(settings)};
+  DeviceConfig c{{}, {}, std::move(event_kinds), std::move(settings), {}};
   for (const auto& p : in) c.inputs.push_back(p.name);
   for (const auto& p : out) c.outputs.push_back(p.name);
   return c;

@@ -114,7 +114,17 @@ Engine::Engine(const Scenario& scenario, EngineOptions options)
   max_jump_ =
       SimTime(static_cast<std::int64_t>(std::llround(scenario_.max_request_advance_s * 1e9)));
   if (options_.start) start_ = *options_.start;
-  world_ = std::make_unique<World>(scenario_);
+  if (options_.replay_faults) {
+    if (scenario_.faults.empty())
+      throw ScenarioError(
+          fmt::format("{}: a log of faults to replay, but scenario \"{}\" declares "
+                      "no [[fault]]",
+                      options_.replay_faults->string(), scenario_.name));
+    world_ =
+        std::make_unique<World>(scenario_, read_fault_replay(*options_.replay_faults, scenario_));
+  } else {
+    world_ = std::make_unique<World>(scenario_);
+  }
   virtual_ = scenario_.time_mode == "virtual";
   duration_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.duration_s * 1e9)));
   if (virtual_) {
@@ -275,10 +285,16 @@ void Engine::write_event(const Event& e) {
 
 void Engine::write_fault(const FaultRecord& r) {
   if (!faults_) return;
-  nlohmann::json j{{"t", seconds(r.time)},       {"seq", r.seq},
-                   {"fault", r.fault->name},     {"target", r.fault->target},
-                   {"kind", r.fault->kind_name}, {"effect", r.effect}};
+  // t divided, not multiplied by 1e-9: the nearest double to the decimal time (3.201075, not
+  // 3.2010750000000003), as a reader of the log expects.
+  nlohmann::json j{{"t", static_cast<double>(r.time.count()) / 1e9},
+                   {"seq", r.seq},
+                   {"fault", r.fault->name},
+                   {"target", r.fault->target},
+                   {"kind", r.fault->kind_name},
+                   {"effect", r.effect}};
   if (r.value) j["value"] = *r.value;
+  if (!r.bits.empty()) j["bits"] = r.bits;
   faults_->append(j.dump() + "\n", seconds(r.time));
 }
 
@@ -543,6 +559,12 @@ nlohmann::json Engine::summary(const nlohmann::json& extra) const {
       list.push_back(std::move(j));
     }
     out["faults"] = {{"seed", scenario_.fault_seed}, {"declared", std::move(list)}};
+    if (const auto r = f->replay_status())
+      out["faults"]["replay"] = {
+          {"file", r->file},
+          {"lines", r->lines},
+          {"matched", r->matched},
+          {"diverged", r->diverged.empty() ? nlohmann::json() : nlohmann::json(r->diverged)}};
   }
   out["failures"] = failure_totals_;
   out["requests"] = {{"i2c", i2c_requests_}, {"daq", daq_requests_}};

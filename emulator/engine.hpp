@@ -36,12 +36,18 @@ std::string printable(std::string_view text, std::size_t most = 200);
 struct EngineOptions {
   bool bus_timing = true;
   std::optional<std::filesystem::path> pcap_path, events_path, trace_path, faults_path;
-  /// Every run file in `dir`: bus.pcapng, events.jsonl, trace.csv, faults.jsonl.
+  /// A faults.jsonl to replay instead of the faults' random streams (docs/faults.md "Replay").
+  std::optional<std::filesystem::path> replay_faults;
+  /// Every run file in `dir`: bus.pcapng, events.jsonl, trace.csv, faults.jsonl; and the log to
+  /// replay if `hil run --replay-faults` put one there (faults.replay.jsonl).
   void write_into(const std::filesystem::path& dir) {
     pcap_path = dir / "bus.pcapng";
     events_path = dir / "events.jsonl";
     trace_path = dir / "trace.csv";
     faults_path = dir / "faults.jsonl";
+    std::error_code ec;
+    if (std::filesystem::exists(dir / "faults.replay.jsonl", ec))
+      replay_faults = dir / "faults.replay.jsonl";
   }
   /// Called for every device/plant event as it happens (the server logs them).
   std::function<void(const Event&)> on_event;

@@ -12,11 +12,23 @@ namespace hil::emulator {
 namespace {
 
 /// The kinds' names for one class of target, for messages.
-std::vector<std::string> kind_names(bool on_bus) {
+std::vector<std::string> kind_names(FaultTarget target) {
   std::vector<std::string> out;
   for (const FaultKindInfo& k : kFaultKinds)
-    if (k.on_bus == on_bus) out.emplace_back(k.name);
+    if (k.target == target) out.emplace_back(k.name);
   return out;
+}
+
+std::string_view class_name(FaultTarget t) {
+  switch (t) {
+    case FaultTarget::kBus:
+      return "an I2C target";
+    case FaultTarget::kSignal:
+      return "a signal";
+    case FaultTarget::kDevice:
+      return "a device";
+  }
+  return "?";
 }
 
 }  // namespace
@@ -32,29 +44,34 @@ FaultSpec read_fault(Options& o, std::string where) {
   if (f.target.empty())
     o.fail("target",
            "every fault needs a target: \"i2c-N\", \"i2c-N/0xAA\", \"i2c-N/0xAA/0xRR[..0xSS]\", "
-           "\"plant.SIGNAL\" or \"DEVICE.PORT\"");
+           "\"plant.SIGNAL\", \"DEVICE.PORT\" or \"DEVICE\"");
   f.on_bus = f.target.starts_with("i2c-");
+  f.target_class = f.on_bus                                  ? FaultTarget::kBus
+                   : f.target.find('.') != std::string::npos ? FaultTarget::kSignal
+                                                             : FaultTarget::kDevice;
   if (!f.on_bus && (f.target.find('/') != std::string::npos || f.target == "loop"))
     o.fail("target",
            fmt::format("\"{}\": faults on DAQ channels and on the controller loop are not "
                        "supported yet; supported targets: an I2C bus, address or register range "
-                       "(\"i2c-1\", \"i2c-1/0x68\", \"i2c-1/0x68/0x3b..0x48\") and a plant or "
-                       "device signal (\"plant.SIGNAL\", \"DEVICE.PORT\")",
+                       "(\"i2c-1\", \"i2c-1/0x68\", \"i2c-1/0x68/0x3b..0x48\"), a plant or "
+                       "device signal (\"plant.SIGNAL\", \"DEVICE.PORT\") and a device "
+                       "(\"DEVICE\")",
                        f.target));
   f.kind_name = o.string("kind", "");
   f.kind_where = o.where("kind");
   const auto kind = std::find_if(kFaultKinds.begin(), kFaultKinds.end(), [&](const auto& k) {
-    return k.name == f.kind_name && k.on_bus == f.on_bus;
+    return k.name == f.kind_name && k.target == f.target_class;
   });
   if (kind == kFaultKinds.end()) {
-    const auto here = kind_names(f.on_bus), there = kind_names(!f.on_bus);
-    const bool other = std::find(there.begin(), there.end(), f.kind_name) != there.end();
-    o.fail("kind",
-           fmt::format("\"{}\" {}; kinds on {}: {}", f.kind_name,
-                       other ? fmt::format("acts on {}, not on \"{}\"",
-                                           f.on_bus ? "a signal" : "an I2C target", f.target)
-                             : "is not a fault kind" + did_you_mean(f.kind_name, here),
-                       f.on_bus ? "an I2C target" : "a signal", name_list(here)));
+    const auto here = kind_names(f.target_class);
+    const auto other = std::find_if(kFaultKinds.begin(), kFaultKinds.end(),
+                                    [&](const auto& k) { return k.name == f.kind_name; });
+    o.fail("kind", fmt::format("\"{}\" {}; kinds on {}: {}", f.kind_name,
+                               other != kFaultKinds.end()
+                                   ? fmt::format("acts on {}, not on \"{}\"",
+                                                 class_name(other->target), f.target)
+                                   : "is not a fault kind" + did_you_mean(f.kind_name, here),
+                               class_name(f.target_class), name_list(here)));
   }
   f.kind = kind->kind;
 
@@ -62,7 +79,7 @@ FaultSpec read_fault(Options& o, std::string where) {
   f.from_s = o.number("from_s", 0.0, 0.0, 1e9);
   if (o.has("for_s")) f.for_s = o.number("for_s", 0.0, 1e-9, 1e9);
   f.optional = o.boolean("optional", false);
-  const bool picks = f.on_bus || f.kind == FaultKind::kSpike;
+  const bool picks = f.on_bus || f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout;
   int triggers = 0;
   if (o.has("at_transfer")) {
     if (!f.on_bus) o.fail("at_transfer", "at_transfer counts I2C transfers: a bus fault's trigger");
@@ -72,7 +89,8 @@ FaultSpec read_fault(Options& o, std::string where) {
   if (o.has("every_n")) {
     if (!picks)
       o.fail("every_n", fmt::format("a {} fault acts at every plant step of its window; every_n "
-                                    "picks transfers (bus faults) or steps (spike)",
+                                    "picks transfers (bus faults), steps (spike) or samples "
+                                    "(dropout)",
                                     f.kind_name));
     f.every_n = static_cast<std::uint64_t>(o.integer("every_n", 1, 1, INT64_MAX));
     ++triggers;
@@ -81,7 +99,7 @@ FaultSpec read_fault(Options& o, std::string where) {
     if (!picks)
       o.fail("probability",
              fmt::format("a {} fault acts at every plant step of its window; probability picks "
-                         "transfers (bus faults) or steps (spike)",
+                         "transfers (bus faults), steps (spike) or samples (dropout)",
                          f.kind_name));
     f.probability = o.number("probability", 1.0, 0.0, 1.0);
     ++triggers;
@@ -151,12 +169,14 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kTimeout:
     case FaultKind::kArbitrationLost:
     case FaultKind::kStale:
+    case FaultKind::kDropout:
       break;
   }
   // Every key this kind accepts, for the message about one it does not.
   std::vector<std::string> keys{"name", "target", "kind", "from_s", "for_s", "optional"};
   if (f.on_bus) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
-  if (f.kind == FaultKind::kSpike) keys.insert(keys.end(), {"every_n", "probability"});
+  if (f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout)
+    keys.insert(keys.end(), {"every_n", "probability"});
   static constexpr std::pair<FaultKind, std::string_view> kKeys[] = {
       {FaultKind::kNackData, "byte"},          {FaultKind::kBusDelay, "delay_ms"},
       {FaultKind::kBusDelay, "distribution"},  {FaultKind::kBusDelay, "jitter_ms"},
@@ -167,8 +187,7 @@ FaultSpec read_fault(Options& o, std::string where) {
   for (const auto& [k, key] : kKeys)
     if (k == f.kind) keys.emplace_back(key);
   o.finish(fmt::format(
-      "keys of a {} fault on {}: {}{}", f.kind_name, f.on_bus ? "an I2C target" : "a signal",
-      name_list(keys),
+      "keys of a {} fault on {}: {}{}", f.kind_name, class_name(f.target_class), name_list(keys),
       f.kind == FaultKind::kBusDelay && f.delay.shape == DelayDistribution::Shape::kConstant
           ? "; jitter_ms only with distribution = \"uniform\" or \"normal\""
           : ""));

@@ -15,7 +15,8 @@ namespace hil::emulator {
 class Options;
 
 /// What a fault does. Bus kinds act on an I2C transfer; signal kinds on a plant or device signal
-/// as it passes along the scenario's wires, once per plant step.
+/// as it passes along the scenario's wires, once per plant step; device kinds on a device's own
+/// sample clock.
 enum class FaultKind : std::uint8_t {
   // bus
   kNackAddress,      ///< the address byte of the first message to the target is not acknowledged
@@ -32,31 +33,49 @@ enum class FaultKind : std::uint8_t {
   kNoise,           ///< signal + white noise of `stddev`, a new draw each plant step
   kSpike,           ///< signal + `amplitude` at the steps the trigger picks
   kTransportDelay,  ///< the signal as it was `delay_ms` earlier (a delay line)
+  // device
+  kDropout,  ///< the device takes no new samples: data-ready stays clear, registers hold
 };
+
+/// What a fault's target names: an I2C bus, address or register range ("i2c-1/0x68"); a plant or
+/// device signal on a wire ("plant.x", "imu.gyro_y_radps"); or a device ("imu").
+enum class FaultTarget : std::uint8_t { kBus, kSignal, kDevice };
 
 /// A kind as a scenario names it, what it acts on and one line of doc (docs/faults.md).
 struct FaultKindInfo {
   FaultKind kind;
   std::string_view name;
-  bool on_bus;  ///< true: an I2C target ("i2c-N[/0xAA[/0xRR[..0xSS]]]"); false: a signal
+  FaultTarget target;  ///< what it acts on
   std::string_view doc;
 };
 /// Every kind. "delay" names two: kBusDelay on a bus target, kTransportDelay on a signal.
-inline constexpr std::array<FaultKindInfo, 13> kFaultKinds{{
-    {FaultKind::kNackAddress, "nack_address", true, "the address byte is not acknowledged"},
-    {FaultKind::kNackData, "nack_data", true, "data byte `byte` of a write is not acknowledged"},
-    {FaultKind::kTimeout, "timeout", true,
+inline constexpr std::array<FaultKindInfo, 14> kFaultKinds{{
+    {FaultKind::kNackAddress, "nack_address", FaultTarget::kBus,
+     "the address byte is not acknowledged"},
+    {FaultKind::kNackData, "nack_data", FaultTarget::kBus,
+     "data byte `byte` of a write is not acknowledged"},
+    {FaultKind::kTimeout, "timeout", FaultTarget::kBus,
      "the adapter gives up; the caller waits its fd's I2C_TIMEOUT"},
-    {FaultKind::kArbitrationLost, "arbitration_lost", true, "another master wins the bus"},
-    {FaultKind::kBusDelay, "delay", true, "the transfer completes late (the caller blocks)"},
-    {FaultKind::kBitflip, "bitflip", true, "reply bits flip, each with probability bit_rate"},
-    {FaultKind::kStale, "stale", true, "the reply repeats the previous one to the same request"},
-    {FaultKind::kStuck, "stuck", false, "holds `value`, or the value when the fault began"},
-    {FaultKind::kOffset, "offset", false, "adds `offset`"},
-    {FaultKind::kScale, "scale", false, "multiplies by `scale`"},
-    {FaultKind::kNoise, "noise", false, "adds white noise of `stddev` (a draw per plant step)"},
-    {FaultKind::kSpike, "spike", false, "adds `amplitude` at the plant steps the trigger picks"},
-    {FaultKind::kTransportDelay, "delay", false, "the value `delay_ms` earlier (a delay line)"},
+    {FaultKind::kArbitrationLost, "arbitration_lost", FaultTarget::kBus,
+     "another master wins the bus"},
+    {FaultKind::kBusDelay, "delay", FaultTarget::kBus,
+     "the transfer completes late (the caller blocks)"},
+    {FaultKind::kBitflip, "bitflip", FaultTarget::kBus,
+     "reply bits flip, each with probability bit_rate"},
+    {FaultKind::kStale, "stale", FaultTarget::kBus,
+     "the reply repeats the previous one to the same request"},
+    {FaultKind::kStuck, "stuck", FaultTarget::kSignal,
+     "holds `value`, or the value when the fault began"},
+    {FaultKind::kOffset, "offset", FaultTarget::kSignal, "adds `offset`"},
+    {FaultKind::kScale, "scale", FaultTarget::kSignal, "multiplies by `scale`"},
+    {FaultKind::kNoise, "noise", FaultTarget::kSignal,
+     "adds white noise of `stddev` (a draw per plant step)"},
+    {FaultKind::kSpike, "spike", FaultTarget::kSignal,
+     "adds `amplitude` at the plant steps the trigger picks"},
+    {FaultKind::kTransportDelay, "delay", FaultTarget::kSignal,
+     "the value `delay_ms` earlier (a delay line)"},
+    {FaultKind::kDropout, "dropout", FaultTarget::kDevice,
+     "no new samples: data-ready stays clear, the FIFO stops, registers hold"},
 }};
 
 /// A delay's distribution: every draw is `ms` ("constant"), uniform on [ms − jitter, ms +
@@ -73,12 +92,13 @@ struct FaultSpec {
   std::string target;  ///< "i2c-1", "i2c-1/0x68", "i2c-1/0x68/0x3b..0x48", "plant.x", "imu.port"
   std::string kind_name;
   FaultKind kind = FaultKind::kNackAddress;  ///< from kind_name and the target's class
-  bool on_bus = false;                       ///< the target is an I2C bus, address or register
+  FaultTarget target_class = FaultTarget::kBus;
+  bool on_bus = false;  ///< target_class == kBus: an I2C bus, address or register range
   // When: the window [from_s, from_s + for_s), then at most one of these within it.
   double from_s = 0.0, for_s = 1e300;
   std::uint64_t at_transfer = 0;  ///< bus: only the n-th matching transfer (1-based; 0: not given)
   std::uint64_t every_n = 0;      ///< every n-th match (0: not given)
-  std::optional<double> probability;  ///< each match with this probability
+  std::optional<double> probability;  ///< each match (transfer, plant step, sample) with this
   bool optional = false;              ///< a fault that never took effect does not void the run
   // What: the kind's parameters.
   std::uint32_t byte = 1;                ///< nack_data: the data byte refused (1-based)
@@ -93,9 +113,9 @@ struct FaultSpec {
 };
 
 /// Reads one [[fault]] table: the target's class (a bus target starts with "i2c-", a signal is
-/// "plant.NAME" or "DEVICE.PORT") picks the kind; only the keys of that kind and its triggers
-/// are accepted. Whether the bus, address or signal exists is checked by resolve_scenario.
-/// Throws ScenarioError naming the key.
+/// "plant.NAME" or "DEVICE.PORT", a device is its name) picks the kind; only the keys of that
+/// kind and its triggers are accepted. Whether the bus, address or signal exists is checked by
+/// resolve_scenario. Throws ScenarioError naming the key.
 FaultSpec read_fault(Options& o, std::string where);
 
 }  // namespace hil::emulator

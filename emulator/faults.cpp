@@ -7,8 +7,10 @@
 #include <charconv>
 #include <climits>
 #include <cmath>
+#include <fstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "emulator/device_node.hpp"
 #include "emulator/plant_model.hpp"
@@ -157,7 +159,26 @@ void check_fault_targets(const Scenario& s) {
       throw ScenarioError(
           fmt::format("{}: key 'target': fault \"{}\": {}", f.target_where, f.name, why));
     };
-    if (f.on_bus) {
+    if (f.target_class == FaultTarget::kDevice) {
+      std::vector<std::string> names, able;
+      const DeviceSpec* d = nullptr;
+      for (const DeviceSpec& x : s.devices) {
+        names.push_back(x.name);
+        const bool has =
+            x.config && std::find(x.config->fault_kinds.begin(), x.config->fault_kinds.end(),
+                                  f.kind_name) != x.config->fault_kinds.end();
+        if (has) able.push_back(x.name);
+        if (x.name == f.target) d = &x;
+      }
+      if (d == nullptr)
+        fail(fmt::format("no device is named \"{}\"{}; devices: {}", f.target,
+                         did_you_mean(f.target, names), names.empty() ? "none" : name_list(names)));
+      if (std::find(able.begin(), able.end(), d->name) == able.end())
+        fail(fmt::format(
+            "device \"{}\" ({}) has no {}: {} acts on a device with a sample clock; "
+            "here: {}",
+            d->name, d->type, f.kind_name, f.kind_name, able.empty() ? "none" : name_list(able)));
+    } else if (f.on_bus) {
       const auto t = parse_bus_target(f.target);
       if (!t)
         fail(
@@ -203,8 +224,14 @@ void check_fault_targets(const Scenario& s) {
   }
 }
 
-FaultInjector::FaultInjector(const Scenario& s)
-    : step_ns_(std::max<std::int64_t>(1, std::llround(s.step_s * 1e9))) {
+FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> replay)
+    : step_ns_(std::max<std::int64_t>(1, std::llround(s.step_s * 1e9))),
+      replay_(std::move(replay)) {
+  if (replay_) {
+    replay_->per_fault.resize(s.faults.size());
+    replay_status_.file = replay_->file;
+    replay_status_.lines = replay_->lines;
+  }
   chain_of_wire_.assign(s.wires.size(), -1);
   faults_.reserve(s.faults.size());  // bus_faults_ points into it
   for (const FaultSpec& spec : s.faults) {
@@ -215,11 +242,20 @@ FaultInjector::FaultInjector(const Scenario& s)
     f.until_ns = spec.for_s >= 1e299 ? INT64_MAX : f.from_ns + to_ns(spec.for_s);
     f.until_ns = std::min(f.until_ns, to_ns(s.duration_s));  // nothing acts after the run's end
     const std::size_t index = faults_.size();
+    if (replay_) f.replay = &replay_->per_fault[index];
     if (spec.on_bus) {
       f.bus = *parse_bus_target(spec.target);  // checked at resolve
       if (std::find(buses_with_faults_.begin(), buses_with_faults_.end(), f.bus.bus) ==
           buses_with_faults_.end())
         buses_with_faults_.push_back(f.bus.bus);
+    } else if (spec.target_class == FaultTarget::kDevice) {
+      auto at = std::find(device_names_.begin(), device_names_.end(), spec.target);
+      if (at == device_names_.end()) {
+        device_names_.push_back(spec.target);
+        device_faults_.emplace_back();
+        at = device_names_.end() - 1;
+      }
+      device_faults_[static_cast<std::size_t>(at - device_names_.begin())].push_back(index);
     } else {
       for (const std::size_t w : fault_wires(s, spec)) {
         if (chain_of_wire_[w] < 0) {
@@ -242,13 +278,61 @@ FaultInjector::FaultInjector(const Scenario& s)
   }
 }
 
-bool FaultInjector::picks(State& f) {
+bool FaultInjector::picks(State& f, std::uint64_t seq) {
   ++f.matches;
   const FaultSpec& s = *f.spec;
   if (s.at_transfer != 0) return f.matches == s.at_transfer;
   if (s.every_n != 0) return f.matches % s.every_n == 0;
-  if (s.probability) return uniform(f.rng) < *s.probability;
+  if (s.probability) {
+    // Replaying: picked exactly where the log has an effect of this fault.
+    if (f.replay != nullptr) return logged(f, seq, {}) != nullptr;
+    return uniform(f.rng) < *s.probability;
+  }
   return true;
+}
+
+const ReplayEntry* FaultInjector::logged(const State& f, std::uint64_t seq,
+                                         std::string_view effect) const {
+  if (f.replay == nullptr || f.replay->empty()) return nullptr;
+  const ReplayEntry& e = f.replay->front();
+  return e.seq == seq && (effect.empty() || e.effect == effect) ? &e : nullptr;
+}
+
+double FaultInjector::drawn(State& f, std::uint64_t seq, std::string_view effect,
+                            const std::function<double()>& draw) {
+  if (f.replay == nullptr) return draw();
+  const ReplayEntry* e = logged(f, seq, effect);
+  // Not logged here: the run has left the log (record() reports it); the stream stands in.
+  return e != nullptr && e->value ? *e->value : draw();
+}
+
+namespace {
+
+std::string describe(const std::string& file, const ReplayEntry& e) {
+  return fmt::format("{} line {} (seq {}, \"{}\"{})", file, e.line, e.seq, e.effect,
+                     e.value ? fmt::format(", value {}", *e.value) : std::string());
+}
+
+}  // namespace
+
+std::optional<ReplayStatus> FaultInjector::replay_status() const {
+  if (!replay_) return std::nullopt;
+  ReplayStatus st = replay_status_;
+  if (st.diverged.empty()) {
+    // Logged effects that never came: the earliest in the file.
+    const ReplayEntry* first = nullptr;
+    const FaultSpec* of = nullptr;
+    for (const State& f : faults_)
+      if (f.replay != nullptr && !f.replay->empty() &&
+          (first == nullptr || f.replay->front().line < first->line)) {
+        first = &f.replay->front();
+        of = f.spec;
+      }
+    if (first != nullptr)
+      st.diverged = fmt::format("fault \"{}\": {} never happened in this run", of->name,
+                                describe(replay_->file, *first));
+  }
+  return st;
 }
 
 void FaultInjector::on_record(std::function<void(const FaultRecord&)> fn) {
@@ -259,7 +343,22 @@ void FaultInjector::on_record(std::function<void(const FaultRecord&)> fn) {
   unheard_.clear();
 }
 
-void FaultInjector::record(FaultRecord r) {
+void FaultInjector::record(State& f, FaultRecord r) {
+  if (f.replay != nullptr) {
+    const bool same = !f.replay->empty() && f.replay->front().seq == r.seq &&
+                      f.replay->front().effect == r.effect && f.replay->front().value == r.value &&
+                      f.replay->front().bits == r.bits;
+    if (same) {
+      f.replay->pop_front();
+      ++replay_status_.matched;
+    } else if (replay_status_.diverged.empty()) {
+      replay_status_.diverged = fmt::format(
+          "fault \"{}\" applied seq {} (\"{}\"{}) where {}", f.spec->name, r.seq, r.effect,
+          r.value ? fmt::format(", value {}", *r.value) : std::string(),
+          f.replay->empty() ? fmt::format("{} logs no more effects of it", replay_->file)
+                            : "the log has " + describe(replay_->file, f.replay->front()));
+    }
+  }
   if (listener_)
     listener_(r);
   else if (!heard_ && unheard_.size() < kMaxUnheard)  // a World nobody listens to keeps a few
@@ -267,10 +366,10 @@ void FaultInjector::record(FaultRecord r) {
 }
 
 void FaultInjector::applied(State& f, SimTime now, std::uint64_t seq, std::string effect,
-                            std::optional<double> value) {
+                            std::optional<double> value, std::vector<std::uint32_t> bits) {
   if (f.count.applied++ == 0) f.count.first = now;
   f.count.last = now;
-  record(FaultRecord{now, seq, f.spec, std::move(effect), value});
+  record(f, FaultRecord{now, seq, f.spec, std::move(effect), value, std::move(bits)});
 }
 
 TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
@@ -318,7 +417,7 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
         after_.push_back(&f);
         continue;
     }
-    if (injection || !picks(f)) continue;  // one failure per transfer; later ones do not count
+    if (injection || !picks(f, seq)) continue;  // one failure per transfer; later ones do not count
     injection = inj;
     failing = &f;
   }
@@ -340,8 +439,9 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
   for (State* f : after_) {
     const FaultKind k = f->spec->kind;
     if (k == FaultKind::kBusDelay) {
-      if (!picks(*f)) continue;
-      const double ms = draw_delay_ms(f->spec->delay, f->rng);
+      if (!picks(*f, seq)) continue;
+      const double ms =
+          drawn(*f, seq, "late", [&] { return draw_delay_ms(f->spec->delay, f->rng); });
       r.delay_ns += static_cast<std::uint64_t>(std::llround(ms * 1e6));
       applied(*f, now, seq, "late", ms);
       continue;
@@ -356,7 +456,7 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
       if (first) {
         for (const I2cMessage& m : messages)
           if (m.is_read()) it->second.push_back(m.data);
-      } else if (picks(*f)) {
+      } else if (picks(*f, seq)) {
         std::size_t j = 0;
         for (I2cMessage& m : messages)
           if (m.is_read()) m.data = it->second[j++];
@@ -364,22 +464,65 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
       }
       continue;
     }
-    if (k == FaultKind::kBitflip && picks(*f)) {
-      std::string flipped;
-      std::size_t bit = 0, n = 0;
+    if (k == FaultKind::kBitflip && picks(*f, seq)) {
+      // Replaying: the logged bits (those beyond this reply's length are not there to flip).
+      const ReplayEntry* log = f->replay != nullptr ? logged(*f, seq, {}) : nullptr;
+      std::vector<std::uint32_t> bits;
+      std::uint32_t bit = 0;
       for (I2cMessage& m : messages) {
         if (!m.is_read()) continue;
         for (std::uint8_t& b : m.data)
-          for (int i = 7; i >= 0; --i, ++bit)
-            if (uniform(f->rng) < f->spec->bit_rate) {
-              b = static_cast<std::uint8_t>(b ^ (1u << i));
-              flipped += fmt::format("{}{}", n++ ? "," : "", bit);
-            }
+          for (int i = 7; i >= 0; --i, ++bit) {
+            const bool flip = f->replay != nullptr
+                                  ? log != nullptr && std::find(log->bits.begin(), log->bits.end(),
+                                                                bit) != log->bits.end()
+                                  : uniform(f->rng) < f->spec->bit_rate;
+            if (!flip) continue;
+            b = static_cast<std::uint8_t>(b ^ (1u << i));
+            bits.push_back(bit);
+          }
       }
-      if (n > 0) applied(*f, now, seq, "bits " + flipped + " flipped", static_cast<double>(n));
+      if (!bits.empty()) {
+        std::string flipped;
+        for (const std::uint32_t b : bits)
+          flipped += fmt::format("{}{}", flipped.empty() ? "" : ",", b);
+        const auto n = static_cast<double>(bits.size());
+        applied(*f, now, seq, "bits " + flipped + " flipped", n, std::move(bits));
+      }
     }
   }
   return r;
+}
+
+bool FaultInjector::keeps_sample(std::size_t device, SimTime t, std::uint64_t n) {
+  bool keep = true;
+  for (const std::size_t i : device_faults_[device]) {
+    State& f = faults_[i];
+    if (!in_window(f, t)) {
+      if (f.active) {
+        f.active = false;
+        record(f, FaultRecord{t, n, f.spec, "samples resume", std::nullopt, {}});
+      }
+      continue;
+    }
+    const FaultSpec& s = *f.spec;
+    if (s.every_n != 0 || s.probability) {
+      // Sample by sample: each one the trigger picks is lost.
+      if (!picks(f, n)) continue;
+      keep = false;
+      applied(f, t, n, "sample dropped");
+      continue;
+    }
+    keep = false;
+    if (!f.active) {
+      f.active = true;
+      applied(f, t, n, "samples stop");
+    } else {
+      ++f.count.applied;
+      f.count.last = t;
+    }
+  }
+  return keep;
 }
 
 int FaultInjector::chain_of_wire(std::size_t wire) const {
@@ -424,7 +567,7 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
     if (f.active) {
       f.active = false;
       if (s.kind != FaultKind::kNoise && s.kind != FaultKind::kSpike)
-        record(FaultRecord{now, step_no, &s, "off", std::nullopt});
+        record(f, FaultRecord{now, step_no, &s, "off", std::nullopt, {}});
     }
     f.cache_out = v;
     return v;
@@ -443,13 +586,14 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
       out = v * s.scale;
       break;
     case FaultKind::kNoise: {
-      const double d = s.stddev * standard_normal(f.rng);
+      const double d =
+          drawn(f, step_no, "noise", [&] { return s.stddev * standard_normal(f.rng); });
       out = v + d;
       applied(f, now, step_no, "noise", d);
       break;
     }
     case FaultKind::kSpike:
-      if (picks(f)) {
+      if (picks(f, step_no)) {
         out = v + s.amplitude;
         applied(f, now, step_no, "spike", s.amplitude);
       }
@@ -474,6 +618,81 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
   }
   f.cache_out = out;
   return out;
+}
+
+}  // namespace hil::emulator
+
+namespace hil::emulator {
+
+FaultReplay read_fault_replay(const std::filesystem::path& file, const Scenario& scenario) {
+  std::ifstream in(file);
+  if (!in) throw ScenarioError(fmt::format("{}: cannot read: {}", file.string(), strerror(errno)));
+  FaultReplay r;
+  r.file = file.string();
+  r.per_fault.resize(scenario.faults.size());
+  std::string text;
+  std::size_t line = 0;
+  while (std::getline(in, text)) {
+    ++line;
+    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
+    auto fail = [&](const std::string& why) {
+      throw ScenarioError(fmt::format("{}:{}: {}", r.file, line, why));
+    };
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+      fail(fmt::format("not a JSON line of faults.jsonl: {}", e.what()));
+    }
+    if (!j.is_object()) fail("expected a JSON object (a line of a run's faults.jsonl)");
+    auto field = [&](const char* key, auto check, const char* what) -> const nlohmann::json& {
+      if (!j.contains(key) || !check(j[key])) fail(fmt::format("key '{}': expected {}", key, what));
+      return j[key];
+    };
+    const auto is_string = [](const nlohmann::json& v) { return v.is_string(); };
+    const std::string name = field("fault", is_string, "the fault's name");
+    const auto it = std::find_if(scenario.faults.begin(), scenario.faults.end(),
+                                 [&](const FaultSpec& f) { return f.name == name; });
+    if (it == scenario.faults.end()) {
+      std::vector<std::string> names;
+      for (const FaultSpec& f : scenario.faults) names.push_back(f.name);
+      fail(fmt::format("key 'fault': the scenario declares no fault \"{}\"{}; its faults: {}", name,
+                       did_you_mean(name, names), names.empty() ? "none" : name_list(names)));
+    }
+    for (const auto& [key, declared] :
+         {std::pair<const char*, const std::string*>{"target", &it->target},
+          {"kind", &it->kind_name}})
+      if (j.contains(key) && (!j[key].is_string() || j[key] != *declared))
+        fail(fmt::format(
+            "key '{}': fault \"{}\" has {} \"{}\" in the log but \"{}\" in the "
+            "scenario ({}): the log is of another scenario",
+            key, name, key, j[key].is_string() ? j[key].get<std::string>() : j[key].dump(),
+            *declared, it->where));
+    ReplayEntry e;
+    e.line = line;
+    e.seq = field(
+                "seq", [](const nlohmann::json& v) { return v.is_number_unsigned(); },
+                "a transfer or plant step number")
+                .get<std::uint64_t>();
+    e.effect = field("effect", is_string, "the effect's text").get<std::string>();
+    if (j.contains("value")) {
+      if (!j["value"].is_number() || !std::isfinite(j["value"].get<double>()))
+        fail("key 'value': expected a finite number");
+      e.value = j["value"].get<double>();
+    }
+    if (j.contains("bits")) {
+      if (!j["bits"].is_array()) fail("key 'bits': expected an array of bit numbers");
+      for (const auto& b : j["bits"]) {
+        if (!b.is_number_unsigned() || b.get<std::uint64_t>() > UINT32_MAX)
+          fail("key 'bits': expected an array of bit numbers");
+        e.bits.push_back(b.get<std::uint32_t>());
+      }
+    }
+    r.per_fault[static_cast<std::size_t>(it - scenario.faults.begin())].push_back(std::move(e));
+    ++r.lines;
+  }
+  if (in.bad()) throw ScenarioError(fmt::format("{}: read error", r.file));
+  return r;
 }
 
 }  // namespace hil::emulator

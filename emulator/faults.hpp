@@ -8,6 +8,7 @@
 #include <climits>
 #include <cstdint>
 #include <deque>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <optional>
@@ -25,11 +26,41 @@ namespace hil::emulator {
 /// One effect a fault applied.
 struct FaultRecord {
   SimTime time{0};
-  /// Bus faults: the World's transfer number (1-based); signal faults: the plant step number.
+  /// Bus faults: the World's transfer number (1-based); signal faults: the plant step number;
+  /// device faults: the device's sample clock count (from 0).
   std::uint64_t seq = 0;
   const FaultSpec* fault = nullptr;
   std::string effect;  ///< "address NACK (EREMOTEIO)", "2.5 ms late", "on", "off", "draw", ...
-  std::optional<double> value;  ///< the drawn or applied value, if there is one
+  std::optional<double> value;      ///< the drawn or applied value, if there is one
+  std::vector<std::uint32_t> bits;  ///< bitflip: the reply bits flipped (0 = the first byte's MSB)
+};
+
+/// One line of a faults.jsonl being replayed (`hil run --replay-faults`).
+struct ReplayEntry {
+  std::size_t line = 0;  ///< in the file, 1-based
+  std::uint64_t seq = 0;
+  std::string effect;
+  std::optional<double> value;
+  std::vector<std::uint32_t> bits;
+};
+/// A faults.jsonl read for replay: per declared fault (index in Scenario::faults), its effects in
+/// the order the run that wrote the file applied them.
+struct FaultReplay {
+  std::string file;  ///< as the user named it, for messages
+  std::size_t lines = 0;
+  std::vector<std::deque<ReplayEntry>> per_fault;
+};
+/// Reads `file` (a run's faults.jsonl) against `scenario`'s faults. Throws ScenarioError naming
+/// the file and line: not JSON, a field missing or of the wrong type, a fault the scenario does
+/// not declare, or one whose target or kind differ from the declaration.
+FaultReplay read_fault_replay(const std::filesystem::path& file, const Scenario& scenario);
+
+/// How a replay went: every logged effect happened, in order, and nothing else did; or where the
+/// run first differed from the log (the run is then invalid: it did not replay what was asked).
+struct ReplayStatus {
+  std::string file;
+  std::size_t lines = 0, matched = 0;
+  std::string diverged;  ///< empty: no difference so far
 };
 
 /// How often a fault took effect.
@@ -59,7 +90,9 @@ void check_fault_targets(const Scenario& scenario);
 
 class FaultInjector {
  public:
-  explicit FaultInjector(const Scenario& scenario);
+  /// `replay`: take every random decision and draw from it instead of the faults' streams, and
+  /// check that every effect applied is the next one it logged for that fault.
+  explicit FaultInjector(const Scenario& scenario, std::optional<FaultReplay> replay = {});
   [[nodiscard]] bool empty() const { return faults_.empty(); }
   /// Whether a bus fault can act on a transfer on `bus` at `now` (false: the World hands the
   /// transfer to the bus directly, so idle faults cost one comparison).
@@ -86,12 +119,21 @@ class FaultInjector {
   /// applied in declaration order.
   double signal(int chain, SimTime now, double value);
 
+  /// The devices that device faults (dropout) act on, in the order of their first fault: the
+  /// World hands each one a sample gate that calls keeps_sample(index, ...).
+  [[nodiscard]] const std::vector<std::string>& fault_devices() const { return device_names_; }
+  /// Whether device `device` (index in fault_devices()) takes its `n`-th sample (from 0) at `t`.
+  bool keeps_sample(std::size_t device, SimTime t, std::uint64_t n);
+
   /// Called for every applied effect; first with those applied before it was set (the World's
   /// first sample at t = 0, taken while it is built).
   void on_record(std::function<void(const FaultRecord&)> fn);
   [[nodiscard]] const FaultCount& count(std::size_t fault) const { return faults_[fault].count; }
   [[nodiscard]] std::size_t size() const { return faults_.size(); }
   [[nodiscard]] const FaultSpec& spec(std::size_t fault) const { return *faults_[fault].spec; }
+  /// The replay's state so far (logged effects not yet applied count as a difference); nullopt if
+  /// the run does not replay a log.
+  [[nodiscard]] std::optional<ReplayStatus> replay_status() const;
 
  private:
   struct State {
@@ -110,14 +152,21 @@ class FaultInjector {
     std::deque<std::pair<std::int64_t, double>> history;  ///< delay: (t ns, value)
     std::int64_t cache_t = -1;
     double cache_in = 0.0, cache_out = 0.0;
+    std::deque<ReplayEntry>* replay = nullptr;  ///< replaying: the effects still to come
   };
   [[nodiscard]] bool in_window(const State& f, SimTime now) const {
     return now.count() >= f.from_ns && now.count() < f.until_ns;
   }
-  /// A match inside the window: whether the trigger picks it (counts it; draws if probabilistic).
-  bool picks(State& f);
+  /// A match inside the window (the `seq`-th transfer or plant step): whether the trigger picks
+  /// it (counts it; draws if probabilistic, or reads the replayed log).
+  bool picks(State& f, std::uint64_t seq);
+  /// Replaying: the logged effect of `f` at `seq` with this effect text, if it is the next one.
+  const ReplayEntry* logged(const State& f, std::uint64_t seq, std::string_view effect) const;
+  /// A draw of `f` at `seq`: `draw()` from its stream, or the logged value when replaying.
+  double drawn(State& f, std::uint64_t seq, std::string_view effect,
+               const std::function<double()>& draw);
   void applied(State& f, SimTime now, std::uint64_t seq, std::string effect,
-               std::optional<double> value = std::nullopt);
+               std::optional<double> value = std::nullopt, std::vector<std::uint32_t> bits = {});
   double apply_signal(State& f, SimTime now, double v);
 
   /// The signal faults on one wire, and when any of them can act: from the earliest window start
@@ -133,13 +182,18 @@ class FaultInjector {
   std::int64_t step_ns_ = 1;        ///< the plant step: a signal record's seq is now / step
   std::vector<Chain> chains_;
   std::vector<int> chain_of_wire_;
+  std::vector<std::string> device_names_;
+  std::vector<std::vector<std::size_t>> device_faults_;  ///< per fault_devices() entry
   std::vector<std::uint8_t> buses_with_faults_;
   std::int64_t bus_from_ns_ = INT64_MAX, bus_until_ns_ = INT64_MIN;  ///< all bus faults' windows
   std::function<void(const FaultRecord&)> listener_;
   static constexpr std::size_t kMaxUnheard = 4096;
   std::vector<FaultRecord> unheard_;  ///< records made before the first listener (at most 4096)
   bool heard_ = false;                ///< a listener was set once: later records without one drop
-  void record(FaultRecord r);
+  std::optional<FaultReplay> replay_;
+  ReplayStatus replay_status_;
+  /// Compares a record with the next logged effect of its fault (replaying), then hands it on.
+  void record(State& f, FaultRecord r);
 };
 
 }  // namespace hil::emulator

@@ -12,7 +12,8 @@
 
 namespace hil::emulator {
 
-World::World(const Scenario& scenario) : scenario_(scenario), plant_(scenario.plant) {
+World::World(const Scenario& scenario, std::optional<FaultReplay> replay)
+    : scenario_(scenario), plant_(scenario.plant) {
   if (!plant_)
     throw std::logic_error("World: the scenario is not resolved (load_scenario resolves it)");
   step_ = SimTime(static_cast<std::int64_t>(std::llround(scenario_.step_s * 1e9)));
@@ -34,7 +35,17 @@ World::World(const Scenario& scenario) : scenario_(scenario), plant_(scenario.pl
           fmt::format("device \"{}\" ({}): its ports differ from its config's", d.name, d.type));
     node_names_.push_back(d.name);
   }
-  if (!scenario_.faults.empty()) faults_ = std::make_unique<FaultInjector>(scenario_);
+  if (!scenario_.faults.empty())
+    faults_ = std::make_unique<FaultInjector>(scenario_, std::move(replay));
+  if (faults_) {
+    // Device faults: the device asks at each of its samples (checked at resolve: it has a clock).
+    for (std::size_t g = 0; g < faults_->fault_devices().size(); ++g) {
+      const auto at =
+          std::find(node_names_.begin(), node_names_.end(), faults_->fault_devices()[g]);
+      nodes_[static_cast<std::size_t>(at - node_names_.begin())]->set_sample_gate(
+          [this, g](SimTime t, std::uint64_t n) { return faults_->keeps_sample(g, t, n); });
+    }
+  }
   for (std::size_t i = 0; i < scenario_.wires.size(); ++i) {
     const WireSpec& w = scenario_.wires[i];
     wires_.push_back(Wire{w.source, w.sink, faults_ ? faults_->chain_of_wire(i) : -1});

@@ -38,7 +38,8 @@ class World final : public EventSink {
  public:
   /// Builds buses and devices from a resolved scenario (load_scenario resolves; options, wires
   /// and assertions were checked there). Throws std::logic_error for a scenario not resolved.
-  explicit World(const Scenario& scenario);
+  /// `replay`: the faults take their random decisions from this log (FaultInjector).
+  explicit World(const Scenario& scenario, std::optional<FaultReplay> replay = {});
   ~World() override;
 
   /// Integrates the plant and runs device timers up to `t` (never backwards).

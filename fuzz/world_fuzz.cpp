@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // libFuzzer target: whatever a client sends, the emulated bench rig (MD25, MPU-9150, AK8975)
-// must not crash, with bus and signal faults acting on the transfers and wires (docs/faults.md).
+// must not crash, with bus, signal and device faults acting on the transfers, wires and samples
+// (docs/faults.md).
 // Input: a sequence of transactions on bus 1, each
 //   [time step byte][message count byte][per message: address, flags byte, length, data...].
 #include <cstdint>
@@ -75,6 +76,11 @@ name = "hiss"
 target = "imu.accel_z_mps2"
 kind = "noise"
 stddev = 0.1
+[[fault]]
+name = "lossy-imu"
+target = "imu"
+kind = "dropout"
+probability = 0.3
 )";
 }  // namespace
 

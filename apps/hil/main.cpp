@@ -270,6 +270,10 @@ int main(int argc, char** argv) {
   run->add_option("--time", run_options.time,
                   "wall or virtual (default: the scenario's [time] mode)")
       ->check(CLI::IsMember({"wall", "virtual", "scenario"}));
+  run->add_option("--replay-faults", run_options.replay_faults,
+                  "apply this faults.jsonl (of an earlier run) instead of the faults' random "
+                  "streams")
+      ->check(CLI::ExistingFile);
   run->add_option("--engine", run_options.engine,
                   "in-process (the World inside the controller's process, no IPC) or served (a hil "
                   "serve socket)")

@@ -381,6 +381,26 @@ int run(const RunOptions& o) {
     if (!warning.empty()) std::cerr << "hil run: warning: " << warning << "\n";
   }
 
+  // A log to replay: checked against the scenario now, and read before the run directory is
+  // opened (it may be that directory's own faults.jsonl, which --force clears).
+  std::string replay_log;
+  if (!o.replay_faults.empty()) {
+    try {
+      if (scenario.faults.empty())
+        throw emulator::ScenarioError(
+            fmt::format("{}: a log of faults to replay, but {} declares no [[fault]]",
+                        o.replay_faults.string(), o.scenario.string()));
+      (void)emulator::read_fault_replay(o.replay_faults, scenario);
+      std::ifstream in(o.replay_faults, std::ios::binary);
+      replay_log.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+      if (in.bad()) throw std::runtime_error(o.replay_faults.string() + ": read error");
+    } catch (const std::exception& e) {
+      std::cerr << "hil run: --replay-faults " << e.what() << "\n";
+      return kExitInvalid;
+    }
+    overrides["replay_faults"] = fs::absolute(o.replay_faults).lexically_normal().string();
+  }
+
   // --- the run directory ---------------------------------------------------------------------
   const nlohmann::json prov = provenance(scenario, resolved, command, overrides);
   nlohmann::json base{{"scenario", scenario.name},
@@ -394,6 +414,15 @@ int run(const RunOptions& o) {
       rc != 0)
     return rc;
   const fs::path dir = run_dir->path();
+  if (!o.replay_faults.empty()) {
+    // The engine (in this process or the controller's) replays the copy in the run directory.
+    try {
+      write_atomically(dir / "faults.replay.jsonl", replay_log);
+    } catch (const std::exception& e) {
+      std::cerr << "hil run: " << e.what() << "\n";
+      return kExitError;
+    }
+  }
   auto write_summary = [&](const nlohmann::json& summary) -> bool {
     std::error_code ec;
     fs::remove(dir / ".hil-reserve", ec);  // the space held back for this write
@@ -460,6 +489,7 @@ int run(const RunOptions& o) {
     summary["files"] = files;
     Inputs in;
     in.scenario = &scenario;
+    in.replay_faults = !o.replay_faults.empty();
     in.controller = end;
     in.engine = engine;
     in.bridge = bridge;
@@ -836,6 +866,7 @@ int run(const RunOptions& o) {
   }
   Inputs in;
   in.scenario = &scenario;
+  in.replay_faults = !o.replay_faults.empty();
   in.controller = end;
   in.engine = engine_summary;
   in.engine_started = engine_started;

@@ -26,6 +26,8 @@ struct RunOptions {
   std::string bus_timing = "scenario";
   std::string time = "scenario";      ///< "wall", "virtual" or the scenario's [time] mode
   std::string engine = "in-process";  ///< "in-process" (World inside the controller) or "served"
+  /// A run's faults.jsonl to replay instead of the faults' random streams ("": none).
+  std::filesystem::path replay_faults;
 };
 
 /// Returns the process exit status (verdict.hpp ExitCode): 0 PASS, 1 FAIL, 2 INVALID (scenario,

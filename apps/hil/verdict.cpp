@@ -276,6 +276,20 @@ Verdict decide(const Inputs& in) {
       }
   }
 
+  // A replay that left its log: the run is not the one it claims to repeat.
+  if (have_results && in.replay_faults) {
+    const nlohmann::json* r = nullptr;
+    if (in.engine.contains("faults") && in.engine["faults"].is_object() &&
+        in.engine["faults"].contains("replay") && in.engine["faults"]["replay"].is_object())
+      r = &in.engine["faults"]["replay"];
+    if (r == nullptr)
+      cause("invalid", "fault_replay_diverged",
+            "the run was to replay a faults.jsonl but the engine did not report replaying it");
+    else if (r->contains("diverged") && (*r)["diverged"].is_string())
+      cause("invalid", "fault_replay_diverged",
+            fmt::format("the run did not replay its log: {}", (*r)["diverged"].get<std::string>()));
+  }
+
   if (v.causes.empty()) {
     v.result = "PASS";
     v.exit_code = kExitPass;

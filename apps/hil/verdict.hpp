@@ -40,6 +40,7 @@ struct ControllerEnd {
 
 struct Inputs {
   const emulator::Scenario* scenario = nullptr;
+  bool replay_faults = false;  ///< the run replays a faults.jsonl (hil run --replay-faults)
   ControllerEnd controller;
   /// The engine's summary (assertions, passed, engine_time_s, write_error); null if the engine
   /// wrote none.

@@ -75,6 +75,9 @@ class InvensenseImuNode final : public PortedNode<ImuInputs, NoOutputs> {
     mpu_.attach_to(bus, address);
   }
   void advance(SimTime now) override { mpu_.advance(now); }
+  void set_sample_gate(std::function<bool(SimTime, std::uint64_t)> gate) override {
+    mpu_.set_sample_gate(std::move(gate));
+  }
 
  private:
   void commit(const ImuInputs& in) override {
@@ -111,7 +114,10 @@ DeviceConfig configure(Options& o, std::uint64_t seed, const MpuVariant& variant
   k.insert(k.end(), InvensenseMpu::kEventKinds.begin(), InvensenseMpu::kEventKinds.end());
   k.insert(k.end(), AkMagnetometer::kEventKinds.begin(), AkMagnetometer::kEventKinds.end() - 1);
   if (variant.magnetometer.soft_reset) k.push_back(AkMagnetometer::kEventKinds.back());
-  return ported_config<ImuInputs, NoOutputs>(kInputs, {}, std::move(k), ImuSettings{m, a});
+  DeviceConfig c =
+      ported_config<ImuInputs, NoOutputs>(kInputs, {}, std::move(k), ImuSettings{m, a});
+  c.fault_kinds = {"dropout"};  // the sample clock's samples can be dropped
+  return c;
 }
 
 std::unique_ptr<DeviceNode> make(const DeviceConfig& config, DeviceContext& c,

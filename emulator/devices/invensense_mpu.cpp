@@ -210,6 +210,7 @@ void InvensenseMpu::internal_tick(bool accel_tick) {
 }
 
 void InvensenseMpu::take_sample() {
+  if (gate_ && !gate_(now_, clock_ticks_++)) return;  // dropped: nothing of this sample is seen
   const std::uint8_t pwr1 = registers_.value(kPwrMgmt1), pwr2 = registers_.value(kPwrMgmt2);
   const double a_lsb = kAccelLsbPerG[kAfsSel.get(registers_.value(kAccelConfig))];
   const double g_lsb = kGyroLsbPerDps[kFsSel.get(registers_.value(kGyroConfig))];

@@ -8,6 +8,8 @@
 // are in mpu9150.hpp and mpu9250.hpp.
 #pragma once
 
+#include <functional>
+
 #include <array>
 #include <cstdint>
 #include <random>
@@ -275,6 +277,11 @@ class InvensenseMpu : public RegisterDevice {
   void reset();  ///< Power-on state: every reset value, pointer 0.
   /// Runs the sample clock (and the magnetometer) up to `now`.
   void advance(SimTime now);
+  /// Asked at each tick of the sample clock (its time, and the clock's tick count from 0): false
+  /// drops the sample (a dropout fault): registers, FIFO and DATA_RDY stay as they are.
+  void set_sample_gate(std::function<bool(SimTime, std::uint64_t)> gate) {
+    gate_ = std::move(gate);
+  }
 
   /// Sample rate from SMPLRT_DIV and the filter configuration, Hz; 0 while no samples are produced.
   [[nodiscard]] double sample_rate_hz() const;
@@ -310,6 +317,8 @@ class InvensenseMpu : public RegisterDevice {
   std::uint8_t fifo_last_ = 0;            // re-returned when the FIFO is empty
   std::uint16_t fifo_count_latched_ = 0;  // FIFO_COUNTH read latches the pair
   std::uint32_t sample_index_ = 0;        // for the aux master's delay divider
+  std::function<bool(SimTime, std::uint64_t)> gate_;
+  std::uint64_t clock_ticks_ = 0;  // sample clock ticks, taken or dropped (the gate's count)
   // Signal path: internal ticks at the gyro output rate, the accelerometer at its own rate.
   SimTime next_tick_{0};
   SimTime next_accel_tick_{0};

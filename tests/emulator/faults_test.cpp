@@ -4,10 +4,16 @@
 // applied is refused at load naming the key.
 #include "emulator/faults.hpp"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "emulator/devices/pci6221.hpp"
 #include "emulator/world.hpp"
@@ -420,6 +426,166 @@ for_s = 0.1
   EXPECT_NEAR(std::sqrt(sq / 100.0), 0.01, 0.004);
 }
 
+// --- device faults: dropout --------------------------------------------------------------------
+
+/// The MPU-9150 awake at 100 Hz (DLPF_CFG 1: 1 kHz, SMPLRT_DIV 9; PS-MPU-9150A §4.2, RM-MPU-9150A
+/// §4.2), its accelerometer into the FIFO (6 bytes a sample).
+void start_imu_at_100_hz(World& w) {
+  ASSERT_EQ(write(w, 0x68, {0x6B, 0x01}).status, I2cStatus::kOk);  // PWR_MGMT_1: awake, PLL X
+  ASSERT_EQ(write(w, 0x68, {0x19, 9}).status, I2cStatus::kOk);     // SMPLRT_DIV
+  ASSERT_EQ(write(w, 0x68, {0x1A, 1}).status, I2cStatus::kOk);     // CONFIG: DLPF_CFG 1
+  ASSERT_EQ(write(w, 0x68, {0x23, 0x08}).status, I2cStatus::kOk);  // FIFO_EN: ACCEL
+  ASSERT_EQ(write(w, 0x68, {0x6A, 0x40}).status, I2cStatus::kOk);  // USER_CTRL: FIFO_EN
+}
+unsigned fifo_count(World& w) {
+  const auto r = read(w, 0x68, 0x72, 2);  // FIFO_COUNTH, FIFO_COUNTL
+  return r.data.size() == 2 ? (r.data[0] << 8u) | r.data[1] : 0xFFFFu;
+}
+bool data_ready(World& w) { return (read(w, 0x68, 0x3A).data.at(0) & 1u) != 0; }  // INT_STATUS
+
+TEST(DeviceFaultTest, ADropoutStopsDataReadyAndTheFifoAndTheRegistersHoldTheirLastSample) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "imu-out"
+target = "imu"
+kind = "dropout"
+from_s = 0.1
+for_s = 0.1
+)"),
+                         "f.toml"));
+  std::vector<FaultRecord> records;
+  w.faults()->on_record([&](const FaultRecord& r) { records.push_back(r); });
+  start_imu_at_100_hz(w);
+  w.advance_to(milliseconds(95));
+  EXPECT_TRUE(data_ready(w));  // (and reading INT_STATUS clears it)
+  const unsigned before = fifo_count(w);
+  EXPECT_GE(before, 6u * 9);  // 9 or 10 samples in 95 ms
+  w.advance_to(milliseconds(99));
+  const auto last = read(w, 0x68, 0x3B, 6).data;  // ACCEL_XOUT_H..ACCEL_ZOUT_L
+  const unsigned at_start = fifo_count(w);
+  EXPECT_TRUE(data_ready(w) || at_start == before);
+  // Inside the window: no sample arrives.
+  for (int ms = 105; ms < 200; ms += 10) {
+    w.advance_to(milliseconds(ms));
+    EXPECT_FALSE(data_ready(w)) << ms << " ms";
+    EXPECT_EQ(fifo_count(w), at_start) << ms << " ms";
+    EXPECT_EQ(read(w, 0x68, 0x3B, 6).data, last) << ms << " ms";
+  }
+  // After it: samples again.
+  w.advance_to(milliseconds(215));
+  EXPECT_TRUE(data_ready(w));
+  EXPECT_GE(fifo_count(w), at_start + 6u);
+  EXPECT_EQ(w.faults()->count(0).applied, 10u);  // the samples at 100, 110, ..., 190 ms
+  ASSERT_EQ(records.size(), 2u);
+  EXPECT_EQ(records[0].effect, "samples stop");
+  EXPECT_EQ(records[0].time, milliseconds(100));
+  EXPECT_EQ(records[1].effect, "samples resume");
+  EXPECT_EQ(records[1].time, milliseconds(200));
+  EXPECT_EQ(records[1].seq, records[0].seq + 10);  // the sample clock kept counting
+}
+
+TEST(DeviceFaultTest, ADropoutOfASleepingImuChangesNothingAndIsNotApplied) {
+  World w(parse_scenario(rig("[[fault]]\nname = \"out\"\ntarget = \"imu\"\nkind = "
+                             "\"dropout\"\n"),
+                         "f.toml"));
+  w.advance_to(milliseconds(300));  // never woken: the part takes no samples to drop
+  EXPECT_EQ(w.faults()->count(0).applied, 0u);
+}
+
+TEST(DeviceFaultTest, ADropoutWithAProbabilityLosesSamplesOneByOne) {
+  World w(parse_scenario(rig("[[fault]]\nname = \"lossy\"\ntarget = \"imu\"\nkind = "
+                             "\"dropout\"\nprobability = 0.25\n"),
+                         "f.toml"));
+  std::vector<FaultRecord> records;
+  w.faults()->on_record([&](const FaultRecord& r) { records.push_back(r); });
+  start_imu_at_100_hz(w);
+  w.advance_to(milliseconds(1'005));  // 100 samples: the FIFO holds those that came
+  EXPECT_EQ(fifo_count(w), 6u * (100u - static_cast<unsigned>(records.size())));
+  w.advance_to(milliseconds(10'005));  // 1000 samples
+  const auto lost = static_cast<double>(records.size());
+  EXPECT_NEAR(lost, 250.0, 55.0);  // binomial(1000, 0.25): sd 13.7
+  EXPECT_EQ(w.faults()->count(0).applied, records.size());
+  for (const FaultRecord& r : records) EXPECT_EQ(r.effect, "sample dropped");
+}
+
+// --- replay ----------------------------------------------------------------------------------
+
+/// Every effect the World applies until `until`, as the engine writes it into faults.jsonl;
+/// `replay`: the log to replay.
+std::vector<nlohmann::json> effects(const std::string& text, SimTime until,
+                                    std::optional<FaultReplay> replay = {}) {
+  World w(parse_scenario(text, "f.toml"), std::move(replay));
+  std::vector<nlohmann::json> out;
+  w.faults()->on_record([&](const FaultRecord& r) {
+    nlohmann::json j{{"t", static_cast<double>(r.time.count()) * 1e-9},
+                     {"seq", r.seq},
+                     {"fault", r.fault->name},
+                     {"target", r.fault->target},
+                     {"kind", r.fault->kind_name},
+                     {"effect", r.effect}};
+    if (r.value) j["value"] = *r.value;
+    if (!r.bits.empty()) j["bits"] = r.bits;
+    out.push_back(std::move(j));
+  });
+  start_imu_at_100_hz(w);
+  for (SimTime t = milliseconds(2); t < until; t += milliseconds(2)) {
+    w.advance_to(t);
+    (void)read(w, 0x68, 0x3B, 6);
+  }
+  if (const auto st = w.faults()->replay_status()) {
+    EXPECT_EQ(st->diverged, "");
+    EXPECT_EQ(st->matched, st->lines);
+  }
+  return out;
+}
+
+TEST(FaultReplayTest, AReplayedLogGivesTheSameEffectsUnderAnotherSeed) {
+  const std::string faults = R"(
+[[fault]]
+name = "flaky"
+target = "i2c-1/0x68"
+from_s = 0.01
+kind = "nack_address"
+probability = 0.2
+[[fault]]
+name = "late"
+target = "i2c-1"
+from_s = 0.01
+kind = "delay"
+distribution = "uniform"
+delay_ms = 1
+jitter_ms = 0.5
+probability = 0.5
+[[fault]]
+name = "flips"
+target = "i2c-1/0x68/0x3b"
+from_s = 0.01
+kind = "bitflip"
+bit_rate = 0.1
+[[fault]]
+name = "lossy"
+target = "imu"
+from_s = 0.01
+kind = "dropout"
+probability = 0.3
+)";
+  const auto original = effects(rig(faults, "7"), milliseconds(400));
+  ASSERT_GT(original.size(), 100u);
+  std::set<std::string> kinds;
+  for (const auto& j : original) kinds.insert(j["fault"].get<std::string>());
+  EXPECT_EQ(kinds.size(), 4u);  // every fault drew
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("hil-faults-replay-test-" + std::to_string(::getpid()) + ".jsonl");
+  {
+    std::ofstream f(path);
+    for (const auto& j : original) f << j.dump() << "\n";
+  }
+  const Scenario other = parse_scenario(rig(faults, "8"), "f.toml");
+  EXPECT_NE(effects(rig(faults, "8"), milliseconds(400)), original);  // seed 8 draws otherwise
+  EXPECT_EQ(effects(rig(faults, "8"), milliseconds(400), read_fault_replay(path, other)), original);
+  std::filesystem::remove(path);
+}
+
 // --- what cannot be applied is refused at load -------------------------------------------------
 
 TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
@@ -473,7 +639,19 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
   EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"plant.u\"\nkind = "
                                 "\"offset\"\noffset = 1\nprobability = 0.5\n"))
                 .find("acts at every plant step of its window"),
+            std::string::npos);  // Device faults: on a device with a sample clock, by its name.
+  EXPECT_NE(error_of(fault("target = \"md25\"\nkind = \"dropout\"\n"))
+                .find("device \"md25\" (md25) has no dropout: dropout acts on a device with a "
+                      "sample clock; here: imu"),
+            std::string::npos)
+      << error_of(fault("target = \"md25\"\nkind = \"dropout\"\n"));
+  EXPECT_NE(error_of(fault("target = \"imux\"\nkind = \"dropout\"\n"))
+                .find("no device is named \"imux\" (did you mean \"imu\"?)"),
             std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"imu\"\nkind = \"stuck\"\n"))
+                .find("\"stuck\" acts on a signal, not on \"imu\"; kinds on a device: dropout"),
+            std::string::npos)
+      << error_of(fault("target = \"imu\"\nkind = \"stuck\"\n"));
 }
 
 TEST(FaultLoadTest, TheFaultSeedDefaultsToTheRunSeedAndIsRecorded) {

@@ -34,10 +34,10 @@ class FaultRunTest(unittest.TestCase):
     def tearDown(self):
         self.tmp.cleanup()
 
-    def scenario(self, faults, duration=1.0, name="faulty", ends="by_itself"):
+    def scenario(self, faults, duration=1.0, name="faulty", ends="by_itself", file=None):
         """The bench rig in virtual time (fixed CPU cost: runs replay byte for byte), a one-shot
         controller, and `faults`."""
-        path = os.path.join(self.tmp.name, name + ".toml")
+        path = os.path.join(self.tmp.name, (file or name) + ".toml")
         with open(path, "w") as f:
             f.write(f'extends = "{BENCH}"\nname = "{name}"\n[time]\nmode = "virtual"\n'
                     f'cpu_time = "fixed"\n[run]\nduration_s = {duration}\nends = "{ends}"\n'
@@ -144,6 +144,116 @@ class FaultRunTest(unittest.TestCase):
         self.assertEqual(summary["verdict"]["result"], "PASS", summary["verdict"])
         self.assertEqual(summary["faults"]["declared"][0]["applied"], 0)
 
+    RANDOM_FAULTS = (
+        '[[fault]]\nname = "flaky"\ntarget = "i2c-1/0x68"\nkind = "nack_address"\nprobability = 0.3\n'
+        '[[fault]]\nname = "late"\ntarget = "i2c-1"\nkind = "delay"\ndistribution = "normal"\n'
+        'delay_ms = 1\njitter_ms = 0.3\nprobability = 0.5\n'
+        '[[fault]]\nname = "flips"\ntarget = "i2c-1/0x68"\nkind = "bitflip"\nbit_rate = 0.2\n'
+        'probability = 0.5\n'
+        '[[fault]]\nname = "hiss"\ntarget = "plant.imu_accel_x_mps2"\nkind = "noise"\nstddev = 0.5\n'
+        'from_s = 0.2\nfor_s = 0.01\n')
+    SAME = ("faults.jsonl", "trace.csv", "events.jsonl", "bus.pcapng")
+
+    def same_files(self, a, b, names):
+        for f in names:
+            with open(os.path.join(a, f), "rb") as x, open(os.path.join(b, f), "rb") as y:
+                self.assertEqual(x.read(), y.read(), f)
+
+    def test_replaying_a_random_fault_log_gives_the_same_files_and_a_changed_log_voids_the_run(self):
+        sc = self.scenario(self.RANDOM_FAULTS)
+        first = os.path.join(self.tmp.name, "first")
+        r, summary = self.run_probe(sc, first, "0x68", "0x75", "5", "100")
+        self.assertEqual(summary["verdict"]["result"], "PASS", summary["verdict"])
+        log_path = os.path.join(first, "faults.jsonl")
+        log = lines_of(log_path)
+        kinds = {l["fault"] for l in log}
+        self.assertEqual(kinds, {"flaky", "late", "flips", "hiss"})  # every random kind drew
+        self.assertTrue(all(len(l["bits"]) == l["value"] for l in log if l["fault"] == "flips"))
+        self.assertEqual(sum(l["fault"] == "hiss" for l in log), 10)  # 10 ms of the bench's 1 ms steps
+
+        # The log replayed on the same scenario: the same run, byte for byte.
+        again = os.path.join(self.tmp.name, "again")
+        r = hil("run", sc, "--out", again, "--replay-faults", log_path, "--", PROBE, "0x68", "0x75", "5", "100")
+        with open(os.path.join(again, "summary.json")) as f:
+            summary = json.load(f)
+        self.assertEqual(summary["verdict"]["result"], "PASS", summary["verdict"])
+        self.assertEqual(summary["faults"]["replay"]["matched"], len(log))
+        self.assertIsNone(summary["faults"]["replay"]["diverged"])
+        self.assertEqual(summary["provenance"]["overrides"]["replay_faults"], log_path)
+        self.same_files(first, again, self.SAME + ("scenario.toml",))
+
+        # The log, not the seed, decides: under another seed the replay is still the first run.
+        other = self.scenario(self.RANDOM_FAULTS + "[faults]\nseed = 99\n", file="other")
+        unseeded = os.path.join(self.tmp.name, "other-seed")
+        self.run_probe(other, os.path.join(self.tmp.name, "other-free"), "0x68", "0x75", "5", "100")
+        with open(os.path.join(self.tmp.name, "other-free", "faults.jsonl"), "rb") as f, open(log_path, "rb") as g:
+            self.assertNotEqual(f.read(), g.read())  # seed 99 draws otherwise
+        hil("run", other, "--out", unseeded, "--replay-faults", log_path, "--", PROBE, "0x68", "0x75", "5", "100")
+        self.same_files(first, unseeded, self.SAME)
+
+        # An edited log is applied as written: one delay taken out, the run has all the others.
+        def without(name, path):
+            drop = next(i for i, l in enumerate(log) if l["fault"] == name)
+            with open(log_path) as f, open(path, "w") as g:
+                g.writelines(l for i, l in enumerate(f) if i != drop)
+            return drop
+        key = lambda l: (l["seq"], l["fault"], l["effect"], l.get("value"), l.get("bits"))
+        cut = os.path.join(self.tmp.name, "cut.jsonl")
+        drop = without("late", cut)
+        r = hil("run", sc, "--out", os.path.join(self.tmp.name, "cut"), "--replay-faults", cut, "--",
+                PROBE, "0x68", "0x75", "5", "100")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertEqual([key(l) for l in lines_of(os.path.join(self.tmp.name, "cut", "faults.jsonl"))],
+                         [key(l) for i, l in enumerate(log) if i != drop])
+        # A noise draw taken out of its window's every-step sequence cannot be replayed: INVALID.
+        hole = os.path.join(self.tmp.name, "hole.jsonl")
+        without("hiss", hole)
+        r = hil("run", sc, "--out", os.path.join(self.tmp.name, "hole"), "--replay-faults", hole, "--",
+                PROBE, "0x68", "0x75", "5", "100")
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        with open(os.path.join(self.tmp.name, "hole", "summary.json")) as f:
+            verdict = json.load(f)["verdict"]
+        self.assertEqual((verdict["result"], verdict["how"]), ("INVALID", "fault_replay_diverged"))
+        self.assertIn('fault "hiss" applied seq', verdict["why"])
+        # A log of a longer run: its last effects never happen.
+        longer = os.path.join(self.tmp.name, "longer.jsonl")
+        with open(longer, "w") as g:
+            with open(log_path) as f:
+                g.write(f.read() + json.dumps(dict(log[-1], seq=10**9)) + "\n")
+        r = hil("run", sc, "--out", os.path.join(self.tmp.name, "longer"), "--replay-faults", longer, "--",
+                PROBE, "0x68", "0x75", "5", "100")
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        with open(os.path.join(self.tmp.name, "longer", "summary.json")) as f:
+            verdict = json.load(f)["verdict"]
+        self.assertIn("never happened in this run", verdict["why"])
+        self.assertIn(f"line {len(log) + 1}", verdict["why"])
+
+    def test_a_log_that_does_not_fit_the_scenario_fails_before_the_run_naming_file_and_line(self):
+        sc = self.scenario(self.RANDOM_FAULTS)
+        cases = [
+            ('{"t":0,"seq":3,"fault":"flakey","effect":"x"}', 'no fault "flakey"', "did you mean"),
+            ('{"t":0,"seq":3,"fault":"flaky","kind":"timeout","effect":"x"}', "key 'kind'", "another scenario"),
+            ('{"t":0,"fault":"flaky","effect":"x"}', "key 'seq'", "step number"),
+            ('{"t":0,"seq":3,"fault":"flips","effect":"x","bits":[-1]}', "key 'bits'", "bit numbers"),
+            ("not json", "not a JSON line", ""),
+        ]
+        for text, *wanted in cases:
+            bad = os.path.join(self.tmp.name, "bad.jsonl")
+            with open(bad, "w") as f:
+                f.write('{"t":0,"seq":1,"fault":"late","effect":"late","value":1.0}\n\n' + text + "\n")
+            out = os.path.join(self.tmp.name, "bad-run")
+            r = hil("run", sc, "--out", out, "--replay-faults", bad, "--", PROBE, "0x68", "0x75", "5", "10")
+            self.assertEqual(r.returncode, 2, text)
+            self.assertIn(f"{bad}:3:", r.stderr, text)
+            for w in wanted:
+                self.assertIn(w, r.stderr, text)
+            self.assertFalse(os.path.exists(out), "nothing is run or written")
+        # A scenario without faults has nothing to replay.
+        plain = self.scenario("", name="plain")
+        r = hil("run", plain, "--out", out, "--replay-faults", bad, "--", PROBE, "0x68", "0x75", "5", "10")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("declares no [[fault]]", r.stderr)
+
     def test_an_unsupported_fault_fails_at_load_naming_the_key(self):
         sc = self.scenario('[[fault]]\nname = "x"\ntarget = "i2c-1/0x68"\nkind = "stuck"\n')
         r = hil("run", sc, "--out", os.path.join(self.tmp.name, "bad"), "--", PROBE, "0x68", "0x75", "10", "1")
@@ -157,6 +267,46 @@ class FaultRunTest(unittest.TestCase):
         r = hil("check", twice)
         self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
         self.assertIn('name = "f" is used twice in this file', r.stderr)
+
+
+class DropoutTest(unittest.TestCase):
+    """An MPU-9150 dropout under the unchanged balance_pid (docs/faults.md "Kinds on a device"):
+    the controller reads ACCEL..GYRO without looking at DATA_RDY, so it does not notice; every read
+    succeeds and sees the last sample. At rest the robot rides out half a second of frozen IMU
+    data; a whole second makes it fall, and the verdict says so."""
+
+    ROBOT = os.path.join(SRC, "scenarios", "balance_robot.toml")
+
+    def dropout(self, tmp, seconds):
+        path = os.path.join(tmp, f"drop-{seconds}.toml")
+        with open(path, "w") as f:
+            f.write(f'extends = "{self.ROBOT}"\nname = "balance_robot_dropout"\n[[fault]]\n'
+                    f'name = "imu-dropout"\ntarget = "imu"\nkind = "dropout"\nfrom_s = 3.0\n'
+                    f'for_s = {seconds}\n')
+        out = os.path.join(tmp, f"run-{seconds}")
+        r = hil("run", path, "--out", out)
+        with open(os.path.join(out, "summary.json")) as f:
+            return r, json.load(f), out
+
+    def test_the_reference_controller_does_not_notice_and_falls_only_after_a_long_dropout(self):
+        with tempfile.TemporaryDirectory(prefix="hil-dropout-") as tmp:
+            r, summary, out = self.dropout(tmp, 0.2)
+            self.assertEqual(summary["verdict"]["result"], "PASS", summary["verdict"])
+            # balance_pid sets the MPU to 200 Hz: 40 samples lost, one stop and one resume.
+            self.assertEqual(summary["faults"]["declared"][0]["applied"], 40)
+            log = lines_of(os.path.join(out, "faults.jsonl"))
+            self.assertEqual([(l["effect"], l["t"]) for l in log],
+                             [("samples stop", 3.001075), ("samples resume", 3.201075)])
+            self.assertEqual(log[1]["seq"] - log[0]["seq"], 40)
+            # It did not notice: no bus failure, no refusal, and its loop kept its period.
+            kinds = {e["kind"] for e in lines_of(os.path.join(out, "events.jsonl"))}
+            self.assertFalse({"i2c_nack", "i2c_timeout"} & kinds, kinds)
+            self.assertEqual(summary["pacing"]["period_ms"]["p99"], 20.0, summary["pacing"])  # 50 Hz
+
+            r, summary, _ = self.dropout(tmp, 1.0)
+            self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
+            self.assertEqual(summary["verdict"]["result"], "FAIL")
+            self.assertIn('"fell"', summary["verdict"]["why"])
 
 
 class FaultToolsTest(unittest.TestCase):
