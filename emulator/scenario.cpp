@@ -18,6 +18,8 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "emulator/controller_model.hpp"
+
 namespace hil::emulator {
 
 namespace fs = std::filesystem;
@@ -240,6 +242,25 @@ std::vector<std::string> Options::strings(const std::string& key) {
   }
   toml::array arr;
   for (const auto& v : out) arr.push_back(v);
+  impl_->record(key, std::move(arr));
+  return out;
+}
+
+std::vector<double> Options::numbers(const std::string& key) {
+  impl_->used.insert(key);
+  if (!has(key)) return {};
+  const auto* a = impl_->table->get(key)->as_array();
+  if (a == nullptr) fail(key, "expected an array of numbers");
+  std::vector<double> out;
+  toml::array arr;
+  for (const toml::node& n : *a) {
+    const auto v = as_number(n);
+    if (!v) fail(key, "expected an array of numbers");
+    if (!std::isfinite(*v))
+      fail(key, fmt::format("entry {} is {}, not a finite number", out.size(), *v));
+    out.push_back(*v);
+    arr.push_back(*v);
+  }
   impl_->record(key, std::move(arr));
   return out;
 }
@@ -865,13 +886,17 @@ Scenario parse_text(const std::string& text, const std::string& file_name) {
       s.faults.push_back(std::move(f));
     }
   }
+  if (root->contains("controller_model")) {
+    Options model = top.table("controller_model");
+    s.controller_model = std::make_shared<const ControllerModel>(read_controller_model(model));
+  }
   {
     // Not a static: a controller's thread may load the scenario (its first bus call) while the
     // process exits, and a function-local static would be destroyed under it (found by TSan,
     // tests/CMakeLists.txt exit_race_tsan).
-    const std::vector<std::string> kKnown{"name",  "description", "time",   "plant",
-                                          "bus",   "device",      "wire",   "run",
-                                          "trace", "assert",      "faults", "fault"};
+    const std::vector<std::string> kKnown{
+        "name", "description", "time",   "plant",  "bus",   "device",          "wire",
+        "run",  "trace",       "assert", "faults", "fault", "controller_model"};
     for (const auto& [k, v] : *root) {
       const std::string key(k.str());
       if (std::find(kKnown.begin(), kKnown.end(), key) == kKnown.end())

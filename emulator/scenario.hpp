@@ -26,6 +26,7 @@ namespace hil::emulator {
 
 struct DeviceConfig;
 class PlantModel;
+struct ControllerModel;
 
 /// A user error in a scenario file; what() reads "FILE:LINE:COL: key 'a.b': message".
 class ScenarioError final : public std::invalid_argument {
@@ -52,6 +53,8 @@ class Options {
                               std::size_t count);
   /// An array of strings (empty if absent).
   std::vector<std::string> strings(const std::string& key);
+  /// An array of finite numbers of any length (empty if absent).
+  std::vector<double> numbers(const std::string& key);
   /// An array of arrays of numbers (a matrix by rows; empty if absent).
   std::vector<std::vector<double>> matrix(const std::string& key);
   /// A nested table (empty Options if absent).
@@ -168,6 +171,9 @@ struct Scenario {
   // [faults], [[fault]] (docs/faults.md)
   std::uint64_t fault_seed = 0;  ///< every fault's random stream derives from it and its name
   std::vector<FaultSpec> faults;
+  /// [controller_model] (emulator/controller_model.hpp): the controller's declared linear model,
+  /// read only by the delay-margin prediction; nullptr if the scenario declares none.
+  std::shared_ptr<const ControllerModel> controller_model;
   /// Every value as read, every default filled in (complete once resolve_scenario has run).
   std::shared_ptr<toml::table> resolved;
   /// Every file read, the scenario first and then each base it extends (provenance).

@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "emulator/controller_model.hpp"
 #include "emulator/device_node.hpp"
 #include "emulator/faults.hpp"
 #include "emulator/plant_model.hpp"
@@ -123,6 +124,7 @@ void resolve_scenario(Scenario& s) {
   }
   check_fault_targets(s);
   check_assertions(s);
+  if (s.controller_model) check_controller_model(s);
 }
 
 std::vector<std::string> signal_names(const Scenario& s) {
