@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include "emulator/controller_model.hpp"
+
 namespace hil::app {
 
 namespace {
@@ -95,6 +97,11 @@ std::string describe_scenario(const emulator::World& world) {
                          window, pick, f.optional ? ", optional" : "", f.where);
     }
   }
+  if (s.controller_model)
+    out += fmt::format(
+        "  controller model (for hil margin delay's prediction; runs ignore it):\n"
+        "    {}   {}\n",
+        emulator::describe_controller_model(*s.controller_model), s.controller_model->where);
   return out;
 }
 

@@ -16,6 +16,7 @@
 
 #include "apps/hil/run_dir.hpp"
 #include "apps/hil/verdict.hpp"
+#include "emulator/controller_model.hpp"
 #include "emulator/plant_model.hpp"
 #include "emulator/scenario.hpp"
 
@@ -61,6 +62,77 @@ struct Probe {
   Stability result;
   fs::path dir;
 };
+
+/// The linear prediction of the delay margin for margin.json ("available": false and why when
+/// there is none); it never takes part in the measurement.
+nlohmann::json prediction_json(const emulator::Scenario& s, const std::vector<std::string>& signals,
+                               bool actuator, double max_ms) {
+  if (!s.controller_model)
+    return {{"available", false},
+            {"why", "the scenario declares no [controller_model] (docs/scenarios.md)"}};
+  emulator::DelayPrediction p;
+  try {
+    p = emulator::predict_delay_margin(s, max_ms / 1e3);
+  } catch (const std::exception& e) {
+    return {{"available", false}, {"why", e.what()}};
+  }
+  nlohmann::json j{{"available", false},
+                   {"sample_ms", p.sample_s * 1e3},
+                   {"actuator_path", p.actuator_path},
+                   {"actuator_gain", p.actuator_gain},
+                   {"sensor_path", p.sensor_path},
+                   {"sensor_gain", p.sensor_gain},
+                   {"closed_loop_spectral_radius", p.loop.spectral_radius}};
+  nlohmann::json crossovers = nlohmann::json::array();
+  for (const auto& c : p.loop.crossovers)
+    crossovers.push_back({{"wc_radps", c.wc_radps},
+                          {"phase_margin_deg", c.phase_margin_deg},
+                          {"margin_ms", c.margin_s * 1e3}});
+  j["crossovers"] = crossovers;
+  const std::string& loop_signal = actuator ? p.plant_input : p.plant_output;
+  if (p.loop.spectral_radius >= 1.0) {
+    j["why"] = fmt::format(
+        "the declared loop is unstable without delay (closed-loop spectral radius {:.4f})",
+        p.loop.spectral_radius);
+  } else if (!p.loop.limiting) {
+    j["why"] = "|L| never crosses 1 on (0, pi/T): no finite delay margin";
+  } else if (signals.size() != 1 || signals[0] != loop_signal) {
+    j["why"] = fmt::format("the declared loop runs through {}, the delay here is on {}",
+                           loop_signal, emulator::name_list(signals));
+  } else {
+    j["available"] = true;
+    j["margin_ms"] = p.loop.limiting->margin_s * 1e3;
+    j["phase_margin_deg"] = p.loop.limiting->phase_margin_deg;
+    j["wc_radps"] = p.loop.limiting->wc_radps;
+    if (p.loop.eigenvalue_margin_s) j["eigenvalue_margin_ms"] = *p.loop.eigenvalue_margin_s * 1e3;
+  }
+  return j;
+}
+
+std::string prediction_text(const nlohmann::json& j) {
+  if (!j["available"].get<bool>())
+    return fmt::format("linear prediction: none ({})\n", j["why"].get<std::string>());
+  std::string out = fmt::format(
+      "linear prediction: {:.4f} ms (phase margin {:.2f} deg at crossover {:.3f} rad/s of the "
+      "discrete loop L(z) = C(z) G(z), T = {} ms",
+      j["margin_ms"].get<double>(), j["phase_margin_deg"].get<double>(),
+      j["wc_radps"].get<double>(), j["sample_ms"].get<double>());
+  if (j.contains("relative_error"))
+    out +=
+        fmt::format("); measured {:+.2f} % from it\n", 100.0 * j["relative_error"].get<double>());
+  else
+    out += ")\n";
+  out += fmt::format(
+      "  loop: {} (gain {:.6g}), {} (gain {:.6g}); the same for a delay on either side\n",
+      j["actuator_path"].get<std::string>(), j["actuator_gain"].get<double>(),
+      j["sensor_path"].get<std::string>(), j["sensor_gain"].get<double>());
+  if (j.contains("eigenvalue_margin_ms"))
+    out += fmt::format(
+        "  check: the sampled loop's closed-loop eigenvalues reach the unit circle at a delay "
+        "of {:.4f} ms\n",
+        j["eigenvalue_margin_ms"].get<double>());
+  return out;
+}
 
 std::string tail_of(const fs::path& log) {
   std::ifstream in(log);
@@ -224,6 +296,8 @@ int margin_delay(const MarginOptions& o) {
     return kExitError;
   }
   const fs::path source = fs::absolute(o.scenario);
+  // Computed from the declared model and the plant before any probe; the probes never see it.
+  nlohmann::json prediction = prediction_json(s, signals, actuator, o.max_ms);
 
   std::vector<Probe> probes;
   // One probe: a scenario extending the user's with one delay fault, run in virtual time.
@@ -287,7 +361,11 @@ int margin_delay(const MarginOptions& o) {
       // The loop rings at its crossover near the margin: the frequency of the last stable probe.
       for (const Probe& p : probes)
         if (p.result.stable && p.delay_ms == lo) j["oscillation_hz"] = p.result.oscillation_hz;
+      if (prediction["available"].get<bool>())
+        prediction["relative_error"] =
+            (lo - prediction["margin_ms"].get<double>()) / prediction["margin_ms"].get<double>();
     }
+    j["prediction"] = prediction;
     nlohmann::json list = nlohmann::json::array();
     for (const Probe& p : probes)
       list.push_back({{"delay_ms", p.delay_ms},
@@ -303,6 +381,7 @@ int margin_delay(const MarginOptions& o) {
   if (!base) return kExitError;
   if (!base->result.stable) {
     std::cerr << "hil margin: the loop is unstable without any added delay\n";
+    if (!o.json) std::cerr << prediction_text(prediction);
     write_result("unstable_at_zero", 0.0, 0.0);
     return kExitFail;
   }
@@ -315,11 +394,11 @@ int margin_delay(const MarginOptions& o) {
     lo = hi;
     if (hi >= o.max_ms) {
       const auto j = write_result("stable_to_max", lo, lo);
-      std::cout << (o.json ? j.dump(2)
+      std::cout << (o.json ? j.dump(2) + "\n"
                            : fmt::format("delay margin: more than {} ms (stable at "
-                                         "the largest delay tried, --max-ms)",
-                                         o.max_ms))
-                << "\n";
+                                         "the largest delay tried, --max-ms)\n",
+                                         o.max_ms) +
+                                 prediction_text(prediction));
       return kExitPass;
     }
     hi = std::min(o.max_ms, 2.0 * hi);
@@ -342,6 +421,7 @@ int margin_delay(const MarginOptions& o) {
       std::cout << fmt::format("oscillation at the margin: {:.3f} Hz ({:.3f} rad/s)\n",
                                j["oscillation_hz"].get<double>(),
                                2.0 * M_PI * j["oscillation_hz"].get<double>());
+    std::cout << prediction_text(j["prediction"]);
     std::cout << fmt::format("{} runs; {}\n", probes.size(), (out / "margin.json").string());
   }
   return kExitPass;
