@@ -272,14 +272,17 @@ LoopPrediction predict_loop(const SampledLoop& loop, double max_delay_s) {
   }
   // The check: scan the exact sampled-data loop's eigenvalues with a growing delay (up to twice
   // the prediction) for where they first leave the unit circle, then bisect.
-  if (p.spectral_radius < 1.0 && p.limiting) {
-    const double reach = std::min(max_delay_s, 2.0 * p.limiting->margin_s + 2.0 * loop.T);
+  // Each sample of delay adds a state: beyond kMaxSamples the check is left out (too slow).
+  constexpr double kMaxSamples = 500.0;
+  const double reach =
+      p.limiting ? std::min(max_delay_s, 2.0 * p.limiting->margin_s + 2.0 * loop.T) : 0.0;
+  if (p.spectral_radius < 1.0 && p.limiting && reach / loop.T <= kMaxSamples) {
     const double step = std::max(loop.T / 4.0, reach / 80.0);
     double lo = 0.0;
     for (double dl = step; dl <= reach + 1e-15; dl += step) {
       if (closed_loop_spectral_radius(loop, dl) >= 1.0) {
         double hi = dl;
-        for (int k = 0; k < 40 && hi - lo > 1e-9 * hi; ++k) {
+        for (int k = 0; k < 40 && hi - lo > 1e-6 * hi; ++k) {
           const double mid = 0.5 * (lo + hi);
           (closed_loop_spectral_radius(loop, mid) >= 1.0 ? hi : lo) = mid;
         }

@@ -70,7 +70,8 @@ struct LoopPrediction {
   std::vector<Crossover> crossovers;
   std::optional<Crossover> limiting;  ///< the crossover with the smallest margin
   /// Where the closed-loop eigenvalues of the exact sampled-data loop (a delay on the plant input,
-  /// fractional samples included) first reach the unit circle: a check of the PM/ωc figure.
+  /// fractional samples included) first reach the unit circle: a check of the PM/ωc figure
+  /// (searched up to twice the prediction; left out beyond 500 samples of delay).
   std::optional<double> eigenvalue_margin_s;
 };
 
