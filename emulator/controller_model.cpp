@@ -32,27 +32,30 @@ ControllerModel read_controller_model(Options& o) {
   m.output_where = o.where("output");
   m.gain = o.number("gain", 1.0, -1e12, 1e12);
   if (m.gain == 0.0) o.fail("gain", "a gain of 0 leaves no loop");
-  const bool tf = o.has("num") || o.has("den");
-  if (tf && o.has("sos")) o.fail("sos", "declare C(z) either as num and den or as sos, not both");
-  if (!tf && !o.has("sos"))
+  // An empty array is no declaration: a scenario extending one that declares num/den switches
+  // to sos with num = [] and den = [] (extends merges tables key by key).
+  m.num = o.numbers("num");
+  m.den = o.numbers("den");
+  const auto rows = o.matrix("sos");
+  const bool tf = !m.num.empty() || !m.den.empty();
+  if (tf && !rows.empty())
+    o.fail("sos",
+           "declare C(z) either as num and den or as sos, not both (num = [] and den = [] "
+           "clear an inherited num/den)");
+  if (!tf && rows.empty())
     o.fail("num",
            "declare C(z) as num and den (coefficients of z^0, z^-1, ...) or as sos "
            "([[b0, b1, b2, a0, a1, a2], ...])");
   if (tf) {
-    for (const char* key : {"num", "den"})
-      if (!o.has(key)) o.fail(key, "num and den are declared together");
-    m.num = o.numbers("num");
-    m.den = o.numbers("den");
-    for (const char* key : {"num", "den"}) {
-      const auto& v = std::string(key) == "num" ? m.num : m.den;
-      if (v.empty() || v.size() > 64) o.fail(key, fmt::format("expected 1 to 64 coefficients"));
-    }
+    if (m.num.empty()) o.fail("num", "num and den are declared together");
+    if (m.den.empty()) o.fail("den", "num and den are declared together");
+    if (m.num.size() > 64) o.fail("num", "expected at most 64 coefficients");
+    if (m.den.size() > 64) o.fail("den", "expected at most 64 coefficients");
     if (m.den[0] == 0.0) o.fail("den", "den[0] (the coefficient of z^0) must not be 0");
     if (std::all_of(m.num.begin(), m.num.end(), [](double b) { return b == 0.0; }))
       o.fail("num", "every coefficient is 0: no loop");
   } else {
-    const auto rows = o.matrix("sos");
-    if (rows.empty() || rows.size() > 32) o.fail("sos", "expected 1 to 32 sections");
+    if (rows.size() > 32) o.fail("sos", "expected 1 to 32 sections");
     for (std::size_t i = 0; i < rows.size(); ++i) {
       if (rows[i].size() != 6)
         o.fail("sos",

@@ -168,6 +168,9 @@ TEST(ControllerModel, ABrokenModelFailsAtLoadNamingTheKey) {
   has(error_of(ok + "num = [nan]\nden = [1.0]\n"), "key 'controller_model.num': entry 0 is nan");
   has(error_of(ok + "num = [20.0]\n"), "key 'controller_model.den'");
   has(error_of(ok + "num = [1.0]\nden = [1.0]\nsos = [[1, 0, 0, 1, 0, 0]]\n"), "not both");
+  EXPECT_EQ(error_of(ok + "num = []\nden = []\nsos = [[1, 0, 0, 1, 0, 0]]\n"), "");
+  has(error_of(ok + "num = [1.0]\nden = []\n"), "key 'controller_model.den': num and den");
+  has(error_of(ok + "num = []\nden = []\n"), "key 'controller_model.num': declare C(z)");
   has(error_of(ok + "num = [1.0]\nden = [1.0]\nnumerator = [1.0]\n"),
       "key 'controller_model.numerator': unknown key");
   has(error_of("sample_s = 0.001\ninput = \"Dev1.ai1\"\noutput = \"Dev1.ao0\"\nnum = [1.0]\nden = "
