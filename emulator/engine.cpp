@@ -556,6 +556,11 @@ nlohmann::json Engine::summary(const nlohmann::json& extra) const {
         j["first_s"] = seconds(c.first);
         j["last_s"] = seconds(c.last);
       }
+      if (!s.after_event.empty()) {
+        j["after_event"] = s.after_event;
+        j["opened_s"] =
+            c.opened.count() >= 0 ? nlohmann::json(seconds(c.opened)) : nlohmann::json();
+      }
       list.push_back(std::move(j));
     }
     out["faults"] = {{"seed", scenario_.fault_seed}, {"declared", std::move(list)}};

@@ -2,6 +2,8 @@
 #include "emulator/fault_spec.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <vector>
 
 #include <fmt/format.h>
@@ -31,7 +33,63 @@ std::string_view class_name(FaultTarget t) {
   return "?";
 }
 
+/// Its inverse: Abramowitz & Stegun 26.2.23 (|error| < 4.5e-4) as a start, then Halley steps on
+/// the CDF to full double precision.
+double normal_quantile(double p) {
+  p = std::clamp(p, 1e-300, 1.0 - 1e-16);
+  const double q = std::min(p, 1.0 - p);
+  const double t = std::sqrt(-2.0 * std::log(q));
+  double x = t - (2.515517 + 0.802853 * t + 0.010328 * t * t) /
+                     (1.0 + 1.432788 * t + 0.189269 * t * t + 0.001308 * t * t * t);
+  if (p < 0.5) x = -x;
+  for (int i = 0; i < 3; ++i) {
+    const double e = normal_cdf(x) - p;
+    const double u = e * std::sqrt(2.0 * std::numbers::pi) * std::exp(x * x / 2.0);
+    x -= u / (1.0 + x * u / 2.0);
+  }
+  return x;
+}
+
 }  // namespace
+
+double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::numbers::sqrt2); }
+
+double delay_quantile(const DelayDistribution& d, double u1, double u2) {
+  using Shape = DelayDistribution::Shape;
+  const double ms = d.ms, j = d.jitter_ms;
+  switch (d.shape) {
+    case Shape::kConstant:
+      return ms;
+    case Shape::kUniform:
+      return ms - j + 2.0 * j * u1;
+    case Shape::kNormal: {
+      if (j == 0.0) return ms;
+      const double lo = std::max(0.0, ms - 3.0 * j), hi = ms + 3.0 * j;
+      const double pa = normal_cdf((lo - ms) / j), pb = normal_cdf((hi - ms) / j);
+      return std::clamp(ms + j * normal_quantile(pa + u1 * (pb - pa)), lo, hi);
+    }
+    case Shape::kPareto: {
+      const double r = ms / j;
+      const double alpha = 1.0 + std::sqrt(1.0 + r * r);
+      const double xm = ms * (alpha - 1.0) / alpha;
+      return std::min(60'000.0, xm * std::pow(1.0 - std::min(u1, 1.0 - 1e-16), -1.0 / alpha));
+    }
+    case Shape::kParetoNormal: {
+      // Pareto of shape 3 and minimum 1: mean 3/2, standard deviation √3/2.
+      const double p = std::pow(1.0 - std::min(u1, 1.0 - 1e-16), -1.0 / 3.0);
+      const double ps = (p - 1.5) / (std::sqrt(3.0) / 2.0);
+      const double x = ms + j * (3.0 * ps + normal_quantile(u2)) / std::sqrt(10.0);
+      return std::clamp(x, 0.0, 60'000.0);
+    }
+    case Shape::kEmpirical: {
+      const std::vector<double>& v = d.samples_ms;
+      const double at = std::clamp(u1, 0.0, 1.0) * static_cast<double>(v.size() - 1);
+      const auto i = std::min(static_cast<std::size_t>(at), v.size() - 2);
+      return v[i] + (v[i + 1] - v[i]) * (at - static_cast<double>(i));
+    }
+  }
+  return ms;
+}
 
 FaultSpec read_fault(Options& o, std::string where) {
   FaultSpec f;
@@ -79,7 +137,13 @@ FaultSpec read_fault(Options& o, std::string where) {
   f.from_s = o.number("from_s", 0.0, 0.0, 1e9);
   if (o.has("for_s")) f.for_s = o.number("for_s", 0.0, 1e-9, 1e9);
   f.optional = o.boolean("optional", false);
+  if (o.has("after_event")) {  // (only if given: the resolved record has no empty one)
+    f.after_event = o.string("after_event", "");  // checked at resolve: something must emit it
+    if (f.after_event.empty())
+      o.fail("after_event", "expected an event kind (\"wake\", \"fell\", ...)");
+  }
   const bool picks = f.on_bus || f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout;
+  const bool bursts = picks || f.kind == FaultKind::kNoise;  // noise in bursts
   int triggers = 0;
   if (o.has("at_transfer")) {
     if (!f.on_bus) o.fail("at_transfer", "at_transfer counts I2C transfers: a bus fault's trigger");
@@ -104,9 +168,36 @@ FaultSpec read_fault(Options& o, std::string where) {
     f.probability = o.number("probability", 1.0, 0.0, 1.0);
     ++triggers;
   }
+  if (o.has("burst")) {
+    if (!bursts)
+      o.fail("burst", fmt::format("a {} fault acts at every plant step of its window; a burst "
+                                  "picks transfers (bus faults), steps (spike, noise) or samples "
+                                  "(dropout)",
+                                  f.kind_name));
+    Options b = o.table("burst");
+    BurstTrigger t;
+    t.enter = b.number("enter", 0.0, 0.0, 1.0);
+    t.leave = b.number("leave", 0.0, 0.0, 1.0);
+    t.in_burst = b.number("in_burst", 1.0, 0.0, 1.0);
+    t.outside = b.number("outside", 0.0, 0.0, 1.0);
+    if (!b.has("enter") || !b.has("leave"))
+      o.fail("burst",
+             "a burst needs enter and leave (the chance per match to enter and to leave "
+             "a burst)");
+    if (t.enter == 0.0) o.fail("burst", "enter = 0: no burst ever begins");
+    if (t.leave == 0.0) o.fail("burst", "leave = 0: the first burst never ends (use from_s)");
+    if (t.in_burst == t.outside)
+      o.fail("burst", fmt::format("in_burst = outside = {}: that is probability = {}, not a burst",
+                                  t.in_burst, t.in_burst));
+    b.finish("keys of a burst: enter, leave, in_burst, outside");
+    f.burst = t;
+    ++triggers;
+  }
   if (triggers > 1)
-    o.fail(o.has("probability") ? "probability" : "every_n",
-           "give at most one of at_transfer, every_n and probability");
+    o.fail(o.has("burst")         ? "burst"
+           : o.has("probability") ? "probability"
+                                  : "every_n",
+           "give at most one of at_transfer, every_n, probability and burst");
   if (f.kind == FaultKind::kSpike && triggers == 0)
     o.fail("kind", "a spike needs every_n or probability (which plant steps it hits)");
 
@@ -122,25 +213,57 @@ FaultSpec read_fault(Options& o, std::string where) {
       f.byte = static_cast<std::uint32_t>(o.integer("byte", 1, 1, 8192));
       break;
     case FaultKind::kBusDelay: {
-      f.delay.ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
+      using Shape = DelayDistribution::Shape;
+      static constexpr std::pair<std::string_view, Shape> kShapes[] = {
+          {"constant", Shape::kConstant},
+          {"uniform", Shape::kUniform},
+          {"normal", Shape::kNormal},
+          {"pareto", Shape::kPareto},
+          {"paretonormal", Shape::kParetoNormal},
+          {"empirical", Shape::kEmpirical}};
       const std::string shape = o.string("distribution", "constant");
-      if (shape == "constant") {
-        f.delay.shape = DelayDistribution::Shape::kConstant;
-      } else if (shape == "uniform" || shape == "normal") {
-        f.delay.shape = shape == "uniform" ? DelayDistribution::Shape::kUniform
-                                           : DelayDistribution::Shape::kNormal;
+      const auto it = std::find_if(std::begin(kShapes), std::end(kShapes),
+                                   [&](const auto& k) { return k.first == shape; });
+      if (it == std::end(kShapes)) {
+        std::vector<std::string> names;
+        for (const auto& k : kShapes) names.emplace_back(k.first);
+        o.fail("distribution", fmt::format("\"{}\"{}: expected one of {}", shape,
+                                           did_you_mean(shape, names), name_list(names)));
+      }
+      f.delay.shape = it->second;
+      if (f.delay.shape == Shape::kEmpirical) {
+        // A measured table (e.g. a real Raspberry Pi's transfer latencies), not a formula.
+        if (!o.has("samples_ms"))
+          o.fail("samples_ms", "an empirical delay needs samples_ms (the measured delays)");
+        f.delay.samples_ms = o.numbers("samples_ms");
+        if (f.delay.samples_ms.size() < 2)
+          o.fail("samples_ms", "an empirical delay needs at least 2 samples");
+        for (const double v : f.delay.samples_ms)
+          if (v < 0.0 || v > 60'000.0)
+            o.fail("samples_ms", fmt::format("{} ms is outside 0..60000 ms", v));
+        std::sort(f.delay.samples_ms.begin(), f.delay.samples_ms.end());
+        if (f.delay.samples_ms.back() == 0.0) o.fail("samples_ms", "every sample is 0: no delay");
+      } else {
+        f.delay.ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
+      }
+      const bool spread = f.delay.shape != Shape::kConstant && f.delay.shape != Shape::kEmpirical;
+      if (spread) {
         if (!o.has("jitter_ms"))
           o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms", shape));
         f.delay.jitter_ms = o.number("jitter_ms", 0.0, 0.0, 60'000.0);
-        if (f.delay.shape == DelayDistribution::Shape::kUniform && f.delay.jitter_ms > f.delay.ms)
+        if (f.delay.shape == Shape::kUniform && f.delay.jitter_ms > f.delay.ms)
           o.fail("jitter_ms",
                  fmt::format("{} ms is more than delay_ms {}: a uniform delay on [delay_ms - "
                              "jitter_ms, delay_ms + jitter_ms] would be negative",
                              f.delay.jitter_ms, f.delay.ms));
-      } else {
-        o.fail("distribution",
-               fmt::format("\"{}\"{}: expected \"constant\", \"uniform\" or \"normal\"", shape,
-                           did_you_mean(shape, {"constant", "uniform", "normal"})));
+        if ((f.delay.shape == Shape::kPareto || f.delay.shape == Shape::kParetoNormal) &&
+            f.delay.jitter_ms == 0.0)
+          o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms > 0", shape));
+      }
+      if (o.has("correlation")) {
+        if (f.delay.shape == Shape::kConstant)
+          o.fail("correlation", "a constant delay has nothing to correlate");
+        f.delay.correlation = o.number("correlation", 0.0, 0.0, 0.999);
       }
       break;
     }
@@ -173,24 +296,30 @@ FaultSpec read_fault(Options& o, std::string where) {
       break;
   }
   // Every key this kind accepts, for the message about one it does not.
-  std::vector<std::string> keys{"name", "target", "kind", "from_s", "for_s", "optional"};
+  std::vector<std::string> keys{"name",  "target",   "kind",       "from_s",
+                                "for_s", "optional", "after_event"};
   if (f.on_bus) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
   if (f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout)
     keys.insert(keys.end(), {"every_n", "probability"});
+  if (bursts) keys.emplace_back("burst");
   static constexpr std::pair<FaultKind, std::string_view> kKeys[] = {
       {FaultKind::kNackData, "byte"},          {FaultKind::kBusDelay, "delay_ms"},
       {FaultKind::kBusDelay, "distribution"},  {FaultKind::kBusDelay, "jitter_ms"},
+      {FaultKind::kBusDelay, "correlation"},   {FaultKind::kBusDelay, "samples_ms"},
       {FaultKind::kBitflip, "bit_rate"},       {FaultKind::kStuck, "value"},
       {FaultKind::kOffset, "offset"},          {FaultKind::kScale, "scale"},
       {FaultKind::kNoise, "stddev"},           {FaultKind::kSpike, "amplitude"},
       {FaultKind::kTransportDelay, "delay_ms"}};
   for (const auto& [k, key] : kKeys)
     if (k == f.kind) keys.emplace_back(key);
-  o.finish(fmt::format(
-      "keys of a {} fault on {}: {}{}", f.kind_name, class_name(f.target_class), name_list(keys),
-      f.kind == FaultKind::kBusDelay && f.delay.shape == DelayDistribution::Shape::kConstant
-          ? "; jitter_ms only with distribution = \"uniform\" or \"normal\""
-          : ""));
+  o.finish(fmt::format("keys of a {} fault on {}: {}{}", f.kind_name, class_name(f.target_class),
+                       name_list(keys),
+                       f.kind != FaultKind::kBusDelay ? ""
+                       : f.delay.shape == DelayDistribution::Shape::kConstant
+                           ? "; jitter_ms and correlation only with another distribution"
+                       : f.delay.shape == DelayDistribution::Shape::kEmpirical
+                           ? "; an empirical delay takes samples_ms, not delay_ms or jitter_ms"
+                           : "; samples_ms only with distribution = \"empirical\""));
   return f;
 }
 

@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace hil::emulator {
 
@@ -78,12 +79,45 @@ inline constexpr std::array<FaultKindInfo, 14> kFaultKinds{{
      "no new samples: data-ready stays clear, the FIFO stops, registers hold"},
 }};
 
-/// A delay's distribution: every draw is `ms` ("constant"), uniform on [ms − jitter, ms +
-/// jitter] ("uniform"; jitter ≤ ms), or normal of mean ms and standard deviation jitter,
-/// truncated to [max(0, ms − 3 jitter), ms + 3 jitter] by redrawing ("normal").
+/// A delay's distribution (docs/faults.md "Delay distributions"). Each draw is the quantile of
+/// one or two uniform variates u in (0, 1):
+/// - "constant": ms;
+/// - "uniform": ms − jitter + 2 jitter u (jitter ≤ ms);
+/// - "normal": mean ms, standard deviation jitter, truncated to [max(0, ms − 3 jitter),
+///   ms + 3 jitter] (the quantile of the truncated law, not a clamp);
+/// - "pareto": Pareto type I of mean ms and standard deviation jitter (shape
+///   α = 1 + √(1 + (ms/jitter)²) > 2, minimum ms (α − 1)/α): a heavy right tail;
+/// - "paretonormal": ms + jitter (3 P + N)/√10, P a standardised Pareto of shape 3 and N a standard
+///   normal, each from its own variate; negative values are 0;
+/// - "empirical": the sample quantile of `samples_ms`, interpolated linearly between the sorted
+///   samples (u = 0 the smallest, u = 1 the largest).
+/// With `correlation` ρ > 0 each variate is Φ(g) of a latent AR(1) g_k = ρ g_{k−1} + √(1 − ρ²) n_k:
+/// the draws keep their distribution and successive draws are correlated.
 struct DelayDistribution {
-  enum class Shape : std::uint8_t { kConstant, kUniform, kNormal } shape = Shape::kConstant;
+  enum class Shape : std::uint8_t {
+    kConstant,
+    kUniform,
+    kNormal,
+    kPareto,
+    kParetoNormal,
+    kEmpirical
+  } shape = Shape::kConstant;
   double ms = 0.0, jitter_ms = 0.0;
+  double correlation = 0.0;
+  std::vector<double> samples_ms;  ///< empirical: sorted ascending
+};
+
+/// The delay a distribution gives for the variates `u1` (and `u2`, for "paretonormal"), in ms.
+double delay_quantile(const DelayDistribution& d, double u1, double u2);
+/// The standard normal CDF Φ.
+double normal_cdf(double x);
+
+/// A Gilbert–Elliott trigger: a two-state chain advanced at each match inside the window. It
+/// starts outside a burst; at a match it enters one with probability `enter` or, inside one,
+/// leaves with probability `leave`; the match is then picked with probability `in_burst` (inside)
+/// or `outside`. Mean burst length 1/leave matches; share of matches in bursts enter/(enter+leave).
+struct BurstTrigger {
+  double enter = 0.0, leave = 0.0, in_burst = 1.0, outside = 0.0;
 };
 
 /// One [[fault]] entry.
@@ -99,7 +133,11 @@ struct FaultSpec {
   std::uint64_t at_transfer = 0;  ///< bus: only the n-th matching transfer (1-based; 0: not given)
   std::uint64_t every_n = 0;      ///< every n-th match (0: not given)
   std::optional<double> probability;  ///< each match (transfer, plant step, sample) with this
-  bool optional = false;              ///< a fault that never took effect does not void the run
+  std::optional<BurstTrigger> burst;  ///< matches picked in Gilbert–Elliott bursts
+  /// The window opens `from_s` after the first event of this kind (from any source); "" = from
+  /// engine time 0.
+  std::string after_event;
+  bool optional = false;  ///< a fault that never took effect does not void the run
   // What: the kind's parameters.
   std::uint32_t byte = 1;                ///< nack_data: the data byte refused (1-based)
   DelayDistribution delay;               ///< delay (bus)

@@ -15,6 +15,7 @@
 #include "emulator/device_node.hpp"
 #include "emulator/plant_model.hpp"
 #include "emulator/random.hpp"
+#include "emulator/scenario_resolve.hpp"
 
 namespace hil::emulator {
 
@@ -92,23 +93,6 @@ std::string errno_name(int e) {
   return n != nullptr ? n : std::to_string(e);
 }
 
-double draw_delay_ms(const DelayDistribution& d, std::mt19937_64& rng) {
-  switch (d.shape) {
-    case DelayDistribution::Shape::kConstant:
-      return d.ms;
-    case DelayDistribution::Shape::kUniform:
-      return d.ms - d.jitter_ms + 2.0 * d.jitter_ms * uniform(rng);
-    case DelayDistribution::Shape::kNormal: {
-      const double lo = std::max(0.0, d.ms - 3.0 * d.jitter_ms), hi = d.ms + 3.0 * d.jitter_ms;
-      for (;;) {  // redraw outside the truncation (at most 0.3 % of draws)
-        const double x = d.ms + d.jitter_ms * standard_normal(rng);
-        if (x >= lo && x <= hi) return x;
-      }
-    }
-  }
-  return d.ms;
-}
-
 }  // namespace
 
 std::optional<BusTarget> parse_bus_target(std::string_view text) {
@@ -154,7 +138,16 @@ std::vector<std::size_t> fault_wires(const Scenario& s, const FaultSpec& f) {
 }
 
 void check_fault_targets(const Scenario& s) {
+  const std::vector<std::string> kinds = event_kinds(s);
   for (const FaultSpec& f : s.faults) {
+    if (!f.after_event.empty() &&
+        std::find(kinds.begin(), kinds.end(), f.after_event) == kinds.end())
+      throw ScenarioError(
+          fmt::format("{}: key 'after_event': fault \"{}\": nothing in this scenario can emit a "
+                      "\"{}\" event{}, "
+                      "so its window would never open; events here: {}",
+                      f.where, f.name, f.after_event, did_you_mean(f.after_event, kinds),
+                      kinds.empty() ? "none" : name_list(kinds)));
     auto fail = [&](const std::string& why) {
       throw ScenarioError(
           fmt::format("{}: key 'target': fault \"{}\": {}", f.target_where, f.name, why));
@@ -226,8 +219,12 @@ void check_fault_targets(const Scenario& s) {
 
 FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> replay)
     : step_ns_(std::max<std::int64_t>(1, std::llround(s.step_s * 1e9))),
+      end_ns_(to_ns(s.duration_s)),
       replay_(std::move(replay)) {
   if (replay_) {
+    // Virtual time is the run's own: a replayed effect comes at its logged instant or the run is
+    // another one. Wall time is the machine's: only the order and the draws are replayed.
+    replay_times_ = s.time_mode == "virtual";
     replay_->per_fault.resize(s.faults.size());
     replay_status_.file = replay_->file;
     replay_status_.lines = replay_->lines;
@@ -240,7 +237,8 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
     f.rng.seed(stream_seed(s.fault_seed, spec.name));
     f.from_ns = to_ns(spec.from_s);
     f.until_ns = spec.for_s >= 1e299 ? INT64_MAX : f.from_ns + to_ns(spec.for_s);
-    f.until_ns = std::min(f.until_ns, to_ns(s.duration_s));  // nothing acts after the run's end
+    f.until_ns = std::min(f.until_ns, end_ns_);  // nothing acts after the run's end
+    if (!spec.after_event.empty()) f.from_ns = f.until_ns = INT64_MAX;  // until its event comes
     const std::size_t index = faults_.size();
     if (replay_) f.replay = &replay_->per_fault[index];
     if (spec.on_bus) {
@@ -264,6 +262,7 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
         }
         Chain& c = chains_[static_cast<std::size_t>(chain_of_wire_[w])];
         c.faults.push_back(index);
+        f.chains.push_back(chain_of_wire_[w]);
         c.from_ns =
             std::min(c.from_ns, spec.kind == FaultKind::kTransportDelay ? INT64_MIN : f.from_ns);
         c.until_ns = std::max(c.until_ns, f.until_ns);
@@ -283,12 +282,59 @@ bool FaultInjector::picks(State& f, std::uint64_t seq) {
   const FaultSpec& s = *f.spec;
   if (s.at_transfer != 0) return f.matches == s.at_transfer;
   if (s.every_n != 0) return f.matches % s.every_n == 0;
-  if (s.probability) {
-    // Replaying: picked exactly where the log has an effect of this fault.
-    if (f.replay != nullptr) return logged(f, seq, {}) != nullptr;
-    return uniform(f.rng) < *s.probability;
+  if (!s.probability && !s.burst) return true;
+  // Random triggers. Replaying: picked exactly where the log has an effect of this fault.
+  if (f.replay != nullptr) return logged(f, seq, {}) != nullptr;
+  if (s.probability) return uniform(f.rng) < *s.probability;
+  const BurstTrigger& b = *s.burst;
+  if (uniform(f.rng) < (f.in_burst ? b.leave : b.enter)) f.in_burst = !f.in_burst;
+  const double p = f.in_burst ? b.in_burst : b.outside;
+  return p >= 1.0 || (p > 0.0 && uniform(f.rng) < p);
+}
+
+double FaultInjector::draw_delay_ms(State& f) {
+  const DelayDistribution& d = f.spec->delay;
+  if (d.shape == DelayDistribution::Shape::kConstant) return d.ms;
+  const std::size_t n = d.shape == DelayDistribution::Shape::kParetoNormal ? 2 : 1;
+  std::array<double, 2> u{0.5, 0.5};
+  for (std::size_t i = 0; i < n; ++i) {
+    if (d.correlation == 0.0) {
+      u[i] = uniform(f.rng);
+      continue;
+    }
+    const double g = standard_normal(f.rng);
+    f.latent[i] = f.latent_started ? d.correlation * f.latent[i] +
+                                         std::sqrt(1.0 - d.correlation * d.correlation) * g
+                                   : g;
+    u[i] = normal_cdf(f.latent[i]);
   }
-  return true;
+  f.latent_started = true;
+  return delay_quantile(d, u[0], u[1]);
+}
+
+void FaultInjector::on_event(std::string_view kind, SimTime now) {
+  for (State& f : faults_) {
+    if (f.spec->after_event != kind || f.count.opened.count() >= 0) continue;
+    f.count.opened = now;
+    f.from_ns = std::min(end_ns_, now.count() + to_ns(f.spec->from_s));
+    f.until_ns = f.spec->for_s >= 1e299 ? INT64_MAX : f.from_ns + to_ns(f.spec->for_s);
+    f.until_ns = std::min(f.until_ns, end_ns_);
+    if (f.spec->on_bus) {
+      bus_from_ns_ = std::min(bus_from_ns_, f.from_ns);
+      bus_until_ns_ = std::max(bus_until_ns_, f.until_ns);
+    }
+    for (const int i : f.chains) {
+      Chain& c = chains_[static_cast<std::size_t>(i)];
+      c.from_ns = std::min(c.from_ns, f.from_ns);
+      c.until_ns = std::max(c.until_ns, f.until_ns);
+    }
+    record(f, FaultRecord{now,
+                          0,
+                          f.spec,
+                          fmt::format("window opens after \"{}\"", kind),
+                          static_cast<double>(f.from_ns) / 1e9,
+                          {}});
+  }
 }
 
 const ReplayEntry* FaultInjector::logged(const State& f, std::uint64_t seq,
@@ -308,9 +354,17 @@ double FaultInjector::drawn(State& f, std::uint64_t seq, std::string_view effect
 
 namespace {
 
+/// (t 0.005 s, seq 12, "late", value 1.2, bits 3,7)
+std::string describe_effect(const ReplayEntry& e) {
+  std::string bits;
+  for (const std::uint32_t b : e.bits) bits += fmt::format("{}{}", bits.empty() ? "" : ",", b);
+  return fmt::format("(t {} s, seq {}, \"{}\"{}{})", e.t, e.seq, e.effect,
+                     e.value ? fmt::format(", value {}", *e.value) : std::string(),
+                     bits.empty() ? std::string() : ", bits " + bits);
+}
+
 std::string describe(const std::string& file, const ReplayEntry& e) {
-  return fmt::format("{} line {} (seq {}, \"{}\"{})", file, e.line, e.seq, e.effect,
-                     e.value ? fmt::format(", value {}", *e.value) : std::string());
+  return fmt::format("{} line {} {}", file, e.line, describe_effect(e));
 }
 
 }  // namespace
@@ -345,16 +399,18 @@ void FaultInjector::on_record(std::function<void(const FaultRecord&)> fn) {
 
 void FaultInjector::record(State& f, FaultRecord r) {
   if (f.replay != nullptr) {
+    const double t = static_cast<double>(r.time.count()) / 1e9;  // as faults.jsonl has it
     const bool same = !f.replay->empty() && f.replay->front().seq == r.seq &&
+                      (!replay_times_ || f.replay->front().t == t) &&
                       f.replay->front().effect == r.effect && f.replay->front().value == r.value &&
                       f.replay->front().bits == r.bits;
     if (same) {
       f.replay->pop_front();
       ++replay_status_.matched;
     } else if (replay_status_.diverged.empty()) {
+      const ReplayEntry got{0, t, r.seq, r.effect, r.value, r.bits};
       replay_status_.diverged = fmt::format(
-          "fault \"{}\" applied seq {} (\"{}\"{}) where {}", f.spec->name, r.seq, r.effect,
-          r.value ? fmt::format(", value {}", *r.value) : std::string(),
+          "fault \"{}\" applied {} where {}", f.spec->name, describe_effect(got),
           f.replay->empty() ? fmt::format("{} logs no more effects of it", replay_->file)
                             : "the log has " + describe(replay_->file, f.replay->front()));
     }
@@ -441,7 +497,7 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
     if (k == FaultKind::kBusDelay) {
       if (!picks(*f, seq)) continue;
       const double ms =
-          drawn(*f, seq, "late", [&] { return draw_delay_ms(f->spec->delay, f->rng); });
+          std::clamp(drawn(*f, seq, "late", [&] { return draw_delay_ms(*f); }), 0.0, 60'000.0);
       r.delay_ns += static_cast<std::uint64_t>(std::llround(ms * 1e6));
       applied(*f, now, seq, "late", ms);
       continue;
@@ -505,8 +561,10 @@ bool FaultInjector::keeps_sample(std::size_t device, SimTime t, std::uint64_t n)
       }
       continue;
     }
+    // A sample an earlier fault (in declaration order) dropped: this one changes nothing there.
+    if (!keep) continue;
     const FaultSpec& s = *f.spec;
-    if (s.every_n != 0 || s.probability) {
+    if (s.every_n != 0 || s.probability || s.burst) {
       // Sample by sample: each one the trigger picks is lost.
       if (!picks(f, n)) continue;
       keep = false;
@@ -586,6 +644,7 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
       out = v * s.scale;
       break;
     case FaultKind::kNoise: {
+      if (s.burst && !picks(f, step_no)) break;  // outside a burst: the signal as it is
       const double d =
           drawn(f, step_no, "noise", [&] { return s.stddev * standard_normal(f.rng); });
       out = v + d;
@@ -624,17 +683,26 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
 
 namespace hil::emulator {
 
-FaultReplay read_fault_replay(const std::filesystem::path& file, const Scenario& scenario) {
-  std::ifstream in(file);
-  if (!in) throw ScenarioError(fmt::format("{}: cannot read: {}", file.string(), strerror(errno)));
+FaultReplay read_fault_replay(const std::filesystem::path& path, const Scenario& scenario) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(fmt::format("{}: cannot read: {}", path.string(), strerror(errno)));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw ScenarioError(fmt::format("{}: read error", path.string()));
+  return parse_fault_replay(text, path.string(), scenario);
+}
+
+FaultReplay parse_fault_replay(std::string_view all, const std::string& file,
+                               const Scenario& scenario) {
   FaultReplay r;
-  r.file = file.string();
+  r.file = file;
   r.per_fault.resize(scenario.faults.size());
-  std::string text;
   std::size_t line = 0;
-  while (std::getline(in, text)) {
+  for (std::size_t at = 0; at < all.size();) {
+    const std::size_t nl = std::min(all.find('\n', at), all.size());
+    const std::string_view text = all.substr(at, nl - at);
+    at = nl + 1;
     ++line;
-    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
+    if (text.find_first_not_of(" \t\r") == std::string_view::npos) continue;
     auto fail = [&](const std::string& why) {
       throw ScenarioError(fmt::format("{}:{}: {}", r.file, line, why));
     };
@@ -670,6 +738,10 @@ FaultReplay read_fault_replay(const std::filesystem::path& file, const Scenario&
             *declared, it->where));
     ReplayEntry e;
     e.line = line;
+    e.t = field(
+              "t", [](const nlohmann::json& v) { return v.is_number() && v.get<double>() >= 0; },
+              "the engine time in s")
+              .get<double>();
     e.seq = field(
                 "seq", [](const nlohmann::json& v) { return v.is_number_unsigned(); },
                 "a transfer or plant step number")
@@ -680,6 +752,10 @@ FaultReplay read_fault_replay(const std::filesystem::path& file, const Scenario&
         fail("key 'value': expected a finite number");
       e.value = j["value"].get<double>();
     }
+    // A delay the scenario could not have drawn (a delay is 0..60000 ms) is not replayed.
+    if (it->kind == FaultKind::kBusDelay && e.effect == "late" &&
+        (!e.value || *e.value < 0.0 || *e.value > 60'000.0))
+      fail("key 'value': a delay's value is its length, 0..60000 ms");
     if (j.contains("bits")) {
       if (!j["bits"].is_array()) fail("key 'bits': expected an array of bit numbers");
       for (const auto& b : j["bits"]) {
@@ -691,7 +767,6 @@ FaultReplay read_fault_replay(const std::filesystem::path& file, const Scenario&
     r.per_fault[static_cast<std::size_t>(it - scenario.faults.begin())].push_back(std::move(e));
     ++r.lines;
   }
-  if (in.bad()) throw ScenarioError(fmt::format("{}: read error", r.file));
   return r;
 }
 

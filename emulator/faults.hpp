@@ -38,6 +38,7 @@ struct FaultRecord {
 /// One line of a faults.jsonl being replayed (`hil run --replay-faults`).
 struct ReplayEntry {
   std::size_t line = 0;  ///< in the file, 1-based
+  double t = 0.0;        ///< engine time, s
   std::uint64_t seq = 0;
   std::string effect;
   std::optional<double> value;
@@ -50,10 +51,14 @@ struct FaultReplay {
   std::size_t lines = 0;
   std::vector<std::deque<ReplayEntry>> per_fault;
 };
-/// Reads `file` (a run's faults.jsonl) against `scenario`'s faults. Throws ScenarioError naming
-/// the file and line: not JSON, a field missing or of the wrong type, a fault the scenario does
-/// not declare, or one whose target or kind differ from the declaration.
-FaultReplay read_fault_replay(const std::filesystem::path& file, const Scenario& scenario);
+/// Reads `text`, a run's faults.jsonl named `file` in messages, against `scenario`'s faults.
+/// Throws ScenarioError naming the file and line: not JSON, a field missing, of the wrong type or
+/// out of the kind's range, a fault the scenario does not declare, or one whose target or kind
+/// differ from the declaration.
+FaultReplay parse_fault_replay(std::string_view text, const std::string& file,
+                               const Scenario& scenario);
+/// The same for the file at `path` (read once).
+FaultReplay read_fault_replay(const std::filesystem::path& path, const Scenario& scenario);
 
 /// How a replay went: every logged effect happened, in order, and nothing else did; or where the
 /// run first differed from the log (the run is then invalid: it did not replay what was asked).
@@ -67,6 +72,7 @@ struct ReplayStatus {
 struct FaultCount {
   std::uint64_t applied = 0;
   SimTime first{-1}, last{-1};
+  SimTime opened{-1};  ///< after_event: when its event came (-1: not yet)
 };
 
 /// An I2C target of a fault: a bus, an address on it, a register range of that address.
@@ -124,6 +130,9 @@ class FaultInjector {
   [[nodiscard]] const std::vector<std::string>& fault_devices() const { return device_names_; }
   /// Whether device `device` (index in fault_devices()) takes its `n`-th sample (from 0) at `t`.
   bool keeps_sample(std::size_t device, SimTime t, std::uint64_t n);
+  /// An event of kind `kind` at `now`: opens the windows of the faults waiting for it (after_event;
+  /// only its first occurrence counts).
+  void on_event(std::string_view kind, SimTime now);
 
   /// Called for every applied effect; first with those applied before it was set (the World's
   /// first sample at t = 0, taken while it is built).
@@ -153,6 +162,10 @@ class FaultInjector {
     std::int64_t cache_t = -1;
     double cache_in = 0.0, cache_out = 0.0;
     std::deque<ReplayEntry>* replay = nullptr;  ///< replaying: the effects still to come
+    bool in_burst = false;                      ///< burst trigger: the chain's state
+    std::array<double, 2> latent{};             ///< correlated delays: the AR(1) states
+    bool latent_started = false;
+    std::vector<int> chains;  ///< signal faults: the chains it is on
   };
   [[nodiscard]] bool in_window(const State& f, SimTime now) const {
     return now.count() >= f.from_ns && now.count() < f.until_ns;
@@ -162,6 +175,8 @@ class FaultInjector {
   bool picks(State& f, std::uint64_t seq);
   /// Replaying: the logged effect of `f` at `seq` with this effect text, if it is the next one.
   const ReplayEntry* logged(const State& f, std::uint64_t seq, std::string_view effect) const;
+  /// A delay from f's distribution (correlated draws through its latent AR(1) states).
+  double draw_delay_ms(State& f);
   /// A draw of `f` at `seq`: `draw()` from its stream, or the logged value when replaying.
   double drawn(State& f, std::uint64_t seq, std::string_view effect,
                const std::function<double()>& draw);
@@ -177,9 +192,10 @@ class FaultInjector {
     bool live = false;
   };
   std::vector<State> faults_;
-  std::vector<State*> bus_faults_;  ///< in declaration order
-  std::vector<State*> after_;       ///< scratch: the faults that act on a transfer's outcome
-  std::int64_t step_ns_ = 1;        ///< the plant step: a signal record's seq is now / step
+  std::vector<State*> bus_faults_;   ///< in declaration order
+  std::vector<State*> after_;        ///< scratch: the faults that act on a transfer's outcome
+  std::int64_t step_ns_ = 1;         ///< the plant step: a signal record's seq is now / step
+  std::int64_t end_ns_ = INT64_MAX;  ///< the run's duration: nothing acts from then on
   std::vector<Chain> chains_;
   std::vector<int> chain_of_wire_;
   std::vector<std::string> device_names_;
@@ -192,6 +208,7 @@ class FaultInjector {
   bool heard_ = false;                ///< a listener was set once: later records without one drop
   std::optional<FaultReplay> replay_;
   ReplayStatus replay_status_;
+  bool replay_times_ = false;  ///< virtual time: a replayed effect must come at its logged t too
   /// Compares a record with the next logged effect of its fault (replaying), then hands it on.
   void record(State& f, FaultRecord r);
 };

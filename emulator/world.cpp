@@ -218,6 +218,7 @@ void World::emit(std::string_view source, std::string_view kind, std::string det
       declared = std::find(e.kinds.begin(), e.kinds.end(), kind) != e.kinds.end();
   assert(declared && "an event kind its source does not declare");
 #endif
+  if (faults_) faults_->on_event(kind, now_);  // faults waiting for it (after_event)
   events_.push_back(Event{now_, std::string(source), std::string(kind), std::move(detail)});
   if (event_listener_) event_listener_(events_.back());
 }

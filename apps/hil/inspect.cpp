@@ -86,13 +86,17 @@ std::string describe_scenario(const emulator::World& world) {
   if (!s.faults.empty()) {
     out += fmt::format("  faults ({}, seed {}):\n", s.faults.size(), s.fault_seed);
     for (const auto& f : s.faults) {
-      const std::string window = f.for_s < 1e299
-                                     ? fmt::format("[{}, {}) s", f.from_s, f.from_s + f.for_s)
-                                     : fmt::format("from {} s", f.from_s);
-      const std::string pick = f.at_transfer != 0 ? fmt::format(", transfer {}", f.at_transfer)
-                               : f.every_n != 0   ? fmt::format(", every {}", f.every_n)
-                               : f.probability    ? fmt::format(", p = {}", *f.probability)
-                                                  : "";
+      std::string window = f.for_s < 1e299 ? fmt::format("[{}, {}) s", f.from_s, f.from_s + f.for_s)
+                                           : fmt::format("from {} s", f.from_s);
+      if (!f.after_event.empty()) window += fmt::format(" after the first \"{}\"", f.after_event);
+      const std::string pick =
+          f.at_transfer != 0 ? fmt::format(", transfer {}", f.at_transfer)
+          : f.every_n != 0   ? fmt::format(", every {}", f.every_n)
+          : f.probability    ? fmt::format(", p = {}", *f.probability)
+          : f.burst
+              ? fmt::format(", bursts (enter {}, leave {}, in {}, outside {})", f.burst->enter,
+                            f.burst->leave, f.burst->in_burst, f.burst->outside)
+              : "";
       out += fmt::format("    \"{}\": {} on {}, {}{}{}   {}\n", f.name, f.kind_name, f.target,
                          window, pick, f.optional ? ", optional" : "", f.where);
     }

@@ -272,8 +272,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"wall", "virtual", "scenario"}));
   run->add_option("--replay-faults", run_options.replay_faults,
                   "apply this faults.jsonl (of an earlier run) instead of the faults' random "
-                  "streams")
-      ->check(CLI::ExistingFile);
+                  "streams");
   run->add_option("--engine", run_options.engine,
                   "in-process (the World inside the controller's process, no IPC) or served (a hil "
                   "serve socket)")

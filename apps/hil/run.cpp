@@ -13,9 +13,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <fstream>
 #include <iostream>
@@ -390,10 +392,17 @@ int run(const RunOptions& o) {
         throw emulator::ScenarioError(
             fmt::format("{}: a log of faults to replay, but {} declares no [[fault]]",
                         o.replay_faults.string(), o.scenario.string()));
-      (void)emulator::read_fault_replay(o.replay_faults, scenario);
+      // Read once (it may be a pipe): what is checked is what the engine replays.
+      std::error_code ec;
+      if (fs::is_directory(o.replay_faults, ec))
+        throw std::runtime_error(o.replay_faults.string() + ": a directory, not a faults.jsonl");
       std::ifstream in(o.replay_faults, std::ios::binary);
+      if (!in)
+        throw std::runtime_error(
+            fmt::format("{}: cannot read: {}", o.replay_faults.string(), std::strerror(errno)));
       replay_log.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
       if (in.bad()) throw std::runtime_error(o.replay_faults.string() + ": read error");
+      (void)emulator::parse_fault_replay(replay_log, o.replay_faults.string(), scenario);
     } catch (const std::exception& e) {
       std::cerr << "hil run: --replay-faults " << e.what() << "\n";
       return kExitInvalid;

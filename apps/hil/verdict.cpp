@@ -53,6 +53,12 @@ Verdict decide(const Inputs& in) {
           "hil run was killed before the end of the run; its guardian stopped the controller (exit "
           "status unknown)");
 
+  // The in-process engine could not start (the bridge says why): infrastructure, not the
+  // controller's failure, although the controller then fails at its first device call.
+  if (in.bridge.is_object() && in.bridge.contains("engine_error") &&
+      in.bridge["engine_error"].is_string())
+    cause("error", "engine_failed",
+          "the in-process engine could not start: " + in.bridge["engine_error"].get<std::string>());
   // What the bridge refused to do: the run cannot be evaluated as asked.
   if (in.bridge.is_object() && in.bridge.contains("refused") && in.bridge["refused"].is_string())
     cause("invalid", "refused",
@@ -249,8 +255,31 @@ Verdict decide(const Inputs& in) {
                               "assertion evaluated");
   }
 
+  // A replay that left its log: the run is not the one it claims to repeat.
+  // (First: a replay that diverged is why its faults may not have taken effect.) Without engine
+  // results nothing was replayed.
+  if (in.replay_faults) {
+    const nlohmann::json* r = nullptr;
+    if (in.engine.contains("faults") && in.engine["faults"].is_object() &&
+        in.engine["faults"].contains("replay") && in.engine["faults"]["replay"].is_object())
+      r = &in.engine["faults"]["replay"];
+    if (r == nullptr)
+      cause("invalid", "fault_replay_diverged",
+            "the run was to replay a faults.jsonl but the engine did not report replaying it");
+    else if (r->contains("diverged") && (*r)["diverged"].is_string())
+      cause("invalid", "fault_replay_diverged",
+            fmt::format("the run did not replay its log: {}", (*r)["diverged"].get<std::string>()));
+  }
+
   // A fault that was asked for and never took effect: the run did not test what it claims
-  // (docs/faults.md). Unless the fault is marked optional.
+  // (docs/faults.md). Unless the fault is marked optional. Without engine results (no bridge
+  // call, or the engine failed) none took effect.
+  const bool every_fault_optional =
+      std::all_of(s.faults.begin(), s.faults.end(), [](const auto& f) { return f.optional; });
+  if (!have_results && !every_fault_optional)
+    cause("invalid", "fault_not_applied",
+          "the scenario declares faults, but the engine reported no results: none of them took "
+          "effect");
   if (have_results && !s.faults.empty()) {
     const bool reported = in.engine.contains("faults") && in.engine["faults"].is_object() &&
                           in.engine["faults"].contains("declared") &&
@@ -263,10 +292,16 @@ Verdict decide(const Inputs& in) {
       for (const auto& f : in.engine["faults"]["declared"]) {
         if (f.value("applied", std::uint64_t{0}) > 0 || f.value("optional", false)) continue;
         const double from = f.value("from_s", 0.0);
-        const std::string window =
-            f.contains("for_s") && f["for_s"].is_number()
-                ? fmt::format("[{}, {}) s", from, from + f["for_s"].get<double>())
-                : fmt::format("from {} s on", from);
+        std::string window = f.contains("for_s") && f["for_s"].is_number()
+                                 ? fmt::format("[{}, {}) s", from, from + f["for_s"].get<double>())
+                                 : fmt::format("from {} s on", from);
+        if (f.contains("after_event") && f["after_event"].is_string())
+          window =
+              f.contains("opened_s") && f["opened_s"].is_number()
+                  ? fmt::format("{} after its \"{}\" event at {} s", window,
+                                f["after_event"].get<std::string>(), f["opened_s"].get<double>())
+                  : fmt::format("{} after a \"{}\" event, which never came,", window,
+                                f["after_event"].get<std::string>());
         cause("invalid", "fault_not_applied",
               fmt::format("fault \"{}\" ({} on {}) never took effect in its window {} of a {} s "
                           "run: the run did not test what the scenario asks (optional = true "
@@ -274,20 +309,6 @@ Verdict decide(const Inputs& in) {
                           f.value("name", std::string("?")), f.value("kind", std::string("?")),
                           f.value("target", std::string("?")), window, s.duration_s));
       }
-  }
-
-  // A replay that left its log: the run is not the one it claims to repeat.
-  if (have_results && in.replay_faults) {
-    const nlohmann::json* r = nullptr;
-    if (in.engine.contains("faults") && in.engine["faults"].is_object() &&
-        in.engine["faults"].contains("replay") && in.engine["faults"]["replay"].is_object())
-      r = &in.engine["faults"]["replay"];
-    if (r == nullptr)
-      cause("invalid", "fault_replay_diverged",
-            "the run was to replay a faults.jsonl but the engine did not report replaying it");
-    else if (r->contains("diverged") && (*r)["diverged"].is_string())
-      cause("invalid", "fault_replay_diverged",
-            fmt::format("the run did not replay its log: {}", (*r)["diverged"].get<std::string>()));
   }
 
   if (v.causes.empty()) {

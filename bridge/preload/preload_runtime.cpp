@@ -104,6 +104,8 @@ bool PreloadRuntime::activate_locked() {
             InProcessConfig{scenario_, run_dir_, time_, fingerprint_, start_ns_});
       } catch (const std::exception& e) {
         say(fmt::format("cannot start the in-process engine: {}", e.what()));
+        engine_error_ = e.what();
+        write_report();  // now: the controller may fail at once, and die before its exit
         activation_failed_ = true;
         want_virtual_ = false;
         return false;
@@ -763,6 +765,7 @@ void PreloadRuntime::write_report() {
   j["stop_signals"] = stops;
   j["notes"] = notes_;
   j["refused"] = refused_.empty() ? nlohmann::json(nullptr) : nlohmann::json(refused_);
+  if (!engine_error_.empty()) j["engine_error"] = engine_error_;
   j["recorded"] = recorded_totals_;
   j["threads"] = threads_.size();
   if (clock_) j["end_s"] = static_cast<double>(clock_->now()) * 1e-9;

@@ -278,6 +278,7 @@ class PreloadRuntime final : public Runtime {
   std::vector<std::string> notes_;
   std::vector<std::pair<int, std::int64_t>> stops_;  // signal, engine time
   std::string refused_;
+  std::string engine_error_;  ///< why the in-process engine could not start (for the verdict)
   struct Recorded {
     std::uint64_t count = 0;
     std::int64_t last_ns = -1;  // when it was last sent (engine time; wall time in wall mode)

@@ -254,6 +254,30 @@ std::vector<Case> cases() {
     in.no_client = true;
     add("served: nobody connected", scenario(), in, "FAIL", 1, "no_client");
   }
+  {
+    // The in-process engine could not start; the controller then failed at its first device call.
+    Inputs in = inputs(exited(1), json(), 0);
+    in.bridge = json{{"engine_error", "scenario.toml:3: key 'x': unknown key"}};
+    add("the in-process engine could not start", scenario(), in, "ERROR", 3, "engine_failed");
+  }
+  {
+    // Faults declared, and the engine reported nothing (no bridge call was made): none acted.
+    emulator::Scenario s = scenario(false);
+    s.faults.emplace_back().name = "f";
+    s.require_device_use = false;
+    s.ends = emulator::RunEnds::kByItself;
+    add("faults, but no engine results", s, inputs(exited(0), json(), 0), "INVALID", 2,
+        "fault_not_applied");
+    s.faults[0].optional = true;
+    add("optional faults, no engine results", s, inputs(exited(0), json(), 0), "PASS", 0, "");
+  }
+  {
+    // A replay without engine results replayed nothing.
+    emulator::Scenario s = scenario();
+    Inputs in = inputs(stopped_by_sigint(), engine(10), 10);
+    in.replay_faults = true;
+    add("a replay the engine did not report", s, in, "INVALID", 2, "fault_replay_diverged");
+  }
   return v;
 }
 

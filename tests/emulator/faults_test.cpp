@@ -426,6 +426,186 @@ for_s = 0.1
   EXPECT_NEAR(std::sqrt(sq / 100.0), 0.01, 0.004);
 }
 
+// --- delay distributions ---------------------------------------------------------------------
+
+DelayDistribution shape(DelayDistribution::Shape sh, double ms, double jitter) {
+  DelayDistribution d;
+  d.shape = sh;
+  d.ms = ms;
+  d.jitter_ms = jitter;
+  return d;
+}
+
+TEST(DelayDistributionTest, EachShapesQuantileIsItsDefinition) {
+  using Shape = DelayDistribution::Shape;
+  // Uniform on [ms - j, ms + j].
+  EXPECT_DOUBLE_EQ(delay_quantile(shape(Shape::kUniform, 2, 1), 0.25, 0.5), 1.5);
+  // Normal truncated at ±3σ: the median, the truncation's ends, and Φ(1) = 0.841345 inside it.
+  const auto n = shape(Shape::kNormal, 5, 1);
+  EXPECT_NEAR(delay_quantile(n, 0.5, 0.5), 5.0, 1e-12);
+  EXPECT_NEAR(delay_quantile(n, 0.0, 0.5), 2.0, 1e-9);
+  EXPECT_NEAR(delay_quantile(n, 1.0, 0.5), 8.0, 1e-9);
+  const double pa = normal_cdf(-3), pb = normal_cdf(3);
+  EXPECT_NEAR(delay_quantile(n, (normal_cdf(1) - pa) / (pb - pa), 0.5), 6.0, 1e-9);
+  // Normal near 0: truncated at 0, never negative.
+  EXPECT_GE(delay_quantile(shape(Shape::kNormal, 1, 1), 1e-9, 0.5), 0.0);
+  // Pareto of mean 1 and sd 0.5: α = 1 + √5, minimum (α - 1)/α, median minimum × 2^(1/α).
+  const double alpha = 1.0 + std::sqrt(5.0), xm = (alpha - 1.0) / alpha;
+  const auto p = shape(Shape::kPareto, 1, 0.5);
+  EXPECT_NEAR(delay_quantile(p, 0.0, 0.5), xm, 1e-12);
+  EXPECT_NEAR(delay_quantile(p, 0.5, 0.5), xm * std::pow(2.0, 1.0 / alpha), 1e-12);
+  EXPECT_NEAR(delay_quantile(p, 0.999, 0.5), xm * std::pow(1000.0, 1.0 / alpha), 1e-9);
+  // Pareto-normal: ms + j (3 P + N)/√10 with P standardised (shape 3: mean 3/2, sd √3/2).
+  const auto pn = shape(Shape::kParetoNormal, 3, 1);
+  const double p_half = (std::pow(2.0, 1.0 / 3.0) - 1.5) / (std::sqrt(3.0) / 2.0);
+  EXPECT_NEAR(delay_quantile(pn, 0.5, 0.5), 3.0 + 3.0 * p_half / std::sqrt(10.0), 1e-12);
+  EXPECT_NEAR(delay_quantile(pn, 0.5, normal_cdf(1.0)),
+              3.0 + (3.0 * p_half + 1.0) / std::sqrt(10.0), 1e-9);
+  EXPECT_EQ(delay_quantile(shape(Shape::kParetoNormal, 0.1, 1), 0.0, 1e-6), 0.0);  // not negative
+  // Empirical: the sorted samples at u = k/(n - 1), linear between them.
+  DelayDistribution e;
+  e.shape = Shape::kEmpirical;
+  e.samples_ms = {0.2, 0.3, 0.5, 1.5};
+  EXPECT_DOUBLE_EQ(delay_quantile(e, 0.0, 0.5), 0.2);
+  EXPECT_DOUBLE_EQ(delay_quantile(e, 1.0 / 3.0, 0.5), 0.3);
+  EXPECT_DOUBLE_EQ(delay_quantile(e, 5.0 / 6.0, 0.5), 1.0);
+  EXPECT_DOUBLE_EQ(delay_quantile(e, 1.0, 0.5), 1.5);
+}
+
+/// n delays drawn by a bus delay fault with these keys, through the World.
+std::vector<double> delays(const std::string& keys, int n) {
+  World w(parse_scenario(rig("[[fault]]\nname = \"late\"\ntarget = \"i2c-1/0x58\"\nkind = "
+                             "\"delay\"\n" +
+                             keys),
+                         "f.toml"));
+  std::vector<double> out;
+  w.faults()->on_record([&](const FaultRecord& r) { out.push_back(r.value.value_or(NAN)); });
+  for (int i = 0; i < n; ++i) {
+    const auto r = read(w, 0x58, 13);
+    EXPECT_NEAR(static_cast<double>(r.result.delay_ns) * 1e-6, out.back(), 1e-6);  // as drawn
+  }
+  return out;
+}
+std::pair<double, double> mean_sd(const std::vector<double>& v) {
+  double m = 0, q = 0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  for (double x : v) q += (x - m) * (x - m);
+  return {m, std::sqrt(q / static_cast<double>(v.size() - 1))};
+}
+double lag1(const std::vector<double>& v) {
+  const auto [m, sd] = mean_sd(v);
+  double c = 0;
+  for (std::size_t i = 1; i < v.size(); ++i) c += (v[i] - m) * (v[i - 1] - m);
+  return c / static_cast<double>(v.size() - 1) / (sd * sd);
+}
+
+TEST(DelayDistributionTest, DrawsHaveTheDeclaredMeanAndSpreadAndCorrelation) {
+  constexpr int kN = 20'000;
+  // Pareto: mean 1 ms, sd 0.5 ms; a tail a normal law of that spread never has.
+  const auto p = delays("distribution = \"pareto\"\ndelay_ms = 1\njitter_ms = 0.5\n", kN);
+  const auto [pm, psd] = mean_sd(p);
+  EXPECT_NEAR(pm, 1.0, 0.02);
+  EXPECT_NEAR(psd, 0.5, 0.1);  // (a heavy tail: its sample sd converges slowly)
+  const auto beyond = std::count_if(p.begin(), p.end(), [](double x) { return x > 3.5; });
+  EXPECT_GT(beyond, 40);  // P(X > mean + 5 sd) = 0.0052 for this α: ~104 of 20 000
+  EXPECT_GE(*std::min_element(p.begin(), p.end()), (std::sqrt(5.0)) / (1.0 + std::sqrt(5.0)));
+  // Pareto-normal: mean 3, sd 1 (nothing clamped at 0 that far from it).
+  const auto pn = delays("distribution = \"paretonormal\"\ndelay_ms = 3\njitter_ms = 1\n", kN);
+  const auto [nm, nsd] = mean_sd(pn);
+  EXPECT_NEAR(nm, 3.0, 0.04);
+  EXPECT_NEAR(nsd, 1.0, 0.1);
+  // Independent draws, and AR(1)-correlated ones with the same distribution.
+  EXPECT_NEAR(lag1(delays("distribution = \"normal\"\ndelay_ms = 5\njitter_ms = 1\n", kN)), 0.0,
+              0.03);
+  const auto c =
+      delays("distribution = \"normal\"\ndelay_ms = 5\njitter_ms = 1\ncorrelation = 0.8\n", kN);
+  EXPECT_NEAR(lag1(c), 0.8, 0.03);
+  const auto [cm, csd] = mean_sd(c);
+  EXPECT_NEAR(cm, 5.0, 0.08);
+  EXPECT_NEAR(csd, 0.9866, 0.05);  // the sd of a normal truncated at ±3σ
+  // Empirical: only the table's range, its median in the middle.
+  auto e = delays("distribution = \"empirical\"\nsamples_ms = [0.9, 0.2, 0.4, 0.3, 2.0]\n", kN);
+  EXPECT_GE(*std::min_element(e.begin(), e.end()), 0.2);
+  EXPECT_LE(*std::max_element(e.begin(), e.end()), 2.0);
+  std::nth_element(e.begin(), e.begin() + kN / 2, e.end());
+  EXPECT_NEAR(e[kN / 2], 0.4, 0.02);
+}
+
+// --- triggers: bursts and events --------------------------------------------------------------
+
+TEST(FaultTriggerTest, AGilbertElliottBurstFailsInRunsOfTheDeclaredMeanLength) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "bursty"
+target = "i2c-1/0x58"
+kind = "nack_address"
+burst = { enter = 0.05, leave = 0.25 }
+)"),
+                         "f.toml"));
+  std::vector<bool> failed;
+  for (int i = 0; i < 40'000; ++i)
+    failed.push_back(read(w, 0x58, 13).result.status == I2cStatus::kAddressNack);
+  const auto n = static_cast<double>(std::count(failed.begin(), failed.end(), true));
+  EXPECT_NEAR(n / 40'000.0, 0.05 / 0.3, 0.015);  // the share of matches inside bursts
+  int runs = 0;
+  for (std::size_t i = 0; i < failed.size(); ++i) runs += failed[i] && (i == 0 || !failed[i - 1]);
+  EXPECT_NEAR(n / runs, 1.0 / 0.25, 0.3);  // mean burst length: 1/leave
+  EXPECT_EQ(w.faults()->count(0).applied, static_cast<std::uint64_t>(n));
+}
+
+TEST(FaultTriggerTest, AWindowAfterAnEventOpensAtTheFirstOneAndNotBefore) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "after-wake"
+target = "i2c-1/0x58"
+kind = "nack_address"
+after_event = "wake"
+from_s = 0.01
+for_s = 0.02
+)"),
+                         "f.toml"));
+  std::vector<FaultRecord> records;
+  w.faults()->on_record([&](const FaultRecord& r) { records.push_back(r); });
+  auto status_at = [&](int ms) {
+    w.advance_to(milliseconds(ms));
+    return read(w, 0x58, 13).result.status;
+  };
+  EXPECT_EQ(status_at(5), I2cStatus::kOk);
+  EXPECT_EQ(status_at(15), I2cStatus::kOk);  // [0.01, 0.03) s of engine time: not yet
+  w.advance_to(milliseconds(50));
+  ASSERT_EQ(write(w, 0x68, {0x6B, 0x00}).status, I2cStatus::kOk);  // the IMU wakes: "wake"
+  ASSERT_EQ(records.size(), 1u);
+  EXPECT_EQ(records[0].effect, "window opens after \"wake\"");
+  EXPECT_DOUBLE_EQ(*records[0].value, 0.06);
+  EXPECT_EQ(status_at(55), I2cStatus::kOk);
+  EXPECT_EQ(status_at(60), I2cStatus::kAddressNack);
+  EXPECT_EQ(status_at(79), I2cStatus::kAddressNack);
+  EXPECT_EQ(status_at(80), I2cStatus::kOk);
+  // A second wake does not reopen it.
+  ASSERT_EQ(write(w, 0x68, {0x6B, 0x40}).status, I2cStatus::kOk);  // sleep
+  ASSERT_EQ(write(w, 0x68, {0x6B, 0x00}).status, I2cStatus::kOk);  // wake again
+  EXPECT_EQ(status_at(95), I2cStatus::kOk);
+  EXPECT_EQ(w.faults()->count(0).applied, 2u);
+  EXPECT_EQ(w.faults()->count(0).opened, milliseconds(50));
+}
+
+TEST(SignalFaultTest, NoiseInBurstsDrawsOnlyInsideThem) {
+  World w(parse_scenario(integrator(R"(
+[[fault]]
+name = "crackle"
+target = "plant.y"
+kind = "noise"
+stddev = 0.01
+burst = { enter = 0.01, leave = 0.1 }
+)"),
+                         "lin.toml"));
+  std::uint64_t draws = 0;
+  w.faults()->on_record([&](const FaultRecord&) { ++draws; });
+  w.advance_to(milliseconds(10'000));  // the default 10 s run: 10 000 steps of 1 ms
+  EXPECT_NEAR(static_cast<double>(draws) / 10'000.0, 0.01 / 0.11, 0.03);
+}
+
 // --- device faults: dropout --------------------------------------------------------------------
 
 /// The MPU-9150 awake at 100 Hz (DLPF_CFG 1: 1 kHz, SMPLRT_DIV 9; PS-MPU-9150A §4.2, RM-MPU-9150A
@@ -484,6 +664,28 @@ for_s = 0.1
   EXPECT_EQ(records[1].seq, records[0].seq + 10);  // the sample clock kept counting
 }
 
+TEST(DeviceFaultTest, ADropoutInsideAnotherChangesNothingAndIsNotApplied) {
+  World w(parse_scenario(rig(R"(
+[[fault]]
+name = "outer"
+target = "imu"
+kind = "dropout"
+from_s = 0.1
+for_s = 0.3
+[[fault]]
+name = "inner"
+target = "imu"
+kind = "dropout"
+from_s = 0.2
+for_s = 0.1
+)"),
+                         "f.toml"));
+  start_imu_at_100_hz(w);
+  w.advance_to(milliseconds(500));
+  EXPECT_EQ(w.faults()->count(0).applied, 30u);
+  EXPECT_EQ(w.faults()->count(1).applied, 0u);  // every sample it would drop was already lost
+}
+
 TEST(DeviceFaultTest, ADropoutOfASleepingImuChangesNothingAndIsNotApplied) {
   World w(parse_scenario(rig("[[fault]]\nname = \"out\"\ntarget = \"imu\"\nkind = "
                              "\"dropout\"\n"),
@@ -517,7 +719,7 @@ std::vector<nlohmann::json> effects(const std::string& text, SimTime until,
   World w(parse_scenario(text, "f.toml"), std::move(replay));
   std::vector<nlohmann::json> out;
   w.faults()->on_record([&](const FaultRecord& r) {
-    nlohmann::json j{{"t", static_cast<double>(r.time.count()) * 1e-9},
+    nlohmann::json j{{"t", static_cast<double>(r.time.count()) / 1e9},  // as the engine has it
                      {"seq", r.seq},
                      {"fault", r.fault->name},
                      {"target", r.fault->target},
@@ -552,10 +754,17 @@ name = "late"
 target = "i2c-1"
 from_s = 0.01
 kind = "delay"
-distribution = "uniform"
+distribution = "paretonormal"
 delay_ms = 1
 jitter_ms = 0.5
+correlation = 0.5
 probability = 0.5
+[[fault]]
+name = "bursty"
+target = "i2c-1/0x68"
+kind = "timeout"
+from_s = 0.01
+burst = { enter = 0.05, leave = 0.3 }
 [[fault]]
 name = "flips"
 target = "i2c-1/0x68/0x3b"
@@ -573,7 +782,7 @@ probability = 0.3
   ASSERT_GT(original.size(), 100u);
   std::set<std::string> kinds;
   for (const auto& j : original) kinds.insert(j["fault"].get<std::string>());
-  EXPECT_EQ(kinds.size(), 4u);  // every fault drew
+  EXPECT_EQ(kinds.size(), 5u);  // every fault drew
   const auto path = std::filesystem::temp_directory_path() /
                     ("hil-faults-replay-test-" + std::to_string(::getpid()) + ".jsonl");
   {
@@ -612,7 +821,7 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
              fault("target = \"i2c-1/0x68\"\nkind = \"delay\"\ndelay_ms = 1\njitter_ms = 1\n"));
   EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"timeout\"\nevery_n = 2\n"
                            "probability = 0.5\n"))
-                .find("at most one of at_transfer, every_n and probability"),
+                .find("at most one of at_transfer, every_n, probability and burst"),
             std::string::npos);
   EXPECT_NE(error_of(fault("target = \"i2c-1/0x68\"\nkind = \"nack\"\n")).find("not a fault kind"),
             std::string::npos);
@@ -647,6 +856,41 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
       << error_of(fault("target = \"md25\"\nkind = \"dropout\"\n"));
   EXPECT_NE(error_of(fault("target = \"imux\"\nkind = \"dropout\"\n"))
                 .find("no device is named \"imux\" (did you mean \"imu\"?)"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"timeout\"\nafter_event = \"wak\"\n"))
+                .find("nothing in this scenario can emit a \"wak\" event (did you mean \"wake\"?)"),
+            std::string::npos)
+      << error_of(fault("target = \"i2c-1\"\nkind = \"timeout\"\nafter_event = \"wak\"\n"));
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"timeout\"\nburst = { enter = 0.1 }\n"))
+                .find("a burst needs enter and leave"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"timeout\"\nburst = { enter = 0.1, "
+                           "leave = 0.1, in_burst = 0.5, outside = 0.5 }\n"))
+                .find("not a burst"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"timeout\"\nburst = { enter = 0.1, "
+                           "leave = 0.1, lenght = 3 }\n"))
+                .find("unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"delay\"\ndistribution = "
+                           "\"empirical\"\ndelay_ms = 1\nsamples_ms = [1, 2]\n"))
+                .find("an empirical delay takes samples_ms, not delay_ms or jitter_ms"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"delay\"\ndistribution = "
+                           "\"empirical\"\nsamples_ms = [1]\n"))
+                .find("at least 2 samples"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"delay\"\ndistribution = "
+                           "\"pareto\"\ndelay_ms = 1\njitter_ms = 0\n"))
+                .find("jitter_ms > 0"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"delay\"\ndelay_ms = 1\n"
+                           "correlation = 0.5\n"))
+                .find("nothing to correlate"),
+            std::string::npos);
+  EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"delay\"\ndistribution = \"parteo\"\n"
+                           "delay_ms = 1\n"))
+                .find("(did you mean \"pareto\"?)"),
             std::string::npos);
   EXPECT_NE(error_of(fault("target = \"imu\"\nkind = \"stuck\"\n"))
                 .find("\"stuck\" acts on a signal, not on \"imu\"; kinds on a device: dropout"),

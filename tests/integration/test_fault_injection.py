@@ -137,6 +137,14 @@ class FaultRunTest(unittest.TestCase):
         self.assertEqual(summary["verdict"]["result"], "INVALID")
         self.assertEqual(summary["verdict"]["how"], "fault_not_applied")
         self.assertIn('fault "too-late"', summary["verdict"]["why"])
+        # A window after an event that never comes (the probe never wakes the IMU): the same.
+        never = self.scenario('[[fault]]\nname = "after-wake"\ntarget = "i2c-1/0x68"\nkind = "nack_address"\n'
+                              'after_event = "wake"\n', name="never")
+        r, summary = self.run_probe(never, os.path.join(self.tmp.name, "never"), "0x68", "0x75", "10", "5")
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        self.assertEqual(summary["verdict"]["how"], "fault_not_applied")
+        self.assertIn('after a "wake" event, which never came', summary["verdict"]["why"])
+        self.assertIsNone(summary["faults"]["declared"][0]["opened_s"])
         # ... unless it is optional.
         opt = self.scenario('[[fault]]\nname = "maybe"\ntarget = "i2c-1/0x68"\nkind = "nack_address"\n'
                             'from_s = 5\noptional = true\n', name="optional")
@@ -214,7 +222,24 @@ class FaultRunTest(unittest.TestCase):
         with open(os.path.join(self.tmp.name, "hole", "summary.json")) as f:
             verdict = json.load(f)["verdict"]
         self.assertEqual((verdict["result"], verdict["how"]), ("INVALID", "fault_replay_diverged"))
-        self.assertIn('fault "hiss" applied seq', verdict["why"])
+        self.assertIn('fault "hiss" applied (t 0.2 s, seq 200, "noise"', verdict["why"])
+        # The log of another controller (a read every 7 ms, not 5): the effects come at other
+        # times; in virtual time that is another run, not a replay.
+        r = hil("run", sc, "--out", os.path.join(self.tmp.name, "other-ctl"), "--replay-faults", log_path,
+                "--", PROBE, "0x68", "0x75", "7", "100")
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        with open(os.path.join(self.tmp.name, "other-ctl", "summary.json")) as f:
+            verdict = json.load(f)["verdict"]
+        self.assertEqual(verdict["how"], "fault_replay_diverged")  # the headline, before the rest
+        # A log read from a pipe is read once: what is checked is what is replayed.
+        with open(log_path) as stdin:
+            r = subprocess.run([HIL, "--log-level", "warn", "run", sc, "--out", os.path.join(self.tmp.name, "piped"),
+                                "--replay-faults", "/dev/stdin", "--", PROBE, "0x68", "0x75", "5", "100"],
+                               stdin=stdin, capture_output=True, text=True, timeout=120)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        with open(os.path.join(self.tmp.name, "piped", "summary.json")) as f:
+            self.assertEqual(json.load(f)["faults"]["replay"]["matched"], len(log))
+        self.same_files(first, os.path.join(self.tmp.name, "piped"), self.SAME)
         # A log of a longer run: its last effects never happen.
         longer = os.path.join(self.tmp.name, "longer.jsonl")
         with open(longer, "w") as g:
@@ -236,6 +261,8 @@ class FaultRunTest(unittest.TestCase):
             ('{"t":0,"fault":"flaky","effect":"x"}', "key 'seq'", "step number"),
             ('{"t":0,"seq":3,"fault":"flips","effect":"x","bits":[-1]}', "key 'bits'", "bit numbers"),
             ("not json", "not a JSON line", ""),
+            ('{"t":0,"seq":3,"fault":"late","effect":"late","value":-1}', "key 'value'", "0..60000 ms"),
+            ('{"seq":3,"fault":"late","effect":"late","value":1}', "key 't'", "engine time"),
         ]
         for text, *wanted in cases:
             bad = os.path.join(self.tmp.name, "bad.jsonl")
