@@ -29,8 +29,30 @@ std::string_view class_name(FaultTarget t) {
       return "a signal";
     case FaultTarget::kDevice:
       return "a device";
+    case FaultTarget::kDaq:
+      return "a DAQ channel";
   }
   return "?";
+}
+
+/// The kinds a DAQ channel of this type takes: the signal kinds an AI pin or an AO output can
+/// carry, and the channel's own.
+std::vector<std::string_view> daq_kinds(DaqTarget::Type t) {
+  switch (t) {
+    case DaqTarget::Type::kAi:
+      return {"offset", "scale", "noise", "stuck", "spike"};
+    case DaqTarget::Type::kAo:
+      return {"stuck", "offset", "scale", "clipped"};
+    case DaqTarget::Type::kCounter:
+      return {"missed_counts"};
+  }
+  return {};
+}
+
+std::string_view type_name(DaqTarget::Type t) {
+  return t == DaqTarget::Type::kAi   ? "an AI channel"
+         : t == DaqTarget::Type::kAo ? "an AO channel"
+                                     : "a counter";
 }
 
 /// Its inverse: Abramowitz & Stegun 26.2.23 (|error| < 4.5e-4) as a start, then Halley steps on
@@ -51,6 +73,31 @@ double normal_quantile(double p) {
 }
 
 }  // namespace
+
+std::optional<DaqTarget> parse_daq_target(std::string_view text) {
+  const auto slash = text.find('/');
+  if (slash == std::string_view::npos || slash == 0) return std::nullopt;
+  DaqTarget t;
+  t.board = std::string(text.substr(0, slash));
+  std::string_view ch = text.substr(slash + 1);
+  if (ch.starts_with("ctr")) {
+    t.type = DaqTarget::Type::kCounter;
+    ch.remove_prefix(3);
+  } else if (ch.starts_with("ai") || ch.starts_with("ao")) {
+    t.type = ch[1] == 'i' ? DaqTarget::Type::kAi : DaqTarget::Type::kAo;
+    ch.remove_prefix(2);
+  } else {
+    return std::nullopt;
+  }
+  if (ch.empty() || ch.size() > 3 || (ch.size() > 1 && ch[0] == '0')) return std::nullopt;
+  int n = 0;
+  for (const char c : ch) {
+    if (c < '0' || c > '9') return std::nullopt;
+    n = n * 10 + (c - '0');
+  }
+  t.index = n;
+  return t;
+}
 
 double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::numbers::sqrt2); }
 
@@ -105,21 +152,42 @@ FaultSpec read_fault(Options& o, std::string where) {
            "\"plant.SIGNAL\", \"DEVICE.PORT\" or \"DEVICE\"");
   f.on_bus = f.target.starts_with("i2c-");
   f.target_class = f.on_bus                                  ? FaultTarget::kBus
+                   : f.target.find('/') != std::string::npos ? FaultTarget::kDaq
                    : f.target.find('.') != std::string::npos ? FaultTarget::kSignal
                                                              : FaultTarget::kDevice;
-  if (!f.on_bus && (f.target.find('/') != std::string::npos || f.target == "loop"))
+  if (f.target == "loop")
     o.fail("target",
-           fmt::format("\"{}\": faults on DAQ channels and on the controller loop are not "
-                       "supported yet; supported targets: an I2C bus, address or register range "
-                       "(\"i2c-1\", \"i2c-1/0x68\", \"i2c-1/0x68/0x3b..0x48\"), a plant or "
-                       "device signal (\"plant.SIGNAL\", \"DEVICE.PORT\") and a device "
-                       "(\"DEVICE\")",
+           fmt::format("\"{}\": faults on the controller loop are not supported yet; supported "
+                       "targets: an I2C bus, address or register range (\"i2c-1\", "
+                       "\"i2c-1/0x68\", \"i2c-1/0x68/0x3b..0x48\"), a plant or device signal "
+                       "(\"plant.SIGNAL\", \"DEVICE.PORT\"), a device (\"DEVICE\") and a DAQ "
+                       "channel (\"Dev1/ai0\", \"Dev1/ao0\", \"Dev1/ctr0\")",
                        f.target));
+  std::optional<DaqTarget> daq;
+  if (f.target_class == FaultTarget::kDaq) {
+    daq = parse_daq_target(f.target);
+    if (!daq)
+      o.fail("target", fmt::format("\"{}\": a DAQ channel is \"BOARD/aiN\", \"BOARD/aoN\" or "
+                                   "\"BOARD/ctrN\" (\"Dev1/ai0\"); an I2C target starts with "
+                                   "\"i2c-N/\"",
+                                   f.target));
+  }
   f.kind_name = o.string("kind", "");
   f.kind_where = o.where("kind");
   const auto kind = std::find_if(kFaultKinds.begin(), kFaultKinds.end(), [&](const auto& k) {
-    return k.name == f.kind_name && k.target == f.target_class;
+    if (k.name != f.kind_name) return false;
+    if (!daq) return k.target == f.target_class;
+    const auto ok = daq_kinds(daq->type);
+    return (k.target == FaultTarget::kDaq || k.target == FaultTarget::kSignal) &&
+           std::find(ok.begin(), ok.end(), k.name) != ok.end();
   });
+  if (kind == kFaultKinds.end() && daq) {
+    std::vector<std::string> ok;
+    for (const auto k : daq_kinds(daq->type)) ok.emplace_back(k);
+    o.fail("kind", fmt::format("\"{}\" does not act on {} (\"{}\"){}; kinds on one: {}",
+                               f.kind_name, type_name(daq->type), f.target,
+                               did_you_mean(f.kind_name, ok), name_list(ok)));
+  }
   if (kind == kFaultKinds.end()) {
     const auto here = kind_names(f.target_class);
     const auto other = std::find_if(kFaultKinds.begin(), kFaultKinds.end(),
@@ -142,7 +210,8 @@ FaultSpec read_fault(Options& o, std::string where) {
     if (f.after_event.empty())
       o.fail("after_event", "expected an event kind (\"wake\", \"fell\", ...)");
   }
-  const bool picks = f.on_bus || f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout;
+  const bool picks = f.on_bus || f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout ||
+                     f.kind == FaultKind::kMissedCounts;
   const bool bursts = picks || f.kind == FaultKind::kNoise;  // noise in bursts
   int triggers = 0;
   if (o.has("at_transfer")) {
@@ -288,28 +357,46 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kTransportDelay:
       f.delay_ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
       break;
+    case FaultKind::kClipped:
+      if (!o.has("min_v") && !o.has("max_v"))
+        o.fail("kind", "a clipped output needs min_v, max_v or both");
+      f.min_v = o.number("min_v", -1e300, -1e300, 1e300);
+      f.max_v = o.number("max_v", 1e300, -1e300, 1e300);
+      if (f.min_v >= f.max_v)
+        o.fail("max_v", fmt::format("max_v {} is not above min_v {}", f.max_v, f.min_v));
+      break;
     case FaultKind::kNackAddress:
     case FaultKind::kTimeout:
     case FaultKind::kArbitrationLost:
     case FaultKind::kStale:
     case FaultKind::kDropout:
+    case FaultKind::kMissedCounts:
       break;
   }
   // Every key this kind accepts, for the message about one it does not.
   std::vector<std::string> keys{"name",  "target",   "kind",       "from_s",
                                 "for_s", "optional", "after_event"};
   if (f.on_bus) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
-  if (f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout)
+  if (f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout ||
+      f.kind == FaultKind::kMissedCounts)
     keys.insert(keys.end(), {"every_n", "probability"});
   if (bursts) keys.emplace_back("burst");
   static constexpr std::pair<FaultKind, std::string_view> kKeys[] = {
-      {FaultKind::kNackData, "byte"},          {FaultKind::kBusDelay, "delay_ms"},
-      {FaultKind::kBusDelay, "distribution"},  {FaultKind::kBusDelay, "jitter_ms"},
-      {FaultKind::kBusDelay, "correlation"},   {FaultKind::kBusDelay, "samples_ms"},
-      {FaultKind::kBitflip, "bit_rate"},       {FaultKind::kStuck, "value"},
-      {FaultKind::kOffset, "offset"},          {FaultKind::kScale, "scale"},
-      {FaultKind::kNoise, "stddev"},           {FaultKind::kSpike, "amplitude"},
-      {FaultKind::kTransportDelay, "delay_ms"}};
+      {FaultKind::kNackData, "byte"},
+      {FaultKind::kBusDelay, "delay_ms"},
+      {FaultKind::kBusDelay, "distribution"},
+      {FaultKind::kBusDelay, "jitter_ms"},
+      {FaultKind::kBusDelay, "correlation"},
+      {FaultKind::kBusDelay, "samples_ms"},
+      {FaultKind::kBitflip, "bit_rate"},
+      {FaultKind::kStuck, "value"},
+      {FaultKind::kOffset, "offset"},
+      {FaultKind::kScale, "scale"},
+      {FaultKind::kNoise, "stddev"},
+      {FaultKind::kSpike, "amplitude"},
+      {FaultKind::kTransportDelay, "delay_ms"},
+      {FaultKind::kClipped, "min_v"},
+      {FaultKind::kClipped, "max_v"}};
   for (const auto& [k, key] : kKeys)
     if (k == f.kind) keys.emplace_back(key);
   o.finish(fmt::format("keys of a {} fault on {}: {}{}", f.kind_name, class_name(f.target_class),

@@ -36,11 +36,23 @@ enum class FaultKind : std::uint8_t {
   kTransportDelay,  ///< the signal as it was `delay_ms` earlier (a delay line)
   // device
   kDropout,  ///< the device takes no new samples: data-ready stays clear, registers hold
+  // DAQ channel (besides the signal kinds on AI and AO)
+  kClipped,       ///< an AO output limited to [min_v, max_v]
+  kMissedCounts,  ///< a counter misses the quadrature edges the trigger picks
 };
 
 /// What a fault's target names: an I2C bus, address or register range ("i2c-1/0x68"); a plant or
 /// device signal on a wire ("plant.x", "imu.gyro_y_radps"); or a device ("imu").
-enum class FaultTarget : std::uint8_t { kBus, kSignal, kDevice };
+enum class FaultTarget : std::uint8_t { kBus, kSignal, kDevice, kDaq };
+
+/// A DAQ channel target: "Dev1/ai3", "Dev1/ao0", "Dev1/ctr1".
+struct DaqTarget {
+  std::string board;
+  enum class Type : std::uint8_t { kAi, kAo, kCounter } type = Type::kAi;
+  int index = 0;
+};
+/// std::nullopt if `text` is not BOARD/aiN, BOARD/aoN or BOARD/ctrN (N decimal, no leading 0).
+std::optional<DaqTarget> parse_daq_target(std::string_view text);
 
 /// A kind as a scenario names it, what it acts on and one line of doc (docs/faults.md).
 struct FaultKindInfo {
@@ -50,7 +62,7 @@ struct FaultKindInfo {
   std::string_view doc;
 };
 /// Every kind. "delay" names two: kBusDelay on a bus target, kTransportDelay on a signal.
-inline constexpr std::array<FaultKindInfo, 14> kFaultKinds{{
+inline constexpr std::array<FaultKindInfo, 16> kFaultKinds{{
     {FaultKind::kNackAddress, "nack_address", FaultTarget::kBus,
      "the address byte is not acknowledged"},
     {FaultKind::kNackData, "nack_data", FaultTarget::kBus,
@@ -77,6 +89,9 @@ inline constexpr std::array<FaultKindInfo, 14> kFaultKinds{{
      "the value `delay_ms` earlier (a delay line)"},
     {FaultKind::kDropout, "dropout", FaultTarget::kDevice,
      "no new samples: data-ready stays clear, the FIFO stops, registers hold"},
+    {FaultKind::kClipped, "clipped", FaultTarget::kDaq, "an AO output held within [min_v, max_v]"},
+    {FaultKind::kMissedCounts, "missed_counts", FaultTarget::kDaq,
+     "the counter misses the encoder edges the trigger picks"},
 }};
 
 /// A delay's distribution (docs/faults.md "Delay distributions"). Each draw is the quantile of
@@ -146,6 +161,7 @@ struct FaultSpec {
   std::optional<double> value;           ///< stuck
   double offset = 0.0, scale = 1.0;      ///< offset, scale
   double stddev = 0.0, amplitude = 0.0;  ///< noise, spike
+  double min_v = -1e300, max_v = 1e300;  ///< clipped
   // Where the file says it.
   std::string where, target_where, kind_where;
 };

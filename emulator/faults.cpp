@@ -16,6 +16,7 @@
 #include "emulator/plant_model.hpp"
 #include "emulator/random.hpp"
 #include "emulator/scenario_resolve.hpp"
+#include "protocol/pci6221_facts.hpp"
 
 namespace hil::emulator {
 
@@ -152,7 +153,25 @@ void check_fault_targets(const Scenario& s) {
       throw ScenarioError(
           fmt::format("{}: key 'target': fault \"{}\": {}", f.target_where, f.name, why));
     };
-    if (f.target_class == FaultTarget::kDevice) {
+    if (f.target_class == FaultTarget::kDaq) {
+      const DaqTarget t = *parse_daq_target(f.target);  // checked when read
+      std::vector<std::string> boards;
+      for (const DeviceSpec& x : s.devices)
+        if (x.type == "pci6221") boards.push_back(x.name);
+      if (std::find(boards.begin(), boards.end(), t.board) == boards.end())
+        fail(fmt::format("no DAQ board is named \"{}\"{}; boards: {}", t.board,
+                         did_you_mean(t.board, boards),
+                         boards.empty() ? "none" : name_list(boards)));
+      const int count = t.type == DaqTarget::Type::kAi   ? protocol::pci6221::kAiChannels
+                        : t.type == DaqTarget::Type::kAo ? protocol::pci6221::kAoChannels
+                                                         : protocol::pci6221::kCounters;
+      if (t.index >= count)
+        fail(fmt::format("\"{}\": a PCI-6221 has {} {} (0..{})", f.target, count,
+                         t.type == DaqTarget::Type::kAi   ? "AI channels"
+                         : t.type == DaqTarget::Type::kAo ? "AO channels"
+                                                          : "counters",
+                         count - 1));
+    } else if (f.target_class == FaultTarget::kDevice) {
       std::vector<std::string> names, able;
       const DeviceSpec* d = nullptr;
       for (const DeviceSpec& x : s.devices) {
@@ -246,7 +265,25 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
       if (std::find(buses_with_faults_.begin(), buses_with_faults_.end(), f.bus.bus) ==
           buses_with_faults_.end())
         buses_with_faults_.push_back(f.bus.bus);
-    } else if (spec.target_class == FaultTarget::kDevice) {
+    } else if (spec.target_class == FaultTarget::kDaq &&
+               parse_daq_target(spec.target)->type != DaqTarget::Type::kCounter) {
+      // An AI pin or an AO output: a chain of its own, applied where the board converts.
+      auto at = std::find_if(daq_chains_.begin(), daq_chains_.end(), [&](const auto& d) {
+        const DaqTarget t = *parse_daq_target(spec.target);
+        return d.first.board == t.board && d.first.type == t.type && d.first.index == t.index;
+      });
+      if (at == daq_chains_.end()) {
+        daq_chains_.emplace_back(*parse_daq_target(spec.target), static_cast<int>(chains_.size()));
+        chains_.emplace_back();
+        at = daq_chains_.end() - 1;
+      }
+      Chain& c = chains_[static_cast<std::size_t>(at->second)];
+      c.faults.push_back(index);
+      f.chains.push_back(at->second);
+      c.from_ns = std::min(c.from_ns, f.from_ns);
+      c.until_ns = std::max(c.until_ns, f.until_ns);
+    } else if (spec.target_class == FaultTarget::kDevice ||
+               spec.target_class == FaultTarget::kDaq) {  // a device's clock, a counter's edges
       auto at = std::find(device_names_.begin(), device_names_.end(), spec.target);
       if (at == device_names_.end()) {
         device_names_.push_back(spec.target);
@@ -554,10 +591,12 @@ bool FaultInjector::keeps_sample(std::size_t device, SimTime t, std::uint64_t n)
   bool keep = true;
   for (const std::size_t i : device_faults_[device]) {
     State& f = faults_[i];
+    const bool counts = f.spec->kind == FaultKind::kMissedCounts;  // else a dropout's samples
     if (!in_window(f, t)) {
       if (f.active) {
         f.active = false;
-        record(f, FaultRecord{t, n, f.spec, "samples resume", std::nullopt, {}});
+        record(f, FaultRecord{
+                      t, n, f.spec, counts ? "counts resume" : "samples resume", std::nullopt, {}});
       }
       continue;
     }
@@ -568,13 +607,13 @@ bool FaultInjector::keeps_sample(std::size_t device, SimTime t, std::uint64_t n)
       // Sample by sample: each one the trigger picks is lost.
       if (!picks(f, n)) continue;
       keep = false;
-      applied(f, t, n, "sample dropped");
+      applied(f, t, n, counts ? "count missed" : "sample dropped");
       continue;
     }
     keep = false;
     if (!f.active) {
       f.active = true;
-      applied(f, t, n, "samples stop");
+      applied(f, t, n, counts ? "counts stop" : "samples stop");
     } else {
       ++f.count.applied;
       f.count.last = t;
@@ -642,6 +681,9 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
       break;
     case FaultKind::kScale:
       out = v * s.scale;
+      break;
+    case FaultKind::kClipped:
+      out = std::clamp(v, s.min_v, s.max_v);
       break;
     case FaultKind::kNoise: {
       if (s.burst && !picks(f, step_no)) break;  // outside a burst: the signal as it is

@@ -125,9 +125,14 @@ class FaultInjector {
   /// applied in declaration order.
   double signal(int chain, SimTime now, double value);
 
-  /// The devices that device faults (dropout) act on, in the order of their first fault: the
-  /// World hands each one a sample gate that calls keeps_sample(index, ...).
+  /// The devices that device faults (dropout) act on, and the counters that missed_counts act on
+  /// ("Dev1/ctr0"), in the order of their first fault: the World hands each one a gate that calls
+  /// keeps_sample(index, ...).
   [[nodiscard]] const std::vector<std::string>& fault_devices() const { return device_names_; }
+  /// The AI pins and AO outputs that DAQ-channel faults act on, each with its chain (signal()).
+  [[nodiscard]] const std::vector<std::pair<DaqTarget, int>>& daq_chains() const {
+    return daq_chains_;
+  }
   /// Whether device `device` (index in fault_devices()) takes its `n`-th sample (from 0) at `t`.
   bool keeps_sample(std::size_t device, SimTime t, std::uint64_t n);
   /// An event of kind `kind` at `now`: opens the windows of the faults waiting for it (after_event;
@@ -199,6 +204,7 @@ class FaultInjector {
   std::vector<Chain> chains_;
   std::vector<int> chain_of_wire_;
   std::vector<std::string> device_names_;
+  std::vector<std::pair<DaqTarget, int>> daq_chains_;
   std::vector<std::vector<std::size_t>> device_faults_;  ///< per fault_devices() entry
   std::vector<std::uint8_t> buses_with_faults_;
   std::int64_t bus_from_ns_ = INT64_MAX, bus_until_ns_ = INT64_MIN;  ///< all bus faults' windows

@@ -120,7 +120,8 @@ void Pci6221::set_encoder_position(std::size_t index, double position) {
 void Pci6221::on_quadrature_step(std::size_t index, std::int64_t before, std::int64_t after) {
   const Encoder& e = encoders_[index];
   const bool a0 = level_a(before), b0 = level_b(before), a1 = level_a(after), b1 = level_b(after);
-  for (Counter& c : counters_) {
+  for (std::size_t ci = 0; ci < counters_.size(); ++ci) {
+    Counter& c = counters_[ci];
     if (!c.armed) continue;
     const CounterConfig& k = c.config;
     const bool a_here = k.a_pfi == e.spec.a_pfi, b_here = k.b_pfi == e.spec.b_pfi;
@@ -146,6 +147,8 @@ void Pci6221::on_quadrature_step(std::size_t index, std::int64_t before, std::in
         break;
       }
     }
+    // A missed count (a fault at the counter's input): the counter never sees this edge.
+    if (delta != 0 && counter_gate_[ci] && !counter_gate_[ci]()) continue;
     c.count =
         static_cast<std::uint32_t>(c.count + static_cast<std::uint32_t>(delta));  // 32-bit wrap
     // Z reload: while Z is high and A/B are in the chosen phase the counter holds z_value (we
@@ -182,8 +185,8 @@ std::uint32_t Pci6221::counter_value(int counter) const {
 }
 
 std::int32_t Pci6221::ai_code(const DaqChannel& ch) const {
-  double v = ai_in_.at(ch.index);
-  if (ch.terminal == AiTerminal::kDiff) v -= ai_in_.at(static_cast<std::size_t>(ch.index) + 8);
+  double v = ai_pin(ch.index);
+  if (ch.terminal == AiTerminal::kDiff) v -= ai_pin(static_cast<std::size_t>(ch.index) + 8);
   if (std::isinf(v)) return v > 0 ? 32767 : -32768;
   return protocol::pci6221::code_for(v, kAiRangesV.at(ch.range));
 }
@@ -193,7 +196,9 @@ void Pci6221::write_ao_code(int channel, std::int32_t code) {
 }
 
 double Pci6221::ao_output(int channel) const {
-  return static_cast<double>(ao_code_.at(static_cast<std::size_t>(channel))) * ao_lsb();
+  const auto i = static_cast<std::size_t>(channel);
+  const double v = static_cast<double>(ao_code_.at(i)) * ao_lsb();
+  return ao_fault_[i] ? ao_fault_[i](v) : v;
 }
 
 bool Pci6221::dio_output(int line) const {

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -98,6 +99,20 @@ class Pci6221 final {
   void set_dio_input(int line, bool level) { dio_in_.at(static_cast<std::size_t>(line)) = level; }
   [[nodiscard]] double ao_output(int channel) const;  ///< V, after the DAC
   [[nodiscard]] bool dio_output(int line) const;      ///< driven level (false when an input)
+
+  // --- faults (docs/faults.md "Kinds on a DAQ channel") --------------------------------------
+  /// The volts AI pin `channel` converts, given its input (every conversion asks).
+  void set_ai_fault(int channel, std::function<double(double)> fault) {
+    ai_fault_.at(static_cast<std::size_t>(channel)) = std::move(fault);
+  }
+  /// The volts AO `channel` drives, given the DAC's (an output stage that sticks or clips).
+  void set_ao_fault(int channel, std::function<double(double)> fault) {
+    ao_fault_.at(static_cast<std::size_t>(channel)) = std::move(fault);
+  }
+  /// Asked at each quadrature edge that would change counter `counter`: false, it misses it.
+  void set_counter_gate(int counter, std::function<bool()> keeps_edge) {
+    counter_gate_.at(static_cast<std::size_t>(counter)) = std::move(keeps_edge);
+  }
 
   // --- the driver side (raw codes) ---------------------------------------------------------
   /// Two's-complement ADC code of an AI channel on a range, saturating at full scale.
@@ -198,6 +213,13 @@ class Pci6221 final {
   EventSink& events_;
   std::string name_;
   std::array<double, kAiChannels> ai_in_{};
+  std::array<std::function<double(double)>, kAiChannels> ai_fault_;
+  std::array<std::function<double(double)>, kAoChannels> ao_fault_;
+  std::array<std::function<bool()>, kCounters> counter_gate_;
+  /// An AI pin's volts as the ADC converts them (its fault applied).
+  [[nodiscard]] double ai_pin(std::size_t i) const {
+    return ai_fault_[i] ? ai_fault_[i](ai_in_[i]) : ai_in_[i];
+  }
   std::array<std::int32_t, kAoChannels> ao_code_{};
   std::array<bool, kDioLines> dio_in_{};
   std::uint8_t dio_out_ = 0, dio_output_mask_ = 0;

@@ -606,6 +606,121 @@ burst = { enter = 0.01, leave = 0.1 }
   EXPECT_NEAR(static_cast<double>(draws) / 10'000.0, 0.01 / 0.11, 0.03);
 }
 
+// --- DAQ-channel faults -----------------------------------------------------------------------
+
+/// The integrator rig from x = `x0`.
+std::string encoder_free_integrator_from(double x0, const std::string& faults) {
+  std::string s = integrator(faults);
+  const std::string at = "D = [[0]]\n";
+  s.insert(s.find(at) + at.size(), "initial_state = [" + std::to_string(x0) + "]\n");
+  return s;
+}
+
+/// The volts the board's ADC reads on AI `pin` (±10 V range, RSE), to its resolution.
+double ai_volts(World& w, std::uint8_t pin) {
+  DaqChannel ch;
+  ch.index = pin;
+  return w.daq_board("Dev1")->ai_code(ch) * Pci6221::ai_lsb(0);
+}
+
+TEST(DaqFaultTest, AnAiOffsetActsAtTheAdcAndNotOnThePlant) {
+  World w(parse_scenario(encoder_free_integrator_from(1.0, R"(
+[[fault]]
+name = "ai-bias"
+target = "Dev1/ai0"
+kind = "offset"
+offset = 0.5
+from_s = 0.1
+for_s = 0.1
+)"),
+                         "lin.toml"));
+  w.advance_to(milliseconds(50));
+  EXPECT_NEAR(ai_volts(w, 0), 1.0, 1e-3);
+  w.advance_to(milliseconds(150));
+  EXPECT_NEAR(ai_volts(w, 0), 1.5, 1e-3);        // the conversion is biased
+  EXPECT_NEAR(w.signal("plant.y"), 1.0, 1e-12);  // the plant is not
+  EXPECT_NEAR(ai_volts(w, 1), 0.0, 1e-3);        // nor another pin
+  w.advance_to(milliseconds(250));
+  EXPECT_NEAR(ai_volts(w, 0), 1.0, 1e-3);
+  EXPECT_GT(w.faults()->count(0).applied, 0u);
+}
+
+TEST(DaqFaultTest, AClippedAoHoldsTheOutputWithinItsLimitsAndThePlantSeesIt) {
+  World w(parse_scenario(integrator(R"(
+[[fault]]
+name = "ao-clip"
+target = "Dev1/ao0"
+kind = "clipped"
+max_v = 2.0
+from_s = 0.1
+for_s = 0.1
+)"),
+                         "lin.toml"));
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(5.0));
+  w.advance_to(milliseconds(99));
+  EXPECT_NEAR(b.ao_output(0), 5.0, 1e-3);
+  w.advance_to(milliseconds(100));
+  const double x0 = w.signal("plant.x");
+  w.advance_to(milliseconds(150));
+  EXPECT_NEAR(b.ao_output(0), 2.0, 1e-12);
+  EXPECT_EQ(b.sample(DaqChannel{DaqChannel::Kind::kAo, 0, AiTerminal::kRse, 0}),
+            static_cast<std::uint32_t>(Pci6221::ao_code_for(5.0)));  // the DAC's code is not
+  w.advance_to(milliseconds(200));
+  EXPECT_NEAR(w.signal("plant.x") - x0, 2.0 * 0.1, 2.0 * 0.002);  // x' = u, u clipped to 2 V
+  EXPECT_NEAR(b.ao_output(0), 5.0, 1e-3);
+}
+
+/// A rig with an encoder (500 pulses/rev) on Dev1 ctr0 following plant.x in rad.
+std::string encoder_rig(const std::string& faults) {
+  return R"(
+[plant]
+type = "linear_state_space"
+[plant.params]
+states = ["x"]
+inputs = ["u"]
+outputs = ["y"]
+A = [[0]]
+B = [[1]]
+C = [[1]]
+D = [[0]]
+[[device]]
+name = "Dev1"
+type = "pci6221"
+[device.options]
+ctr0_pulses_per_rev = 500
+[[wire]]
+from = "Dev1.ao0"
+to = "plant.u"
+[[wire]]
+from = "plant.y"
+to = "Dev1.ctr0_encoder"
+)" + faults;
+}
+
+TEST(DaqFaultTest, MissedCountsLoseEdgesForGoodAndOnlyOnThatCounter) {
+  World w(parse_scenario(encoder_rig(R"(
+[[fault]]
+name = "skips"
+target = "Dev1/ctr0"
+kind = "missed_counts"
+every_n = 10
+from_s = 0.1
+for_s = 0.1
+)"),
+                         "enc.toml"));
+  Pci6221& b = *w.daq_board("Dev1");
+  b.arm_counter(0, CounterConfig{});  // X4 on the ctr0 default terminals
+  // 1 rad/s: 2000 X4 edges per turn, 318.3 edges per 0.1 s.
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));
+  const double u = b.ao_output(0);
+  w.advance_to(milliseconds(300));
+  const double edges = std::floor(w.signal("plant.x") * 2000.0 / (2.0 * M_PI));
+  const auto missed = static_cast<double>(w.faults()->count(0).applied);
+  EXPECT_NEAR(missed, std::floor(0.1 * u * 2000.0 / (2.0 * M_PI) / 10.0), 1.0);  // every 10th
+  EXPECT_EQ(static_cast<double>(static_cast<std::int32_t>(b.counter_value(0))), edges - missed);
+}
+
 // --- device faults: dropout --------------------------------------------------------------------
 
 /// The MPU-9150 awake at 100 Hz (DLPF_CFG 1: 1 kHz, SMPLRT_DIV 9; PS-MPU-9150A §4.2, RM-MPU-9150A
@@ -803,8 +918,12 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
                 .find("fault[0].kind': \"stuck\" acts on a signal, not on \"i2c-1/0x68\""),
             std::string::npos)
       << error_of(fault("target = \"i2c-1/0x68\"\nkind = \"stuck\"\n"));
+  EXPECT_NE(error_of(fault("target = \"loop\"\nkind = \"offset\"\noffset = 1\n"))
+                .find("faults on the controller loop are not supported yet"),
+            std::string::npos);
+  // The bench rig has no DAQ board.
   EXPECT_NE(error_of(fault("target = \"Dev1/ai0\"\nkind = \"offset\"\noffset = 1\n"))
-                .find("not supported yet"),
+                .find("no DAQ board is named \"Dev1\"; boards: none"),
             std::string::npos);
   EXPECT_NE(error_of(fault("target = \"i2c-2/0x68\"\nkind = \"timeout\"\n"))
                 .find("bus 2 is not declared"),
@@ -891,6 +1010,33 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
   EXPECT_NE(error_of(fault("target = \"i2c-1\"\nkind = \"delay\"\ndistribution = \"parteo\"\n"
                            "delay_ms = 1\n"))
                 .find("(did you mean \"pareto\"?)"),
+            std::string::npos);
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ctr0\"\nkind = "
+                                "\"offset\"\noffset = 1\n"))
+                .find("\"offset\" does not act on a counter (\"Dev1/ctr0\"); kinds on one: "
+                      "missed_counts"),
+            std::string::npos)
+      << error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ctr0\"\nkind = "
+                             "\"offset\"\noffset = 1\n"));
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ai16\"\nkind = "
+                                "\"offset\"\noffset = 1\n"))
+                .find("a PCI-6221 has 16 AI channels (0..15)"),
+            std::string::npos);
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev2/ai0\"\nkind = "
+                                "\"offset\"\noffset = 1\n"))
+                .find("no DAQ board is named \"Dev2\""),
+            std::string::npos);
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ai0\"\nkind = "
+                                "\"clipped\"\nmax_v = 1\n"))
+                .find("\"clipped\" does not act on an AI channel"),
+            std::string::npos);
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ao0\"\nkind = "
+                                "\"clipped\"\nmin_v = 1\nmax_v = 1\n"))
+                .find("max_v 1 is not above min_v 1"),
+            std::string::npos);
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/dio0\"\nkind = "
+                                "\"stuck\"\n"))
+                .find("a DAQ channel is \"BOARD/aiN\""),
             std::string::npos);
   EXPECT_NE(error_of(fault("target = \"imu\"\nkind = \"stuck\"\n"))
                 .find("\"stuck\" acts on a signal, not on \"imu\"; kinds on a device: dropout"),

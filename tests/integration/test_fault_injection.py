@@ -336,6 +336,36 @@ class DropoutTest(unittest.TestCase):
             self.assertIn('"fell"', summary["verdict"]["why"])
 
 
+class DaqFaultTest(unittest.TestCase):
+    """An AI offset at the PCI-6221's ADC under the unchanged maglev_posicast (NI-DAQmx): the
+    controller regulates the voltage it reads, so with +0.5 V added at the conversion the true
+    sensor voltage settles 0.5 V low (its integral action), while nothing before the window moves."""
+
+    MAGLEV = os.path.join(SRC, "scenarios", "maglev.toml")
+
+    @staticmethod
+    def sensor(out):
+        import csv
+        with open(os.path.join(out, "trace.csv")) as f:
+            return [(float(r["t_s"]), float(r["sensor.volts"])) for r in csv.DictReader(f)]
+
+    def test_an_ai_offset_is_what_the_daqmx_controller_reads_and_it_moves_the_ball(self):
+        with tempfile.TemporaryDirectory(prefix="hil-daqfault-") as tmp:
+            path = os.path.join(tmp, "bias.toml")
+            with open(path, "w") as f:
+                f.write(f'extends = "{self.MAGLEV}"\nname = "maglev_ai_offset"\n[[fault]]\nname = "ai-bias"\n'
+                        'target = "Dev1/ai0"\nkind = "offset"\noffset = 0.5\nfrom_s = 0.35\nfor_s = 0.25\n')
+            hil("run", self.MAGLEV, "--out", os.path.join(tmp, "clean"))
+            hil("run", path, "--out", os.path.join(tmp, "bias"))
+            with open(os.path.join(tmp, "bias", "summary.json")) as f:
+                summary = json.load(f)
+            self.assertEqual(summary["faults"]["declared"][0]["applied"], 125)  # 500 Hz x 0.25 s
+            clean, bias = self.sensor(os.path.join(tmp, "clean")), self.sensor(os.path.join(tmp, "bias"))
+            self.assertEqual([v for t, v in clean if t < 0.35], [v for t, v in bias if t < 0.35])
+            mean = lambda s: sum(v for t, v in s if 0.5 <= t < 0.6) / sum(1 for t, _ in s if 0.5 <= t < 0.6)
+            self.assertAlmostEqual(mean(bias) - mean(clean), -0.5, delta=0.03)
+
+
 class FaultToolsTest(unittest.TestCase):
     def test_i2cget_fails_the_same_way(self):
         with tempfile.TemporaryDirectory(prefix="hil-faults-") as tmp:
