@@ -703,7 +703,9 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
       break;
   }
   if (s.kind != FaultKind::kNoise && s.kind != FaultKind::kSpike) {
-    // Continuous effects: one record when they begin, one when they end; each step counts.
+    // Continuous effects: one record when they begin, one when they end. A step counts only if
+    // it changed the value: a clip never reached, a value stuck where it already is, a delay
+    // on a constant signal did nothing there.
     if (began) {
       const std::optional<double> shown =
           s.kind == FaultKind::kStuck            ? std::optional<double>(f.held)
@@ -711,9 +713,10 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
           : s.kind == FaultKind::kScale          ? std::optional<double>(s.scale)
           : s.kind == FaultKind::kTransportDelay ? std::optional<double>(s.delay_ms)
                                                  : std::nullopt;
-      applied(f, now, step_no, "on", shown);
-    } else {
-      ++f.count.applied;
+      record(f, FaultRecord{now, step_no, &s, "on", shown, {}});
+    }
+    if (out != v) {
+      if (f.count.applied++ == 0) f.count.first = now;
       f.count.last = now;
     }
   }

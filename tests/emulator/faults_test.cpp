@@ -671,6 +671,32 @@ for_s = 0.1
   EXPECT_NEAR(b.ao_output(0), 5.0, 1e-3);
 }
 
+TEST(DaqFaultTest, AClipNeverReachedOrADelayOnAConstantChangesNothingAndIsNotApplied) {
+  World w(parse_scenario(integrator(R"(
+[[fault]]
+name = "ao-clip"
+target = "Dev1/ao0"
+kind = "clipped"
+min_v = -5.0
+max_v = 5.0
+[[fault]]
+name = "lag"
+target = "plant.u"
+kind = "delay"
+delay_ms = 3
+)"),
+                         "lin.toml"));
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));  // within the clip, and constant from t = 0
+  w.advance_to(milliseconds(300));
+  EXPECT_EQ(w.faults()->count(0).applied, 0u);
+  EXPECT_EQ(w.faults()->count(1).applied, 0u);
+  b.write_ao_code(0, Pci6221::ao_code_for(6.0));  // beyond it: clipped; and a step to delay
+  w.advance_to(milliseconds(400));
+  EXPECT_GT(w.faults()->count(0).applied, 50u);
+  EXPECT_EQ(w.faults()->count(1).applied, 3u);  // the 3 steps the delay line still held 1 V
+}
+
 /// A rig with an encoder (500 pulses/rev) on Dev1 ctr0 following plant.x in rad.
 std::string encoder_rig(const std::string& faults) {
   return R"(
