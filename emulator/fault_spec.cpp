@@ -44,7 +44,7 @@ std::vector<std::string_view> daq_kinds(DaqTarget::Type t) {
     case DaqTarget::Type::kAo:
       return {"stuck", "offset", "scale", "clipped"};
     case DaqTarget::Type::kCounter:
-      return {"missed_counts"};
+      return {"missed_counts", "spurious_counts"};
   }
   return {};
 }
@@ -211,7 +211,7 @@ FaultSpec read_fault(Options& o, std::string where) {
       o.fail("after_event", "expected an event kind (\"wake\", \"fell\", ...)");
   }
   const bool picks = f.on_bus || f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout ||
-                     f.kind == FaultKind::kMissedCounts;
+                     f.kind == FaultKind::kMissedCounts || f.kind == FaultKind::kSpuriousCounts;
   const bool bursts = picks || f.kind == FaultKind::kNoise;  // noise in bursts
   int triggers = 0;
   if (o.has("at_transfer")) {
@@ -325,9 +325,18 @@ FaultSpec read_fault(Options& o, std::string where) {
                  fmt::format("{} ms is more than delay_ms {}: a uniform delay on [delay_ms - "
                              "jitter_ms, delay_ms + jitter_ms] would be negative",
                              f.delay.jitter_ms, f.delay.ms));
-        if ((f.delay.shape == Shape::kPareto || f.delay.shape == Shape::kParetoNormal) &&
-            f.delay.jitter_ms == 0.0)
-          o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms > 0", shape));
+        if (f.delay.jitter_ms == 0.0)
+          o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms > 0 (jitter_ms = 0 is "
+                                          "distribution = \"constant\")",
+                                          shape));
+        // Every delay is at most 60 s: a law that reaches beyond would be cut, not drawn.
+        const double top = f.delay.shape == Shape::kUniform  ? f.delay.ms + f.delay.jitter_ms
+                           : f.delay.shape == Shape::kNormal ? f.delay.ms + 3.0 * f.delay.jitter_ms
+                                                             : 0.0;
+        if (top > 60'000.0)
+          o.fail("jitter_ms", fmt::format("this {} delay reaches {} ms, beyond the 60000 ms a "
+                                          "delay may last",
+                                          shape, top));
       }
       if (o.has("correlation")) {
         if (f.delay.shape == Shape::kConstant)
@@ -371,6 +380,7 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kStale:
     case FaultKind::kDropout:
     case FaultKind::kMissedCounts:
+    case FaultKind::kSpuriousCounts:
       break;
   }
   // Every key this kind accepts, for the message about one it does not.
@@ -378,7 +388,7 @@ FaultSpec read_fault(Options& o, std::string where) {
                                 "for_s", "optional", "after_event"};
   if (f.on_bus) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
   if (f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout ||
-      f.kind == FaultKind::kMissedCounts)
+      f.kind == FaultKind::kMissedCounts || f.kind == FaultKind::kSpuriousCounts)
     keys.insert(keys.end(), {"every_n", "probability"});
   if (bursts) keys.emplace_back("burst");
   static constexpr std::pair<FaultKind, std::string_view> kKeys[] = {

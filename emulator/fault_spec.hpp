@@ -37,8 +37,9 @@ enum class FaultKind : std::uint8_t {
   // device
   kDropout,  ///< the device takes no new samples: data-ready stays clear, registers hold
   // DAQ channel (besides the signal kinds on AI and AO)
-  kClipped,       ///< an AO output limited to [min_v, max_v]
-  kMissedCounts,  ///< a counter misses the quadrature edges the trigger picks
+  kClipped,         ///< an AO output limited to [min_v, max_v]
+  kMissedCounts,    ///< a counter misses the quadrature edges the trigger picks
+  kSpuriousCounts,  ///< a counter counts the edges the trigger picks twice
 };
 
 /// What a fault's target names: an I2C bus, address or register range ("i2c-1/0x68"); a plant or
@@ -62,7 +63,7 @@ struct FaultKindInfo {
   std::string_view doc;
 };
 /// Every kind. "delay" names two: kBusDelay on a bus target, kTransportDelay on a signal.
-inline constexpr std::array<FaultKindInfo, 16> kFaultKinds{{
+inline constexpr std::array<FaultKindInfo, 17> kFaultKinds{{
     {FaultKind::kNackAddress, "nack_address", FaultTarget::kBus,
      "the address byte is not acknowledged"},
     {FaultKind::kNackData, "nack_data", FaultTarget::kBus,
@@ -92,6 +93,8 @@ inline constexpr std::array<FaultKindInfo, 16> kFaultKinds{{
     {FaultKind::kClipped, "clipped", FaultTarget::kDaq, "an AO output held within [min_v, max_v]"},
     {FaultKind::kMissedCounts, "missed_counts", FaultTarget::kDaq,
      "the counter misses the encoder edges the trigger picks"},
+    {FaultKind::kSpuriousCounts, "spurious_counts", FaultTarget::kDaq,
+     "the counter counts the encoder edges the trigger picks twice"},
 }};
 
 /// A delay's distribution (docs/faults.md "Delay distributions"). Each draw is the quantile of

@@ -171,6 +171,14 @@ void check_fault_targets(const Scenario& s) {
                          : t.type == DaqTarget::Type::kAo ? "AO channels"
                                                           : "counters",
                          count - 1));
+      // An AO output acts only through its wires; unwired, a fault there acts on nothing (and
+      // the trace, which records every output, must not count as its use).
+      if (t.type == DaqTarget::Type::kAo) {
+        const std::string port = fmt::format("{}.ao{}", t.board, t.index);
+        if (std::none_of(s.wires.begin(), s.wires.end(),
+                         [&](const WireSpec& w) { return w.from == port; }))
+          fail(fmt::format("nothing is wired to {}, so a fault on it would act on nothing", port));
+      }
     } else if (f.target_class == FaultTarget::kDevice) {
       std::vector<std::string> names, able;
       const DeviceSpec* d = nullptr;
@@ -353,7 +361,8 @@ void FaultInjector::on_event(std::string_view kind, SimTime now) {
   for (State& f : faults_) {
     if (f.spec->after_event != kind || f.count.opened.count() >= 0) continue;
     f.count.opened = now;
-    f.from_ns = std::min(end_ns_, now.count() + to_ns(f.spec->from_s));
+    const std::int64_t opens = now.count() + to_ns(f.spec->from_s);  // may be after the end
+    f.from_ns = std::min(end_ns_, opens);
     f.until_ns = f.spec->for_s >= 1e299 ? INT64_MAX : f.from_ns + to_ns(f.spec->for_s);
     f.until_ns = std::min(f.until_ns, end_ns_);
     if (f.spec->on_bus) {
@@ -369,7 +378,7 @@ void FaultInjector::on_event(std::string_view kind, SimTime now) {
                           0,
                           f.spec,
                           fmt::format("window opens after \"{}\"", kind),
-                          static_cast<double>(f.from_ns) / 1e9,
+                          static_cast<double>(opens) / 1e9,
                           {}});
   }
 }
@@ -587,39 +596,50 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
   return r;
 }
 
-bool FaultInjector::keeps_sample(std::size_t device, SimTime t, std::uint64_t n) {
-  bool keep = true;
+int FaultInjector::sample_copies(std::size_t device, SimTime t, std::uint64_t n) {
+  int copies = 1;
+  bool decided = false;
   for (const std::size_t i : device_faults_[device]) {
     State& f = faults_[i];
-    const bool counts = f.spec->kind == FaultKind::kMissedCounts;  // else a dropout's samples
+    const FaultKind k = f.spec->kind;
+    // What is lost or doubled: a dropout's samples, a counter's edges.
+    const char* const stop = k == FaultKind::kDropout        ? "samples stop"
+                             : k == FaultKind::kMissedCounts ? "counts stop"
+                                                             : "counts doubled";
+    const char* const resume = k == FaultKind::kDropout ? "samples resume" : "counts resume";
+    const char* const one = k == FaultKind::kDropout        ? "sample dropped"
+                            : k == FaultKind::kMissedCounts ? "count missed"
+                                                            : "count doubled";
     if (!in_window(f, t)) {
       if (f.active) {
         f.active = false;
-        record(f, FaultRecord{
-                      t, n, f.spec, counts ? "counts resume" : "samples resume", std::nullopt, {}});
+        record(f, FaultRecord{t, n, f.spec, resume, std::nullopt, {}});
       }
       continue;
     }
-    // A sample an earlier fault (in declaration order) dropped: this one changes nothing there.
-    if (!keep) continue;
+    // A sample or edge an earlier fault (in declaration order) took: this one changes nothing.
+    if (decided) continue;
     const FaultSpec& s = *f.spec;
+    const int mine = k == FaultKind::kSpuriousCounts ? 2 : 0;
     if (s.every_n != 0 || s.probability || s.burst) {
-      // Sample by sample: each one the trigger picks is lost.
+      // One by one: each the trigger picks.
       if (!picks(f, n)) continue;
-      keep = false;
-      applied(f, t, n, counts ? "count missed" : "sample dropped");
+      decided = true;
+      copies = mine;
+      applied(f, t, n, one);
       continue;
     }
-    keep = false;
+    decided = true;
+    copies = mine;
     if (!f.active) {
       f.active = true;
-      applied(f, t, n, counts ? "counts stop" : "samples stop");
+      applied(f, t, n, stop);
     } else {
       ++f.count.applied;
       f.count.last = t;
     }
   }
-  return keep;
+  return copies;
 }
 
 int FaultInjector::chain_of_wire(std::size_t wire) const {
@@ -633,13 +653,26 @@ double FaultInjector::signal(int chain, SimTime now, double value) {
     value = apply_signal(faults_[i], now, value);
     c.live = c.live || faults_[i].active;
   }
+  // A continuous effect counts where it changed the value and no later fault on the chain threw
+  // its output away (a stuck value, a clip that clipped): then it did nothing this step.
+  bool overridden = false;
+  for (auto it = c.faults.rbegin(); it != c.faults.rend(); ++it) {
+    State& f = faults_[*it];
+    if (f.changed && !overridden) {
+      if (f.count.applied++ == 0) f.count.first = now;
+      f.count.last = now;
+    }
+    f.changed = false;
+    overridden = overridden || f.overrides;
+    f.overrides = false;
+  }
   return value;
 }
 
 double FaultInjector::apply_signal(State& f, SimTime now, double v) {
   const auto step_no = static_cast<std::uint64_t>(now.count() / step_ns_);
   // Several wires from one source: one effect per step, the same on each.
-  if (f.cache_t == now.count() && f.cache_in == v) return f.cache_out;
+  if (f.cache_t == now.count() && f.cache_in == v) return f.cache_out;  // (counted once)
   f.cache_t = now.count();
   f.cache_in = v;
   const FaultSpec& s = *f.spec;
@@ -715,10 +748,8 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
                                                  : std::nullopt;
       record(f, FaultRecord{now, step_no, &s, "on", shown, {}});
     }
-    if (out != v) {
-      if (f.count.applied++ == 0) f.count.first = now;
-      f.count.last = now;
-    }
+    f.changed = out != v;  // credited by signal(), unless a later fault overrides it
+    f.overrides = s.kind == FaultKind::kStuck || (s.kind == FaultKind::kClipped && out != v);
   }
   f.cache_out = out;
   return out;

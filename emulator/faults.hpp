@@ -127,14 +127,15 @@ class FaultInjector {
 
   /// The devices that device faults (dropout) act on, and the counters that missed_counts act on
   /// ("Dev1/ctr0"), in the order of their first fault: the World hands each one a gate that calls
-  /// keeps_sample(index, ...).
+  /// sample_copies(index, ...).
   [[nodiscard]] const std::vector<std::string>& fault_devices() const { return device_names_; }
   /// The AI pins and AO outputs that DAQ-channel faults act on, each with its chain (signal()).
   [[nodiscard]] const std::vector<std::pair<DaqTarget, int>>& daq_chains() const {
     return daq_chains_;
   }
-  /// Whether device `device` (index in fault_devices()) takes its `n`-th sample (from 0) at `t`.
-  bool keeps_sample(std::size_t device, SimTime t, std::uint64_t n);
+  /// How many times device `device` (index in fault_devices()) takes its `n`-th sample (from 0)
+  /// at `t`, or a counter sees its `n`-th edge: 1, 0 (dropped, missed) or 2 (a spurious count).
+  int sample_copies(std::size_t device, SimTime t, std::uint64_t n);
   /// An event of kind `kind` at `now`: opens the windows of the faults waiting for it (after_event;
   /// only its first occurrence counts).
   void on_event(std::string_view kind, SimTime now);
@@ -168,6 +169,7 @@ class FaultInjector {
     double cache_in = 0.0, cache_out = 0.0;
     std::deque<ReplayEntry>* replay = nullptr;  ///< replaying: the effects still to come
     bool in_burst = false;                      ///< burst trigger: the chain's state
+    bool changed = false, overrides = false;    ///< this step: changed its input, discarded it
     std::array<double, 2> latent{};             ///< correlated delays: the AR(1) states
     bool latent_started = false;
     std::vector<int> chains;  ///< signal faults: the chains it is on

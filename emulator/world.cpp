@@ -45,24 +45,25 @@ World::World(const Scenario& scenario, std::optional<FaultReplay> replay)
         // A counter's input: asked at each edge that would change it (its n-th such edge).
         daq_board(counter->board)
             ->set_counter_gate(counter->index, [this, g, n = std::uint64_t{0}]() mutable {
-              return faults_->keeps_sample(g, now_, n++);
+              return faults_->sample_copies(g, now_, n++);
             });
         continue;
       }
       const auto at = std::find(node_names_.begin(), node_names_.end(), name);
       nodes_[static_cast<std::size_t>(at - node_names_.begin())]->set_sample_gate(
-          [this, g](SimTime t, std::uint64_t n) { return faults_->keeps_sample(g, t, n); });
+          [this, g](SimTime t, std::uint64_t n) { return faults_->sample_copies(g, t, n) != 0; });
     }
     // AI pins and AO outputs: their faults act where the board converts, at the World's time.
     for (const auto& [target, chain] : faults_->daq_chains()) {
-      auto fault = [this, chain = chain](double v) {
-        return faults_->touches(chain, now_) ? faults_->signal(chain, now_, v) : v;
-      };
       Pci6221* board = daq_board(target.board);
       if (target.type == DaqTarget::Type::kAi)
-        board->set_ai_fault(target.index, fault);
+        board->set_ai_fault(target.index, [this, chain = chain](double v, SimTime at) {
+          return faults_->touches(chain, at) ? faults_->signal(chain, at, v) : v;
+        });
       else
-        board->set_ao_fault(target.index, fault);
+        board->set_ao_fault(target.index, [this, chain = chain](double v) {
+          return faults_->touches(chain, now_) ? faults_->signal(chain, now_, v) : v;
+        });
     }
   }
   for (std::size_t i = 0; i < scenario_.wires.size(); ++i) {

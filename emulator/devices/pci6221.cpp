@@ -147,8 +147,12 @@ void Pci6221::on_quadrature_step(std::size_t index, std::int64_t before, std::in
         break;
       }
     }
-    // A missed count (a fault at the counter's input): the counter never sees this edge.
-    if (delta != 0 && counter_gate_[ci] && !counter_gate_[ci]()) continue;
+    // A fault at the counter's input: the edge missed (0) or counted twice (2).
+    if (delta != 0 && counter_gate_[ci]) {
+      const int copies = counter_gate_[ci]();
+      if (copies == 0) continue;
+      delta *= copies;
+    }
     c.count =
         static_cast<std::uint32_t>(c.count + static_cast<std::uint32_t>(delta));  // 32-bit wrap
     // Z reload: while Z is high and A/B are in the chosen phase the counter holds z_value (we
@@ -328,6 +332,7 @@ Pci6221::Fetch Pci6221::fetch(std::uint32_t id, std::uint64_t max_scans) {
 void Pci6221::advance(SimTime now) {
   for (auto& [id, a] : acquisitions_) {
     while (a.next <= now && (a.total == 0 || a.taken < a.total)) {
+      converting_at_ = a.next;  // the scan's instant on the sample clock
       for (const DaqChannel& ch : a.channels) a.data.push_back(sample(ch));
       ++a.taken;
       a.next += a.period;
@@ -342,6 +347,7 @@ void Pci6221::advance(SimTime now) {
       }
     }
   }
+  converting_at_ = now;  // single-point reads from here on convert now
 }
 
 }  // namespace hil::emulator

@@ -101,17 +101,19 @@ class Pci6221 final {
   [[nodiscard]] bool dio_output(int line) const;      ///< driven level (false when an input)
 
   // --- faults (docs/faults.md "Kinds on a DAQ channel") --------------------------------------
-  /// The volts AI pin `channel` converts, given its input (every conversion asks).
-  void set_ai_fault(int channel, std::function<double(double)> fault) {
+  /// The volts AI pin `channel` converts, given its input and the conversion's instant (every
+  /// conversion asks: a single-point read at the board's time, a scan at its sample clock's).
+  void set_ai_fault(int channel, std::function<double(double, SimTime)> fault) {
     ai_fault_.at(static_cast<std::size_t>(channel)) = std::move(fault);
   }
   /// The volts AO `channel` drives, given the DAC's (an output stage that sticks or clips).
   void set_ao_fault(int channel, std::function<double(double)> fault) {
     ao_fault_.at(static_cast<std::size_t>(channel)) = std::move(fault);
   }
-  /// Asked at each quadrature edge that would change counter `counter`: false, it misses it.
-  void set_counter_gate(int counter, std::function<bool()> keeps_edge) {
-    counter_gate_.at(static_cast<std::size_t>(counter)) = std::move(keeps_edge);
+  /// Asked at each quadrature edge that would change counter `counter`: how many times the
+  /// counter sees it (0: a missed count, 2: a spurious one).
+  void set_counter_gate(int counter, std::function<int()> copies) {
+    counter_gate_.at(static_cast<std::size_t>(counter)) = std::move(copies);
   }
 
   // --- the driver side (raw codes) ---------------------------------------------------------
@@ -213,12 +215,13 @@ class Pci6221 final {
   EventSink& events_;
   std::string name_;
   std::array<double, kAiChannels> ai_in_{};
-  std::array<std::function<double(double)>, kAiChannels> ai_fault_;
+  std::array<std::function<double(double, SimTime)>, kAiChannels> ai_fault_;
+  SimTime converting_at_{0};  ///< the instant of the conversion being made (for AI faults)
   std::array<std::function<double(double)>, kAoChannels> ao_fault_;
-  std::array<std::function<bool()>, kCounters> counter_gate_;
+  std::array<std::function<int()>, kCounters> counter_gate_;
   /// An AI pin's volts as the ADC converts them (its fault applied).
   [[nodiscard]] double ai_pin(std::size_t i) const {
-    return ai_fault_[i] ? ai_fault_[i](ai_in_[i]) : ai_in_[i];
+    return ai_fault_[i] ? ai_fault_[i](ai_in_[i], converting_at_) : ai_in_[i];
   }
   std::array<std::int32_t, kAoChannels> ao_code_{};
   std::array<bool, kDioLines> dio_in_{};

@@ -671,6 +671,58 @@ for_s = 0.1
   EXPECT_NEAR(b.ao_output(0), 5.0, 1e-3);
 }
 
+TEST(DaqFaultTest, AnEffectALaterFaultOnTheChannelDiscardsIsNotApplied) {
+  World w(parse_scenario(integrator(R"(
+[[fault]]
+name = "bias"
+target = "Dev1/ao0"
+kind = "offset"
+offset = 0.5
+[[fault]]
+name = "held"
+target = "Dev1/ao0"
+kind = "stuck"
+value = 3.0
+from_s = 0.1
+for_s = 0.1
+)"),
+                         "lin.toml"));
+  w.daq_board("Dev1")->write_ao_code(0, Pci6221::ao_code_for(1.0));
+  w.advance_to(milliseconds(300));
+  EXPECT_NEAR(w.daq_board("Dev1")->ao_output(0), 1.5, 1e-3);
+  // The offset acted at t = 0 and the steps at 1..99 and 200..300 ms: inside [0.1, 0.2) s the
+  // stuck value replaced it.
+  EXPECT_EQ(w.faults()->count(0).applied, 1u + 99u + 101u);
+  EXPECT_EQ(w.faults()->count(1).applied, 100u);
+}
+
+TEST(DaqFaultTest, AiNoiseDrawsAtEveryConversionOfABufferedScan) {
+  World w(parse_scenario(integrator(R"(
+[time]
+step_ms = 1.0
+[[fault]]
+name = "hiss"
+target = "Dev1/ai0"
+kind = "noise"
+stddev = 0.1
+)"),
+                         "lin.toml"));
+  std::vector<FaultRecord> records;
+  w.faults()->on_record([&](const FaultRecord& r) { records.push_back(r); });
+  Pci6221& b = *w.daq_board("Dev1");
+  DaqChannel ch;
+  const auto id = b.start_acquisition({ch}, SimTime{0}, microseconds(200), 50, 100, 1000);
+  w.advance_to(milliseconds(11));  // 50 scans at 5 kHz within 11 plant steps of 1 ms
+  const auto fetched = b.fetch(id, 100);
+  ASSERT_EQ(records.size(), 50u);  // one draw per conversion, not one per plant step
+  EXPECT_LE(records[0].time, microseconds(200));
+  for (std::size_t i = 0; i < records.size(); ++i)  // at its instant on the sample clock
+    EXPECT_EQ(records[i].time - records[0].time, microseconds(200) * static_cast<int>(i)) << i;
+  ASSERT_EQ(fetched.values.size(), 50u);
+  std::set<std::uint32_t> distinct(fetched.values.begin(), fetched.values.end());
+  EXPECT_GT(distinct.size(), 30u);  // 0.1 V of noise is ~330 LSB: nearly every scan differs
+}
+
 TEST(DaqFaultTest, AClipNeverReachedOrADelayOnAConstantChangesNothingAndIsNotApplied) {
   World w(parse_scenario(integrator(R"(
 [[fault]]
@@ -745,6 +797,39 @@ for_s = 0.1
   const auto missed = static_cast<double>(w.faults()->count(0).applied);
   EXPECT_NEAR(missed, std::floor(0.1 * u * 2000.0 / (2.0 * M_PI) / 10.0), 1.0);  // every 10th
   EXPECT_EQ(static_cast<double>(static_cast<std::int32_t>(b.counter_value(0))), edges - missed);
+}
+
+TEST(DaqFaultTest, SpuriousCountsAddEdgesAndTheFirstFaultOnAnEdgeDecides) {
+  World w(parse_scenario(encoder_rig(R"(
+[[fault]]
+name = "bounce"
+target = "Dev1/ctr0"
+kind = "spurious_counts"
+every_n = 4
+from_s = 0.1
+for_s = 0.1
+[[fault]]
+name = "skips"
+target = "Dev1/ctr0"
+kind = "missed_counts"
+every_n = 2
+from_s = 0.1
+for_s = 0.1
+)"),
+                         "enc.toml"));
+  Pci6221& b = *w.daq_board("Dev1");
+  b.arm_counter(0, CounterConfig{});
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));
+  w.advance_to(milliseconds(300));
+  const double edges = std::floor(w.signal("plant.x") * 2000.0 / (2.0 * M_PI));
+  const auto doubled = static_cast<double>(w.faults()->count(0).applied);
+  const auto missed = static_cast<double>(w.faults()->count(1).applied);
+  // Of the window's edges every 4th is doubled; of the others, every 2nd of its own count is
+  // missed (an edge the first fault took is not the second's).
+  EXPECT_GT(doubled, 0);
+  EXPECT_GT(missed, 0);
+  EXPECT_EQ(static_cast<double>(static_cast<std::int32_t>(b.counter_value(0))),
+            edges + doubled - missed);
 }
 
 // --- device faults: dropout --------------------------------------------------------------------
@@ -1040,10 +1125,14 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
   EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ctr0\"\nkind = "
                                 "\"offset\"\noffset = 1\n"))
                 .find("\"offset\" does not act on a counter (\"Dev1/ctr0\"); kinds on one: "
-                      "missed_counts"),
+                      "missed_counts, spurious_counts"),
             std::string::npos)
       << error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ctr0\"\nkind = "
                              "\"offset\"\noffset = 1\n"));
+  EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ao1\"\nkind = "
+                                "\"offset\"\noffset = 1\n"))
+                .find("nothing is wired to Dev1.ao1, so a fault on it would act on nothing"),
+            std::string::npos);
   EXPECT_NE(error_of(integrator("[[fault]]\nname = \"f\"\ntarget = \"Dev1/ai16\"\nkind = "
                                 "\"offset\"\noffset = 1\n"))
                 .find("a PCI-6221 has 16 AI channels (0..15)"),
