@@ -285,17 +285,7 @@ void Engine::write_event(const Event& e) {
 
 void Engine::write_fault(const FaultRecord& r) {
   if (!faults_) return;
-  // t divided, not multiplied by 1e-9: the nearest double to the decimal time (3.201075, not
-  // 3.2010750000000003), as a reader of the log expects.
-  nlohmann::json j{{"t", static_cast<double>(r.time.count()) / 1e9},
-                   {"seq", r.seq},
-                   {"fault", r.fault->name},
-                   {"target", r.fault->target},
-                   {"kind", r.fault->kind_name},
-                   {"effect", r.effect}};
-  if (r.value) j["value"] = *r.value;
-  if (!r.bits.empty()) j["bits"] = r.bits;
-  faults_->append(j.dump() + "\n", seconds(r.time));
+  faults_->append(fault_record_line(r) + "\n", seconds(r.time));
 }
 
 void Engine::flush() {

@@ -759,6 +759,18 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
 
 namespace hil::emulator {
 
+std::string fault_record_line(const FaultRecord& r) {
+  nlohmann::json j{{"t", static_cast<double>(r.time.count()) / 1e9},
+                   {"seq", r.seq},
+                   {"fault", r.fault->name},
+                   {"target", r.fault->target},
+                   {"kind", r.fault->kind_name},
+                   {"effect", r.effect}};
+  if (r.value) j["value"] = *r.value;
+  if (!r.bits.empty()) j["bits"] = r.bits;
+  return j.dump();
+}
+
 FaultReplay read_fault_replay(const std::filesystem::path& path, const Scenario& scenario) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ScenarioError(fmt::format("{}: cannot read: {}", path.string(), strerror(errno)));

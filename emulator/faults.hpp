@@ -35,6 +35,11 @@ struct FaultRecord {
   std::vector<std::uint32_t> bits;  ///< bitflip: the reply bits flipped (0 = the first byte's MSB)
 };
 
+/// The faults.jsonl line of a record (without its newline): t, seq, fault, target, kind, effect,
+/// and value and bits where it has them. t is divided, not multiplied, by 1e9: the nearest
+/// double to the decimal time (3.201075, not 3.2010750000000003).
+std::string fault_record_line(const FaultRecord& r);
+
 /// One line of a faults.jsonl being replayed (`hil run --replay-faults`).
 struct ReplayEntry {
   std::size_t line = 0;  ///< in the file, 1-based

@@ -311,8 +311,9 @@ for_s = 0.03
 
 // --- signal faults ---------------------------------------------------------------------------
 
-/// ẋ = u, y = x, u from the PCI-6221's ao0; `faults` on plant.u or plant.y.
-std::string integrator(const std::string& faults) {
+/// ẋ = u, y = x, u from the PCI-6221's ao0, y to `y_to`; `options` of Dev1; then `faults`.
+std::string integrator_rig(const std::string& y_to, const std::string& options,
+                           const std::string& faults) {
   return R"(
 [plant]
 type = "linear_state_space"
@@ -327,14 +328,19 @@ D = [[0]]
 [[device]]
 name = "Dev1"
 type = "pci6221"
+)" + options +
+         R"(
 [[wire]]
 from = "Dev1.ao0"
 to = "plant.u"
 [[wire]]
 from = "plant.y"
-to = "Dev1.ai0"
-)" + faults;
+to = ")" +
+         y_to + "\"\n" + faults;
 }
+
+/// The integrator with y on Dev1's ai0; `faults` on plant.u or plant.y.
+std::string integrator(const std::string& faults) { return integrator_rig("Dev1.ai0", "", faults); }
 
 /// x(t) at each ms over 0.5 s with ao0 stepped to 1 V at 0.1 s.
 std::vector<double> step_response(const std::string& faults) {
@@ -749,31 +755,9 @@ delay_ms = 3
   EXPECT_EQ(w.faults()->count(1).applied, 3u);  // the 3 steps the delay line still held 1 V
 }
 
-/// A rig with an encoder (500 pulses/rev) on Dev1 ctr0 following plant.x in rad.
+/// The integrator with an encoder (500 pulses/rev) on Dev1 ctr0 following x in rad.
 std::string encoder_rig(const std::string& faults) {
-  return R"(
-[plant]
-type = "linear_state_space"
-[plant.params]
-states = ["x"]
-inputs = ["u"]
-outputs = ["y"]
-A = [[0]]
-B = [[1]]
-C = [[1]]
-D = [[0]]
-[[device]]
-name = "Dev1"
-type = "pci6221"
-[device.options]
-ctr0_pulses_per_rev = 500
-[[wire]]
-from = "Dev1.ao0"
-to = "plant.u"
-[[wire]]
-from = "plant.y"
-to = "Dev1.ctr0_encoder"
-)" + faults;
+  return integrator_rig("Dev1.ctr0_encoder", "[device.options]\nctr0_pulses_per_rev = 500", faults);
 }
 
 TEST(DaqFaultTest, MissedCountsLoseEdgesForGoodAndOnlyOnThatCounter) {
@@ -945,15 +929,7 @@ std::vector<nlohmann::json> effects(const std::string& text, SimTime until,
   World w(parse_scenario(text, "f.toml"), std::move(replay));
   std::vector<nlohmann::json> out;
   w.faults()->on_record([&](const FaultRecord& r) {
-    nlohmann::json j{{"t", static_cast<double>(r.time.count()) / 1e9},  // as the engine has it
-                     {"seq", r.seq},
-                     {"fault", r.fault->name},
-                     {"target", r.fault->target},
-                     {"kind", r.fault->kind_name},
-                     {"effect", r.effect}};
-    if (r.value) j["value"] = *r.value;
-    if (!r.bits.empty()) j["bits"] = r.bits;
-    out.push_back(std::move(j));
+    out.push_back(nlohmann::json::parse(fault_record_line(r)));  // the line the engine writes
   });
   start_imu_at_100_hz(w);
   for (SimTime t = milliseconds(2); t < until; t += milliseconds(2)) {
