@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // libFuzzer target: whatever DAQ requests a client sends, the World with two PCI-6221 boards
-// must not crash or hang. Input: a sequence of [time step byte][encoded DaqRequest payload
-// length u8][payload], decoded by the wire decoder and served like `hil serve` does.
+// (and faults on their AI, AO and counter channels) must not crash or hang. Input: a sequence of
+// [time step byte][encoded DaqRequest payload length u8][payload], decoded by the wire decoder and
+// served like `hil serve` does.
 #include <cstdint>
 #include <span>
 #include <string>
@@ -46,6 +47,34 @@ to = "plant.v"
 [[wire]]
 from = "plant.theta2_rad"
 to = "Dev1.ai3"
+[[fault]]
+name = "ai-hiss"
+target = "Dev1/ai3"
+kind = "noise"
+stddev = 0.05
+burst = { enter = 0.1, leave = 0.3 }
+[[fault]]
+name = "ai-spikes"
+target = "Dev1/ai0"
+kind = "spike"
+amplitude = 2.0
+every_n = 7
+[[fault]]
+name = "ao-clip"
+target = "Dev1/ao0"
+kind = "clipped"
+min_v = -3.0
+max_v = 3.0
+[[fault]]
+name = "lost-edges"
+target = "Dev1/ctr0"
+kind = "missed_counts"
+probability = 0.2
+[[fault]]
+name = "bounce"
+target = "Dev2/ctr0"
+kind = "spurious_counts"
+every_n = 5
 )";
 }  // namespace
 
