@@ -115,11 +115,6 @@ Engine::Engine(const Scenario& scenario, EngineOptions options)
       SimTime(static_cast<std::int64_t>(std::llround(scenario_.max_request_advance_s * 1e9)));
   if (options_.start) start_ = *options_.start;
   if (options_.replay_faults) {
-    if (scenario_.faults.empty())
-      throw ScenarioError(
-          fmt::format("{}: a log of faults to replay, but scenario \"{}\" declares "
-                      "no [[fault]]",
-                      options_.replay_faults->string(), scenario_.name));
     world_ =
         std::make_unique<World>(scenario_, read_fault_replay(*options_.replay_faults, scenario_));
   } else {

@@ -273,15 +273,17 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
       if (std::find(buses_with_faults_.begin(), buses_with_faults_.end(), f.bus.bus) ==
           buses_with_faults_.end())
         buses_with_faults_.push_back(f.bus.bus);
-    } else if (spec.target_class == FaultTarget::kDaq &&
-               parse_daq_target(spec.target)->type != DaqTarget::Type::kCounter) {
+    } else if (const auto daq = spec.target_class == FaultTarget::kDaq
+                                    ? parse_daq_target(spec.target)  // checked when read
+                                    : std::nullopt;
+               daq && daq->type != DaqTarget::Type::kCounter) {
       // An AI pin or an AO output: a chain of its own, applied where the board converts.
       auto at = std::find_if(daq_chains_.begin(), daq_chains_.end(), [&](const auto& d) {
-        const DaqTarget t = *parse_daq_target(spec.target);
-        return d.first.board == t.board && d.first.type == t.type && d.first.index == t.index;
+        return d.first.board == daq->board && d.first.type == daq->type &&
+               d.first.index == daq->index;
       });
       if (at == daq_chains_.end()) {
-        daq_chains_.emplace_back(*parse_daq_target(spec.target), static_cast<int>(chains_.size()));
+        daq_chains_.emplace_back(*daq, static_cast<int>(chains_.size()));
         chains_.emplace_back();
         at = daq_chains_.end() - 1;
       }
@@ -781,6 +783,11 @@ FaultReplay read_fault_replay(const std::filesystem::path& path, const Scenario&
 
 FaultReplay parse_fault_replay(std::string_view all, const std::string& file,
                                const Scenario& scenario) {
+  if (scenario.faults.empty())
+    throw ScenarioError(
+        fmt::format("{}: a log of faults to replay, but scenario \"{}\" declares "
+                    "no [[fault]]",
+                    file, scenario.name));
   FaultReplay r;
   r.file = file;
   r.per_fault.resize(scenario.faults.size());

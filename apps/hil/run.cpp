@@ -388,10 +388,6 @@ int run(const RunOptions& o) {
   std::string replay_log;
   if (!o.replay_faults.empty()) {
     try {
-      if (scenario.faults.empty())
-        throw emulator::ScenarioError(
-            fmt::format("{}: a log of faults to replay, but {} declares no [[fault]]",
-                        o.replay_faults.string(), o.scenario.string()));
       // Read once (it may be a pipe): what is checked is what the engine replays.
       std::error_code ec;
       if (fs::is_directory(o.replay_faults, ec))
