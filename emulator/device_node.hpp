@@ -30,8 +30,17 @@ class DeviceNode {
   [[nodiscard]] virtual std::span<const std::string_view> input_ports() const = 0;
   [[nodiscard]] virtual std::span<const std::string_view> output_ports() const = 0;
   virtual void set_input(std::size_t port, double value) = 0;
-  /// Applies the inputs set since the last call (one coherent update per plant step).
+  /// Applies the inputs set since the last call (one coherent update: at each plant step, and
+  /// at each instant between steps the World integrates to — a sample-clock edge, a request).
   virtual void commit_inputs() = 0;
+  /// A new plant step begins (called before its commit): a device that draws something once per
+  /// plant step (a sensor's white noise) draws it here, however many instants the step is cut at.
+  virtual void begin_step() {}
+  /// The next instant after `now` at which the device samples its inputs by its own clock (a
+  /// sample-clock edge, an IMU's internal tick), or kNoDeadline: the World integrates the plant to
+  /// it, so the sample sees the plant at that instant, not at the last plant step.
+  [[nodiscard]] virtual SimTime next_deadline(SimTime /*now*/) const { return kNoDeadline; }
+  static constexpr SimTime kNoDeadline = SimTime::max();
   [[nodiscard]] virtual double output(std::size_t port) const = 0;
   virtual void advance(SimTime now) = 0;
   /// A device with a sample clock (DeviceConfig::fault_kinds has "dropout") asks `gate` at each

@@ -284,7 +284,7 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
       });
       if (at == daq_chains_.end()) {
         daq_chains_.emplace_back(*daq, static_cast<int>(chains_.size()));
-        chains_.emplace_back();
+        chains_.emplace_back().per_instant = daq->type == DaqTarget::Type::kAi;
         at = daq_chains_.end() - 1;
       }
       Chain& c = chains_[static_cast<std::size_t>(at->second)];
@@ -310,6 +310,7 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
         Chain& c = chains_[static_cast<std::size_t>(chain_of_wire_[w])];
         c.faults.push_back(index);
         f.chains.push_back(chain_of_wire_[w]);
+        f.held_source = !s.wires[w].source.plant;  // a target's wires all share one source
         c.from_ns =
             std::min(c.from_ns, spec.kind == FaultKind::kTransportDelay ? INT64_MIN : f.from_ns);
         c.until_ns = std::max(c.until_ns, f.until_ns);
@@ -651,8 +652,9 @@ int FaultInjector::chain_of_wire(std::size_t wire) const {
 double FaultInjector::signal(int chain, SimTime now, double value) {
   Chain& c = chains_[static_cast<std::size_t>(chain)];
   c.live = false;
+  const std::int64_t sample = c.per_instant ? now.count() : now.count() / step_ns_;
   for (const std::size_t i : c.faults) {
-    value = apply_signal(faults_[i], now, value);
+    value = apply_signal(faults_[i], now, value, sample);
     c.live = c.live || faults_[i].active;
   }
   // A continuous effect counts where it changed the value and no later fault on the chain threw
@@ -660,7 +662,10 @@ double FaultInjector::signal(int chain, SimTime now, double value) {
   bool overridden = false;
   for (auto it = c.faults.rbegin(); it != c.faults.rend(); ++it) {
     State& f = faults_[*it];
-    if (f.changed && !overridden) {
+    // Once per sample (a plant step: the World may cut one at the instants something samples
+    // it; or an AI pin's conversion).
+    if (f.changed && !overridden && f.counted_step != sample) {
+      f.counted_step = sample;
       if (f.count.applied++ == 0) f.count.first = now;
       f.count.last = now;
     }
@@ -671,7 +676,22 @@ double FaultInjector::signal(int chain, SimTime now, double value) {
   return value;
 }
 
-double FaultInjector::apply_signal(State& f, SimTime now, double v) {
+SimTime FaultInjector::next_deadline(SimTime now) const {
+  SimTime next = SimTime::max();
+  for (const State& f : faults_) {
+    if (f.spec->kind != FaultKind::kTransportDelay || !f.held_source || now.count() >= f.until_ns)
+      continue;
+    const std::int64_t d = to_ns(f.spec->delay_ms * 1e-3);
+    for (const auto& [t, v] : f.history)
+      if (t + d > now.count()) {
+        next = std::min(next, SimTime(std::max(t + d, f.from_ns)));
+        break;
+      }
+  }
+  return next;
+}
+
+double FaultInjector::apply_signal(State& f, SimTime now, double v, std::int64_t sample) {
   const auto step_no = static_cast<std::uint64_t>(now.count() / step_ns_);
   // Several wires from one source: one effect per step, the same on each.
   if (f.cache_t == now.count() && f.cache_in == v) return f.cache_out;  // (counted once)
@@ -680,10 +700,15 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
   const FaultSpec& s = *f.spec;
   double out = v;
   if (s.kind == FaultKind::kTransportDelay) {
-    f.history.emplace_back(now.count(), v);
+    if (!f.held_source || f.history.empty() || f.history.back().second != v)
+      f.history.emplace_back(now.count(), v);
     const std::int64_t back = now.count() - to_ns(s.delay_ms * 1e-3);
     while (f.history.size() > 2 && f.history[1].first <= back) f.history.pop_front();
-    if (in_window(f, now)) {
+    if (in_window(f, now) && f.held_source) {
+      // The value the source had at now - d (before the first sample: the first value).
+      out = f.history.size() > 1 && f.history[1].first <= back ? f.history[1].second
+                                                               : f.history.front().second;
+    } else if (in_window(f, now)) {
       const auto& [t0, v0] = f.history.front();
       out = v0;  // before the first sample: the first value
       if (f.history.size() > 1 && back > t0) {
@@ -720,20 +745,26 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v) {
     case FaultKind::kClipped:
       out = std::clamp(v, s.min_v, s.max_v);
       break;
-    case FaultKind::kNoise: {
-      if (s.burst && !picks(f, step_no)) break;  // outside a burst: the signal as it is
-      const double d =
-          drawn(f, step_no, "noise", [&] { return s.stddev * standard_normal(f.rng); });
-      out = v + d;
-      applied(f, now, step_no, "noise", d);
+    case FaultKind::kNoise:
+    case FaultKind::kSpike: {
+      // One draw (or pick) per sample, held over every instant the World cuts a plant step at.
+      if (f.step_seen != sample) {
+        f.step_seen = sample;
+        f.step_hit = false;
+        if (s.kind == FaultKind::kSpike) {
+          f.step_hit = picks(f, step_no);
+          f.step_value = s.amplitude;
+        } else if (!s.burst || picks(f, step_no)) {  // outside a burst: the signal as it is
+          f.step_hit = true;
+          f.step_value =
+              drawn(f, step_no, "noise", [&] { return s.stddev * standard_normal(f.rng); });
+        }
+        if (f.step_hit)
+          applied(f, now, step_no, s.kind == FaultKind::kSpike ? "spike" : "noise", f.step_value);
+      }
+      if (f.step_hit) out = v + f.step_value;
       break;
     }
-    case FaultKind::kSpike:
-      if (picks(f, step_no)) {
-        out = v + s.amplitude;
-        applied(f, now, step_no, "spike", s.amplitude);
-      }
-      break;
     default:
       break;
   }

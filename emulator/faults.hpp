@@ -126,9 +126,13 @@ class FaultInjector {
     const Chain& c = chains_[static_cast<std::size_t>(chain)];
     return c.live || (now.count() >= c.from_ns && now.count() < c.until_ns);
   }
-  /// `value` on a wire with chain `chain` at `now` (a plant step boundary), the chain's faults
-  /// applied in declaration order.
+  /// `value` on a wire with chain `chain` at `now` (a plant step, or an instant the World cuts
+  /// one at), the chain's faults applied in declaration order.
   double signal(int chain, SimTime now, double value);
+  /// The next instant after `now` at which a transport delay on a device's output changes what it
+  /// delivers (a change the line took in, d later), or SimTime::max(): the World integrates the
+  /// plant to it, so a delayed step arrives exactly d late.
+  [[nodiscard]] SimTime next_deadline(SimTime now) const;
 
   /// The devices that device faults (dropout) act on, and the counters that missed_counts act on
   /// ("Dev1/ctr0"), in the order of their first fault: the World hands each one a gate that calls
@@ -178,6 +182,15 @@ class FaultInjector {
     std::array<double, 2> latent{};             ///< correlated delays: the AR(1) states
     bool latent_started = false;
     std::vector<int> chains;  ///< signal faults: the chains it is on
+    /// The sample (Chain::per_instant) of the last noise draw / spike pick, and its result.
+    std::int64_t step_seen = -1;
+    bool step_hit = false;
+    double step_value = 0.0;
+    std::int64_t counted_step = -1;  ///< continuous effects: the last step credited
+    /// delay on a wire from a device: the source is piecewise constant (it changes at instants:
+    /// a write, a device's tick), so the line keeps its changes and delivers each exactly d late;
+    /// from the plant it is continuous, and the line interpolates between its samples.
+    bool held_source = false;
   };
   [[nodiscard]] bool in_window(const State& f, SimTime now) const {
     return now.count() >= f.from_ns && now.count() < f.until_ns;
@@ -194,7 +207,8 @@ class FaultInjector {
                const std::function<double()>& draw);
   void applied(State& f, SimTime now, std::uint64_t seq, std::string effect,
                std::optional<double> value = std::nullopt, std::vector<std::uint32_t> bits = {});
-  double apply_signal(State& f, SimTime now, double v);
+  /// `sample`: what one noise draw or spike pick holds for (the plant step, or the instant).
+  double apply_signal(State& f, SimTime now, double v, std::int64_t sample);
 
   /// The signal faults on one wire, and when any of them can act: from the earliest window start
   /// (a delay line records always) to the latest end, or while one is active.
@@ -202,6 +216,9 @@ class FaultInjector {
     std::vector<std::size_t> faults;
     std::int64_t from_ns = INT64_MAX, until_ns = INT64_MIN;
     bool live = false;
+    /// An AI pin's chain: every conversion is a sample of its own (a noise draw each), where a
+    /// wire's faults act once per plant step however many instants the World cuts the step at.
+    bool per_instant = false;
   };
   std::vector<State> faults_;
   std::vector<State*> bus_faults_;   ///< in declaration order

@@ -70,8 +70,34 @@ World::World(const Scenario& scenario, std::optional<FaultReplay> replay)
     const WireSpec& w = scenario_.wires[i];
     wires_.push_back(Wire{w.source, w.sink, faults_ ? faults_->chain_of_wire(i) : -1});
   }
-  scatter_outputs();
+  order_nodes();
+  for (auto& n : nodes_) n->begin_step();
+  scatter_outputs(false);
   for (auto& n : nodes_) n->advance(now_);
+}
+
+void World::order_nodes() {
+  // Upstream devices first (a sensor before the DAQ board it feeds), so one scatter carries a
+  // value through a whole chain of devices at one instant. A cycle of devices keeps scenario
+  // order where it closes (that device sees its upstream's value of the instant before).
+  const std::size_t n = nodes_.size();
+  std::vector<int> state(n, 0);  // 0 unvisited, 1 on the path, 2 placed
+  std::vector<std::size_t> order;
+  std::function<void(std::size_t)> visit = [&](std::size_t i) {
+    if (state[i] != 0) return;
+    state[i] = 1;
+    for (const Wire& w : wires_)
+      if (!w.to.plant && w.to.node == i && !w.from.plant) visit(w.from.node);
+    state[i] = 2;
+    order.push_back(i);
+  };
+  for (std::size_t i = 0; i < n; ++i) visit(i);
+  for (const std::size_t i : order) {
+    std::vector<std::size_t> in;
+    for (std::size_t k = 0; k < wires_.size(); ++k)
+      if (!wires_[k].to.plant && wires_[k].to.node == i) in.push_back(k);
+    order_.push_back(NodeInputs{i, std::move(in)});
+  }
 }
 
 World::~World() = default;
@@ -102,42 +128,64 @@ std::string unit_of(std::string_view signal) {
   return "";
 }
 
-void World::scatter_outputs() {
-  plant_->measure(x_, u_, y_);
-  for (const Wire& w : wires_) {
-    if (w.to.plant) continue;
-    const double v = w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port);
-    nodes_[w.to.node]->set_input(w.to.port, carry(w, v));
+void World::scatter_outputs(bool devices_only) {
+  if (!devices_only) plant_->measure(x_, u_, y_);
+  for (const NodeInputs& node : order_) {
+    bool fed = !devices_only;
+    for (const std::size_t k : node.wires) {
+      const Wire& w = wires_[k];
+      if (devices_only && w.from.plant) continue;
+      const double v = w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port);
+      nodes_[node.node]->set_input(w.to.port, carry(w, v));
+      fed = true;
+    }
+    if (fed) nodes_[node.node]->commit_inputs();
   }
-  for (auto& n : nodes_) n->commit_inputs();
 }
 
-void World::step_plant(double h) {
+void World::step_plant(SimTime span) {
   for (const Wire& w : wires_) {
     if (!w.to.plant) continue;
     u_[w.to.port] =
         carry(w, w.from.plant ? y_[w.from.port] : nodes_[w.from.node]->output(w.from.port));
   }
-  plant_->step(x_, u_, h);
+  // A whole step has exactly the scenario's h (as the plant's reference models integrate).
+  plant_->step(x_, u_,
+               span == step_ ? scenario_.step_s : std::chrono::duration<double>(span).count());
   for (auto& e : plant_->constrain(x_)) {
-    now_ = plant_time_ + step_;  // stamp with the end of the step that hit the constraint
+    now_ = plant_time_ + span;  // stamp with the end of the step that hit the constraint
     emit("plant", e.kind, std::move(e.detail));
   }
 }
 
 void World::advance_to(SimTime t) {
   if (t <= now_) return;
-  const double h = scenario_.step_s;
-  while (plant_time_ + step_ <= t) {
-    step_plant(h);
-    plant_time_ += step_;
+  // What the controller did at now_ (an AO write, a DIO level) reaches the devices it drives
+  // and, through them, the plant from now_ on.
+  scatter_outputs(true);
+  // The plant lives on a grid of whole steps (the trace's rows) and is integrated exactly to
+  // each instant between them something samples it: a device's clock edge, and t itself (the
+  // controller's request: an on-demand read sees the plant at its instant, a write acts from it).
+  while (plant_time_ < t) {
+    const SimTime grid = (plant_time_ / step_ + 1) * step_;
+    SimTime next = std::min(grid, t);
+    for (const auto& n : nodes_)
+      if (const SimTime d = n->next_deadline(plant_time_); d > plant_time_)
+        next = std::min(next, d);
+    if (faults_)
+      if (const SimTime d = faults_->next_deadline(plant_time_); d > plant_time_)
+        next = std::min(next, d);
+    const bool whole = next == grid;
+    step_plant(next - plant_time_);
+    plant_time_ = next;
     now_ = plant_time_;
-    scatter_outputs();
+    if (whole)
+      for (auto& n : nodes_) n->begin_step();
+    scatter_outputs(false);
     for (auto& n : nodes_) n->advance(now_);
-    if (step_listener_) step_listener_(now_);
+    if (whole && step_listener_) step_listener_(now_);
   }
   now_ = t;
-  for (auto& n : nodes_) n->advance(now_);
 }
 
 TransferResult World::transfer(std::uint8_t bus, std::span<protocol::I2cMessage> messages) {

@@ -102,8 +102,18 @@ class World final : public EventSink {
                ? value
                : faults_->signal(w.faults, now_, value);
   }
-  void step_plant(double h);
-  void scatter_outputs();
+  /// Integrates the plant over `span` from plant_time_ (a whole step, or the part of one up to an
+  /// instant something samples it).
+  void step_plant(SimTime span);
+  /// Carries every wire into a device, in upstream-first order, and commits each device's inputs
+  /// (devices_only: only the wires from devices, to the devices they feed).
+  void scatter_outputs(bool devices_only);
+  void order_nodes();
+  struct NodeInputs {
+    std::size_t node;
+    std::vector<std::size_t> wires;  ///< indices into wires_ ending at the node
+  };
+  std::vector<NodeInputs> order_;  ///< the devices, each after the devices feeding it
 
   Scenario scenario_;
   std::map<std::uint8_t, std::unique_ptr<I2cBus>> buses_;

@@ -75,6 +75,7 @@ class InvensenseImuNode final : public PortedNode<ImuInputs, NoOutputs> {
     mpu_.attach_to(bus, address);
   }
   void advance(SimTime now) override { mpu_.advance(now); }
+  SimTime next_deadline(SimTime) const override { return mpu_.next_tick_time(); }
   void set_sample_gate(std::function<bool(SimTime, std::uint64_t)> gate) override {
     mpu_.set_sample_gate(std::move(gate));
   }

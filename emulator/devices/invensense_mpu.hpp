@@ -277,6 +277,11 @@ class InvensenseMpu : public RegisterDevice {
   void reset();  ///< Power-on state: every reset value, pointer 0.
   /// Runs the sample clock (and the magnetometer) up to `now`.
   void advance(SimTime now);
+  /// The instant of the sample clock's next tick (the internal rate its filters run at; in
+  /// CYCLE mode the next wake-up), or SimTime::max() while it is not sampling.
+  [[nodiscard]] SimTime next_tick_time() const {
+    return !sampling_ ? SimTime::max() : cycle_mode_ ? next_sample_ : next_tick_;
+  }
   /// Asked at each tick of the sample clock (its time, and the clock's tick count from 0): false
   /// drops the sample (a dropout fault): registers, FIFO and DATA_RDY stay as they are.
   void set_sample_gate(std::function<bool(SimTime, std::uint64_t)> gate) {

@@ -329,6 +329,13 @@ Pci6221::Fetch Pci6221::fetch(std::uint32_t id, std::uint64_t max_scans) {
   return f;
 }
 
+SimTime Pci6221::next_edge() const {
+  SimTime next = SimTime::max();
+  for (const auto& [id, a] : acquisitions_)
+    if (a.total == 0 || a.taken < a.total) next = std::min(next, a.next);
+  return next;
+}
+
 void Pci6221::advance(SimTime now) {
   for (auto& [id, a] : acquisitions_) {
     while (a.next <= now && (a.total == 0 || a.taken < a.total)) {

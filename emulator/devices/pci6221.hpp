@@ -179,6 +179,8 @@ class Pci6221 final {
   void stop_acquisition(std::uint32_t id);
   /// Samples every clock edge up to `now`.
   void advance(SimTime now);
+  /// The next sample-clock edge of a running acquisition, or SimTime::max() if none runs.
+  [[nodiscard]] SimTime next_edge() const;
   /// DAQmxResetDevice: disarms counters, stops acquisitions, AO to 0 V, DIO to inputs.
   void reset();
 

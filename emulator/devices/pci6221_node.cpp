@@ -117,6 +117,7 @@ class Pci6221Node final : public DeviceNode {
     return board_.dio_output(static_cast<int>(port - 2)) ? 5.0 : 0.0;
   }
   void advance(SimTime now) override { board_.advance(now); }
+  SimTime next_deadline(SimTime) const override { return board_.next_edge(); }
 
  private:
   struct Input {

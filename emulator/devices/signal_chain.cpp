@@ -106,13 +106,14 @@ class OpticalSensorNode final : public PortedNode<VoltsIn, VoltsOut> {
   explicit OpticalSensorNode(OpticalSensorOptions o)
       : PortedNode(kOpticalIn, kOpticalOut), o_(o), rng_(o.seed) {}
   void advance(SimTime) override {}
-
- private:
-  void commit(const VoltsIn& in) override {
-    gap_ = in.v;
-    // A new noise sample with every plant step (white at the step rate, seeded, replayable).
+  void begin_step() override {
+    // A new noise sample with every plant step (white at the step rate, seeded, replayable),
+    // held over the step however many instants the World cuts it at.
     noise_ = o_.noise_v_rms > 0.0 ? o_.noise_v_rms * standard_normal(rng_) : 0.0;
   }
+
+ private:
+  void commit(const VoltsIn& in) override { gap_ = in.v; }
   VoltsOut outputs() const override {
     return {std::clamp(optical_sensor_volts(o_, gap_) + noise_, o_.min_v, o_.max_v)};
   }

@@ -293,9 +293,8 @@ TEST(DaqServiceTest, AoThroughTheSabertoothTurnsAShaftThatCtr1Counts) {
   arm.counter = wire::DaqCounterSetup{
       .mode = CounterMode::kX4, .a_pfi = 3, .b_pfi = 11, .z_pfi = 4};  // ctr1's default PFI lines
   ASSERT_EQ(serve_daq(world, arm).status, 0);
-  // 3.5 V into the Sabertooth = 1 V above stop = 1 rad/s on this plant. The AO sat at 0 V (its
-  // reset value) during the first 1 ms step: full reverse, −2.5 rad/s — as on the real rig,
-  // where a controller must write 2.5 V before anything else.
+  // 3.5 V into the Sabertooth = 1 V above stop = 1 rad/s on this plant, from the instant of the
+  // write (t = 0) on: through the board and the drive to the plant with no step of lag.
   ASSERT_EQ(
       serve_daq(world, request(wire::DaqOp::kWrite,
                                {{.kind = ChannelKind::kAo,
@@ -304,15 +303,15 @@ TEST(DaqServiceTest, AoThroughTheSabertoothTurnsAShaftThatCtr1Counts) {
       0);
   world.advance_to(std::chrono::milliseconds(500));
   const double dac_v = 11469 * 20.0 / 65536.0;  // 3.5 V → code 11469 → 3.500061 V
-  const double shaft = -2.5 * 0.001 + (dac_v - 2.5) * 0.499;
+  const double shaft = (dac_v - 2.5) * 0.5;
   EXPECT_NEAR(world.signal("plant.shaft_rad"), shaft, 1e-9);
   const auto r = serve_daq(
       world, request(wire::DaqOp::kSample, {{.kind = ChannelKind::kCounter, .index = 1},
                                             {.kind = ChannelKind::kAi, .index = 4, .range = 1}}));
   ASSERT_EQ(r.status, 0);
-  // X4: floor(0.496530 rad · 8000 / 2π) = floor(632.2) edges.
+  // X4: floor(0.500031 rad · 8000 / 2π) = floor(636.66) edges.
   EXPECT_EQ(r.values[0], static_cast<std::uint32_t>(std::floor(shaft * 8000.0 / kTwoPi)));
-  EXPECT_EQ(r.values[0], 632u);
+  EXPECT_EQ(r.values[0], 636u);
   EXPECT_EQ(static_cast<std::int32_t>(r.values[1]), 19661);  // 3 V on ±5 V
 }
 

@@ -84,18 +84,18 @@ class MarginTest(unittest.TestCase):
         unstable = [p for p in r["probes"] if not p["stable"]]
         self.assertTrue(any('"lost"' in p["why"] for p in unstable), unstable)
         # The shipped run's large reference steps (up to 3 V of sensor, 2.6 mm) saturate the coil and
-        # leave the linear range, and the emulator's DAQ adds up to 2 x step_ms of loop delay: it
-        # holds less delay than the linear loop (docs/faults.md "Delay margin").
+        # leave the linear range: on the actuator side it holds less delay than the linear loop
+        # (docs/faults.md "Delay margin").
         p = r["prediction"]
         self.assertTrue(p["available"], p)
         self.assertLess(r["margin_ms"], p["margin_ms"])
 
     def maglev_in_its_linear_range(self):
-        """maglev.toml with a 0.1 V reference step (88 um of gap) and a 10 us plant step (the DAQ's
-        sampling offsets, up to 2 x step_ms, become 0.02 ms)."""
+        """maglev.toml (its own 0.1 ms plant step: the DAQ converts and writes at its exact
+        instants) with a 0.1 V reference step, 88 um of gap."""
         path = os.path.join(self.tmp.name, "maglev_linear.toml")
         with open(path, "w") as f:
-            f.write('extends = "%s"\nname = "maglev_linear"\n[time]\nstep_ms = 0.01\n'
+            f.write('extends = "%s"\nname = "maglev_linear"\n'
                     '[run]\ncommand = ["maglev_posicast", "--steps", "0.1:0.1"]\n' % MAGLEV)
         return path
 

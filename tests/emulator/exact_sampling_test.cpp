@@ -1,0 +1,250 @@
+// SPDX-License-Identifier: MIT
+// The World integrates the plant to the exact instants something samples it or acts on it
+// (issue #14 item 7): a DAQ conversion at a sample-clock edge between plant steps sees the plant
+// at that edge, an AO write between steps acts from its instant, a value passes through a chain
+// of devices (sensor → AI, AO → amplifier → plant) at one instant, and a transport delay on a
+// device's output delivers a step exactly d late.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "emulator/devices/pci6221.hpp"
+#include "emulator/world.hpp"
+#include "protocol/pci6221_facts.hpp"
+#include "test_support.hpp"
+
+namespace hil::emulator {
+namespace {
+
+using std::chrono::microseconds;
+using std::chrono::milliseconds;
+
+/// ẋ = u, y = x on 1 ms plant steps; Dev1.ao0 → amplifier (gain 1, no slew limit) → plant.u and
+/// plant.y → gap sensor (1 V per m the gap grows: volts = y) → Dev1.ai0; then `faults`.
+Scenario chain_rig(const std::string& faults = "") {
+  return parse_scenario(R"(
+[time]
+step_ms = 1.0
+[plant]
+type = "linear_state_space"
+[plant.params]
+states = ["x"]
+inputs = ["u"]
+outputs = ["y"]
+A = [[0]]
+B = [[1]]
+C = [[1]]
+D = [[0]]
+[[device]]
+name = "Dev1"
+type = "pci6221"
+[[device]]
+name = "amp"
+type = "coil_amplifier"
+[device.options]
+gain = 1.0
+min_v = -10.0
+max_v = 10.0
+slew_v_per_us = 0.0
+[[device]]
+name = "sensor"
+type = "optical_gap_sensor"
+[device.options]
+gain_v_per_mm = -0.001
+reference_gap_mm = 0.0
+offset_v = 0.0
+min_v = -10.0
+max_v = 10.0
+[[wire]]
+from = "Dev1.ao0"
+to = "amp.input_v"
+[[wire]]
+from = "amp.coil_v"
+to = "plant.u"
+[[wire]]
+from = "plant.y"
+to = "sensor.gap_m"
+[[wire]]
+from = "sensor.volts"
+to = "Dev1.ai0"
+)" + faults,
+                        "chain.toml");
+}
+
+/// The volts the DAC makes of 1 V (code 3277 on ±10 V).
+double dac_of_1v() {
+  return Pci6221::ao_code_for(1.0) * protocol::pci6221::lsb(Pci6221::kAoRangeV);
+}
+
+/// The AI code the ±0.2 V range gives for `volts` (range index 3).
+std::uint32_t ai_code_02(double volts) {
+  return static_cast<std::uint32_t>(protocol::pci6221::code_for(volts, 0.2));
+}
+
+TEST(ExactSamplingTest, AnAoWriteBetweenStepsActsFromItsInstantThroughTheAmplifier) {
+  World w(chain_rig());
+  w.advance_to(microseconds(300));
+  w.daq_board("Dev1")->write_ao_code(0, Pci6221::ao_code_for(1.0));
+  w.advance_to(milliseconds(2));
+  // From 0.3 ms on, not from the step boundary at 0 or at 1 ms: x = 1 V · 1.7 ms.
+  EXPECT_NEAR(w.plant_state()[0], dac_of_1v() * 1.7e-3, 1e-15);
+  EXPECT_EQ(w.now(), milliseconds(2));
+}
+
+TEST(ExactSamplingTest, AScanBetweenStepsConvertsThePlantAtEachSampleClockEdge) {
+  World w(chain_rig());
+  w.advance_to(microseconds(300));
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));
+  DaqChannel ai;
+  ai.range = 3;  // ±0.2 V: 6.1 µV per code, and x grows 0.7 mV per 0.7 ms period
+  const auto id = b.start_acquisition({ai}, w.now(), microseconds(700), 10, 16, 1);
+  w.advance_to(milliseconds(8));
+  const auto f = b.fetch(id, 16);
+  ASSERT_EQ(f.values.size(), 10u);
+  for (std::size_t k = 1; k <= 10; ++k) {
+    // Edge k at 0.3 + 0.7 k ms sees x = 1 V · 0.7 k ms, through sensor and board at that instant
+    // (a plant step stale, edge 2 at 1.7 ms would read x(1 ms) = 0.7 mV, not 1.4 mV).
+    EXPECT_EQ(f.values[k - 1], ai_code_02(dac_of_1v() * 0.7e-3 * static_cast<double>(k))) << k;
+  }
+}
+
+TEST(ExactSamplingTest, AnOnDemandReadBetweenStepsSeesThePlantAtItsInstant) {
+  World w(chain_rig());
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));  // at t = 0
+  DaqChannel ai;
+  ai.range = 3;
+  for (const int us : {250, 1250, 2999}) {
+    w.advance_to(microseconds(us));
+    EXPECT_EQ(b.sample(ai), ai_code_02(dac_of_1v() * us * 1e-6)) << us;
+  }
+}
+
+TEST(ExactSamplingTest, ATransportDelayOnADevicesOutputDeliversAStepExactlyDLate) {
+  World w(chain_rig(R"(
+[[fault]]
+name = "actuator-lag"
+target = "plant.u"
+kind = "delay"
+delay_ms = 10.37
+)"));
+  w.advance_to(microseconds(1300));
+  w.daq_board("Dev1")->write_ao_code(0, Pci6221::ao_code_for(1.0));
+  w.advance_to(milliseconds(11));
+  EXPECT_EQ(w.plant_state()[0], 0.0);  // 1.3 + 10.37 = 11.67 ms: not yet
+  w.advance_to(milliseconds(20));
+  // The step reaches the plant at 11.67 ms exactly, not smeared over the step it falls in.
+  EXPECT_NEAR(w.plant_state()[0], dac_of_1v() * (20.0 - 11.67) * 1e-3, 1e-15);
+  EXPECT_GT(w.faults()->count(0).applied, 0u);
+}
+
+TEST(ExactSamplingTest, ATransportDelayOnAPlantOutputIsItsValueDEarlierAtEachConversion) {
+  World w(chain_rig(R"(
+[[fault]]
+name = "sensor-lag"
+target = "plant.y"
+kind = "delay"
+delay_ms = 0.35
+)"));
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));  // x ramps from t = 0
+  DaqChannel ai;
+  ai.range = 3;
+  const auto id = b.start_acquisition({ai}, SimTime{0}, microseconds(700), 6, 8, 1);
+  w.advance_to(milliseconds(5));
+  const auto f = b.fetch(id, 8);
+  ASSERT_EQ(f.values.size(), 6u);
+  // A ramp is linear between the line's samples: each conversion reads x(t − 0.35 ms) exactly.
+  for (std::size_t k = 1; k <= 6; ++k)
+    EXPECT_EQ(f.values[k - 1],
+              ai_code_02(dac_of_1v() * (0.7e-3 * static_cast<double>(k) - 0.35e-3)))
+        << k;
+}
+
+TEST(ExactSamplingTest, TheTraceKeepsItsRowsOnTheStepGrid) {
+  World w(chain_rig());
+  std::vector<SimTime> rows;
+  w.on_step([&](SimTime t) { rows.push_back(t); });
+  Pci6221& b = *w.daq_board("Dev1");
+  DaqChannel ai;
+  b.start_acquisition({ai}, SimTime{0}, microseconds(330), 0, 64, 1);
+  for (const int us : {170, 1010, 1990, 4000}) w.advance_to(microseconds(us));
+  ASSERT_EQ(rows.size(), 4u);  // 1, 2, 3, 4 ms: the cuts at edges and requests make no rows
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    EXPECT_EQ(rows[i], milliseconds(static_cast<int>(i) + 1));
+}
+
+/// ẋ = 1000 u, y = x rad/s into an MPU-9150's gyro Y (no noise), u from Dev1.ao0; `step_ms`.
+Scenario imu_rig(double step_ms) {
+  return parse_scenario(R"(
+[time]
+step_ms = )" + std::to_string(step_ms) +
+                            R"(
+[plant]
+type = "linear_state_space"
+[plant.params]
+states = ["x"]
+inputs = ["u"]
+outputs = ["y"]
+A = [[0]]
+B = [[1000]]
+C = [[1]]
+D = [[0]]
+[[bus]]
+number = 1
+adapter = "bcm2835"
+[[device]]
+name = "Dev1"
+type = "pci6221"
+[[device]]
+name = "imu"
+type = "mpu9150"
+address = 0x68
+[device.options]
+gyro_noise_dps_per_rthz = 0.0
+[[wire]]
+from = "Dev1.ao0"
+to = "plant.u"
+[[wire]]
+from = "plant.y"
+to = "imu.gyro_y_radps"
+)",
+                        "imu.toml");
+}
+
+/// GYRO_YOUT after: wake at 0.3 ms (its 1 kHz clock then ticks at 1.3, 2.3, … ms: between the
+/// plant's steps), DLPF 44 Hz, a sample per tick, ±250 °/s, the rate ramping from 0.3 ms; read at
+/// each of `at_us`.
+std::vector<std::int16_t> gyro_y(double step_ms, const std::vector<int>& at_us) {
+  World w(imu_rig(step_ms));
+  w.advance_to(microseconds(300));
+  auto& bus = w.bus(1);
+  EXPECT_EQ(test::write_regs(bus, 0x68, 0x6B, {0x01}), protocol::I2cStatus::kOk);
+  EXPECT_EQ(test::write_regs(bus, 0x68, 0x1A, {0x03}), protocol::I2cStatus::kOk);
+  EXPECT_EQ(test::write_regs(bus, 0x68, 0x19, {0x00}), protocol::I2cStatus::kOk);
+  w.daq_board("Dev1")->write_ao_code(0, Pci6221::ao_code_for(1.0));
+  std::vector<std::int16_t> out;
+  for (const int us : at_us) {
+    w.advance_to(microseconds(us));
+    out.push_back(test::be16(test::read_regs(bus, 0x68, 0x45, 2), 0));
+  }
+  return out;
+}
+
+TEST(ExactSamplingTest, AnImuTicksBetweenStepsSeeThePlantAtTheirInstants) {
+  // The same run on 1 ms plant steps and on 10 µs ones: the IMU's ticks (and its filter's inputs)
+  // land at the same instants whatever the plant's grid, so the registers agree to one code.
+  const std::vector<int> at{1900, 2900, 3900};
+  const auto coarse = gyro_y(1.0, at), fine = gyro_y(0.01, at);
+  ASSERT_EQ(coarse.size(), fine.size());
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    EXPECT_GT(fine[i], 100) << at[i];  // the ramp has reached the filter's output
+    EXPECT_NEAR(coarse[i], fine[i], 1) << at[i] << " us";
+  }
+}
+
+}  // namespace
+}  // namespace hil::emulator
