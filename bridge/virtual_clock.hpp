@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <utility>
 
 #include "protocol/emulator_wire.hpp"
 
@@ -36,9 +37,15 @@ class VirtualClock {
 
   /// Engine time (ns since the engine started).
   [[nodiscard]] std::int64_t now() const { return now_; }
+  /// Time moves on to `t` by a wait (a sleep, a timer, a wait's deadline).
   void advance_to(std::int64_t t) {
-    if (t > now_) now_ = t;
+    if (t <= now_) return;
+    now_ = t;
+    waited_ = true;
   }
+  /// Whether time moved by a wait since the last call (and clears it): the request the
+  /// controller makes now is its first after a wait (WIRE.md `after_wait`; loop faults).
+  bool take_waited() { return std::exchange(waited_, false); }
   void advance_by(std::int64_t dt) {
     if (dt > 0) now_ = dt > kNever - now_ ? kNever : now_ + dt;
   }
@@ -68,6 +75,7 @@ class VirtualClock {
   protocol::wire::TimeConfig config_;
   std::int64_t now_;
   int stage_ = 0;  // stop signals already delivered
+  bool waited_ = false;
 };
 
 }  // namespace hil::bridge

@@ -376,6 +376,14 @@ void Engine::disconnected(std::uint64_t client) {
   release_client(*world_, client);  // its acquisitions stop with it
 }
 
+CallDelay Engine::loop_faults(bool after_wait) {
+  // A wake latency: the controller is that late, so its call is served then (the World moves on
+  // to it); the reply's hold carries it and any extra CPU onto the controller's clock.
+  const CallDelay late = world_->bridge_call(after_wait);
+  if (late.before_ns > 0) world_->advance_to(world_->now() + SimTime(late.before_ns));
+  return late;
+}
+
 std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t client) {
   return std::visit(
       [&](auto& body) -> std::optional<wire::Frame> {
@@ -419,12 +427,16 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
             });
           }
           ++i2c_requests_;
+          const CallDelay late = loop_faults(body.after_wait != 0);
           const TransferResult r = world_->transfer(body.bus, messages);
           const std::uint64_t bus_ns = world_->bus(body.bus).bit_time_ns(r.bits);
           record_transfer(body.bus, messages, r);
           // An injected delay holds the reply (the caller blocks) with or without bus timing.
-          wire::I2cReply reply{
-              r.status, bus_ns, (options_.bus_timing ? bus_ns : 0) + r.delay_ns, {}};
+          wire::I2cReply reply{r.status,
+                               bus_ns,
+                               (options_.bus_timing ? bus_ns : 0) + r.delay_ns +
+                                   static_cast<std::uint64_t>(late.before_ns + late.after_ns),
+                               {}};
           if (r.status == protocol::I2cStatus::kOk) {
             for (auto& m : messages)
               if (m.is_read()) reply.read_data.push_back(std::move(m.data));
@@ -453,7 +465,9 @@ std::optional<wire::Frame> Engine::handle(wire::Frame&& request, std::uint64_t c
               return what;
             });
           ++daq_requests_;
+          const CallDelay late = loop_faults(body.after_wait != 0);
           wire::DaqReply reply = serve_daq(*world_, body, client);
+          reply.hold_ns = static_cast<std::uint64_t>(late.before_ns + late.after_ns);
           if (reply.status != 0 && world_->daq_board(body.board) != nullptr) {
             note_failure(body.board, "daq_error", static_cast<std::uint32_t>(reply.status),
                          fmt::format("DAQmx error {} ({})", reply.status, reply.message));

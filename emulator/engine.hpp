@@ -128,6 +128,8 @@ class Engine final {
 
  private:
   SimTime request_time(std::uint64_t time_ns) const;
+  /// The loop faults at this bridge call (World::bridge_call), a wake latency already waited out.
+  CallDelay loop_faults(bool after_wait);
   /// A client_start / client_exit (`end`) note's detail ({"pid", "program", and for the end
   /// "exit_code" | "signal"}) for people, an end recorded; nullopt if it is not one.
   std::optional<std::string> describe_client(const std::string& detail, bool end);

@@ -31,6 +31,8 @@ std::string_view class_name(FaultTarget t) {
       return "a device";
     case FaultTarget::kDaq:
       return "a DAQ channel";
+    case FaultTarget::kController:
+      return "the controller loop";
   }
   return "?";
 }
@@ -149,20 +151,14 @@ FaultSpec read_fault(Options& o, std::string where) {
   if (f.target.empty())
     o.fail("target",
            "every fault needs a target: \"i2c-N\", \"i2c-N/0xAA\", \"i2c-N/0xAA/0xRR[..0xSS]\", "
-           "\"plant.SIGNAL\", \"DEVICE.PORT\" or \"DEVICE\"");
+           "\"plant.SIGNAL\", \"DEVICE.PORT\", \"DEVICE\", \"BOARD/aiN\" (a DAQ channel) or "
+           "\"loop\" (the controller)");
   f.on_bus = f.target.starts_with("i2c-");
   f.target_class = f.on_bus                                  ? FaultTarget::kBus
+                   : f.target == "loop"                      ? FaultTarget::kController
                    : f.target.find('/') != std::string::npos ? FaultTarget::kDaq
                    : f.target.find('.') != std::string::npos ? FaultTarget::kSignal
                                                              : FaultTarget::kDevice;
-  if (f.target == "loop")
-    o.fail("target",
-           fmt::format("\"{}\": faults on the controller loop are not supported yet; supported "
-                       "targets: an I2C bus, address or register range (\"i2c-1\", "
-                       "\"i2c-1/0x68\", \"i2c-1/0x68/0x3b..0x48\"), a plant or device signal "
-                       "(\"plant.SIGNAL\", \"DEVICE.PORT\"), a device (\"DEVICE\") and a DAQ "
-                       "channel (\"Dev1/ai0\", \"Dev1/ao0\", \"Dev1/ctr0\")",
-                       f.target));
   std::optional<DaqTarget> daq;
   if (f.target_class == FaultTarget::kDaq) {
     daq = parse_daq_target(f.target);
@@ -210,12 +206,16 @@ FaultSpec read_fault(Options& o, std::string where) {
     if (f.after_event.empty())
       o.fail("after_event", "expected an event kind (\"wake\", \"fell\", ...)");
   }
-  const bool picks = f.on_bus || f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout ||
-                     f.kind == FaultKind::kMissedCounts || f.kind == FaultKind::kSpuriousCounts;
+  const bool calls = f.target_class == FaultTarget::kController;  // its matches: bridge calls
+  const bool picks = f.on_bus || calls || f.kind == FaultKind::kSpike ||
+                     f.kind == FaultKind::kDropout || f.kind == FaultKind::kMissedCounts ||
+                     f.kind == FaultKind::kSpuriousCounts;
   const bool bursts = picks || f.kind == FaultKind::kNoise;  // noise in bursts
   int triggers = 0;
   if (o.has("at_transfer")) {
-    if (!f.on_bus) o.fail("at_transfer", "at_transfer counts I2C transfers: a bus fault's trigger");
+    if (!f.on_bus && !calls)
+      o.fail("at_transfer",
+             "at_transfer counts I2C transfers (a bus fault) or bridge calls (a loop fault)");
     f.at_transfer = static_cast<std::uint64_t>(o.integer("at_transfer", 1, 1, INT64_MAX));
     ++triggers;
   }
@@ -281,7 +281,10 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kNackData:
       f.byte = static_cast<std::uint32_t>(o.integer("byte", 1, 1, 8192));
       break;
-    case FaultKind::kBusDelay: {
+    case FaultKind::kBusDelay:
+    case FaultKind::kCallCpu:
+    case FaultKind::kLoopCpu:
+    case FaultKind::kWakeLatency: {
       using Shape = DelayDistribution::Shape;
       static constexpr std::pair<std::string_view, Shape> kShapes[] = {
           {"constant", Shape::kConstant},
@@ -386,7 +389,7 @@ FaultSpec read_fault(Options& o, std::string where) {
   // Every key this kind accepts, for the message about one it does not.
   std::vector<std::string> keys{"name",  "target",   "kind",       "from_s",
                                 "for_s", "optional", "after_event"};
-  if (f.on_bus) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
+  if (f.on_bus || calls) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
   if (f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout ||
       f.kind == FaultKind::kMissedCounts || f.kind == FaultKind::kSpuriousCounts)
     keys.insert(keys.end(), {"every_n", "probability"});
@@ -408,10 +411,10 @@ FaultSpec read_fault(Options& o, std::string where) {
       {FaultKind::kClipped, "min_v"},
       {FaultKind::kClipped, "max_v"}};
   for (const auto& [k, key] : kKeys)
-    if (k == f.kind) keys.emplace_back(key);
+    if (k == (draws_delay(f.kind) ? FaultKind::kBusDelay : f.kind)) keys.emplace_back(key);
   o.finish(fmt::format("keys of a {} fault on {}: {}{}", f.kind_name, class_name(f.target_class),
                        name_list(keys),
-                       f.kind != FaultKind::kBusDelay ? ""
+                       !draws_delay(f.kind) ? ""
                        : f.delay.shape == DelayDistribution::Shape::kConstant
                            ? "; jitter_ms and correlation only with another distribution"
                        : f.delay.shape == DelayDistribution::Shape::kEmpirical

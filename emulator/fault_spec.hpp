@@ -40,11 +40,16 @@ enum class FaultKind : std::uint8_t {
   kClipped,         ///< an AO output limited to [min_v, max_v]
   kMissedCounts,    ///< a counter misses the quadrature edges the trigger picks
   kSpuriousCounts,  ///< a counter counts the edges the trigger picks twice
+  // the controller loop ("loop"): at its bridge calls
+  kCallCpu,      ///< a call returns a drawn time late (extra CPU per bridge call)
+  kLoopCpu,      ///< the first call after a wait returns a drawn time late (extra CPU per loop)
+  kWakeLatency,  ///< the controller wakes a drawn time late (its first call after a wait is then)
 };
 
 /// What a fault's target names: an I2C bus, address or register range ("i2c-1/0x68"); a plant or
-/// device signal on a wire ("plant.x", "imu.gyro_y_radps"); or a device ("imu").
-enum class FaultTarget : std::uint8_t { kBus, kSignal, kDevice, kDaq };
+/// device signal on a wire ("plant.x", "imu.gyro_y_radps"); a device ("imu"); a DAQ channel
+/// ("Dev1/ai0"); or the controller loop ("loop").
+enum class FaultTarget : std::uint8_t { kBus, kSignal, kDevice, kDaq, kController };
 
 /// A DAQ channel target: "Dev1/ai3", "Dev1/ao0", "Dev1/ctr1".
 struct DaqTarget {
@@ -63,7 +68,7 @@ struct FaultKindInfo {
   std::string_view doc;
 };
 /// Every kind. "delay" names two: kBusDelay on a bus target, kTransportDelay on a signal.
-inline constexpr std::array<FaultKindInfo, 17> kFaultKinds{{
+inline constexpr std::array<FaultKindInfo, 20> kFaultKinds{{
     {FaultKind::kNackAddress, "nack_address", FaultTarget::kBus,
      "the address byte is not acknowledged"},
     {FaultKind::kNackData, "nack_data", FaultTarget::kBus,
@@ -95,7 +100,18 @@ inline constexpr std::array<FaultKindInfo, 17> kFaultKinds{{
      "the counter misses the encoder edges the trigger picks"},
     {FaultKind::kSpuriousCounts, "spurious_counts", FaultTarget::kDaq,
      "the counter counts the encoder edges the trigger picks twice"},
+    {FaultKind::kCallCpu, "call_cpu", FaultTarget::kController,
+     "each bridge call the trigger picks costs a drawn extra time (CPU per call)"},
+    {FaultKind::kLoopCpu, "loop_cpu", FaultTarget::kController,
+     "the first bridge call after each wait costs a drawn extra time (CPU per loop)"},
+    {FaultKind::kWakeLatency, "wake_latency", FaultTarget::kController,
+     "the controller wakes from each wait a drawn time late (loop jitter; virtual time)"},
 }};
+/// Whether a kind draws a delay from a DelayDistribution (delay_ms, distribution, jitter_ms, …).
+constexpr bool draws_delay(FaultKind k) {
+  return k == FaultKind::kBusDelay || k == FaultKind::kCallCpu || k == FaultKind::kLoopCpu ||
+         k == FaultKind::kWakeLatency;
+}
 
 /// A delay's distribution (docs/faults.md "Delay distributions"). Each draw is the quantile of
 /// one or two uniform variates u in (0, 1):

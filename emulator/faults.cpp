@@ -179,6 +179,14 @@ void check_fault_targets(const Scenario& s) {
                          [&](const WireSpec& w) { return w.from == port; }))
           fail(fmt::format("nothing is wired to {}, so a fault on it would act on nothing", port));
       }
+    } else if (f.target_class == FaultTarget::kController) {
+      // The engine knows a controller waited only from the bridge's virtual clock.
+      if (f.kind != FaultKind::kCallCpu && s.time_mode != "virtual")
+        throw ScenarioError(fmt::format(
+            "{}: key 'kind': fault \"{}\": {} acts where the controller wakes from a wait, which "
+            "the bridge sees in virtual time only ([time] mode = \"virtual\"); in wall time the "
+            "controller's sleeps are the kernel's. call_cpu works in both",
+            f.kind_where, f.name, f.kind_name));
     } else if (f.target_class == FaultTarget::kDevice) {
       std::vector<std::string> names, able;
       const DeviceSpec* d = nullptr;
@@ -273,6 +281,8 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
       if (std::find(buses_with_faults_.begin(), buses_with_faults_.end(), f.bus.bus) ==
           buses_with_faults_.end())
         buses_with_faults_.push_back(f.bus.bus);
+    } else if (spec.target_class == FaultTarget::kController) {
+      loop_faults_.push_back(index);  // asked at every bridge call (bridge_call)
     } else if (const auto daq = spec.target_class == FaultTarget::kDaq
                                     ? parse_daq_target(spec.target)  // checked when read
                                     : std::nullopt;
@@ -676,6 +686,24 @@ double FaultInjector::signal(int chain, SimTime now, double value) {
   return value;
 }
 
+CallDelay FaultInjector::bridge_call(SimTime now, std::uint64_t seq, bool after_wait) {
+  CallDelay d;
+  for (const std::size_t i : loop_faults_) {
+    State& f = faults_[i];
+    const FaultKind k = f.spec->kind;
+    if (!in_window(f, now) || (k != FaultKind::kCallCpu && !after_wait)) continue;
+    if (!picks(f, seq)) continue;
+    const char* effect = k == FaultKind::kWakeLatency ? "wake late" : "cpu";
+    const double ms =
+        std::clamp(drawn(f, seq, effect, [&] { return draw_delay_ms(f); }), 0.0, 60'000.0);
+    const auto ns = static_cast<std::int64_t>(std::llround(ms * 1e6));
+    if (ns == 0) continue;  // a draw of 0 changed nothing: not applied
+    (k == FaultKind::kWakeLatency ? d.before_ns : d.after_ns) += ns;
+    applied(f, now, seq, effect, ms);
+  }
+  return d;
+}
+
 SimTime FaultInjector::next_deadline(SimTime now) const {
   SimTime next = SimTime::max();
   for (const State& f : faults_) {
@@ -879,8 +907,7 @@ FaultReplay parse_fault_replay(std::string_view all, const std::string& file,
       e.value = j["value"].get<double>();
     }
     // A delay the scenario could not have drawn (a delay is 0..60000 ms) is not replayed.
-    if (it->kind == FaultKind::kBusDelay && e.effect == "late" &&
-        (!e.value || *e.value < 0.0 || *e.value > 60'000.0))
+    if (draws_delay(it->kind) && (!e.value || *e.value < 0.0 || *e.value > 60'000.0))
       fail("key 'value': a delay's value is its length, 0..60000 ms");
     if (j.contains("bits")) {
       if (!j["bits"].is_array()) fail("key 'bits': expected an array of bit numbers");

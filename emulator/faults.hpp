@@ -99,6 +99,13 @@ std::vector<std::size_t> fault_wires(const Scenario& scenario, const FaultSpec& 
 /// the address, the signal is on a wire. Throws ScenarioError naming the fault's `target` key.
 void check_fault_targets(const Scenario& scenario);
 
+/// How a bridge call is late by the loop faults (docs/faults.md "Kinds on the controller loop"):
+/// the controller wakes `before_ns` late (the call is served then), and the call returns
+/// `after_ns` after it was served (CPU the controller spends).
+struct CallDelay {
+  std::int64_t before_ns = 0, after_ns = 0;
+};
+
 class FaultInjector {
  public:
   /// `replay`: take every random decision and draw from it instead of the faults' streams, and
@@ -129,6 +136,11 @@ class FaultInjector {
   /// `value` on a wire with chain `chain` at `now` (a plant step, or an instant the World cuts
   /// one at), the chain's faults applied in declaration order.
   double signal(int chain, SimTime now, double value);
+  /// Whether any fault acts on the controller loop (the engine asks bridge_call at each call).
+  [[nodiscard]] bool has_loop_faults() const { return !loop_faults_.empty(); }
+  /// The loop faults at one bridge call at `now`, the World's `seq`-th; `after_wait`: the first
+  /// call since the controller's clock moved by a wait (a sleep, a timer, a DAQmx wait).
+  CallDelay bridge_call(SimTime now, std::uint64_t seq, bool after_wait);
   /// The next instant after `now` at which a transport delay on a device's output changes what it
   /// delivers (a change the line took in, d later), or SimTime::max(): the World integrates the
   /// plant to it, so a delayed step arrives exactly d late.
@@ -221,10 +233,11 @@ class FaultInjector {
     bool per_instant = false;
   };
   std::vector<State> faults_;
-  std::vector<State*> bus_faults_;   ///< in declaration order
-  std::vector<State*> after_;        ///< scratch: the faults that act on a transfer's outcome
-  std::int64_t step_ns_ = 1;         ///< the plant step: a signal record's seq is now / step
-  std::int64_t end_ns_ = INT64_MAX;  ///< the run's duration: nothing acts from then on
+  std::vector<State*> bus_faults_;        ///< in declaration order
+  std::vector<std::size_t> loop_faults_;  ///< faults on the controller loop, in declaration order
+  std::vector<State*> after_;             ///< scratch: the faults that act on a transfer's outcome
+  std::int64_t step_ns_ = 1;              ///< the plant step: a signal record's seq is now / step
+  std::int64_t end_ns_ = INT64_MAX;       ///< the run's duration: nothing acts from then on
   std::vector<Chain> chains_;
   std::vector<int> chain_of_wire_;
   std::vector<std::string> device_names_;

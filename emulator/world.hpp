@@ -46,6 +46,13 @@ class World final : public EventSink {
   void advance_to(SimTime t);
   [[nodiscard]] SimTime now() const { return now_; }
 
+  /// The loop faults at one bridge call (I2C or DAQ) at the current time (docs/faults.md):
+  /// `after_wait` if it is the first since the controller waited. Counts the call.
+  CallDelay bridge_call(bool after_wait) {
+    ++calls_;
+    return faults_ && faults_->has_loop_faults() ? faults_->bridge_call(now_, calls_, after_wait)
+                                                 : CallDelay{};
+  }
   /// One I2C transaction on bus `bus` at the current time. `bus` must exist (has_bus()).
   TransferResult transfer(std::uint8_t bus, std::span<protocol::I2cMessage> messages);
   [[nodiscard]] bool has_bus(std::uint8_t bus) const { return buses_.contains(bus); }
@@ -124,6 +131,7 @@ class World final : public EventSink {
   std::vector<Wire> wires_;
   std::unique_ptr<FaultInjector> faults_;
   std::uint64_t transfers_ = 0;  ///< I2C transfers so far (a fault record's sequence number)
+  std::uint64_t calls_ = 0;      ///< bridge calls so far (a loop fault record's sequence number)
   std::vector<double> x_, u_, y_;
   SimTime now_{0};
   SimTime plant_time_{0};

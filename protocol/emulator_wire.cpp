@@ -139,6 +139,7 @@ void encode_body(Writer& w, const Body& body) {
           w.u64(std::bit_cast<std::uint64_t>(t.cpu_scale));
         } else if constexpr (std::is_same_v<T, I2cTransfer>) {
           w.u64(b.time_ns);
+          w.u8(b.after_wait);
           w.u8(b.bus);
           w.u8(static_cast<std::uint8_t>(b.messages.size()));
           for (const I2cMessage& m : b.messages) {
@@ -161,6 +162,7 @@ void encode_body(Writer& w, const Body& body) {
           w.str(b.message);
         } else if constexpr (std::is_same_v<T, DaqRequest>) {
           w.u64(b.time_ns);
+          w.u8(b.after_wait);
           w.u8(static_cast<std::uint8_t>(b.op));
           w.str(b.board);
           w.u32(b.id);
@@ -186,6 +188,7 @@ void encode_body(Writer& w, const Body& body) {
         } else if constexpr (std::is_same_v<T, DaqReply>) {
           w.u32(static_cast<std::uint32_t>(b.status));
           w.u64(b.time_ns);
+          w.u64(b.hold_ns);
           w.u32(b.id);
           w.u64(b.acquired);
           w.u8(b.done);
@@ -324,6 +327,11 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
     case MessageType::kI2cTransfer: {
       I2cTransfer t;
       t.time_ns = r.u64();
+      t.after_wait = r.u8();
+      if (t.after_wait > 1) {
+        error = "after_wait " + std::to_string(t.after_wait) + " is not 0 or 1";
+        return std::nullopt;
+      }
       t.bus = r.u8();
       const std::uint8_t n = r.u8();
       if (n == 0 || n > kMaxMessages) {
@@ -391,6 +399,11 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
     case MessageType::kDaqRequest: {
       DaqRequest q;
       q.time_ns = r.u64();
+      q.after_wait = r.u8();
+      if (q.after_wait > 1) {
+        error = "after_wait " + std::to_string(q.after_wait) + " is not 0 or 1";
+        return std::nullopt;
+      }
       const std::uint8_t op = r.u8();
       if (op < 1 || op > kLastDaqOp) {
         error = "unknown DAQ operation " + std::to_string(op);
@@ -428,6 +441,7 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
       DaqReply rep;
       rep.status = static_cast<std::int32_t>(r.u32());
       rep.time_ns = r.u64();
+      rep.hold_ns = r.u64();
       rep.id = r.u32();
       rep.acquired = r.u64();
       rep.done = r.u8();

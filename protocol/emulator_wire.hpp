@@ -18,7 +18,7 @@
 namespace hil::protocol::wire {
 
 inline constexpr std::array<std::uint8_t, 4> kMagic{'H', 'I', 'L', 'B'};
-inline constexpr std::uint8_t kVersion = 3;
+inline constexpr std::uint8_t kVersion = 4;
 inline constexpr std::size_t kHeaderSize = 16;
 /// Largest payload either side accepts: 42 messages of 8192 bytes plus framing fit easily.
 inline constexpr std::uint32_t kMaxPayload = 1u << 20;
@@ -97,6 +97,8 @@ struct I2cTransfer {
   std::uint8_t bus = 1;
   std::vector<I2cMessage> messages;
   std::uint64_t time_ns = kServerClock;  ///< engine time the request is made at (virtual time)
+  /// 1: the first request since the controller's clock moved by a wait (virtual time; loop faults)
+  std::uint8_t after_wait = 0;
   friend bool operator==(const I2cTransfer&, const I2cTransfer&) = default;
 };
 
@@ -168,13 +170,15 @@ struct DaqRequest {
   DaqCounterSetup counter;
   std::vector<DaqChannelSpec> channels;  ///< at most 255
   std::uint64_t time_ns = kServerClock;  ///< engine time the request is made at (virtual time)
+  std::uint8_t after_wait = 0;           ///< as I2cTransfer::after_wait
   friend bool operator==(const DaqRequest&, const DaqRequest&) = default;
 };
 
 struct DaqReply {
-  std::int32_t status = 0;     ///< 0, or a negative NI-DAQmx status code (daq::status)
-  std::uint64_t time_ns = 0;   ///< engine time the operation happened at
-  std::uint32_t id = 0;        ///< acquisition id (kStartClock)
+  std::int32_t status = 0;    ///< 0, or a negative NI-DAQmx status code (daq::status)
+  std::uint64_t time_ns = 0;  ///< engine time the operation happened at
+  std::uint64_t hold_ns = 0;  ///< how long after sending the request the reply is due (loop faults)
+  std::uint32_t id = 0;       ///< acquisition id (kStartClock)
   std::uint64_t acquired = 0;  ///< scans taken so far (kFetch)
   std::uint8_t done = 0;       ///< finite acquisition complete and drained (kFetch)
   std::vector<std::uint32_t> values;

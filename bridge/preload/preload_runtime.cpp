@@ -425,16 +425,31 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
   check_parent();
   if (!clock_) {
     InRuntime guard;
+    const std::int64_t start = real::monotonic_ns();
     const int rc = base_->call(request, reply, timeout, error);
     if (rc == 0) charge_timeout(reply, timeout);
+    // A DAQ reply's hold (a loop fault's extra CPU) is waited out here; an I2C reply's by the
+    // I2C session, which holds it for the bus time too.
+    if (auto* r = rc == 0 ? std::get_if<wire::DaqReply>(&reply.body) : nullptr;
+        r != nullptr && r->hold_ns > 0) {
+      real::hold_until(start + static_cast<std::int64_t>(r->hold_ns));
+      r->hold_ns = 0;
+    }
     return rc;
   }
   const char* what = std::holds_alternative<wire::DaqRequest>(request.body) ? "a DAQmx function"
                                                                             : "an I2C transfer";
   enter(what);
   const auto t = static_cast<std::uint64_t>(clock_->now());
-  if (auto* i2c = std::get_if<wire::I2cTransfer>(&request.body)) i2c->time_ns = t;
-  if (auto* daq = std::get_if<wire::DaqRequest>(&request.body)) daq->time_ns = t;
+  const std::uint8_t waited = clock_->take_waited() ? 1 : 0;
+  if (auto* i2c = std::get_if<wire::I2cTransfer>(&request.body)) {
+    i2c->time_ns = t;
+    i2c->after_wait = waited;
+  }
+  if (auto* daq = std::get_if<wire::DaqRequest>(&request.body)) {
+    daq->time_ns = t;
+    daq->after_wait = waited;
+  }
   int rc = 0;
   {
     InRuntime guard;
@@ -451,6 +466,10 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
       if (r->status == protocol::I2cStatus::kTimeout && stop != kNever)
         hold = std::clamp<std::int64_t>(stop - clock_->now(), 0, hold);
       clock_->advance_by(hold);  // the bus time, on the controller's clock
+      r->hold_ns = 0;
+    }
+    if (auto* r = std::get_if<wire::DaqReply>(&reply.body)) {
+      clock_->advance_by(static_cast<std::int64_t>(r->hold_ns));  // a loop fault's share
       r->hold_ns = 0;
     }
   }

@@ -1006,8 +1006,10 @@ TEST(FaultLoadTest, WhatCannotBeAppliedIsRefusedNamingTheKey) {
             std::string::npos)
       << error_of(fault("target = \"i2c-1/0x68\"\nkind = \"stuck\"\n"));
   EXPECT_NE(error_of(fault("target = \"loop\"\nkind = \"offset\"\noffset = 1\n"))
-                .find("faults on the controller loop are not supported yet"),
-            std::string::npos);
+                .find("\"offset\" acts on a signal, not on \"loop\"; kinds on the controller "
+                      "loop: call_cpu, loop_cpu, wake_latency"),
+            std::string::npos)
+      << error_of(fault("target = \"loop\"\nkind = \"offset\"\noffset = 1\n"));
   // The bench rig has no DAQ board.
   EXPECT_NE(error_of(fault("target = \"Dev1/ai0\"\nkind = \"offset\"\noffset = 1\n"))
                 .find("no DAQ board is named \"Dev1\"; boards: none"),

@@ -23,7 +23,7 @@ SERVER_CLOCK = (1 << 64) - 1
 
 
 def frame(msg_type, payload, seq=1):
-    return MAGIC + bytes([3, msg_type]) + b"\0\0" + struct.pack("<II", seq, len(payload)) + payload
+    return MAGIC + bytes([4, msg_type]) + b"\0\0" + struct.pack("<II", seq, len(payload)) + payload
 
 
 def s(text):
@@ -36,8 +36,8 @@ def hello(name="abuse", pid=1):
 
 
 def read_md25(t_ns):
-    # I2cTransfer: time, bus 1, 2 messages: write [13] to 0x58, read 1 byte.
-    return frame(3, struct.pack("<QBB", t_ns, 1, 2) + struct.pack("<HHH", 0x58, 0, 1) + b"\x0d"
+    # I2cTransfer: time, after_wait 0, bus 1, 2 messages: write [13] to 0x58, read 1 byte.
+    return frame(3, struct.pack("<QBBB", t_ns, 0, 1, 2) + struct.pack("<HHH", 0x58, 0, 1) + b"\x0d"
                  + struct.pack("<HHH", 0x58, 1, 1))
 
 
@@ -191,7 +191,7 @@ class ServerAbuseTest(unittest.TestCase):
         with Emulator(DAQ_BENCH, extra=["--time", "wall"]) as emu:
             def start_ai():
                 # DaqRequest kStartClock on Dev1 ai0, 4 µs period, continuous, buffer 2^20 scans.
-                payload = (struct.pack("<QB", SERVER_CLOCK, 5) + s("Dev1") + struct.pack("<IQQQ", 0, 4000, 0, 1 << 20)
+                payload = (struct.pack("<QBB", SERVER_CLOCK, 0, 5) + s("Dev1") + struct.pack("<IQQQ", 0, 4000, 0, 1 << 20)
                            + bytes(8) + struct.pack("<II", 0, 0) + bytes([1]) + bytes([1, 0, 0, 0]) + struct.pack("<I", 0))
                 return frame(8, payload)
             c = connect(emu.socket)
@@ -218,7 +218,7 @@ class ServerAbuseTest(unittest.TestCase):
                 batch = b""
                 for _ in range(50):
                     addr, reg = 0x08 + keys % 0x70, (keys // 0x70) % 256
-                    batch += frame(3, struct.pack("<QBB", SERVER_CLOCK, 1, 1) + struct.pack("<HHH", addr, 0, 2)
+                    batch += frame(3, struct.pack("<QBBB", SERVER_CLOCK, 0, 1, 1) + struct.pack("<HHH", addr, 0, 2)
                                    + bytes([reg, 0x55]), seq=2 + keys % 1000)
                     keys += 1
                 c.sendall(batch)

@@ -70,9 +70,16 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
                 {daq::ChannelKind::kCounter, 1, daq::AiTerminal::kRse, 0, 0xDEADBEEF}};
   round_trip(q);
   q.time_ns = 2'000'000;
+  q.after_wait = 1;
   round_trip(q);
-  round_trip(DaqReply{
-      -200279, 123456789, 9, 77, 1, {0, 0xFFFFFFFF, 3277}, "Dev1/ai0: samples overwritten"});
+  round_trip(DaqReply{-200279,
+                      123456789,
+                      4'500'000,
+                      9,
+                      77,
+                      1,
+                      {0, 0xFFFFFFFF, 3277},
+                      "Dev1/ai0: samples overwritten"});
 }
 
 TEST(EmulatorWireTest, NoteLayoutIsTimeKindDetail) {
@@ -88,17 +95,34 @@ TEST(EmulatorWireTest, NoteLayoutIsTimeKindDetail) {
 
 TEST(EmulatorWireTest, DaqRequestRejectsUnknownOperations) {
   auto bytes = encode(Frame{1, DaqRequest{}});
-  bytes[kHeaderSize + 8] = 0;  // after u64 time_ns
+  bytes[kHeaderSize + 9] = 0;  // after u64 time_ns, u8 after_wait
   std::string error;
   EXPECT_FALSE(decode_frame(bytes, error));
   EXPECT_EQ(error, "unknown DAQ operation 0");
+}
+
+TEST(EmulatorWireTest, AfterWaitIsAFlagAndAnythingElseIsRefused) {
+  for (const bool daq : {false, true}) {
+    auto bytes = daq ? encode(Frame{1, DaqRequest{}})
+                     : encode(Frame{1, I2cTransfer{1, {{0x68, msg_flags::kRead, {0}}}}});
+    bytes[kHeaderSize + 8] = 2;  // u8 after_wait, after u64 time_ns
+    std::string error;
+    EXPECT_FALSE(decode_frame(bytes, error)) << daq;
+    EXPECT_EQ(error, "after_wait 2 is not 0 or 1");
+    bytes[kHeaderSize + 8] = 1;
+    const auto frame = decode_frame(bytes, error);
+    ASSERT_TRUE(frame) << error;
+    EXPECT_EQ(daq ? std::get<DaqRequest>(frame->body).after_wait
+                  : std::get<I2cTransfer>(frame->body).after_wait,
+              1);
+  }
 }
 
 TEST(EmulatorWireTest, HeaderLayoutIsMagicVersionTypeSeqLength) {
   const auto bytes = encode(Frame{0x01020304, Ping{{0xAA}}});
   ASSERT_EQ(bytes.size(), 17u);
   EXPECT_EQ(std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + 8),
-            (std::vector<std::uint8_t>{'H', 'I', 'L', 'B', 3, 6, 0, 0}));
+            (std::vector<std::uint8_t>{'H', 'I', 'L', 'B', 4, 6, 0, 0}));
   EXPECT_EQ(std::vector<std::uint8_t>(bytes.begin() + 8, bytes.begin() + 16),
             (std::vector<std::uint8_t>{4, 3, 2, 1, 1, 0, 0, 0}));  // little-endian seq, length 1
 }
@@ -106,7 +130,7 @@ TEST(EmulatorWireTest, HeaderLayoutIsMagicVersionTypeSeqLength) {
 TEST(EmulatorWireTest, ReadMessagesTravelAsLengthsOnly) {
   const auto bytes =
       encode(Frame{1, I2cTransfer{1, {{0x68, msg_flags::kRead, std::vector<std::uint8_t>(200)}}}});
-  EXPECT_EQ(bytes.size(), kHeaderSize + 8 + 2 + 6);
+  EXPECT_EQ(bytes.size(), kHeaderSize + 8 + 1 + 2 + 6);
 }
 
 TEST(EmulatorWireTest, RequestTimeLeadsThePayloadAndDefaultsToTheServerClock) {
