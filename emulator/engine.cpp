@@ -380,7 +380,12 @@ CallDelay Engine::loop_faults(bool after_wait) {
   // A wake latency: the controller is that late, so its call is served then (the World moves on
   // to it); the reply's hold carries it and any extra CPU onto the controller's clock.
   const CallDelay late = world_->bridge_call(after_wait);
-  if (late.before_ns > 0) world_->advance_to(world_->now() + SimTime(late.before_ns));
+  if (late.before_ns > 0) {
+    SimTime to = world_->now() + SimTime(late.before_ns);
+    // Virtual time: not past the run's end (the bridge stops the controller's clock there too).
+    if (virtual_ && duration_ > SimTime{0}) to = std::min(to, std::max(world_->now(), duration_));
+    world_->advance_to(to);
+  }
   return late;
 }
 

@@ -235,6 +235,7 @@ FaultSpec read_fault(Options& o, std::string where) {
                          "transfers (bus faults), steps (spike) or samples (dropout)",
                          f.kind_name));
     f.probability = o.number("probability", 1.0, 0.0, 1.0);
+    if (*f.probability == 0.0) o.fail("probability", "probability = 0 never picks a match");
     ++triggers;
   }
   if (o.has("burst")) {
@@ -277,6 +278,73 @@ FaultSpec read_fault(Options& o, std::string where) {
     if (v == idle) o.fail(key, fmt::format("{} = {} does nothing", key, idle));
     return v;
   };
+  // A delay's law (docs/faults.md "Delay distributions"): delay_ms, or samples_ms, and a spread.
+  auto read_distribution = [&] {
+    using Shape = DelayDistribution::Shape;
+    static constexpr std::pair<std::string_view, Shape> kShapes[] = {
+        {"constant", Shape::kConstant},
+        {"uniform", Shape::kUniform},
+        {"normal", Shape::kNormal},
+        {"pareto", Shape::kPareto},
+        {"paretonormal", Shape::kParetoNormal},
+        {"empirical", Shape::kEmpirical}};
+    const std::string shape = o.string("distribution", "constant");
+    const auto it = std::find_if(std::begin(kShapes), std::end(kShapes),
+                                 [&](const auto& k) { return k.first == shape; });
+    if (it == std::end(kShapes)) {
+      std::vector<std::string> names;
+      for (const auto& k : kShapes) names.emplace_back(k.first);
+      o.fail("distribution", fmt::format("\"{}\"{}: expected one of {}", shape,
+                                         did_you_mean(shape, names), name_list(names)));
+    }
+    f.delay.shape = it->second;
+    if (f.delay.shape == Shape::kEmpirical) {
+      // A measured table (e.g. a real Raspberry Pi's transfer latencies), not a formula.
+      if (!o.has("samples_ms"))
+        o.fail("samples_ms", "an empirical delay needs samples_ms (the measured delays)");
+      f.delay.samples_ms = o.numbers("samples_ms");
+      if (f.delay.samples_ms.size() < 2)
+        o.fail("samples_ms", "an empirical delay needs at least 2 samples");
+      for (const double v : f.delay.samples_ms)
+        if (v < 0.0 || v > 60'000.0)
+          o.fail("samples_ms", fmt::format("{} ms is outside 0..60000 ms", v));
+      std::sort(f.delay.samples_ms.begin(), f.delay.samples_ms.end());
+      if (f.delay.samples_ms.back() == 0.0) o.fail("samples_ms", "every sample is 0: no delay");
+    } else {
+      f.delay.ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
+      if (f.delay.ms < 1e-6)
+        o.fail("delay_ms",
+               fmt::format("{} ms is below the 1 ns the clock resolves: no delay", f.delay.ms));
+    }
+    const bool spread = f.delay.shape != Shape::kConstant && f.delay.shape != Shape::kEmpirical;
+    if (spread) {
+      if (!o.has("jitter_ms"))
+        o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms", shape));
+      f.delay.jitter_ms = o.number("jitter_ms", 0.0, 0.0, 60'000.0);
+      if (f.delay.shape == Shape::kUniform && f.delay.jitter_ms > f.delay.ms)
+        o.fail("jitter_ms",
+               fmt::format("{} ms is more than delay_ms {}: a uniform delay on [delay_ms - "
+                           "jitter_ms, delay_ms + jitter_ms] would be negative",
+                           f.delay.jitter_ms, f.delay.ms));
+      if (f.delay.jitter_ms == 0.0)
+        o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms > 0 (jitter_ms = 0 is "
+                                        "distribution = \"constant\")",
+                                        shape));
+      // Every delay is at most 60 s: a law that reaches beyond would be cut, not drawn.
+      const double top = f.delay.shape == Shape::kUniform  ? f.delay.ms + f.delay.jitter_ms
+                         : f.delay.shape == Shape::kNormal ? f.delay.ms + 3.0 * f.delay.jitter_ms
+                                                           : 0.0;
+      if (top > 60'000.0)
+        o.fail("jitter_ms", fmt::format("this {} delay reaches {} ms, beyond the 60000 ms a "
+                                        "delay may last",
+                                        shape, top));
+    }
+    if (o.has("correlation")) {
+      if (f.delay.shape == Shape::kConstant)
+        o.fail("correlation", "a constant delay has nothing to correlate");
+      f.delay.correlation = o.number("correlation", 0.0, 0.0, 0.999);
+    }
+  };
   switch (f.kind) {
     case FaultKind::kNackData:
       f.byte = static_cast<std::uint32_t>(o.integer("byte", 1, 1, 8192));
@@ -284,70 +352,9 @@ FaultSpec read_fault(Options& o, std::string where) {
     case FaultKind::kBusDelay:
     case FaultKind::kCallCpu:
     case FaultKind::kLoopCpu:
-    case FaultKind::kWakeLatency: {
-      using Shape = DelayDistribution::Shape;
-      static constexpr std::pair<std::string_view, Shape> kShapes[] = {
-          {"constant", Shape::kConstant},
-          {"uniform", Shape::kUniform},
-          {"normal", Shape::kNormal},
-          {"pareto", Shape::kPareto},
-          {"paretonormal", Shape::kParetoNormal},
-          {"empirical", Shape::kEmpirical}};
-      const std::string shape = o.string("distribution", "constant");
-      const auto it = std::find_if(std::begin(kShapes), std::end(kShapes),
-                                   [&](const auto& k) { return k.first == shape; });
-      if (it == std::end(kShapes)) {
-        std::vector<std::string> names;
-        for (const auto& k : kShapes) names.emplace_back(k.first);
-        o.fail("distribution", fmt::format("\"{}\"{}: expected one of {}", shape,
-                                           did_you_mean(shape, names), name_list(names)));
-      }
-      f.delay.shape = it->second;
-      if (f.delay.shape == Shape::kEmpirical) {
-        // A measured table (e.g. a real Raspberry Pi's transfer latencies), not a formula.
-        if (!o.has("samples_ms"))
-          o.fail("samples_ms", "an empirical delay needs samples_ms (the measured delays)");
-        f.delay.samples_ms = o.numbers("samples_ms");
-        if (f.delay.samples_ms.size() < 2)
-          o.fail("samples_ms", "an empirical delay needs at least 2 samples");
-        for (const double v : f.delay.samples_ms)
-          if (v < 0.0 || v > 60'000.0)
-            o.fail("samples_ms", fmt::format("{} ms is outside 0..60000 ms", v));
-        std::sort(f.delay.samples_ms.begin(), f.delay.samples_ms.end());
-        if (f.delay.samples_ms.back() == 0.0) o.fail("samples_ms", "every sample is 0: no delay");
-      } else {
-        f.delay.ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
-      }
-      const bool spread = f.delay.shape != Shape::kConstant && f.delay.shape != Shape::kEmpirical;
-      if (spread) {
-        if (!o.has("jitter_ms"))
-          o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms", shape));
-        f.delay.jitter_ms = o.number("jitter_ms", 0.0, 0.0, 60'000.0);
-        if (f.delay.shape == Shape::kUniform && f.delay.jitter_ms > f.delay.ms)
-          o.fail("jitter_ms",
-                 fmt::format("{} ms is more than delay_ms {}: a uniform delay on [delay_ms - "
-                             "jitter_ms, delay_ms + jitter_ms] would be negative",
-                             f.delay.jitter_ms, f.delay.ms));
-        if (f.delay.jitter_ms == 0.0)
-          o.fail("jitter_ms", fmt::format("a {} delay needs jitter_ms > 0 (jitter_ms = 0 is "
-                                          "distribution = \"constant\")",
-                                          shape));
-        // Every delay is at most 60 s: a law that reaches beyond would be cut, not drawn.
-        const double top = f.delay.shape == Shape::kUniform  ? f.delay.ms + f.delay.jitter_ms
-                           : f.delay.shape == Shape::kNormal ? f.delay.ms + 3.0 * f.delay.jitter_ms
-                                                             : 0.0;
-        if (top > 60'000.0)
-          o.fail("jitter_ms", fmt::format("this {} delay reaches {} ms, beyond the 60000 ms a "
-                                          "delay may last",
-                                          shape, top));
-      }
-      if (o.has("correlation")) {
-        if (f.delay.shape == Shape::kConstant)
-          o.fail("correlation", "a constant delay has nothing to correlate");
-        f.delay.correlation = o.number("correlation", 0.0, 0.0, 0.999);
-      }
+    case FaultKind::kWakeLatency:
+      read_distribution();
       break;
-    }
     case FaultKind::kBitflip:
       f.bit_rate = effect("bit_rate", 0.0, 1.0, 0.0);  // per reply bit
       break;
@@ -367,7 +374,28 @@ FaultSpec read_fault(Options& o, std::string where) {
       f.amplitude = effect("amplitude", -1e300, 1e300, 0.0);
       break;
     case FaultKind::kTransportDelay:
-      f.delay_ms = effect("delay_ms", 0.0, 60'000.0, 0.0);
+      if (o.has("ramp_to_ms")) {
+        // A length that changes linearly over the window: a sweep in one run.
+        f.delay_ms = o.number("delay_ms", 0.0, 0.0, 60'000.0);
+        f.ramp_to_ms = o.number("ramp_to_ms", 0.0, 0.0, 60'000.0);
+        if (!o.has("for_s"))
+          o.fail("ramp_to_ms", "a delay ramp needs for_s: the time it takes to reach ramp_to_ms");
+        if (o.has("after_event"))
+          o.fail("ramp_to_ms",
+                 "a delay ramp runs over a fixed window (from_s, for_s), not after "
+                 "an event");
+        if (*f.ramp_to_ms == f.delay_ms)
+          o.fail("ramp_to_ms",
+                 fmt::format("{} ms is delay_ms: that is a constant delay", *f.ramp_to_ms));
+        if (o.has("distribution"))
+          o.fail("distribution", "a delay ramp has no distribution (give one or the other)");
+        break;
+      }
+      // A constant length, or a new one drawn at each plant step (a jittery delay line).
+      read_distribution();
+      f.delay_ms = f.delay.shape == DelayDistribution::Shape::kEmpirical
+                       ? f.delay.samples_ms[f.delay.samples_ms.size() / 2]
+                       : f.delay.ms;
       break;
     case FaultKind::kClipped:
       if (!o.has("min_v") && !o.has("max_v"))
@@ -408,6 +436,11 @@ FaultSpec read_fault(Options& o, std::string where) {
       {FaultKind::kNoise, "stddev"},
       {FaultKind::kSpike, "amplitude"},
       {FaultKind::kTransportDelay, "delay_ms"},
+      {FaultKind::kTransportDelay, "distribution"},
+      {FaultKind::kTransportDelay, "jitter_ms"},
+      {FaultKind::kTransportDelay, "correlation"},
+      {FaultKind::kTransportDelay, "samples_ms"},
+      {FaultKind::kTransportDelay, "ramp_to_ms"},
       {FaultKind::kClipped, "min_v"},
       {FaultKind::kClipped, "max_v"}};
   for (const auto& [k, key] : kKeys)

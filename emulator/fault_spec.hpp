@@ -175,7 +175,8 @@ struct FaultSpec {
   // What: the kind's parameters.
   std::uint32_t byte = 1;                ///< nack_data: the data byte refused (1-based)
   DelayDistribution delay;               ///< delay (bus)
-  double delay_ms = 0.0;                 ///< delay (signal)
+  double delay_ms = 0.0;                 ///< delay (signal): its length (the median if empirical)
+  std::optional<double> ramp_to_ms;      ///< delay (signal): the length at the window's end
   double bit_rate = 0.0;                 ///< bitflip
   std::optional<double> value;           ///< stuck
   double offset = 0.0, scale = 1.0;      ///< offset, scale

@@ -276,6 +276,17 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
     if (!spec.after_event.empty()) f.from_ns = f.until_ns = INT64_MAX;  // until its event comes
     const std::size_t index = faults_.size();
     if (replay_) f.replay = &replay_->per_fault[index];
+    if (spec.kind == FaultKind::kTransportDelay) {
+      using Shape = DelayDistribution::Shape;
+      const DelayDistribution& d = spec.delay;
+      const double ms = spec.ramp_to_ms                ? std::max(spec.delay_ms, *spec.ramp_to_ms)
+                        : d.shape == Shape::kConstant  ? spec.delay_ms
+                        : d.shape == Shape::kUniform   ? d.ms + d.jitter_ms
+                        : d.shape == Shape::kNormal    ? d.ms + 3.0 * d.jitter_ms
+                        : d.shape == Shape::kEmpirical ? d.samples_ms.back()
+                                                       : 60'000.0;  // a Pareto tail
+      f.max_delay_ns = to_ns(std::min(ms, 60'000.0) * 1e-3);
+    }
     if (spec.on_bus) {
       f.bus = *parse_bus_target(spec.target);  // checked at resolve
       if (std::find(buses_with_faults_.begin(), buses_with_faults_.end(), f.bus.bus) ==
@@ -697,11 +708,34 @@ CallDelay FaultInjector::bridge_call(SimTime now, std::uint64_t seq, bool after_
     const double ms =
         std::clamp(drawn(f, seq, effect, [&] { return draw_delay_ms(f); }), 0.0, 60'000.0);
     const auto ns = static_cast<std::int64_t>(std::llround(ms * 1e6));
-    if (ns == 0) continue;  // a draw of 0 changed nothing: not applied
+    if (ns == 0) {
+      // A draw of 0 changed nothing: logged (a replay takes it from the log), not applied.
+      record(f, FaultRecord{now, seq, f.spec, effect, ms, {}});
+      continue;
+    }
     (k == FaultKind::kWakeLatency ? d.before_ns : d.after_ns) += ns;
     applied(f, now, seq, effect, ms);
   }
   return d;
+}
+
+std::int64_t FaultInjector::delay_ns(State& f, SimTime now, std::int64_t sample,
+                                     std::uint64_t seq) {
+  const FaultSpec& s = *f.spec;
+  if (s.ramp_to_ms) {
+    const double at = static_cast<double>(now.count() - f.from_ns) /
+                      static_cast<double>(std::max<std::int64_t>(1, f.until_ns - f.from_ns));
+    return to_ns((s.delay_ms + (*s.ramp_to_ms - s.delay_ms) * std::clamp(at, 0.0, 1.0)) * 1e-3);
+  }
+  if (s.delay.shape == DelayDistribution::Shape::kConstant) return to_ns(s.delay_ms * 1e-3);
+  // A new length each plant step, held over the instants the step is cut at; each one recorded.
+  if (f.step_seen != sample) {
+    f.step_seen = sample;
+    f.step_value =
+        std::clamp(drawn(f, seq, "delay", [&] { return draw_delay_ms(f); }), 0.0, 60'000.0);
+    record(f, FaultRecord{now, seq, &s, "delay", f.step_value, {}});
+  }
+  return to_ns(f.step_value * 1e-3);
 }
 
 SimTime FaultInjector::next_deadline(SimTime now) const {
@@ -709,7 +743,17 @@ SimTime FaultInjector::next_deadline(SimTime now) const {
   for (const State& f : faults_) {
     if (f.spec->kind != FaultKind::kTransportDelay || !f.held_source || now.count() >= f.until_ns)
       continue;
-    const std::int64_t d = to_ns(f.spec->delay_ms * 1e-3);
+    // The length now (a ramp or a drawn length changes it: exact for a constant one).
+    const FaultSpec& s = *f.spec;
+    const double ms =
+        s.ramp_to_ms ? s.delay_ms + (*s.ramp_to_ms - s.delay_ms) *
+                                        std::clamp(static_cast<double>(now.count() - f.from_ns) /
+                                                       static_cast<double>(std::max<std::int64_t>(
+                                                           1, f.until_ns - f.from_ns)),
+                                                   0.0, 1.0)
+        : s.delay.shape != DelayDistribution::Shape::kConstant && f.step_seen >= 0 ? f.step_value
+                                                                                   : s.delay_ms;
+    const std::int64_t d = to_ns(ms * 1e-3);
     for (const auto& [t, v] : f.history)
       if (t + d > now.count()) {
         next = std::min(next, SimTime(std::max(t + d, f.from_ns)));
@@ -730,20 +774,24 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v, std::int64_t
   if (s.kind == FaultKind::kTransportDelay) {
     if (!f.held_source || f.history.empty() || f.history.back().second != v)
       f.history.emplace_back(now.count(), v);
-    const std::int64_t back = now.count() - to_ns(s.delay_ms * 1e-3);
-    while (f.history.size() > 2 && f.history[1].first <= back) f.history.pop_front();
-    if (in_window(f, now) && f.held_source) {
-      // The value the source had at now - d (before the first sample: the first value).
-      out = f.history.size() > 1 && f.history[1].first <= back ? f.history[1].second
-                                                               : f.history.front().second;
-    } else if (in_window(f, now)) {
-      const auto& [t0, v0] = f.history.front();
-      out = v0;  // before the first sample: the first value
-      if (f.history.size() > 1 && back > t0) {
-        const auto& [t1, v1] = f.history[1];
-        out = back >= t1
-                  ? v1
-                  : v0 + (v1 - v0) * static_cast<double>(back - t0) / static_cast<double>(t1 - t0);
+    // Keep what the longest delay the law can give still reaches back to.
+    const std::int64_t oldest = now.count() - f.max_delay_ns;
+    while (f.history.size() > 2 && f.history[1].first <= oldest) f.history.pop_front();
+    if (in_window(f, now)) {
+      const std::int64_t back = now.count() - delay_ns(f, now, sample, step_no);
+      // The first sample after now - d, and the one before it (before the first: the first).
+      const auto after =
+          std::upper_bound(f.history.begin(), f.history.end(), back,
+                           [](std::int64_t b, const auto& e) { return b < e.first; });
+      if (after == f.history.begin()) {
+        out = f.history.front().second;
+      } else {
+        const auto& [t0, v0] = *(after - 1);
+        out = v0;  // a device's output held its value; a plant output is interpolated
+        if (!f.held_source && after != f.history.end() && back > t0) {
+          const auto& [t1, v1] = *after;
+          out = v0 + (v1 - v0) * static_cast<double>(back - t0) / static_cast<double>(t1 - t0);
+        }
       }
     }
   }
@@ -907,7 +955,9 @@ FaultReplay parse_fault_replay(std::string_view all, const std::string& file,
       e.value = j["value"].get<double>();
     }
     // A delay the scenario could not have drawn (a delay is 0..60000 ms) is not replayed.
-    if (draws_delay(it->kind) && (!e.value || *e.value < 0.0 || *e.value > 60'000.0))
+    if ((draws_delay(it->kind) ||
+         (it->kind == FaultKind::kTransportDelay && e.effect == "delay")) &&
+        (!e.value || *e.value < 0.0 || *e.value > 60'000.0))
       fail("key 'value': a delay's value is its length, 0..60000 ms");
     if (j.contains("bits")) {
       if (!j["bits"].is_array()) fail("key 'bits': expected an array of bit numbers");

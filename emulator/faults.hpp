@@ -203,6 +203,7 @@ class FaultInjector {
     /// a write, a device's tick), so the line keeps its changes and delivers each exactly d late;
     /// from the plant it is continuous, and the line interpolates between its samples.
     bool held_source = false;
+    std::int64_t max_delay_ns = 0;  ///< delay: the longest its law gives (the line keeps that much)
   };
   [[nodiscard]] bool in_window(const State& f, SimTime now) const {
     return now.count() >= f.from_ns && now.count() < f.until_ns;
@@ -221,6 +222,8 @@ class FaultInjector {
                std::optional<double> value = std::nullopt, std::vector<std::uint32_t> bits = {});
   /// `sample`: what one noise draw or spike pick holds for (the plant step, or the instant).
   double apply_signal(State& f, SimTime now, double v, std::int64_t sample);
+  /// A transport delay's length at `now` (constant, a ramp, or this sample's draw), ns.
+  std::int64_t delay_ns(State& f, SimTime now, std::int64_t sample, std::uint64_t seq);
 
   /// The signal faults on one wire, and when any of them can act: from the earliest window start
   /// (a delay line records always) to the latest end, or while one is active.

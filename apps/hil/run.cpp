@@ -178,7 +178,11 @@ void print_summary(const nlohmann::json& summary, const std::string& scenario_na
   std::cout << fmt::format(
       "\nhil {}: {} ({:.2f} s of {} time in {:.2f} s wall{})\n", command, scenario_name, engine_s,
       time_mode, wall_s,
-      virtual_time && wall_s > 0 ? fmt::format(", {:.0f}x real time", engine_s / wall_s) : "");
+      virtual_time && wall_s > 0
+          ? fmt::format(fmt::runtime(engine_s / wall_s >= 10 ? ", {:.0f}x real time"
+                                                             : ", {:.2g}x real time"),
+                        engine_s / wall_s)
+          : "");
   if (!program.empty())
     std::cout << fmt::format("  controller: {} — {}, {}\n", program, how, status);
   const auto& m = summary.contains("metrics") ? summary["metrics"] : nlohmann::json::object();
@@ -847,6 +851,9 @@ int run(const RunOptions& o) {
     extra["emulator_cpu_percent"] = wall_s > 0 ? 100.0 * cpu_seconds(self) / wall_s : 0.0;
     engine->flush();
     engine_summary = engine->summary(nlohmann::json::object());
+    // The server first: its sessions tell the engine they are gone as they close (a session still
+    // open after the controller was killed must not reach an engine that is gone).
+    server.reset();
     engine.reset();  // flushes and closes the files
     summary = engine_summary;
   } else {

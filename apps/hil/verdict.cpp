@@ -278,8 +278,13 @@ Verdict decide(const Inputs& in) {
       std::all_of(s.faults.begin(), s.faults.end(), [](const auto& f) { return f.optional; });
   if (!have_results && !every_fault_optional)
     cause("invalid", "fault_not_applied",
-          "the scenario declares faults, but the engine reported no results: none of them took "
-          "effect");
+          c.started && c.status_known && !c.exited
+              ? fmt::format("the scenario declares faults, but the engine's results were lost "
+                            "(the controller was killed by {} before it reported them): whether "
+                            "they took effect is unknown",
+                            signal_name(c.signal))
+              : std::string("the scenario declares faults, but the engine reported no results: "
+                            "none of them took effect"));
   if (have_results && !s.faults.empty()) {
     const bool reported = in.engine.contains("faults") && in.engine["faults"].is_object() &&
                           in.engine["faults"].contains("declared") &&

@@ -441,7 +441,11 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
                                                                             : "an I2C transfer";
   enter(what);
   const auto t = static_cast<std::uint64_t>(clock_->now());
-  const std::uint8_t waited = clock_->take_waited() ? 1 : 0;
+  // This thread's first call since it waited (a thread the runtime does not know: the clock's).
+  VThread* me = self();
+  const bool clock_waited = clock_->take_waited();
+  const std::uint8_t waited =
+      (me != nullptr ? std::exchange(me->waited, false) : clock_waited) ? 1 : 0;
   if (auto* i2c = std::get_if<wire::I2cTransfer>(&request.body)) {
     i2c->time_ns = t;
     i2c->after_wait = waited;
@@ -459,17 +463,18 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
     charge_timeout(reply, timeout);
     if (auto* r = std::get_if<wire::I2cReply>(&reply.body)) {
       auto hold = static_cast<std::int64_t>(r->hold_ns);
-      // An adapter timeout (an injected fault, docs/faults.md) waits at most until the run's
-      // stop: a huge I2C_TIMEOUT must not carry the controller's clock (and the World) hours past
-      // the end.
+      // Any hold (an injected timeout, a delay, a loop fault) ends at most at the run's stop: it
+      // must not carry the controller's clock (and the World) past the end.
       const std::int64_t stop = clock_->next_stop();
-      if (r->status == protocol::I2cStatus::kTimeout && stop != kNever)
-        hold = std::clamp<std::int64_t>(stop - clock_->now(), 0, hold);
+      if (stop != kNever) hold = std::clamp<std::int64_t>(stop - clock_->now(), 0, hold);
       clock_->advance_by(hold);  // the bus time, on the controller's clock
       r->hold_ns = 0;
     }
     if (auto* r = std::get_if<wire::DaqReply>(&reply.body)) {
-      clock_->advance_by(static_cast<std::int64_t>(r->hold_ns));  // a loop fault's share
+      auto hold = static_cast<std::int64_t>(r->hold_ns);  // a loop fault's share
+      const std::int64_t stop = clock_->next_stop();
+      if (stop != kNever) hold = std::clamp<std::int64_t>(stop - clock_->now(), 0, hold);
+      clock_->advance_by(hold);
       r->hold_ns = 0;
     }
   }

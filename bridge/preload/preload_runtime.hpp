@@ -89,6 +89,9 @@ struct VThread {
   std::uint64_t progress = 0;            ///< bridge calls entered (the watchdog's heartbeat)
   pthread_cond_t cv = PTHREAD_COND_INITIALIZER;
   int pending_stop = 0;  ///< a stop signal to raise in this thread at its next chance
+  /// It came back from a wait (a sleep, timer, poll or condition variable) since its last bridge
+  /// call: its next one is its first after a wait (WIRE.md `after_wait`; loop faults).
+  bool waited = false;
 };
 
 class PreloadRuntime final : public Runtime {

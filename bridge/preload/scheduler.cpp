@@ -246,6 +246,7 @@ Wake PreloadRuntime::block(WaitKind kind, const void* object, std::int64_t deadl
       if (kind == WaitKind::kCond) --cond_waiters_;
       if (kind == WaitKind::kMutex) --mutex_waiters_;
       w = me->wake;
+      if (kind != WaitKind::kMutex && kind != WaitKind::kJoin) me->waited = true;
       if (w == Wake::kSignal) {
         sig = me->pending_stop;
         me->pending_stop = 0;
@@ -276,6 +277,7 @@ WaitEnd PreloadRuntime::wait_deadline(std::int64_t deadline, WaitKind kind, cons
         const std::int64_t stop = clock_->next_stop();
         if (deadline <= stop) {
           if (deadline == kNever) return WaitEnd::kOutside;
+          if (VThread* me = self(); me != nullptr && deadline > clock_->now()) me->waited = true;
           clock_->advance_to(deadline);
           return WaitEnd::kReached;
         }

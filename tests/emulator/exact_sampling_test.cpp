@@ -164,6 +164,97 @@ delay_ms = 0.35
         << k;
 }
 
+TEST(TimeVaryingDelayTest, ARampedDelayOnAPlantOutputIsItsValueDOfTEarlier) {
+  // d(t) = 1 + (5 - 1)(t - 0.1 s)/0.2 s ms over [0.1, 0.3) s, on y = 1 V · t (x ramps from 0).
+  World w(chain_rig(R"(
+[[fault]]
+name = "sweep"
+target = "plant.y"
+kind = "delay"
+delay_ms = 1.0
+ramp_to_ms = 5.0
+from_s = 0.1
+for_s = 0.2
+)"));
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));
+  DaqChannel ai;
+  ai.range = 2;  // ±1 V: 31 µV per code; y reaches 0.3 V
+  for (const double t_ms : {150.25, 200.0, 262.5, 299.9}) {
+    w.advance_to(SimTime(static_cast<std::int64_t>(t_ms * 1e6)));
+    const double d_ms = 1.0 + 4.0 * (t_ms - 100.0) / 200.0;
+    EXPECT_EQ(b.sample(ai), static_cast<std::uint32_t>(protocol::pci6221::code_for(
+                                dac_of_1v() * (t_ms - d_ms) * 1e-3, 1.0)))
+        << t_ms;
+  }
+  w.advance_to(milliseconds(320));  // after the window: the signal as it is
+  EXPECT_EQ(b.sample(ai),
+            static_cast<std::uint32_t>(protocol::pci6221::code_for(dac_of_1v() * 0.320, 1.0)));
+}
+
+TEST(TimeVaryingDelayTest, AJitteryDelayDrawsALengthEachStepAndRecordsIt) {
+  World w(chain_rig(R"(
+[[fault]]
+name = "jitter"
+target = "plant.y"
+kind = "delay"
+delay_ms = 2.0
+distribution = "uniform"
+jitter_ms = 1.0
+from_s = 0.01
+for_s = 0.02
+)"));
+  std::vector<FaultRecord> records;
+  w.faults()->on_record([&](const FaultRecord& r) { records.push_back(r); });
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));
+  DaqChannel ai;
+  ai.range = 3;  // ±0.2 V
+  std::vector<std::pair<int, std::uint32_t>> read;
+  for (int ms = 1; ms <= 40; ++ms) {
+    w.advance_to(milliseconds(ms));
+    read.emplace_back(ms, b.sample(ai));
+  }
+  std::vector<double> drawn;
+  for (const FaultRecord& r : records)
+    if (r.effect == "delay") drawn.push_back(*r.value);
+  ASSERT_EQ(drawn.size(), 20u);  // one length per plant step of the 20 ms window
+  for (std::size_t k = 0; k < drawn.size(); ++k) {
+    EXPECT_GE(drawn[k], 1.0);
+    EXPECT_LE(drawn[k], 3.0);
+    // At step 10 + k the converter reads y(t - d_k): the ramp, d_k ms ago.
+    const int ms = 10 + static_cast<int>(k);
+    EXPECT_EQ(read[static_cast<std::size_t>(ms - 1)].second,
+              ai_code_02(dac_of_1v() * (ms - drawn[k]) * 1e-3))
+        << ms;
+  }
+}
+
+TEST(TimeVaryingDelayTest, WhatARampCannotBeIsRefusedAtLoad) {
+  auto error = [](const std::string& keys) {
+    try {
+      (void)chain_rig("[[fault]]\nname = \"r\"\ntarget = \"plant.u\"\nkind = \"delay\"\n" + keys);
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(error("delay_ms = 0.0\nramp_to_ms = 10.0\nfor_s = 1.0\n"), "accepted");
+  EXPECT_NE(error("delay_ms = 1.0\nramp_to_ms = 10.0\n").find("a delay ramp needs for_s"),
+            std::string::npos);
+  EXPECT_NE(error("delay_ms = 4.0\nramp_to_ms = 4.0\nfor_s = 1.0\n").find("a constant delay"),
+            std::string::npos);
+  EXPECT_NE(error("delay_ms = 1.0\nramp_to_ms = 3.0\nfor_s = 1.0\ndistribution = \"uniform\"\n")
+                .find("a delay ramp has no distribution"),
+            std::string::npos);
+  EXPECT_NE(
+      error("delay_ms = 1.0\nramp_to_ms = 3.0\nfor_s = 1.0\njitter_ms = 1.0\n").find("jitter_ms"),
+      std::string::npos)
+      << "a key the ramp does not read is an error";
+  EXPECT_NE(error("delay_ms = 2.0\ndistribution = \"normal\"\n").find("needs jitter_ms"),
+            std::string::npos);
+}
+
 TEST(ExactSamplingTest, TheTraceKeepsItsRowsOnTheStepGrid) {
   World w(chain_rig());
   std::vector<SimTime> rows;

@@ -211,6 +211,26 @@ kind = "stuck"
                 .find("\"stuck\" acts on a signal, not on \"loop\"; kinds on the controller loop: "
                       "call_cpu, loop_cpu, wake_latency"),
             std::string::npos);
+  // What could never act: a probability of 0, a delay below the clock's 1 ns.
+  EXPECT_NE(error(R"(
+[[fault]]
+name = "x"
+target = "loop"
+kind = "call_cpu"
+delay_ms = 1.0
+probability = 0.0
+)")
+                .find("probability = 0 never picks a match"),
+            std::string::npos);
+  EXPECT_NE(error(R"(
+[[fault]]
+name = "x"
+target = "loop"
+kind = "call_cpu"
+delay_ms = 1e-7
+)")
+                .find("below the 1 ns the clock resolves"),
+            std::string::npos);
 }
 
 }  // namespace

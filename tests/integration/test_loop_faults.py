@@ -5,6 +5,7 @@ wakes late exactly in a wake_latency's window, and its reads are served then; lo
 call_cpu make its calls return late, in virtual time on its clock and in wall time for real; the
 same seed gives the same files and a replay reproduces them; a wake latency in wall time is
 refused at load; a loop fault that never acted voids the run."""
+import datetime
 import json
 import os
 import re
@@ -17,6 +18,7 @@ import pcapng
 from hil_harness import BIN, HIL, SRC
 
 BENCH = os.path.join(SRC, "scenarios", "md25_bench.toml")
+ROBOT = os.path.join(SRC, "scenarios", "balance_robot.toml")
 PROBE = os.path.join(BIN, "fault_probe")
 FILES = ("faults.jsonl", "trace.csv", "events.jsonl", "bus.pcapng", "scenario.toml")
 
@@ -123,6 +125,79 @@ class LoopFaultTest(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("key 'kind': fault \"jitter\": wake_latency acts where the controller wakes from a wait, "
                       "which the bridge sees in virtual time only", r.stdout + r.stderr)
+
+    def test_a_draw_of_zero_is_logged_and_replays(self):
+        # An empirical law that gives 0 ms twice as often as 1 ms: the zeros change nothing (not
+        # applied) but are in the log, so a replay takes them from it.
+        sc = self.scenario('[[fault]]\nname = "z"\ntarget = "loop"\nkind = "call_cpu"\n'
+                           'distribution = "empirical"\nsamples_ms = [0.0, 0.0, 1.0]\n')
+        a, b = os.path.join(self.tmp.name, "z0"), os.path.join(self.tmp.name, "z1")
+        _, sa, _ = self.run_probe(sc, a)
+        log = lines_of(os.path.join(a, "faults.jsonl"))
+        self.assertEqual(len(log), 30)
+        zeros = sum(1 for l in log if l["value"] == 0.0)
+        self.assertGreater(zeros, 0)
+        self.assertEqual(sa["faults"]["declared"][0]["applied"], 30 - zeros)
+        _, sb, _ = self.run_probe(sc, b, "--replay-faults", os.path.join(a, "faults.jsonl"))
+        self.assertEqual(sb["verdict"]["result"], "PASS", sb["verdict"])
+        for f in FILES:
+            with open(os.path.join(a, f), "rb") as x, open(os.path.join(b, f), "rb") as y:
+                self.assertEqual(x.read(), y.read(), f)
+
+    def test_each_thread_is_late_after_its_own_wait(self):
+        # threads_probe --two-loops: a 20 ms loop reading MD25 register 13 and a second thread
+        # reading register 10 three times, then sleeping 7 ms. A wake latency makes each thread's
+        # first read after its own wait late, not whichever thread calls first.
+        sc = self.scenario('[[fault]]\nname = "w"\ntarget = "loop"\nkind = "wake_latency"\ndelay_ms = 4.0\n',
+                           name="two")
+        sc2 = os.path.join(self.tmp.name, "two_at_duration.toml")
+        with open(sc2, "w") as f:
+            f.write(f'extends = "{sc}"\n[run]\nends = "at_duration"\nduration_s = 0.5\n')
+        out = os.path.join(self.tmp.name, "two")
+        r = subprocess.run([HIL, "--log-level", "warn", "run", sc2, "--out", out, "--",
+                            os.path.join(BIN, "threads_probe"), "--two-loops"], capture_output=True, text=True,
+                           timeout=120)
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+        self.assertEqual(summary["verdict"]["result"], "PASS", r.stdout + r.stderr)
+        # Engine time of each write on the bus (the pcap's clock is the virtual epoch's).
+        epoch_ns = int(datetime.datetime(2026, 1, 1, tzinfo=datetime.timezone.utc).timestamp()) * 10**9
+        writes = [((p["t_ns"] - epoch_ns) / 1e9, p["data"][:1])
+                  for p in pcapng.records(os.path.join(out, "bus.pcapng")) if not p["flags"] & 1]
+        loop = [t for t, reg in writes if reg == b"\x0d"]
+        other = [t for t, reg in writes if reg == b"\x0a"]
+        self.assertGreater(len(loop), 20)
+        self.assertGreater(len(other), 90)
+        # Each effect is logged at the instant the thread woke; its read is on the bus 4 ms later.
+        woke = [l["t"] for l in lines_of(os.path.join(out, "faults.jsonl"))]
+        late = lambda t: any(abs(t - 0.004 - w) < 2e-6 for w in woke)
+        # Every cycle of the loop after its first (no wait before that one) is late; of the second
+        # thread's three reads, only the first after its own sleep.
+        self.assertEqual([k for k, t in enumerate(loop) if not late(t) and t < 0.5], [0])
+        # (Nothing acts at or after the end of the run, 0.5 s: the reads after the stop are as they are.)
+        self.assertEqual([k for k, t in enumerate(other) if late(t)],
+                         [k for k in range(3, len(other), 3) if other[k] < 0.5])
+
+    def test_a_long_loop_delay_ends_at_the_runs_stop_in_both_engines(self):
+        # balance_pid, which stops cleanly on SIGINT: its 400th wake made 60 s late. The controller
+        # is stopped at 10 s as always (SIGINT, then it exits), not carried to 68 s and killed.
+        path = os.path.join(self.tmp.name, "huge.toml")
+        with open(path, "w") as f:
+            f.write(f'extends = "{ROBOT}"\n[[fault]]\nname = "huge"\ntarget = "loop"\nkind = "wake_latency"\n'
+                    'delay_ms = 60000.0\nat_transfer = 400\n')
+        for engine in ("in-process", "served", "served"):
+            with self.subTest(engine=engine):
+                out = os.path.join(self.tmp.name, "huge-" + engine + str(len(os.listdir(self.tmp.name))))
+                r = subprocess.run([HIL, "--log-level", "warn", "run", path, "--out", out, "--engine", engine],
+                                   capture_output=True, text=True, timeout=120)
+                self.assertNotEqual(r.returncode, 139, r.stderr)  # the served engine once crashed here
+                with open(os.path.join(out, "summary.json")) as f:
+                    s = json.load(f)
+                self.assertNotEqual(s["verdict"].get("how"), "did_not_stop", s["verdict"])
+                self.assertLessEqual(s["engine_time_s"], 10.0 + 0.5, s)
+                self.assertEqual(s["faults"]["declared"][0]["applied"], 1)
+                times = [p["t_ns"] / 1e9 for p in pcapng.records(os.path.join(out, "bus.pcapng"))]
+                self.assertLess(max(times) - min(times), 10.5)  # the shutdown writes after the stop
 
     def test_a_loop_fault_that_never_acted_voids_the_run(self):
         # The probe's loop ends at 0.3 s: a window from 0.5 s meets no call.

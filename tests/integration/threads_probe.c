@@ -14,6 +14,10 @@
 //   threads_probe --reuse         one worker after another, each joined; libc reuses a joined
 //                                 thread's handle, and each join must wait for its own worker
 //                                 (which sleeps 10 ms and reads the MD25), then runs until SIGINT.
+//   threads_probe --two-loops     the 20 ms control loop (MD25 register 13) and a second thread
+//                                 that reads register 10 three times back to back, then sleeps
+//                                 7 ms, over and over; ends on SIGINT (loop faults act on each
+//                                 thread's own first call after its own wait).
 //   threads_probe --poll          a helper thread reads the clock before the control thread has
 //                                 opened a device (during its first sleep), then waits in poll()
 //                                 and select() timeouts and prints; the control thread runs a 20 ms
@@ -301,6 +305,30 @@ static int run_poll(void) {
   return 0;
 }
 
+static void* second_loop(void* arg) {
+  const int fd = *(const int*)arg;
+  union i2c_smbus_data data;
+  struct i2c_smbus_ioctl_data args = {I2C_SMBUS_READ, 10, I2C_SMBUS_BYTE_DATA, &data};
+  while (!__atomic_load_n(&quit, __ATOMIC_ACQUIRE)) {
+    for (int i = 0; i < 3; i++) ioctl(fd, I2C_SMBUS, &args);
+    usleep(7000);
+  }
+  return NULL;
+}
+
+static int run_two_loops(void) {
+  static int fd;
+  fd = open_md25();
+  if (fd < 0) return 2;
+  pthread_t t;
+  if (pthread_create(&t, NULL, second_loop, &fd) != 0) return 3;
+  if (control_loop(fd, NULL) != 0) return 4;
+  __atomic_store_n(&quit, 1, __ATOMIC_RELEASE);
+  pthread_join(t, NULL);
+  printf("threads_probe: %ld cycles beside a second I2C thread\n", cycles);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   setvbuf(stdout, NULL, _IOLBF, 0);
   struct sigaction sa;
@@ -313,8 +341,10 @@ int main(int argc, char** argv) {
   if (argc > 1 && strcmp(argv[1], "--reuse") == 0) return run_reuse();
   if (argc > 1 && strcmp(argv[1], "--pipe") == 0) return run_pipe();
   if (argc > 1 && strcmp(argv[1], "--poll") == 0) return run_poll();
+  if (argc > 1 && strcmp(argv[1], "--two-loops") == 0) return run_two_loops();
   fprintf(
       stderr,
-      "usage: threads_probe --telemetry | --semaphore | --deadlock | --reuse | --pipe | --poll\n");
+      "usage: threads_probe --telemetry | --semaphore | --deadlock | --reuse | --pipe | --poll | "
+      "--two-loops\n");
   return 64;
 }
