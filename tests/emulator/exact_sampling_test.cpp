@@ -24,19 +24,7 @@ using std::chrono::milliseconds;
 /// ẋ = u, y = x on 1 ms plant steps; Dev1.ao0 → amplifier (gain 1, no slew limit) → plant.u and
 /// plant.y → gap sensor (1 V per m the gap grows: volts = y) → Dev1.ai0; then `faults`.
 Scenario chain_rig(const std::string& faults = "") {
-  return parse_scenario(R"(
-[time]
-step_ms = 1.0
-[plant]
-type = "linear_state_space"
-[plant.params]
-states = ["x"]
-inputs = ["u"]
-outputs = ["y"]
-A = [[0]]
-B = [[1]]
-C = [[1]]
-D = [[0]]
+  return parse_scenario("[time]\nstep_ms = 1.0\n" + test::integrator_plant() + R"(
 [[device]]
 name = "Dev1"
 type = "pci6221"
@@ -270,20 +258,8 @@ TEST(ExactSamplingTest, TheTraceKeepsItsRowsOnTheStepGrid) {
 
 /// ẋ = 1000 u, y = x rad/s into an MPU-9150's gyro Y (no noise), u from Dev1.ao0; `step_ms`.
 Scenario imu_rig(double step_ms) {
-  return parse_scenario(R"(
-[time]
-step_ms = )" + std::to_string(step_ms) +
-                            R"(
-[plant]
-type = "linear_state_space"
-[plant.params]
-states = ["x"]
-inputs = ["u"]
-outputs = ["y"]
-A = [[0]]
-B = [[1000]]
-C = [[1]]
-D = [[0]]
+  return parse_scenario(
+      "[time]\nstep_ms = " + std::to_string(step_ms) + "\n" + test::integrator_plant("1000") + R"(
 [[bus]]
 number = 1
 adapter = "bcm2835"
@@ -303,7 +279,7 @@ to = "plant.u"
 from = "plant.y"
 to = "imu.gyro_y_radps"
 )",
-                        "imu.toml");
+      "imu.toml");
 }
 
 /// GYRO_YOUT after: wake at 0.3 ms (its 1 kHz clock then ticks at 1.3, 2.3, … ms: between the

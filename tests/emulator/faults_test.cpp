@@ -17,6 +17,7 @@
 
 #include "emulator/devices/pci6221.hpp"
 #include "emulator/world.hpp"
+#include "test_support.hpp"
 
 namespace hil::emulator {
 namespace {
@@ -314,17 +315,7 @@ for_s = 0.03
 /// ẋ = u, y = x, u from the PCI-6221's ao0, y to `y_to`; `options` of Dev1; then `faults`.
 std::string integrator_rig(const std::string& y_to, const std::string& options,
                            const std::string& faults) {
-  return R"(
-[plant]
-type = "linear_state_space"
-[plant.params]
-states = ["x"]
-inputs = ["u"]
-outputs = ["y"]
-A = [[0]]
-B = [[1]]
-C = [[1]]
-D = [[0]]
+  return test::integrator_plant() + R"(
 [[device]]
 name = "Dev1"
 type = "pci6221"

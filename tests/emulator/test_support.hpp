@@ -32,6 +32,13 @@ class RecordingSink final : public emulator::EventSink {
   std::vector<Entry> entries;
 };
 
+/// A scenario's [plant] table for the integrator ẋ = b·u, y = x (states x, input u, output y).
+inline std::string integrator_plant(const std::string& b = "1") {
+  return "[plant]\ntype = \"linear_state_space\"\n[plant.params]\nstates = [\"x\"]\n"
+         "inputs = [\"u\"]\noutputs = [\"y\"]\nA = [[0]]\nB = [[" +
+         b + "]]\nC = [[1]]\nD = [[0]]\n";
+}
+
 /// A DAQ request to board Dev1 (the DAQ service tests).
 inline protocol::wire::DaqRequest daq_request(
     protocol::wire::DaqOp op, std::vector<protocol::wire::DaqChannelSpec> channels) {
