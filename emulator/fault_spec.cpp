@@ -103,6 +103,18 @@ std::optional<DaqTarget> parse_daq_target(std::string_view text) {
 
 double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::numbers::sqrt2); }
 
+double longest_delay_ms(const FaultSpec& f) {
+  using Shape = DelayDistribution::Shape;
+  const DelayDistribution& d = f.delay;
+  const double ms = f.ramp_to_ms                   ? std::max(f.delay_ms, *f.ramp_to_ms)
+                    : d.shape == Shape::kConstant  ? f.delay_ms
+                    : d.shape == Shape::kUniform   ? d.ms + d.jitter_ms
+                    : d.shape == Shape::kNormal    ? d.ms + 3.0 * d.jitter_ms
+                    : d.shape == Shape::kEmpirical ? d.samples_ms.back()
+                                                   : 60'000.0;  // a Pareto tail
+  return std::min(ms, 60'000.0);
+}
+
 double delay_quantile(const DelayDistribution& d, double u1, double u2) {
   using Shape = DelayDistribution::Shape;
   const double ms = d.ms, j = d.jitter_ms;
@@ -209,7 +221,7 @@ FaultSpec read_fault(Options& o, std::string where) {
   const bool calls = f.target_class == FaultTarget::kController;  // its matches: bridge calls
   const bool picks = f.on_bus || calls || f.kind == FaultKind::kSpike ||
                      f.kind == FaultKind::kDropout || f.kind == FaultKind::kMissedCounts ||
-                     f.kind == FaultKind::kSpuriousCounts;
+                     f.kind == FaultKind::kSpuriousCounts || f.kind == FaultKind::kClockJitter;
   const bool bursts = picks || f.kind == FaultKind::kNoise;  // noise in bursts
   int triggers = 0;
   if (o.has("at_transfer")) {
@@ -397,6 +409,25 @@ FaultSpec read_fault(Options& o, std::string where) {
                        ? f.delay.samples_ms[f.delay.samples_ms.size() / 2]
                        : f.delay.ms;
       break;
+    case FaultKind::kClockJitter: {
+      // Zero-mean: uniform on [-j, j], or normal of standard deviation j truncated at ±3j (the
+      // delay laws, shifted by their offset: delay.ms).
+      const std::string shape = o.string("distribution", "normal");
+      if (shape != "normal" && shape != "uniform")
+        o.fail("distribution", fmt::format("\"{}\": a clock's jitter is \"normal\" (jitter_ms "
+                                           "its standard deviation, truncated at ±3 jitter_ms) or "
+                                           "\"uniform\" (on ±jitter_ms)",
+                                           shape));
+      const double j = effect("jitter_ms", 0.0, 1'000.0, 0.0);
+      if (j < 1e-6)
+        o.fail("jitter_ms", fmt::format("{} ms is below the 1 ns the clock resolves", j));
+      f.delay.shape = shape == "normal" ? DelayDistribution::Shape::kNormal
+                                        : DelayDistribution::Shape::kUniform;
+      f.delay.jitter_ms = j;
+      f.delay.ms = shape == "normal" ? 3.0 * j : j;
+      if (o.has("correlation")) f.delay.correlation = o.number("correlation", 0.0, 0.0, 0.999);
+      break;
+    }
     case FaultKind::kClipped:
       if (!o.has("min_v") && !o.has("max_v"))
         o.fail("kind", "a clipped output needs min_v, max_v or both");
@@ -419,7 +450,8 @@ FaultSpec read_fault(Options& o, std::string where) {
                                 "for_s", "optional", "after_event"};
   if (f.on_bus || calls) keys.insert(keys.end(), {"at_transfer", "every_n", "probability"});
   if (f.kind == FaultKind::kSpike || f.kind == FaultKind::kDropout ||
-      f.kind == FaultKind::kMissedCounts || f.kind == FaultKind::kSpuriousCounts)
+      f.kind == FaultKind::kMissedCounts || f.kind == FaultKind::kSpuriousCounts ||
+      f.kind == FaultKind::kClockJitter)
     keys.insert(keys.end(), {"every_n", "probability"});
   if (bursts) keys.emplace_back("burst");
   static constexpr std::pair<FaultKind, std::string_view> kKeys[] = {
@@ -441,6 +473,9 @@ FaultSpec read_fault(Options& o, std::string where) {
       {FaultKind::kTransportDelay, "correlation"},
       {FaultKind::kTransportDelay, "samples_ms"},
       {FaultKind::kTransportDelay, "ramp_to_ms"},
+      {FaultKind::kClockJitter, "jitter_ms"},
+      {FaultKind::kClockJitter, "distribution"},
+      {FaultKind::kClockJitter, "correlation"},
       {FaultKind::kClipped, "min_v"},
       {FaultKind::kClipped, "max_v"}};
   for (const auto& [k, key] : kKeys)

@@ -35,7 +35,8 @@ enum class FaultKind : std::uint8_t {
   kSpike,           ///< signal + `amplitude` at the steps the trigger picks
   kTransportDelay,  ///< the signal as it was `delay_ms` earlier (a delay line)
   // device
-  kDropout,  ///< the device takes no new samples: data-ready stays clear, registers hold
+  kDropout,      ///< the device takes no new samples: data-ready stays clear, registers hold
+  kClockJitter,  ///< a DAQ board's buffered sample-clock edges each move by a drawn time (±)
   // DAQ channel (besides the signal kinds on AI and AO)
   kClipped,         ///< an AO output limited to [min_v, max_v]
   kMissedCounts,    ///< a counter misses the quadrature edges the trigger picks
@@ -68,7 +69,7 @@ struct FaultKindInfo {
   std::string_view doc;
 };
 /// Every kind. "delay" names two: kBusDelay on a bus target, kTransportDelay on a signal.
-inline constexpr std::array<FaultKindInfo, 20> kFaultKinds{{
+inline constexpr std::array<FaultKindInfo, 21> kFaultKinds{{
     {FaultKind::kNackAddress, "nack_address", FaultTarget::kBus,
      "the address byte is not acknowledged"},
     {FaultKind::kNackData, "nack_data", FaultTarget::kBus,
@@ -95,6 +96,8 @@ inline constexpr std::array<FaultKindInfo, 20> kFaultKinds{{
      "the value `delay_ms` earlier (a delay line)"},
     {FaultKind::kDropout, "dropout", FaultTarget::kDevice,
      "no new samples: data-ready stays clear, the FIFO stops, registers hold"},
+    {FaultKind::kClockJitter, "clock_jitter", FaultTarget::kDevice,
+     "each edge of a buffered acquisition's sample clock moves by a drawn time, early or late"},
     {FaultKind::kClipped, "clipped", FaultTarget::kDaq, "an AO output held within [min_v, max_v]"},
     {FaultKind::kMissedCounts, "missed_counts", FaultTarget::kDaq,
      "the counter misses the encoder edges the trigger picks"},
@@ -141,6 +144,9 @@ struct DelayDistribution {
   std::vector<double> samples_ms;  ///< empirical: sorted ascending
 };
 
+/// The longest a transport delay fault's length gets (its ramp's end, its law's top; 60 s for a
+/// Pareto tail), ms.
+double longest_delay_ms(const struct FaultSpec& f);
 /// The delay a distribution gives for the variates `u1` (and `u2`, for "paretonormal"), in ms.
 double delay_quantile(const DelayDistribution& d, double u1, double u2);
 /// The standard normal CDF Φ.

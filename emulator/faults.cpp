@@ -277,15 +277,8 @@ FaultInjector::FaultInjector(const Scenario& s, std::optional<FaultReplay> repla
     const std::size_t index = faults_.size();
     if (replay_) f.replay = &replay_->per_fault[index];
     if (spec.kind == FaultKind::kTransportDelay) {
-      using Shape = DelayDistribution::Shape;
-      const DelayDistribution& d = spec.delay;
-      const double ms = spec.ramp_to_ms                ? std::max(spec.delay_ms, *spec.ramp_to_ms)
-                        : d.shape == Shape::kConstant  ? spec.delay_ms
-                        : d.shape == Shape::kUniform   ? d.ms + d.jitter_ms
-                        : d.shape == Shape::kNormal    ? d.ms + 3.0 * d.jitter_ms
-                        : d.shape == Shape::kEmpirical ? d.samples_ms.back()
-                                                       : 60'000.0;  // a Pareto tail
-      f.max_delay_ns = to_ns(std::min(ms, 60'000.0) * 1e-3);
+      f.max_delay_ns = to_ns(longest_delay_ms(spec) * 1e-3);
+      if (spec.ramp_to_ms) f.ramp_ns = to_ns(spec.for_s);
     }
     if (spec.on_bus) {
       f.bus = *parse_bus_target(spec.target);  // checked at resolve
@@ -568,8 +561,12 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
       if (!picks(*f, seq)) continue;
       const double ms =
           std::clamp(drawn(*f, seq, "late", [&] { return draw_delay_ms(*f); }), 0.0, 60'000.0);
-      r.delay_ns += static_cast<std::uint64_t>(std::llround(ms * 1e6));
-      applied(*f, now, seq, "late", ms);
+      const auto ns = static_cast<std::uint64_t>(std::llround(ms * 1e6));
+      r.delay_ns += ns;
+      if (ns == 0)
+        record(*f, FaultRecord{now, seq, f->spec, "late", ms, {}});  // nothing later: not applied
+      else
+        applied(*f, now, seq, "late", ms);
       continue;
     }
     if (r.status != I2cStatus::kOk) continue;  // nothing was read
@@ -618,6 +615,28 @@ TransferResult FaultInjector::transfer(I2cBus& bus, std::uint8_t number,
     }
   }
   return r;
+}
+
+SimTime FaultInjector::edge_jitter(std::size_t device, SimTime nominal, std::uint64_t n,
+                                   SimTime most) {
+  for (const std::size_t i : device_faults_[device]) {
+    State& f = faults_[i];
+    if (f.spec->kind != FaultKind::kClockJitter || !in_window(f, nominal)) continue;
+    const FaultSpec& s = *f.spec;
+    if ((s.every_n != 0 || s.probability || s.burst) && !picks(f, n)) continue;
+    // The law's draw less its offset: zero-mean, within ±3 jitter_ms (normal) or ±jitter_ms.
+    const double limit = std::chrono::duration<double, std::milli>(most).count();
+    const double ms = std::clamp(
+        drawn(f, n, "edge moved", [&] { return draw_delay_ms(f) - s.delay.ms; }), -limit, limit);
+    const auto ns = static_cast<std::int64_t>(std::llround(ms * 1e6));
+    if (ns == 0) {
+      record(f, FaultRecord{nominal, n, &s, "edge moved", ms, {}});  // moved nowhere: not applied
+    } else {
+      applied(f, nominal, n, "edge moved", ms);
+    }
+    return SimTime(ns);  // the first in declaration order decides
+  }
+  return SimTime{0};
 }
 
 int FaultInjector::sample_copies(std::size_t device, SimTime t, std::uint64_t n) {
@@ -722,11 +741,7 @@ CallDelay FaultInjector::bridge_call(SimTime now, std::uint64_t seq, bool after_
 std::int64_t FaultInjector::delay_ns(State& f, SimTime now, std::int64_t sample,
                                      std::uint64_t seq) {
   const FaultSpec& s = *f.spec;
-  if (s.ramp_to_ms) {
-    const double at = static_cast<double>(now.count() - f.from_ns) /
-                      static_cast<double>(std::max<std::int64_t>(1, f.until_ns - f.from_ns));
-    return to_ns((s.delay_ms + (*s.ramp_to_ms - s.delay_ms) * std::clamp(at, 0.0, 1.0)) * 1e-3);
-  }
+  if (s.ramp_to_ms) return to_ns(ramp_ms(f, now) * 1e-3);
   if (s.delay.shape == DelayDistribution::Shape::kConstant) return to_ns(s.delay_ms * 1e-3);
   // A new length each plant step, held over the instants the step is cut at; each one recorded.
   if (f.step_seen != sample) {
@@ -738,29 +753,41 @@ std::int64_t FaultInjector::delay_ns(State& f, SimTime now, std::int64_t sample,
   return to_ns(f.step_value * 1e-3);
 }
 
-SimTime FaultInjector::next_deadline(SimTime now) const {
+SimTime FaultInjector::next_deadline(SimTime now) {
   SimTime next = SimTime::max();
-  for (const State& f : faults_) {
+  for (State& f : faults_) {
     if (f.spec->kind != FaultKind::kTransportDelay || !f.held_source || now.count() >= f.until_ns)
       continue;
     // The length now (a ramp or a drawn length changes it: exact for a constant one).
     const FaultSpec& s = *f.spec;
-    const double ms =
-        s.ramp_to_ms ? s.delay_ms + (*s.ramp_to_ms - s.delay_ms) *
-                                        std::clamp(static_cast<double>(now.count() - f.from_ns) /
-                                                       static_cast<double>(std::max<std::int64_t>(
-                                                           1, f.until_ns - f.from_ns)),
-                                                   0.0, 1.0)
-        : s.delay.shape != DelayDistribution::Shape::kConstant && f.step_seen >= 0 ? f.step_value
-                                                                                   : s.delay_ms;
+    const double ms = s.ramp_to_ms ? ramp_ms(f, now)
+                      : s.delay.shape != DelayDistribution::Shape::kConstant && f.step_seen >= 0
+                          ? f.step_value
+                          : s.delay_ms;
     const std::int64_t d = to_ns(ms * 1e-3);
-    for (const auto& [t, v] : f.history)
-      if (t + d > now.count()) {
-        next = std::min(next, SimTime(std::max(t + d, f.from_ns)));
-        break;
-      }
+    // The first change the line took in that is still to be delivered.
+    const auto it = std::upper_bound(f.changes.begin(), f.changes.end(), now.count() - d);
+    f.echo_at = f.proposed_cut;  // the World may be at it now, about to carry the wire there
+    f.proposed_cut = -1;
+    if (it == f.changes.end()) continue;
+    f.proposed_cut = std::max(*it + d, f.from_ns);
+    next = std::min(next, SimTime(f.proposed_cut));
   }
   return next;
+}
+
+bool FaultInjector::delivery_instant(std::int64_t t) const {
+  // Any held delay's (two lines on two wheels would otherwise feed each other's cuts).
+  return std::any_of(faults_.begin(), faults_.end(),
+                     [t](const State& f) { return f.proposed_cut == t || f.echo_at == t; });
+}
+
+double FaultInjector::ramp_ms(const State& f, SimTime now) const {
+  const FaultSpec& s = *f.spec;
+  // Over the window as declared (from_s, for_s), even where the run ends before it does.
+  const double at = static_cast<double>(now.count() - f.from_ns) /
+                    static_cast<double>(std::max<std::int64_t>(1, f.ramp_ns));
+  return s.delay_ms + (*s.ramp_to_ms - s.delay_ms) * std::clamp(at, 0.0, 1.0);
 }
 
 double FaultInjector::apply_signal(State& f, SimTime now, double v, std::int64_t sample) {
@@ -772,11 +799,17 @@ double FaultInjector::apply_signal(State& f, SimTime now, double v, std::int64_t
   const FaultSpec& s = *f.spec;
   double out = v;
   if (s.kind == FaultKind::kTransportDelay) {
-    if (!f.held_source || f.history.empty() || f.history.back().second != v)
+    if (!f.held_source || f.history.empty() || f.history.back().second != v) {
       f.history.emplace_back(now.count(), v);
+      // A change to deliver d later at an instant of its own, unless it came at an instant a
+      // delivery made: a source that changes at every instant (a drive's volts) would otherwise
+      // make a cut d after each cut, without end.
+      if (f.held_source && !delivery_instant(now.count())) f.changes.push_back(now.count());
+    }
     // Keep what the longest delay the law can give still reaches back to.
     const std::int64_t oldest = now.count() - f.max_delay_ns;
     while (f.history.size() > 2 && f.history[1].first <= oldest) f.history.pop_front();
+    while (!f.changes.empty() && f.changes.front() < oldest) f.changes.pop_front();
     if (in_window(f, now)) {
       const std::int64_t back = now.count() - delay_ns(f, now, sample, step_no);
       // The first sample after now - d, and the one before it (before the first: the first).
@@ -955,6 +988,14 @@ FaultReplay parse_fault_replay(std::string_view all, const std::string& file,
       e.value = j["value"].get<double>();
     }
     // A delay the scenario could not have drawn (a delay is 0..60000 ms) is not replayed.
+    // A varying transport delay's line holds only what its law reaches back to: a longer one
+    // could not be delivered as logged.
+    if (it->kind == FaultKind::kTransportDelay && e.effect == "delay" && e.value &&
+        *e.value > longest_delay_ms(*it) + 1e-9)
+      fail(
+          fmt::format("key 'value': a delay of {} ms is longer than fault \"{}\"'s law gives "
+                      "(at most {} ms)",
+                      *e.value, it->name, longest_delay_ms(*it)));
     if ((draws_delay(it->kind) ||
          (it->kind == FaultKind::kTransportDelay && e.effect == "delay")) &&
         (!e.value || *e.value < 0.0 || *e.value > 60'000.0))

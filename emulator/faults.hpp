@@ -144,7 +144,7 @@ class FaultInjector {
   /// The next instant after `now` at which a transport delay on a device's output changes what it
   /// delivers (a change the line took in, d later), or SimTime::max(): the World integrates the
   /// plant to it, so a delayed step arrives exactly d late.
-  [[nodiscard]] SimTime next_deadline(SimTime now) const;
+  SimTime next_deadline(SimTime now);
 
   /// The devices that device faults (dropout) act on, and the counters that missed_counts act on
   /// ("Dev1/ctr0"), in the order of their first fault: the World hands each one a gate that calls
@@ -157,6 +157,9 @@ class FaultInjector {
   /// How many times device `device` (index in fault_devices()) takes its `n`-th sample (from 0)
   /// at `t`, or a counter sees its `n`-th edge: 1, 0 (dropped, missed) or 2 (a spurious count).
   int sample_copies(std::size_t device, SimTime t, std::uint64_t n);
+  /// How far the `n`-th sample-clock edge (from 0) of board `device` (index in fault_devices()),
+  /// due at `nominal`, moves (clock_jitter): within ±`most`, 0 outside every window.
+  SimTime edge_jitter(std::size_t device, SimTime nominal, std::uint64_t n, SimTime most);
   /// An event of kind `kind` at `now`: opens the windows of the faults waiting for it (after_event;
   /// only its first occurrence counts).
   void on_event(std::string_view kind, SimTime now);
@@ -204,6 +207,10 @@ class FaultInjector {
     /// from the plant it is continuous, and the line interpolates between its samples.
     bool held_source = false;
     std::int64_t max_delay_ns = 0;  ///< delay: the longest its law gives (the line keeps that much)
+    std::int64_t ramp_ns = 0;       ///< delay ramp: for_s as declared (not cut at the run's end)
+    std::deque<std::int64_t> changes;  ///< held delay: the instants of changes still to deliver
+    std::int64_t proposed_cut = -1;    ///< held delay: the delivery instant last asked of the World
+    std::int64_t echo_at = -1;         ///< held delay: the one asked before it
   };
   [[nodiscard]] bool in_window(const State& f, SimTime now) const {
     return now.count() >= f.from_ns && now.count() < f.until_ns;
@@ -222,6 +229,11 @@ class FaultInjector {
                std::optional<double> value = std::nullopt, std::vector<std::uint32_t> bits = {});
   /// `sample`: what one noise draw or spike pick holds for (the plant step, or the instant).
   double apply_signal(State& f, SimTime now, double v, std::int64_t sample);
+  /// Whether `t` is an instant a held delay asked the World to cut at (a change there is the
+  /// delivery's echo, not one to deliver again).
+  [[nodiscard]] bool delivery_instant(std::int64_t t) const;
+  /// A delay ramp's length at `now`, ms.
+  [[nodiscard]] double ramp_ms(const State& f, SimTime now) const;
   /// A transport delay's length at `now` (constant, a ramp, or this sample's draw), ns.
   std::int64_t delay_ns(State& f, SimTime now, std::int64_t sample, std::uint64_t seq);
 

@@ -18,13 +18,14 @@
 
 namespace hil::emulator {
 
-/// Fixed-step RK4 on a fixed-size Eigen state (no allocation per step).
+/// Fixed-step RK4 on an Eigen state (a fixed-size one allocates nothing). The stepper is made
+/// per step, not kept in a static: the in-process engine's last steps run from the preload's
+/// destructor at exit, after the C++ runtime has destroyed thread-locals (a kept VectorXd
+/// stepper's storage was then freed twice: the controller died of SIGABRT or SIGSEGV at exit).
 template <typename State, typename Rhs>
 void rk4_step(State& x, double h, Rhs&& rhs) {
   namespace odeint = boost::numeric::odeint;
-  static thread_local odeint::runge_kutta4<State, double, State, double,
-                                           odeint::vector_space_algebra>
-      stepper;
+  odeint::runge_kutta4<State, double, State, double, odeint::vector_space_algebra> stepper;
   stepper.do_step([&](const State& s, State& d, double) { d = rhs(s); }, x, 0.0, h);
 }
 

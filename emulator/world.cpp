@@ -49,6 +49,13 @@ World::World(const Scenario& scenario, std::optional<FaultReplay> replay)
             });
         continue;
       }
+      if (Pci6221* board = daq_board(name)) {
+        // A board's own sample clock: each edge of a buffered acquisition asks how far it moves.
+        board->set_clock_jitter([this, g](std::uint64_t n, SimTime nominal, SimTime most) {
+          return faults_->edge_jitter(g, nominal, n, most);
+        });
+        continue;
+      }
       const auto at = std::find(node_names_.begin(), node_names_.end(), name);
       nodes_[static_cast<std::size_t>(at - node_names_.begin())]->set_sample_gate(
           [this, g](SimTime t, std::uint64_t n) { return faults_->sample_copies(g, t, n) != 0; });
@@ -177,6 +184,7 @@ void World::advance_to(SimTime t) {
         next = std::min(next, d);
     const bool whole = next == grid;
     step_plant(next - plant_time_);
+    ++integrations_;
     plant_time_ = next;
     now_ = plant_time_;
     if (whole)

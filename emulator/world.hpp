@@ -45,6 +45,9 @@ class World final : public EventSink {
   /// Integrates the plant and runs device timers up to `t` (never backwards).
   void advance_to(SimTime t);
   [[nodiscard]] SimTime now() const { return now_; }
+  /// How many times the plant was integrated (whole steps and the parts of steps cut at an
+  /// instant something samples it): a measure of the cost of exact sampling.
+  [[nodiscard]] std::uint64_t integrations() const { return integrations_; }
 
   /// The loop faults at one bridge call (I2C or DAQ) at the current time (docs/faults.md):
   /// `after_wait` if it is the first since the controller waited. Counts the call.
@@ -132,6 +135,7 @@ class World final : public EventSink {
   std::unique_ptr<FaultInjector> faults_;
   std::uint64_t transfers_ = 0;  ///< I2C transfers so far (a fault record's sequence number)
   std::uint64_t calls_ = 0;      ///< bridge calls so far (a loop fault record's sequence number)
+  std::uint64_t integrations_ = 0;
   std::vector<double> x_, u_, y_;
   SimTime now_{0};
   SimTime plant_time_{0};

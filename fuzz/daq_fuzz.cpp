@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // libFuzzer target: whatever DAQ requests a client sends, the World with two PCI-6221 boards
-// (and faults on their AI, AO and counter channels) must not crash or hang. Input: a sequence of
+// (and faults on their AI, AO and counter channels and Dev2's sample clock) must not crash or
+// hang. Input: a sequence of
 // [time step byte][encoded DaqRequest payload length u8][payload], decoded by the wire decoder and
 // served like `hil serve` does.
 #include <cstdint>
@@ -75,6 +76,12 @@ name = "bounce"
 target = "Dev2/ctr0"
 kind = "spurious_counts"
 every_n = 5
+[[fault]]
+name = "wobbly-clock"
+target = "Dev2"
+kind = "clock_jitter"
+jitter_ms = 0.3
+correlation = 0.9
 )";
 }  // namespace
 

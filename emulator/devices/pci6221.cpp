@@ -299,6 +299,7 @@ std::uint32_t Pci6221::start_acquisition(std::vector<DaqChannel> channels, SimTi
   a.channels = std::move(channels);
   a.period = period;
   a.next = start + period;
+  a.at = jittered(a.next, period);
   a.total = total;
   a.buffer = std::max<std::uint64_t>(buffer, total == 0 ? 1 : total);
   acquisitions_.emplace(id, std::move(a));
@@ -332,17 +333,25 @@ Pci6221::Fetch Pci6221::fetch(std::uint32_t id, std::uint64_t max_scans) {
 SimTime Pci6221::next_edge() const {
   SimTime next = SimTime::max();
   for (const auto& [id, a] : acquisitions_)
-    if (a.total == 0 || a.taken < a.total) next = std::min(next, a.next);
+    if (a.total == 0 || a.taken < a.total) next = std::min(next, a.at);
   return next;
+}
+
+SimTime Pci6221::jittered(SimTime nominal, SimTime period) {
+  if (!clock_jitter_) return nominal;
+  // At most half a period either way: the edges keep their order and their scans their slots.
+  const SimTime half = period / 2 - SimTime(1);
+  return nominal + std::clamp(clock_jitter_(edges_++, nominal, half), -half, half);
 }
 
 void Pci6221::advance(SimTime now) {
   for (auto& [id, a] : acquisitions_) {
-    while (a.next <= now && (a.total == 0 || a.taken < a.total)) {
-      converting_at_ = a.next;  // the scan's instant on the sample clock
+    while (a.at <= now && (a.total == 0 || a.taken < a.total)) {
+      converting_at_ = a.at;  // the scan's instant on the sample clock (a jittered edge's)
       for (const DaqChannel& ch : a.channels) a.data.push_back(sample(ch));
       ++a.taken;
       a.next += a.period;
+      a.at = a.total == 0 || a.taken < a.total ? jittered(a.next, a.period) : a.next;
       if (a.data.size() > a.buffer * a.channels.size()) {
         // Continuous acquisition not read fast enough: the oldest scan is overwritten.
         a.data.erase(a.data.begin(),

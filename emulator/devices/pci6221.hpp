@@ -110,6 +110,11 @@ class Pci6221 final {
   void set_ao_fault(int channel, std::function<double(double)> fault) {
     ao_fault_.at(static_cast<std::size_t>(channel)) = std::move(fault);
   }
+  /// Asked for each sample-clock edge of a buffered acquisition (the board's edge count from 0,
+  /// its nominal instant, and the most it may move either way): how far it moves (clock jitter).
+  void set_clock_jitter(std::function<SimTime(std::uint64_t, SimTime, SimTime)> jitter) {
+    clock_jitter_ = std::move(jitter);
+  }
   /// Asked at each quadrature edge that would change counter `counter`: how many times the
   /// counter sees it (0: a missed count, 2: a spurious one).
   void set_counter_gate(int counter, std::function<int()> copies) {
@@ -202,6 +207,7 @@ class Pci6221 final {
     std::uint8_t resources = 0;
     std::uint64_t owner = 0;
     SimTime next, period;
+    SimTime at;  ///< when the next scan converts: `next`, moved by the clock's jitter
     std::uint64_t total = 0, taken = 0, buffer = 0;
     std::deque<std::uint32_t> data;
     bool overwritten = false;
@@ -221,6 +227,10 @@ class Pci6221 final {
   SimTime converting_at_{0};  ///< the instant of the conversion being made (for AI faults)
   std::array<std::function<double(double)>, kAoChannels> ao_fault_;
   std::array<std::function<int()>, kCounters> counter_gate_;
+  std::function<SimTime(std::uint64_t, SimTime, SimTime)> clock_jitter_;
+  std::uint64_t edges_ = 0;  ///< sample-clock edges drawn for (the jitter's sequence number)
+  /// The instant edge `nominal` converts at, its jitter drawn (once per edge).
+  SimTime jittered(SimTime nominal, SimTime period);
   /// An AI pin's volts as the ADC converts them (its fault applied).
   [[nodiscard]] double ai_pin(std::size_t i) const {
     return ai_fault_[i] ? ai_fault_[i](ai_in_[i], converting_at_) : ai_in_[i];

@@ -175,6 +175,7 @@ DeviceConfig configure(Options& o, std::uint64_t) {
                  {}};
   for_each_input(s, [&](std::string_view n, InputKind, int) { c.inputs.push_back(n); });
   c.settings = s;
+  c.fault_kinds = {"clock_jitter"};  // a buffered acquisition's sample-clock edges can move
   return c;
 }
 

@@ -6,9 +6,14 @@
 // device's output delivers a step exactly d late.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <set>
 #include <string>
 #include <vector>
+
+#include <fmt/format.h>
 
 #include "emulator/devices/pci6221.hpp"
 #include "emulator/world.hpp"
@@ -241,6 +246,122 @@ TEST(TimeVaryingDelayTest, WhatARampCannotBeIsRefusedAtLoad) {
       << "a key the ramp does not read is an error";
   EXPECT_NE(error("delay_ms = 2.0\ndistribution = \"normal\"\n").find("needs jitter_ms"),
             std::string::npos);
+}
+
+TEST(ClockJitterTest, EachBufferedEdgeInTheWindowConvertsAtItsMovedInstant) {
+  World w(chain_rig(R"(
+[[fault]]
+name = "jitter"
+target = "Dev1"
+kind = "clock_jitter"
+distribution = "uniform"
+jitter_ms = 0.2
+from_s = 0.005
+for_s = 0.01
+)"));
+  std::vector<FaultRecord> records;
+  w.faults()->on_record([&](const FaultRecord& r) { records.push_back(r); });
+  Pci6221& b = *w.daq_board("Dev1");
+  b.write_ao_code(0, Pci6221::ao_code_for(1.0));  // y ramps at 1 V/s from t = 0
+  DaqChannel ai;
+  ai.range = 3;
+  const auto id = b.start_acquisition({ai}, SimTime{0}, milliseconds(1), 20, 32, 1);
+  w.advance_to(milliseconds(25));
+  const auto f = b.fetch(id, 32);
+  ASSERT_EQ(f.values.size(), 20u);
+  // Edges at 1..20 ms; those due in [5, 15) ms moved, each by its logged draw, the rest not.
+  ASSERT_EQ(records.size(), 10u);
+  std::set<double> moves;
+  for (std::size_t k = 0; k < 20; ++k) {
+    const SimTime nominal = milliseconds(static_cast<int>(k) + 1);
+    double moved_ms = 0.0;
+    for (const FaultRecord& r : records)
+      if (r.time == nominal) moved_ms = *r.value;
+    if (nominal >= milliseconds(5) && nominal < milliseconds(15)) {
+      EXPECT_LE(std::abs(moved_ms), 0.2) << k;
+      moves.insert(moved_ms);
+    }
+    EXPECT_EQ(f.values[k], ai_code_02(dac_of_1v() * (static_cast<double>(k + 1) + moved_ms) * 1e-3))
+        << k;
+  }
+  EXPECT_GT(moves.size(), 5u);  // draws, not one offset
+  EXPECT_TRUE(std::any_of(moves.begin(), moves.end(), [](double m) { return m < 0; }));  // early
+  EXPECT_EQ(w.faults()->count(0).applied, 10u);
+}
+
+TEST(ClockJitterTest, OnlyABoardHasItAndItsLawIsSymmetric) {
+  auto error = [](const std::string& fault) {
+    try {
+      (void)chain_rig("[[fault]]\nname = \"j\"\nkind = \"clock_jitter\"\n" + fault);
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(error("target = \"Dev1\"\njitter_ms = 0.01\n"), "accepted");
+  EXPECT_NE(error("target = \"sensor\"\njitter_ms = 0.01\n").find("has no clock_jitter"),
+            std::string::npos);
+  EXPECT_NE(error("target = \"Dev1\"\n").find("a clock_jitter fault needs jitter_ms"),
+            std::string::npos);
+  EXPECT_NE(error("target = \"Dev1\"\njitter_ms = 0.01\ndistribution = \"pareto\"\n")
+                .find("a clock's jitter is \"normal\""),
+            std::string::npos);
+}
+
+TEST(TimeVaryingDelayTest, DelaysOnOutputsThatChangeAtEveryInstantCutBoundedlyOften) {
+  // The MD25's motor volts change at every instant (the battery sags with the current). A delay
+  // line delivers each change at an instant of its own; a delivery's own change must not be
+  // delivered again, nor one wheel's feed the other's, or the cuts multiply without end.
+  for (const char* law :
+       {"ramp_to_ms = 5.0\nfor_s = 2.0\n", "distribution = \"uniform\"\njitter_ms = 0.5\n", ""}) {
+    std::string faults;
+    for (const char* side : {"left", "right"})
+      faults += fmt::format(
+          "[[fault]]\nname = \"{}\"\ntarget = \"plant.{}_voltage_v\"\nkind = \"delay\"\n"
+          "delay_ms = 1.0\n{}",
+          side, side, law);
+    World w(parse_scenario("extends = \"" HIL_SOURCE_DIR "/scenarios/md25_bench.toml\"\n" + faults,
+                           "md25.toml"));
+    ASSERT_EQ(test::write_regs(w.bus(1), 0x58, 0, {200}), protocol::I2cStatus::kOk);  // speed 1
+    ASSERT_EQ(test::write_regs(w.bus(1), 0x58, 1, {60}), protocol::I2cStatus::kOk);   // speed 2
+    for (int ms = 10; ms <= 1000; ms += 10) {
+      w.advance_to(milliseconds(ms));
+      if (ms % 500 == 0) (void)test::read_regs(w.bus(1), 0x58, 2, 4);  // keep the watchdog fed
+    }
+    EXPECT_GT(std::abs(w.signal("plant.left_voltage_v")), 1.0) << law;  // the motors run
+    // 1000 whole steps, the requests, and at most a delivery cut per change per line.
+    EXPECT_LT(w.integrations(), 6'000u) << law;
+  }
+}
+
+TEST(TimeVaryingDelayTest, AReplayedLengthBeyondItsLawIsRefused) {
+  // The line keeps only what its law reaches back to (here 1.5 ms): a logged 100 ms could not be
+  // delivered as logged, and a replay must not pretend it was.
+  const Scenario s = chain_rig(R"(
+[[fault]]
+name = "jitter"
+target = "plant.y"
+kind = "delay"
+delay_ms = 1.0
+distribution = "uniform"
+jitter_ms = 0.5
+)");
+  auto line = [](double ms) {
+    return fmt::format(R"({{"t":0.001,"seq":1,"fault":"jitter","target":"plant.y","kind":"delay",)"
+                       R"("effect":"delay","value":{}}})",
+                       ms) +
+           "\n";
+  };
+  EXPECT_NO_THROW((void)parse_fault_replay(line(1.4), "log.jsonl", s));
+  try {
+    (void)parse_fault_replay(line(100.0), "log.jsonl", s);
+    ADD_FAILURE() << "a 100 ms length was accepted";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("log.jsonl:1: key 'value': a delay of 100 ms is longer "
+                                         "than fault \"jitter\"'s law gives (at most 1.5 ms)"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(ExactSamplingTest, TheTraceKeepsItsRowsOnTheStepGrid) {

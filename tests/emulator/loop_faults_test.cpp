@@ -161,6 +161,24 @@ jitter_ms = 0.5
   EXPECT_EQ(e.world().faults()->count(0).applied, 20u);
 }
 
+TEST(LoopFaultTest, ABusDelayBelowANanosecondIsLoggedButNotApplied) {
+  // Every draw of this law rounds to 0 ns: the transfers are as they were, so the fault never
+  // took effect (and the run is invalid), though each draw is in the log for a replay.
+  Engine e(loop_rig(R"(
+[[fault]]
+name = "tiny"
+target = "i2c-1/0x58"
+kind = "delay"
+distribution = "empirical"
+samples_ms = [0.0, 4e-7]
+)"),
+           no_bus_timing());
+  auto& records = recorded(e);
+  for (int k = 0; k < 10; ++k) EXPECT_EQ(call(e, 10.0 * k, false).hold_ns, 0u);
+  EXPECT_EQ(records.size(), 10u);
+  EXPECT_EQ(e.world().faults()->count(0).applied, 0u);
+}
+
 TEST(LoopFaultTest, WhatTheLoopCannotTakeIsRefusedAtLoad) {
   auto error = [](const std::string& faults, const char* mode = "virtual") {
     try {

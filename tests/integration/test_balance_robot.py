@@ -84,6 +84,20 @@ class BalanceRobotTest(unittest.TestCase):
         self.assertLess(summary["metrics"]["time_to_fall_s"], 3.0)
         self.assertEqual(summary["events"]["fell"], 1)
 
+    def test_a_diverging_linear_plant_fails_on_its_assertions_not_on_a_crash_at_exit(self):
+        # The thesis's linear model has no floor: its state grows to 1e17 and beyond. The
+        # controller must still exit cleanly (the in-process engine's last steps at exit once used
+        # a thread-local integrator the C++ runtime had already destroyed: SIGABRT or SIGSEGV, and
+        # the assertions were never evaluated).
+        for _ in range(3):
+            shutil.rmtree(self.out, ignore_errors=True)
+            r = hil_run("balance_robot_linear_thesis.toml", self.out)
+            with open(os.path.join(self.out, "summary.json")) as f:
+                summary = json.load(f)
+            self.assertEqual(summary["controller"]["exit_code"], 0, summary["controller"])
+            self.assertEqual(summary["verdict"]["how"], "assertion_failed", summary["verdict"])
+            self.assertEqual(r.returncode, 1)
+
     def test_fopid_runs_to_completion_and_records_its_result(self):
         r = hil_run("balance_robot_fopid.toml", self.out)
         self.assertIn(r.returncode, (0, 1), r.stderr)
