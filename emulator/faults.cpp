@@ -180,12 +180,12 @@ void check_fault_targets(const Scenario& s) {
           fail(fmt::format("nothing is wired to {}, so a fault on it would act on nothing", port));
       }
     } else if (f.target_class == FaultTarget::kController) {
-      // The engine knows a controller waited only from the bridge's virtual clock.
-      if (f.kind != FaultKind::kCallCpu && s.time_mode != "virtual")
+      // Serving a call later than it was made needs the controller's clock: virtual time.
+      if (f.kind == FaultKind::kWakeLatency && s.time_mode != "virtual")
         throw ScenarioError(fmt::format(
-            "{}: key 'kind': fault \"{}\": {} acts where the controller wakes from a wait, which "
-            "the bridge sees in virtual time only ([time] mode = \"virtual\"); in wall time the "
-            "controller's sleeps are the kernel's. call_cpu works in both",
+            "{}: key 'kind': fault \"{}\": {} serves the controller's call later than it makes "
+            "it, which only virtual time can ([time] mode = \"virtual\"); in wall time the "
+            "controller's sleeps are the kernel's. loop_cpu and call_cpu work in both",
             f.kind_where, f.name, f.kind_name));
     } else if (f.target_class == FaultTarget::kDevice) {
       std::vector<std::string> names, able;

@@ -29,6 +29,7 @@ namespace wire = protocol::wire;
 // Initial-exec TLS: the preload is loaded at program start, so its thread-locals can live in the
 // static TLS block and cost one load each (no __tls_get_addr on every bridge call).
 __attribute__((tls_model("initial-exec"))) thread_local bool t_in_runtime = false;
+__attribute__((tls_model("initial-exec"))) thread_local bool t_slept = false;
 
 namespace {
 
@@ -425,6 +426,10 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
   check_parent();
   if (!clock_) {
     InRuntime guard;
+    // Wall time: the waits the bridge sees are the real sleeps it passes on (loop_cpu).
+    const std::uint8_t slept = std::exchange(t_slept, false) ? 1 : 0;
+    if (auto* i2c = std::get_if<wire::I2cTransfer>(&request.body)) i2c->after_wait = slept;
+    if (auto* daq = std::get_if<wire::DaqRequest>(&request.body)) daq->after_wait = slept;
     const std::int64_t start = real::monotonic_ns();
     const int rc = base_->call(request, reply, timeout, error);
     if (rc == 0) charge_timeout(reply, timeout);

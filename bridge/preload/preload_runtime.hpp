@@ -37,6 +37,9 @@ class InProcessEngine;
 /// Set while the runtime itself runs (building the engine, serving a request): interposed calls
 /// made from inside go straight to libc.
 extern __attribute__((tls_model("initial-exec"))) thread_local bool t_in_runtime;
+/// Wall-clock mode: the thread slept (a real clock_nanosleep, nanosleep, usleep or sleep) since
+/// its last bridge call, so its next one is its first after a wait (WIRE.md `after_wait`).
+extern __attribute__((tls_model("initial-exec"))) thread_local bool t_slept;
 struct VThread;
 /// The calling thread's scheduler record (nullptr until it is known).
 extern __attribute__((tls_model("initial-exec"))) thread_local VThread* t_thread;

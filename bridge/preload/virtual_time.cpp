@@ -109,7 +109,10 @@ HIL_EXPORT time_t time(time_t* out) {
 HIL_EXPORT int clock_nanosleep(clockid_t id, int flags, const timespec* req, timespec* rem) {
   PreloadRuntime* rt = virtual_runtime();
   const ClockKind kind = classify(id);
-  if (rt == nullptr || kind == ClockKind::kReal) return real::clock_nanosleep(id, flags, req, rem);
+  if (rt == nullptr || kind == ClockKind::kReal) {
+    t_slept = true;
+    return real::clock_nanosleep(id, flags, req, rem);
+  }
   if (req == nullptr) return EFAULT;
   if (!valid_interval(*req)) return EINVAL;
   if ((flags & TIMER_ABSTIME) != 0) {
@@ -122,7 +125,10 @@ HIL_EXPORT int clock_nanosleep(clockid_t id, int flags, const timespec* req, tim
 HIL_EXPORT int nanosleep(const timespec* req, timespec* rem) {
   static const auto real_fn = real::next<int (*)(const timespec*, timespec*)>("nanosleep");
   PreloadRuntime* rt = virtual_runtime();
-  if (rt == nullptr) return real_fn(req, rem);
+  if (rt == nullptr) {
+    t_slept = true;
+    return real_fn(req, rem);
+  }
   if (req == nullptr) {
     errno = EFAULT;
     return -1;
@@ -141,7 +147,10 @@ HIL_EXPORT int nanosleep(const timespec* req, timespec* rem) {
 HIL_EXPORT int usleep(useconds_t us) {
   static const auto real_fn = real::next<int (*)(useconds_t)>("usleep");
   PreloadRuntime* rt = virtual_runtime();
-  if (rt == nullptr) return real_fn(us);
+  if (rt == nullptr) {
+    t_slept = true;
+    return real_fn(us);
+  }
   if (sleep_for(*rt, std::int64_t{us} * 1000, nullptr, "usleep") == EINTR) {
     errno = EINTR;
     return -1;
@@ -152,7 +161,10 @@ HIL_EXPORT int usleep(useconds_t us) {
 HIL_EXPORT unsigned int sleep(unsigned int seconds) {
   static const auto real_fn = real::next<unsigned int (*)(unsigned int)>("sleep");
   PreloadRuntime* rt = virtual_runtime();
-  if (rt == nullptr) return real_fn(seconds);
+  if (rt == nullptr) {
+    t_slept = true;
+    return real_fn(seconds);
+  }
   timespec rem{};
   if (sleep_for(*rt, std::int64_t{seconds} * 1'000'000'000, &rem, "sleep") == EINTR)
     return static_cast<unsigned int>(rem.tv_sec + (rem.tv_nsec > 0 ? 1 : 0));  // seconds not slept

@@ -198,20 +198,17 @@ delay_ms = 1.0
   EXPECT_EQ(error(wake), "accepted");
   // In wall time the controller's sleeps are the kernel's: the bridge cannot see a wake.
   EXPECT_NE(error(wake, "wall")
-                .find("key 'kind': fault \"jitter\": wake_latency acts where the "
-                      "controller wakes from a wait, which the bridge sees in "
-                      "virtual time only"),
+                .find("key 'kind': fault \"jitter\": wake_latency serves the controller's call "
+                      "later than it makes it, which only virtual time can"),
             std::string::npos)
       << error(wake, "wall");
-  EXPECT_EQ(error(R"(
-[[fault]]
-name = "driver"
-target = "loop"
-kind = "call_cpu"
-delay_ms = 1.0
-)",
-                  "wall"),
-            "accepted");
+  for (const char* kind : {"call_cpu", "loop_cpu"})
+    EXPECT_EQ(error(fmt::format("[[fault]]\nname = \"x\"\ntarget = \"loop\"\nkind = \"{}\"\n"
+                                "delay_ms = 1.0\n",
+                                kind),
+                    "wall"),
+              "accepted")
+        << kind;
   EXPECT_NE(error(R"(
 [[fault]]
 name = "x"

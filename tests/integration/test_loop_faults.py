@@ -112,7 +112,7 @@ class LoopFaultTest(unittest.TestCase):
                 with open(os.path.join(a, f), "rb") as x, open(os.path.join(other, f), "rb") as y:
                     self.assertEqual(x.read(), y.read(), f"{other}: {f}")
 
-    def test_in_wall_time_call_cpu_really_delays_and_a_wake_latency_is_refused_at_load(self):
+    def test_in_wall_time_call_and_loop_cpu_really_delay_and_a_wake_latency_is_refused_at_load(self):
         sc = self.scenario('[[fault]]\nname = "driver"\ntarget = "loop"\nkind = "call_cpu"\n'
                            'delay_ms = 4.0\n', mode="wall")
         _, summary, reads = self.run_probe(sc, os.path.join(self.tmp.name, "wall"))
@@ -123,8 +123,16 @@ class LoopFaultTest(unittest.TestCase):
                            'delay_ms = 1.0\n', mode="wall", name="wallwake")
         r = subprocess.run([HIL, "check", sc], capture_output=True, text=True, timeout=60)
         self.assertNotEqual(r.returncode, 0)
-        self.assertIn("key 'kind': fault \"jitter\": wake_latency acts where the controller wakes from a wait, "
-                      "which the bridge sees in virtual time only", r.stdout + r.stderr)
+        self.assertIn("key 'kind': fault \"jitter\": wake_latency serves the controller's call later than it "
+                      "makes it, which only virtual time can", r.stdout + r.stderr)
+        # loop_cpu in wall time: the bridge sees the real sleeps it passes on, and holds the first
+        # read after each one for real.
+        sc = self.scenario('[[fault]]\nname = "loop"\ntarget = "loop"\nkind = "loop_cpu"\ndelay_ms = 3.0\n',
+                           mode="wall", name="wallloop")
+        _, summary, reads = self.run_probe(sc, os.path.join(self.tmp.name, "wallloop"))
+        self.assertEqual(summary["faults"]["declared"][0]["applied"], 29)  # every read after a sleep
+        for t, took in reads[1:]:
+            self.assertGreaterEqual(took, 3.0, f"read at {t} ms")
 
     def test_a_draw_of_zero_is_logged_and_replays(self):
         # An empirical law that gives 0 ms twice as often as 1 ms: the zeros change nothing (not
