@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -380,7 +381,12 @@ CallDelay Engine::loop_faults(bool after_wait) {
   // A wake latency: the controller is that late, so its call is served then (the World moves on
   // to it); the reply's hold carries it and any extra CPU onto the controller's clock.
   const CallDelay late = world_->bridge_call(after_wait);
-  if (late.before_ns > 0) {
+  if (late.before_ns > 0 && !virtual_) {
+    // Wall time: the controller waits here, in its call, before it is served (the in-process
+    // engine runs in its thread; a served one holds its strand, and other clients wait too).
+    std::this_thread::sleep_for(SimTime(late.before_ns));
+    world_->advance_to(wall_now());
+  } else if (late.before_ns > 0) {
     SimTime to = world_->now() + SimTime(late.before_ns);
     // Virtual time: not past the run's end (the bridge stops the controller's clock there too).
     if (virtual_ && duration_ > SimTime{0}) to = std::min(to, std::max(world_->now(), duration_));

@@ -180,13 +180,7 @@ void check_fault_targets(const Scenario& s) {
           fail(fmt::format("nothing is wired to {}, so a fault on it would act on nothing", port));
       }
     } else if (f.target_class == FaultTarget::kController) {
-      // Serving a call later than it was made needs the controller's clock: virtual time.
-      if (f.kind == FaultKind::kWakeLatency && s.time_mode != "virtual")
-        throw ScenarioError(fmt::format(
-            "{}: key 'kind': fault \"{}\": {} serves the controller's call later than it makes "
-            "it, which only virtual time can ([time] mode = \"virtual\"); in wall time the "
-            "controller's sleeps are the kernel's. loop_cpu and call_cpu work in both",
-            f.kind_where, f.name, f.kind_name));
+      continue;  // every run has the controller loop: nothing more to check
     } else if (f.target_class == FaultTarget::kDevice) {
       std::vector<std::string> names, able;
       const DeviceSpec* d = nullptr;

@@ -196,12 +196,7 @@ kind = "wake_latency"
 delay_ms = 1.0
 )";
   EXPECT_EQ(error(wake), "accepted");
-  // In wall time the controller's sleeps are the kernel's: the bridge cannot see a wake.
-  EXPECT_NE(error(wake, "wall")
-                .find("key 'kind': fault \"jitter\": wake_latency serves the controller's call "
-                      "later than it makes it, which only virtual time can"),
-            std::string::npos)
-      << error(wake, "wall");
+  EXPECT_EQ(error(wake, "wall"), "accepted");  // in wall time the engine waits it out
   for (const char* kind : {"call_cpu", "loop_cpu"})
     EXPECT_EQ(error(fmt::format("[[fault]]\nname = \"x\"\ntarget = \"loop\"\nkind = \"{}\"\n"
                                 "delay_ms = 1.0\n",

@@ -112,27 +112,23 @@ class LoopFaultTest(unittest.TestCase):
                 with open(os.path.join(a, f), "rb") as x, open(os.path.join(other, f), "rb") as y:
                     self.assertEqual(x.read(), y.read(), f"{other}: {f}")
 
-    def test_in_wall_time_call_and_loop_cpu_really_delay_and_a_wake_latency_is_refused_at_load(self):
+    def test_in_wall_time_every_loop_fault_really_delays(self):
         sc = self.scenario('[[fault]]\nname = "driver"\ntarget = "loop"\nkind = "call_cpu"\n'
                            'delay_ms = 4.0\n', mode="wall")
         _, summary, reads = self.run_probe(sc, os.path.join(self.tmp.name, "wall"))
         self.assertEqual(summary["faults"]["declared"][0]["applied"], 30)
         for t, took in reads:
             self.assertGreaterEqual(took, 4.0, f"read at {t} ms")  # the reply is held 4 ms (a floor)
-        sc = self.scenario('[[fault]]\nname = "jitter"\ntarget = "loop"\nkind = "wake_latency"\n'
-                           'delay_ms = 1.0\n', mode="wall", name="wallwake")
-        r = subprocess.run([HIL, "check", sc], capture_output=True, text=True, timeout=60)
-        self.assertNotEqual(r.returncode, 0)
-        self.assertIn("key 'kind': fault \"jitter\": wake_latency serves the controller's call later than it "
-                      "makes it, which only virtual time can", r.stdout + r.stderr)
-        # loop_cpu in wall time: the bridge sees the real sleeps it passes on, and holds the first
-        # read after each one for real.
-        sc = self.scenario('[[fault]]\nname = "loop"\ntarget = "loop"\nkind = "loop_cpu"\ndelay_ms = 3.0\n',
-                           mode="wall", name="wallloop")
-        _, summary, reads = self.run_probe(sc, os.path.join(self.tmp.name, "wallloop"))
-        self.assertEqual(summary["faults"]["declared"][0]["applied"], 29)  # every read after a sleep
-        for t, took in reads[1:]:
-            self.assertGreaterEqual(took, 3.0, f"read at {t} ms")
+        # loop_cpu and wake_latency in wall time: the bridge sees the real sleeps it passes on; the
+        # first read after each one is held (loop_cpu) or served late (wake_latency) for real.
+        for kind in ("loop_cpu", "wake_latency"):
+            with self.subTest(kind=kind):
+                sc = self.scenario(f'[[fault]]\nname = "loop"\ntarget = "loop"\nkind = "{kind}"\ndelay_ms = 3.0\n',
+                                   mode="wall", name="wall-" + kind)
+                _, summary, reads = self.run_probe(sc, os.path.join(self.tmp.name, "wall-" + kind))
+                self.assertEqual(summary["faults"]["declared"][0]["applied"], 29)  # each read after a sleep
+                for t, took in reads[1:]:
+                    self.assertGreaterEqual(took, 3.0, f"read at {t} ms")
 
     def test_a_draw_of_zero_is_logged_and_replays(self):
         # An empirical law that gives 0 ms twice as often as 1 ms: the zeros change nothing (not
