@@ -19,6 +19,7 @@
 #include <toml++/toml.h>
 
 #include "emulator/controller_model.hpp"
+#include "emulator/scenario_set.hpp"
 
 namespace hil::emulator {
 
@@ -364,20 +365,6 @@ toml::table parse_toml(const std::string& text, const std::string& file_name) {
   }
 }
 
-/// The arrays of tables whose entries a child scenario merges into its base's by identity.
-struct MergedArray {
-  const char* array;
-  const char* key;  ///< the identity of an entry
-};
-constexpr MergedArray kMergedArrays[] = {
-    {"bus", "number"}, {"device", "name"}, {"wire", "to"}, {"assert", "name"}, {"fault", "name"}};
-
-const MergedArray* merged_array(std::string_view key) {
-  for (const auto& m : kMergedArrays)
-    if (key == m.array) return &m;
-  return nullptr;
-}
-
 bool same_identity(const toml::node& a, const toml::node& b) {
   if (const auto* x = a.as_string(); x != nullptr && b.as_string() != nullptr)
     return x->get() == b.as_string()->get();
@@ -563,7 +550,8 @@ constexpr std::int64_t kLatestEpochS = 7'258'118'400;  // 2200-01-01T00:00:00Z
 namespace {
 
 /// The scenario as its text says, before resolve_scenario.
-Scenario parse_text(const std::string& text, const std::string& file_name) {
+Scenario parse_text(const std::string& text, const std::string& file_name,
+                    const std::vector<std::string>& sets = {}) {
   Scenario s;
   s.path = file_name;
   s.files.push_back(file_name);
@@ -573,6 +561,7 @@ Scenario parse_text(const std::string& text, const std::string& file_name) {
     chain.push_back(fs::weakly_canonical(file_name, ec));
   }
   auto root = std::make_shared<toml::table>(parse_with_extends(text, file_name, chain, s.files));
+  apply_sets(*root, sets, file_name);
   s.resolved = std::make_shared<toml::table>();
   Options top(root, file_name, "");
   top.record_into(s.resolved, s.resolved.get());
@@ -958,7 +947,7 @@ std::string resolved_json(const Scenario& scenario) {
 }
 
 Scenario load_scenario(const std::filesystem::path& path, const ScenarioOverrides& overrides) {
-  Scenario s = parse_text(read_scenario_file(path, ""), path.string());
+  Scenario s = parse_text(read_scenario_file(path, ""), path.string(), overrides.sets);
   apply_overrides(s, overrides);
   resolve_scenario(s);
   return s;
@@ -989,17 +978,8 @@ Scenario load_scenario(const std::filesystem::path& path, const std::string& fin
 Options options_from_assignments(const std::vector<std::string>& assignments) {
   auto table = std::make_shared<toml::table>();
   for (const std::string& a : assignments) {
-    const auto eq = a.find('=');
-    if (eq == std::string::npos || eq == 0)
-      throw ScenarioError(fmt::format("--set \"{}\": expected key=value", a));
-    const std::string key = a.substr(0, eq), value = a.substr(eq + 1);
-    toml::table one;
-    try {
-      const std::string text = fmt::format("v = {}", value);
-      one = toml::parse(std::string_view(text), std::string_view("--set"));
-    } catch (const toml::parse_error&) {
-      one.insert_or_assign("v", value);  // a bare word is a string
-    }
+    const auto [key, value] = split_assignment(a, "--set");
+    toml::table one = parse_assigned_value(value, "--set " + key);
     table->insert_or_assign(key, std::move(*one.get("v")));
   }
   return Options(table, "--set", "");

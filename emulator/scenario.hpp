@@ -210,6 +210,8 @@ struct ScenarioOverrides {
   std::optional<bool> bus_timing;
   std::optional<double> duration_s;
   std::optional<std::vector<std::string>> command;
+  /// `--set KEY=VALUE`, in order (emulator/scenario_set.hpp), applied to the parsed scenario.
+  std::vector<std::string> sets;
 };
 
 /// The resolved scenario as TOML text.

@@ -29,8 +29,8 @@ target_link_libraries(emulator_test PRIVATE hil::emulator)
 add_subdirectory(integration)
 
 # The run verdict's rules (apps/hil/verdict.cpp, docs/verdict.md).
-hil_unit_test(apps_test apps/verdict_test.cpp)
-target_link_libraries(apps_test PRIVATE hil_verdict)
+hil_unit_test(apps_test apps/verdict_test.cpp apps/campaign_test.cpp)
+target_link_libraries(apps_test PRIVATE hil_verdict hil_campaign)
 
 # The bridge session over a loopback transport into a World (joins emulator and bridge).
 hil_unit_test(bridge_test bridge/i2c_session_test.cpp bridge/virtual_clock_test.cpp bridge/socket_transport_test.cpp)

@@ -11,9 +11,15 @@ add_library(hil_verdict STATIC verdict.cpp)
 target_include_directories(hil_verdict PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hil_verdict PUBLIC hil::emulator nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
 
-add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp margin.cpp run_dir.cpp provenance.cpp ${HIL_VERSION_CPP})
-add_dependencies(hil hil_version_file)
-target_link_libraries(hil PRIVATE hil_verdict hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
+# Campaign plans and reports (docs/campaigns.md), with the provenance they record: a library so
+# that plan expansion and the statistics are unit-tested (apps_test).
+add_library(hil_campaign STATIC campaign_plan.cpp campaign_report.cpp provenance.cpp ${HIL_VERSION_CPP})
+add_dependencies(hil_campaign hil_version_file)
+target_include_directories(hil_campaign PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hil_campaign PUBLIC hil::emulator nlohmann_json::nlohmann_json PRIVATE fmt::fmt OpenSSL::Crypto)
+
+add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp margin.cpp run_dir.cpp campaign.cpp)
+target_link_libraries(hil PRIVATE hil_campaign hil_verdict hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
   nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_include_directories(hil PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(hil PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -24,6 +24,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "apps/hil/campaign.hpp"
 #include "apps/hil/inspect.hpp"
 #include "apps/hil/margin.hpp"
 #include "apps/hil/provenance.hpp"
@@ -183,6 +184,21 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
 
 }  // namespace
 
+/// `--set KEY=VALUE` on a command that reads a scenario (one help text, one grammar).
+void add_sets(CLI::App* command, std::vector<std::string>& sets) {
+  command->add_option("--set", sets,
+                      "override a scenario key: KEY=VALUE, VALUE in TOML syntax (repeatable; e.g. "
+                      "plant.params.initial_tilt_deg=5, device.md25.options.x=1, "
+                      "fault[NAME].delay_ms=2; docs/scenarios.md)");
+}
+
+hil::emulator::Scenario load_with_sets(const std::string& path,
+                                       const std::vector<std::string>& sets) {
+  hil::emulator::ScenarioOverrides overrides;
+  overrides.sets = sets;
+  return hil::emulator::load_scenario(path, overrides);
+}
+
 int main(int argc, char** argv) {
   // A reader of hil's output that goes away (hil run … | head) must not turn the run's verdict
   // into SIGPIPE's exit status: writes then fail instead.
@@ -239,6 +255,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e6));
   serve->add_option("--socket-mode", serve_options.socket_mode,
                     "mode of a unix socket (octal; default 0600)");
+  add_sets(serve, serve_options.sets);
   double serve_duration = 0;
   auto* duration_option = serve
                               ->add_option("--duration", serve_duration,
@@ -277,11 +294,14 @@ int main(int argc, char** argv) {
                   "in-process (the World inside the controller's process, no IPC) or served (a hil "
                   "serve socket)")
       ->check(CLI::IsMember({"in-process", "served"}));
+  add_sets(run, run_options.sets);
 
   std::string check_path;
+  std::vector<std::string> check_sets, signals_sets;
   auto* check =
       app.add_subcommand("check", "load a scenario: its first error, or what it resolves to");
   check->add_option("scenario", check_path, "scenario TOML file")->required();
+  add_sets(check, check_sets);
 
   std::string signals_path;
   bool signals_as_json = false;
@@ -289,6 +309,7 @@ int main(int argc, char** argv) {
       "signals", "every signal (with unit) and event kind a scenario can produce");
   signals->add_option("scenario", signals_path, "scenario TOML file")->required();
   signals->add_flag("--json", signals_as_json, "as one JSON object");
+  add_sets(signals, signals_sets);
 
   std::string types_only;
   bool types_as_json = false, types_as_markdown = false;
@@ -333,6 +354,67 @@ int main(int argc, char** argv) {
   margin_delay->add_option("--out", margin_options.out,
                            "directory for the probes' runs and margin.json");
   margin_delay->add_flag("--json", margin_options.json, "print the result as JSON");
+  add_sets(margin_delay, margin_options.sets);
+
+  hil::app::CampaignOptions campaign_options;
+  std::filesystem::path report_dir;
+  auto* campaign =
+      app.add_subcommand("campaign",
+                         "many runs of a plan: sweeps, Monte Carlo, scenarios x controllers "
+                         "(docs/campaigns.md)");
+  campaign->require_subcommand(1);
+  auto* c_list = campaign->add_subcommand("list", "the plan's numbered runs and what each sets");
+  auto* c_run = campaign->add_subcommand(
+      "run", "execute the plan's runs (or one chunk of them); runs already complete are skipped");
+  auto* c_export = campaign->add_subcommand(
+      "export",
+      "write the submit script of a Slurm array, a Kubernetes Indexed Job or GNU "
+      "parallel");
+  auto* c_report = campaign->add_subcommand(
+      "report", "aggregate a campaign directory: pass rates, percentiles, worst runs");
+  long long c_index = 0, c_count = 0, c_chunk = 0;
+  for (auto* c : {c_list, c_run, c_export})
+    c->add_option("plan", campaign_options.plan, "campaign plan TOML file")->required();
+  c_list->add_flag("--json", campaign_options.json, "one JSON object per run");
+  for (auto* c : {c_run, c_export})
+    c->add_option("--out", campaign_options.out,
+                  "the campaign directory (default campaigns/<name>)");
+  c_run->add_option("--jobs", campaign_options.jobs, "runs at once (default: every core)")
+      ->check(CLI::Range(1, 4096));
+  auto* index_option = c_run->add_option(
+      "--index", c_index,
+      "run chunk I (default with --chunk/--count: SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or "
+      "PARALLEL_SEQ-1)");
+  auto* count_option =
+      c_run->add_option("--count", c_count, "the plan is cut into this many chunks");
+  auto* chunk_option = c_run->add_option("--chunk", c_chunk, "runs per chunk");
+  auto* export_chunk = c_export->add_option(
+      "--chunk", c_chunk, "runs per array task / pod (default: at most 100 tasks)");
+  c_export->add_option("--jobs", campaign_options.jobs, "runs at once in each task (cores)")
+      ->check(CLI::Range(1, 4096));
+  bool to_slurm = false, to_k8s = false, to_parallel = false;
+  auto* slurm_flag = c_export->add_flag("--slurm", to_slurm, "an sbatch --array script");
+  auto* k8s_flag = c_export->add_flag("--k8s", to_k8s, "a Kubernetes Indexed Job manifest");
+  auto* parallel_flag =
+      c_export->add_flag("--parallel", to_parallel, "a GNU parallel command line");
+  slurm_flag->excludes(k8s_flag)->excludes(parallel_flag);
+  k8s_flag->excludes(parallel_flag);
+  c_export
+      ->add_option("--throttle", campaign_options.throttle,
+                   "slurm: at most this many array tasks at once (%N)")
+      ->check(CLI::Range(0, 1'000'000));
+  c_export->add_option("--image", campaign_options.image, "k8s: the container image with hil");
+  c_export->add_option("--claim", campaign_options.claim,
+                       "k8s: the PersistentVolumeClaim of the shared filesystem");
+  c_export->add_option("--mount", campaign_options.mount,
+                       "k8s: where the claim is mounted (default: the campaign directory's "
+                       "parent)");
+  c_export
+      ->add_option("--parallelism", campaign_options.parallelism,
+                   "k8s: pods at once; parallel: jobs at once")
+      ->check(CLI::Range(0, 100'000));
+  c_report->add_option("dir", report_dir, "campaign directory")->required();
+  c_report->add_flag("--json", campaign_options.json, "print the report as JSON");
 
   app.set_version_flag("--version", hil::app::version_line());
 
@@ -379,12 +461,12 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*check) {
-      const hil::emulator::World world(hil::emulator::load_scenario(check_path));
+      const hil::emulator::World world(load_with_sets(check_path, check_sets));
       std::cout << hil::app::describe_scenario(world);
       return 0;
     }
     if (*signals) {
-      const hil::emulator::World world(hil::emulator::load_scenario(signals_path));
+      const hil::emulator::World world(load_with_sets(signals_path, signals_sets));
       if (signals_as_json)
         std::cout << hil::app::signals_json(world).dump(2) << "\n";
       else
@@ -400,6 +482,19 @@ int main(int argc, char** argv) {
       else
         std::cout << hil::app::types_text(j);
       return 0;
+    }
+    if (*campaign) {
+      campaign_options.self = self_dir() / "hil";
+      if (*index_option) campaign_options.index = c_index;
+      if (*count_option) campaign_options.count = c_count;
+      if (*chunk_option || *export_chunk) campaign_options.chunk = c_chunk;
+      if (*c_list) return hil::app::campaign_list(campaign_options);
+      if (*c_run) return hil::app::campaign_run(campaign_options);
+      if (*c_report) return hil::app::campaign_report_command(report_dir, campaign_options.json);
+      if (!*slurm_flag && !*k8s_flag && !*parallel_flag)
+        throw std::invalid_argument("campaign export: give --slurm, --k8s or --parallel");
+      campaign_options.engine = *slurm_flag ? "slurm" : *k8s_flag ? "k8s" : "parallel";
+      return hil::app::campaign_export(campaign_options);
     }
     if (*serve) {
       if (*duration_option) serve_options.duration_s = serve_duration;

@@ -251,7 +251,9 @@ int margin_delay(const MarginOptions& o) {
   }
   emulator::Scenario s;
   try {
-    s = emulator::load_scenario(o.scenario);
+    emulator::ScenarioOverrides overrides;
+    overrides.sets = o.sets;
+    s = emulator::load_scenario(o.scenario, overrides);
   } catch (const emulator::ScenarioError& e) {
     std::cerr << "hil margin: " << e.what() << "\n";
     return kExitInvalid;
@@ -319,6 +321,10 @@ int margin_delay(const MarginOptions& o) {
     std::vector<std::string> argv{o.self.string(), "--log-level", "warn",         "run",
                                   file.string(),   "--out",       p.dir.string(), "--force",
                                   "--time",        "virtual"};
+    for (const std::string& set : o.sets) {
+      argv.emplace_back("--set");
+      argv.push_back(set);
+    }
     if (!o.command.empty()) {
       argv.emplace_back("--");
       argv.insert(argv.end(), o.command.begin(), o.command.end());

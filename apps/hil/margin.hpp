@@ -21,7 +21,8 @@ struct MarginOptions {
   std::filesystem::path out;    ///< where the probes' run directories go
   bool json = false;            ///< print the result as JSON
   std::vector<std::string> command;
-  std::filesystem::path self;  ///< this hil binary (each probe is `hil run`)
+  std::vector<std::string> sets;  ///< --set KEY=VALUE, applied to the scenario and every probe
+  std::filesystem::path self;     ///< this hil binary (each probe is `hil run`)
 };
 
 /// How a probe's run directory reads: unstable if the plant emitted a constraint event (fell,

@@ -299,6 +299,7 @@ std::optional<PreparedScenario> prepare_scenario(const fs::path& path, const std
                                                  const std::string& bus_timing,
                                                  std::optional<double> duration_s,
                                                  const std::vector<std::string>& command,
+                                                 const std::vector<std::string>& sets,
                                                  const char* who) {
   PreparedScenario p;
   emulator::ScenarioOverrides o;
@@ -307,6 +308,7 @@ std::optional<PreparedScenario> prepare_scenario(const fs::path& path, const std
     p.overrides["time.bus_timing"] = *(o.bus_timing = bus_timing == "on");
   if (duration_s) p.overrides["run.duration_s"] = *(o.duration_s = duration_s);
   if (!command.empty()) p.overrides["run.command"] = *(o.command = command);
+  if (!sets.empty()) p.overrides["set"] = o.sets = sets;
   try {
     p.scenario = emulator::load_scenario(path, o);  // resolved and checked; no World built
     p.resolved = emulator::resolved_toml(p.scenario);
@@ -351,7 +353,7 @@ int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force,
 int run(const RunOptions& o) {
   // --- what to run -------------------------------------------------------------------------
   auto prepared =
-      prepare_scenario(o.scenario, o.time, o.bus_timing, std::nullopt, o.command, "run");
+      prepare_scenario(o.scenario, o.time, o.bus_timing, std::nullopt, o.command, o.sets, "run");
   if (!prepared) return kExitInvalid;
   emulator::Scenario& scenario = prepared->scenario;
   nlohmann::json& overrides = prepared->overrides;

@@ -28,6 +28,7 @@ struct RunOptions {
   std::string engine = "in-process";  ///< "in-process" (World inside the controller) or "served"
   /// A run's faults.jsonl to replay instead of the faults' random streams ("": none).
   std::filesystem::path replay_faults;
+  std::vector<std::string> sets;  ///< --set KEY=VALUE, in order (emulator/scenario_set.hpp)
 };
 
 /// Returns the process exit status (verdict.hpp ExitCode): 0 PASS, 1 FAIL, 2 INVALID (scenario,
@@ -44,7 +45,8 @@ struct PreparedScenario {
 };
 std::optional<PreparedScenario> prepare_scenario(
     const std::filesystem::path& path, const std::string& time, const std::string& bus_timing,
-    std::optional<double> duration_s, const std::vector<std::string>& command, const char* who);
+    std::optional<double> duration_s, const std::vector<std::string>& command,
+    const std::vector<std::string>& sets, const char* who);
 
 /// Opens the run directory (`out`, or a new one under runs/), and writes scenario.toml, a
 /// placeholder summary.json (verdict INCOMPLETE) and the space reserved for the verdict.

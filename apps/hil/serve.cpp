@@ -26,7 +26,8 @@ namespace hil::app {
 namespace fs = std::filesystem;
 
 int serve(const ServeOptions& o) {
-  auto prepared = prepare_scenario(o.scenario, o.time, o.bus_timing, o.duration_s, {}, "serve");
+  auto prepared =
+      prepare_scenario(o.scenario, o.time, o.bus_timing, o.duration_s, {}, o.sets, "serve");
   if (!prepared) return kExitInvalid;
   const emulator::Scenario& scenario = prepared->scenario;
   const bool is_run = !o.run_dir.empty();

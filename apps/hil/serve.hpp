@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace hil::app {
 
@@ -24,6 +25,7 @@ struct ServeOptions {
   double client_wait_s =
       60.0;  ///< --run-dir: no client by then ends the run (no_client; 0: wait for ever)
   std::string socket_mode = "0600";
+  std::vector<std::string> sets;  ///< --set KEY=VALUE, in order
 };
 
 /// Serves until SIGINT/SIGTERM, or with a run directory until the last client leaves or the

@@ -1,0 +1,697 @@
+// SPDX-License-Identifier: MIT
+#include "apps/hil/campaign.hpp"
+
+#include <fcntl.h>
+#include <sched.h>
+#include <sys/file.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "apps/hil/campaign_plan.hpp"
+#include "apps/hil/campaign_report.hpp"
+#include "apps/hil/provenance.hpp"
+#include "apps/hil/run_dir.hpp"
+#include "emulator/scenario.hpp"
+
+namespace hil::app {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+std::optional<nlohmann::json> read_json(const fs::path& p) {
+  std::ifstream in(p);
+  if (!in) return std::nullopt;
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+/// The verdict a run directory's summary.json holds, "" if none (missing, cut, placeholder).
+std::string verdict_of(const fs::path& run_dir) {
+  const auto s = read_json(run_dir / "summary.json");
+  if (!s || !s->contains("verdict") || !(*s)["verdict"].is_object()) return "";
+  return (*s)["verdict"].value("result", "");
+}
+
+bool is_final(const std::string& verdict) {
+  return verdict == "PASS" || verdict == "FAIL" || verdict == "INVALID";
+}
+
+/// The chunk of the plan this invocation runs.
+struct Shard {
+  std::size_t lo = 0, hi = 0;
+  bool sharded = false;
+  std::size_t index = 0, chunks = 1, chunk = 0;
+  std::string index_from;  ///< "--index" or the environment variable it came from
+};
+
+std::optional<long long> env_index(const char* name, long long offset) {
+  const char* v = std::getenv(name);
+  if (v == nullptr || *v == '\0') return std::nullopt;
+  char* end = nullptr;
+  errno = 0;
+  const long long x = std::strtoll(v, &end, 10);
+  if (errno != 0 || end == v || *end != '\0' || x + offset < 0)
+    throw std::invalid_argument(fmt::format("{}=\"{}\": not an index", name, v));
+  return x + offset;
+}
+
+Shard resolve_shard(const CampaignOptions& o, std::size_t total) {
+  Shard s;
+  s.hi = total;
+  s.sharded = o.index || o.count || o.chunk;
+  if (!s.sharded) return s;
+  if (o.chunk && *o.chunk < 1) throw std::invalid_argument("--chunk: at least 1 run per chunk");
+  if (o.count && *o.count < 1) throw std::invalid_argument("--count: at least 1 chunk");
+  std::size_t k = 1;
+  if (o.chunk)
+    k = static_cast<std::size_t>(*o.chunk);
+  else if (o.count)
+    k = (total + static_cast<std::size_t>(*o.count) - 1) / static_cast<std::size_t>(*o.count);
+  k = std::max<std::size_t>(k, 1);
+  s.chunk = k;
+  s.chunks = (total + k - 1) / k;
+  if (o.count && o.chunk && static_cast<std::size_t>(*o.count) != s.chunks)
+    throw std::invalid_argument(
+        fmt::format("--count {} with --chunk {}: the plan's {} runs make {} chunks of {}", *o.count,
+                    *o.chunk, total, s.chunks, k));
+  std::optional<long long> idx = o.index;
+  s.index_from = "--index";
+  for (const auto& [name, offset] : {std::pair<const char*, long long>{"SLURM_ARRAY_TASK_ID", 0},
+                                     {"JOB_COMPLETION_INDEX", 0},
+                                     {"PARALLEL_SEQ", -1}}) {
+    if (idx) break;
+    idx = env_index(name, offset);
+    s.index_from = name;
+  }
+  if (!idx)
+    throw std::invalid_argument(
+        "--chunk/--count without --index: give --index, or run under a Slurm array "
+        "(SLURM_ARRAY_TASK_ID), a Kubernetes Indexed Job (JOB_COMPLETION_INDEX) or GNU parallel "
+        "(PARALLEL_SEQ)");
+  if (*idx < 0 || static_cast<std::size_t>(*idx) >= s.chunks)
+    throw std::invalid_argument(
+        fmt::format("index {} (from {}) is outside the plan's chunks 0..{} ({} runs, {} per chunk)",
+                    *idx, s.index_from, s.chunks - 1, total, k));
+  s.index = static_cast<std::size_t>(*idx);
+  s.lo = s.index * k;
+  s.hi = std::min(total, s.lo + k);
+  return s;
+}
+
+fs::path campaign_dir(const CampaignOptions& o, const Plan& plan) {
+  return o.out.empty() ? fs::path("campaigns") / plan.name : o.out;
+}
+
+nlohmann::json campaign_json(const Plan& plan) {
+  nlohmann::json j;
+  j["format"] = "hil-campaign 1";
+  j["name"] = plan.name;
+  j["plan"] = plan.file.string();
+  j["plan_sha256"] = plan.sha256;
+  j["runs"] = plan.size();
+  j["groups"] = plan.groups();
+  j["monte_carlo_n"] = plan.mc_n;
+  j["seed"] = plan.seed;
+  j["cases"] = nlohmann::json::array();
+  for (const auto& c : plan.cases)
+    j["cases"].push_back({{"scenario", c.scenario.string()},
+                          {"scenario_name", c.scenario.stem().string()},
+                          {"command", c.command},
+                          {"set", c.sets}});
+  j["sweeps"] = nlohmann::json::array();
+  for (const auto& s : plan.sweeps) {
+    nlohmann::json points = nlohmann::json::array();
+    for (const auto& p : s.points) {
+      nlohmann::json v = nlohmann::json::array();
+      for (const auto& x : p) v.push_back(x.json);
+      points.push_back(v);
+    }
+    j["sweeps"].push_back({{"keys", s.keys}, {"points", points}});
+  }
+  j["hil_version"] = kVersion;
+  return j;
+}
+
+/// Creates the campaign directory, or checks that the one there holds this plan's campaign.
+void open_campaign_dir(const fs::path& dir, const Plan& plan) {
+  fs::create_directories(dir / "runs");
+  const fs::path file = dir / "campaign.json";
+  const nlohmann::json mine = campaign_json(plan);
+  if (!fs::exists(file)) {
+    // Written to a file of this process and linked into place: of campaigns starting at once (a
+    // Slurm array on a shared filesystem), one creates it and the others compare.
+    const fs::path tmp = dir / fmt::format(".campaign.json.{}", ::getpid());
+    write_atomically(tmp, mine.dump(2) + "\n");
+    const int rc = ::link(tmp.c_str(), file.c_str());
+    const int err = errno;
+    fs::remove(tmp);
+    if (rc != 0 && err != EEXIST)
+      throw std::runtime_error(fmt::format("{}: {}", file.string(), std::strerror(err)));
+    if (!fs::exists(dir / "plan.toml")) write_atomically(dir / "plan.toml", plan.text);
+  }
+  const auto there = read_json(file);
+  if (!there) throw std::runtime_error(fmt::format("{}: unreadable", file.string()));
+  if (there->value("plan_sha256", "") != plan.sha256)
+    throw std::invalid_argument(fmt::format(
+        "{} holds the campaign of another plan ({}, sha256 {}…; this plan {}, sha256 {}…): its "
+        "runs would not be this plan's. Give another --out, or remove that directory",
+        dir.string(), there->value("plan", "?"), there->value("plan_sha256", "").substr(0, 12),
+        plan.file.string(), plan.sha256.substr(0, 12)));
+}
+
+nlohmann::json manifest_of(const Plan& plan, const PlannedRun& r, const fs::path& self,
+                           const fs::path& run_dir) {
+  std::vector<std::string> replay{self.string()};
+  const auto args = replay_args(plan, r, {});
+  replay.insert(replay.end(), args.begin(), args.end());
+  const PlanCase& c = plan.cases[r.case_index];
+  return {{"campaign", plan.name},
+          {"plan", plan.file.string()},
+          {"plan_sha256", plan.sha256},
+          {"index", r.index},
+          {"group", r.group},
+          {"sample", r.sample},
+          {"case", r.case_index},
+          {"point", r.point},
+          {"params", r.params},
+          {"seed", r.seed},
+          {"sets", r.sets},
+          {"scenario", c.scenario.string()},
+          {"command", c.command},
+          {"hil_version", kVersion},
+          {"hil_commit", kCommit},
+          {"run_directory", run_dir.string()},
+          {"replay", replay},
+          {"replay_command", shell_join(replay)}};
+}
+
+/// Complete: a final verdict, and the manifest of this very run (plan and overrides).
+bool run_complete(const fs::path& run_dir, const Plan& plan, const PlannedRun& r) {
+  if (!is_final(verdict_of(run_dir))) return false;
+  const auto m = read_json(run_dir / "manifest.json");
+  return m && m->value("plan_sha256", "") == plan.sha256 && (*m)["sets"] == nlohmann::json(r.sets);
+}
+
+std::string log_tail(const fs::path& log, std::size_t lines) {
+  std::ifstream in(log);
+  std::vector<std::string> all;
+  for (std::string l; std::getline(in, l);) all.push_back(l);
+  std::string out;
+  for (std::size_t i = all.size() > lines ? all.size() - lines : 0; i < all.size(); ++i)
+    out += "    " + all[i] + "\n";
+  return out;
+}
+
+int cores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (::sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return std::max(1L, ::sysconf(_SC_NPROCESSORS_ONLN)) > 0
+             ? static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN))
+             : 1;
+}
+
+struct Running {
+  std::size_t index;
+  fs::path dir;
+  int lock_fd;
+};
+
+/// Starts `hil run` for one run: output to the run's hil.log, dies with the executor.
+pid_t spawn_run(const fs::path& self, const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<std::string> argv{self.string(), "--log-level", "warn"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  const int out = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (out < 0) throw std::runtime_error(fmt::format("{}: {}", log.string(), std::strerror(errno)));
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int err = errno;
+    ::close(out);
+    throw std::runtime_error(fmt::format("fork: {}", std::strerror(err)));
+  }
+  if (pid == 0) {
+    // A run must not outlive its executor (kill -9 of the campaign): it stops as on SIGTERM and
+    // writes its files, so the next invocation finds it incomplete and runs it again.
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(127);
+    ::signal(SIGINT, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
+    sigset_t none;
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
+    const int null = ::open("/dev/null", O_RDONLY);
+    if (null >= 0) ::dup2(null, 0);
+    ::dup2(out, 1);
+    ::dup2(out, 2);
+    ::execv(cargv[0], cargv.data());
+    std::fprintf(stderr, "hil campaign: cannot execute %s: %s\n", cargv[0], std::strerror(errno));
+    ::_exit(127);
+  }
+  ::close(out);
+  return pid;
+}
+
+std::string format_duration(double s) {
+  if (!(s >= 0) || s > 1e7) return "?";
+  if (s < 60) return fmt::format("{:.0f} s", s);
+  if (s < 3600) return fmt::format("{}m{:02}s", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  return fmt::format("{}h{:02}m", static_cast<int>(s) / 3600, (static_cast<int>(s) / 60) % 60);
+}
+
+long max_rss_kb() {
+  std::ifstream in("/proc/self/status");
+  for (std::string l; std::getline(in, l);)
+    if (l.rfind("VmHWM:", 0) == 0) return std::strtol(l.c_str() + 6, nullptr, 10);
+  return -1;
+}
+
+}  // namespace
+
+int campaign_list(const CampaignOptions& o) {
+  const Plan plan = load_plan(o.plan);
+  const std::size_t n = plan.size();
+  if (!o.json) {
+    std::string shape = fmt::format("{} case(s)", plan.cases.size());
+    for (const auto& s : plan.sweeps)
+      shape += fmt::format(" x {} ({})", s.points.size(), fmt::join(s.keys, ", "));
+    if (plan.mc_n > 0) shape += fmt::format(" x {} Monte Carlo sample(s)", plan.mc_n);
+    std::cout << fmt::format("{}: {} run(s) = {}; plan sha256 {}\n", plan.name, n, shape,
+                             plan.sha256.substr(0, 16));
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const PlannedRun r = plan_run(plan, i);
+    if (o.json) {
+      nlohmann::json j{{"index", i},
+                       {"run", run_dir_name(plan, i)},
+                       {"group", r.group},
+                       {"params", r.params},
+                       {"sets", r.sets},
+                       {"scenario", plan.cases[r.case_index].scenario.string()},
+                       {"command", plan.cases[r.case_index].command}};
+      std::cout << j.dump() << "\n";
+      continue;
+    }
+    std::string line = fmt::format("{}  group {}", run_dir_name(plan, i), r.group);
+    for (const auto& [k, v] : r.params.items()) line += fmt::format("  {}={}", k, v.dump());
+    std::cout << line << "\n";
+  }
+  return 0;
+}
+
+int campaign_run(const CampaignOptions& o) {
+  Plan plan;
+  Shard shard;
+  fs::path dir;
+  try {
+    plan = load_plan(o.plan);
+    shard = resolve_shard(o, plan.size());
+    dir = fs::absolute(campaign_dir(o, plan)).lexically_normal();
+    open_campaign_dir(dir, plan);
+  } catch (const emulator::ScenarioError& e) {
+    std::cerr << "hil campaign: " << e.what() << "\n";
+    return kCampaignInvalid;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hil campaign: " << e.what() << "\n";
+    return kCampaignInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "hil campaign: " << e.what() << "\n";
+    return kCampaignInfraError;
+  }
+  const int jobs = o.jobs > 0 ? o.jobs : cores();
+  const std::size_t total = shard.hi - shard.lo;
+  std::cerr << fmt::format("hil campaign: {}: runs {}..{} of {}{} into {}, {} at a time\n",
+                           plan.name, shard.lo, shard.hi == 0 ? 0 : shard.hi - 1, plan.size(),
+                           shard.sharded ? fmt::format(" (chunk {} of {}, index from {})",
+                                                       shard.index, shard.chunks, shard.index_from)
+                                         : "",
+                           dir.string(), jobs);
+
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  struct sigaction old_int {
+  }, old_term{};
+  ::sigaction(SIGINT, &sa, &old_int);
+  ::sigaction(SIGTERM, &sa, &old_term);
+
+  std::map<pid_t, Running> running;
+  std::size_t next = shard.lo, skipped = 0, done = 0, pass = 0, fail = 0, invalid = 0, errors = 0,
+              refused = 0;
+  std::vector<std::size_t> refused_runs;  // the first few, for the closing message
+  const auto start = Clock::now();
+  auto last_print = start - std::chrono::hours(1);
+  const bool tty = ::isatty(2) != 0;
+  auto progress = [&](bool final) {
+    const auto now = Clock::now();
+    if (!final && now - last_print < std::chrono::milliseconds(tty ? 200 : 5000)) return;
+    last_print = now;
+    const double el = std::chrono::duration<double>(now - start).count();
+    const double rate = el > 0 ? static_cast<double>(done) / el : 0;
+    const std::size_t left = total - skipped - done - refused - errors;
+    const std::string line = fmt::format(
+        "{}/{} done{} · {} pass, {} fail, {} invalid{}, {} error · {:.1f} runs/s · ETA {}",
+        skipped + done, total, skipped > 0 ? fmt::format(" ({} already)", skipped) : "", pass, fail,
+        invalid, refused > 0 ? fmt::format(", {} refused", refused) : "", errors, rate,
+        left == 0  ? "0 s"
+        : rate > 0 ? format_duration(static_cast<double>(left) / rate)
+                   : "?");
+    std::cerr << (tty ? "\r\033[K" : "") << "hil campaign: " << line << (tty && !final ? "" : "\n")
+              << std::flush;
+  };
+
+  auto reap = [&](pid_t pid, int status) {
+    const auto it = running.find(pid);
+    if (it == running.end()) return;
+    const Running r = it->second;
+    running.erase(it);
+    const std::string verdict = verdict_of(r.dir);
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    if (is_final(verdict)) {
+      ++done;
+      (verdict == "PASS" ? pass : verdict == "FAIL" ? fail : invalid) += 1;
+      // The manifest gains what the run recorded: scenario, controller and version hashes.
+      if (auto m = read_json(r.dir / "manifest.json")) {
+        if (const auto s = read_json(r.dir / "summary.json"); s && s->contains("provenance")) {
+          const auto& p = (*s)["provenance"];
+          (*m)["scenario_sha256"] = p.value("scenario_sha256", "");
+          (*m)["scenario_files"] = p.value("scenario_files", nlohmann::json::array());
+          if (p.contains("controller")) (*m)["controller"] = p["controller"];
+          (*m)["seeds"] = p.value("seeds", nlohmann::json::object());
+          (*m)["overrides"] = p.value("overrides", nlohmann::json::object());
+        }
+        (*m)["verdict"] = verdict;
+        try {
+          write_atomically(r.dir / "manifest.json", m->dump(2) + "\n");
+        } catch (const std::exception& e) {
+          std::cerr << "\nhil campaign: " << e.what() << "\n";
+          ++errors;
+        }
+      }
+    } else if (g_stop_signal != 0) {
+      // Stopped with the campaign: incomplete, run again by the next invocation.
+    } else if (code == 2 && verdict.empty()) {
+      // hil run refused it before it began: the scenario, a value of this run or the command is
+      // invalid. Recorded (the report shows it REFUSED); the other runs go on.
+      ++refused;
+      if (refused_runs.size() < 10) refused_runs.push_back(r.index);
+      const std::string why = log_tail(r.dir / "hil.log", 6);
+      if (refused <= 3)
+        std::cerr << fmt::format(
+            "\nhil campaign: run {} is invalid (hil run exit 2); its log {}:\n{}", r.index,
+            (r.dir / "hil.log").string(), why);
+      if (auto m = read_json(r.dir / "manifest.json")) {
+        (*m)["refused"] = why;
+        try {
+          write_atomically(r.dir / "manifest.json", m->dump(2) + "\n");
+        } catch (const std::exception&) {
+        }
+      }
+    } else {
+      ++errors;
+      std::cerr << fmt::format(
+          "\nhil campaign: run {} did not complete (exit {}, verdict {}); its "
+          "log {}:\n{}",
+          r.index, code, verdict.empty() ? "none" : verdict, (r.dir / "hil.log").string(),
+          log_tail(r.dir / "hil.log", 6));
+    }
+    ::close(r.lock_fd);
+  };
+
+  bool forwarded = false;
+  while (true) {
+    if (g_stop_signal != 0 && !forwarded) {
+      forwarded = true;
+      for (const auto& [pid, r] : running) ::kill(pid, SIGTERM);
+    }
+    while (g_stop_signal == 0 && next < shard.hi &&
+           running.size() < static_cast<std::size_t>(jobs)) {
+      const std::size_t i = next++;
+      const PlannedRun r = plan_run(plan, i);
+      const fs::path run_dir = dir / "runs" / run_dir_name(plan, i);
+      try {
+        fs::create_directories(run_dir);
+        // Another executor on the same run (the same chunk started twice): it keeps the run.
+        const int lock =
+            ::open((run_dir / ".campaign.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (lock < 0)
+          throw std::runtime_error(
+              fmt::format("{}: {}", (run_dir / ".campaign.lock").string(), std::strerror(errno)));
+        if (::flock(lock, LOCK_EX | LOCK_NB) != 0) {
+          ::close(lock);
+          std::cerr << fmt::format(
+              "\nhil campaign: run {} is being run by another executor; "
+              "left to it\n",
+              i);
+          ++skipped;
+          continue;
+        }
+        if (run_complete(run_dir, plan, r)) {
+          ::close(lock);
+          ++skipped;
+          continue;
+        }
+        write_atomically(run_dir / "manifest.json",
+                         manifest_of(plan, r, o.self, run_dir).dump(2) + "\n");
+        std::vector<std::string> args = replay_args(plan, r, run_dir);
+        // The run directory holds the manifest (and maybe an interrupted run): replaced.
+        args.insert(std::find(args.begin(), args.end(), "--out"), "--force");
+        const pid_t pid = spawn_run(o.self, args, run_dir / "hil.log");
+        running.emplace(pid, Running{i, run_dir, lock});
+      } catch (const std::exception& e) {
+        std::cerr << fmt::format("\nhil campaign: run {}: {}\n", i, e.what());
+        ++errors;
+      }
+    }
+    progress(false);
+    if (running.empty() && (next >= shard.hi || g_stop_signal != 0)) break;
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, 0);
+    if (pid > 0)
+      reap(pid, status);
+    else if (errno == ECHILD)
+      running.clear();
+  }
+  progress(true);
+  ::sigaction(SIGINT, &old_int, nullptr);
+  ::sigaction(SIGTERM, &old_term, nullptr);
+  std::cerr << fmt::format("hil campaign: executor peak memory {} kB\n", max_rss_kb());
+  if (g_stop_signal != 0) {
+    std::cerr << fmt::format(
+        "hil campaign: stopped by signal {}; {} run(s) of this chunk have no verdict: run the "
+        "same command again to finish them\n",
+        static_cast<int>(g_stop_signal), total - skipped - done);
+    return kCampaignInterrupted;
+  }
+  if (refused > 0)
+    std::cerr << fmt::format(
+        "hil campaign: {} run(s) refused by hil run as invalid (their logs say why; first: {}): "
+        "fix the plan or the scenario\n",
+        refused, fmt::join(refused_runs, ", "));
+  // Infrastructure errors first: a retry may complete those runs (a refused run stays refused).
+  if (errors > 0) {
+    std::cerr << fmt::format(
+        "hil campaign: {} run(s) did not complete (infrastructure): run the same command again "
+        "to retry them\n",
+        errors);
+    return kCampaignInfraError;
+  }
+  if (refused > 0) return kCampaignInvalid;
+  std::cerr << fmt::format("hil campaign: done; `hil campaign report {}` aggregates it\n",
+                           dir.string());
+  return kCampaignExecuted;
+}
+
+namespace {
+
+/// A Kubernetes object name: lower-case letters, digits and '-', at most 52 characters (a Job's
+/// pods add a suffix).
+std::string k8s_name(const std::string& s) {
+  std::string out = "hil-";
+  for (const char c : s) {
+    const char l = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    out += std::isalnum(static_cast<unsigned char>(l)) ? l : '-';
+  }
+  out = out.substr(0, 52);
+  while (!out.empty() && out.back() == '-') out.pop_back();
+  return out;
+}
+
+std::string yaml_quote(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) out += c == '"' || c == '\\' ? std::string("\\") + c : std::string(1, c);
+  return out + "\"";
+}
+
+}  // namespace
+
+int campaign_export(const CampaignOptions& o) {
+  const Plan plan = load_plan(o.plan);
+  const fs::path dir = fs::absolute(campaign_dir(o, plan)).lexically_normal();
+  const std::size_t total = plan.size();
+  // Default chunk: at most 100 array tasks / pods (each start costs a scheduler about a second).
+  const std::size_t k =
+      o.chunk ? static_cast<std::size_t>(std::max(1LL, *o.chunk)) : (total + 99) / 100;
+  const std::size_t chunks = (total + k - 1) / k;
+  fs::create_directories(dir / "logs");
+  const std::vector<std::string> run{o.self.string(), "campaign",   "run",     plan.file.string(),
+                                     "--out",         dir.string(), "--chunk", std::to_string(k)};
+  const int per_task = std::max(1, o.jobs);
+  fs::path file;
+  std::string text;
+  if (o.engine == "slurm") {
+    file = dir / "campaign.sbatch";
+    text = fmt::format(
+        "#!/bin/bash\n"
+        "# hil campaign {name}: {total} runs in {chunks} array tasks of {k} (written by hil "
+        "campaign export).\n"
+        "# Submit: sbatch {file}\n"
+        "# The plan, its scenarios, the controllers, hil and {dir} must be at these paths on "
+        "every\n"
+        "# node (a shared filesystem). Each task runs chunk $SLURM_ARRAY_TASK_ID; runs already\n"
+        "# complete are skipped, so submitting again (or `sbatch --array=<failed ids>`) retries\n"
+        "# exactly what is missing. Task exit codes: 0 runs executed, 2 invalid plan (do not\n"
+        "# retry), 3 infrastructure error (retry), 130 stopped.\n"
+        "#SBATCH --job-name={job}\n"
+        "#SBATCH --array=0-{last}{throttle}\n"
+        "#SBATCH --ntasks=1\n"
+        "#SBATCH --cpus-per-task={cpus}\n"
+        "#SBATCH --output={dir}/logs/%A_%a.out\n"
+        "#SBATCH --error={dir}/logs/%A_%a.out\n"
+        "exec {cmd} --jobs {cpus}\n",
+        fmt::arg("name", plan.name), fmt::arg("total", total), fmt::arg("chunks", chunks),
+        fmt::arg("k", k), fmt::arg("file", (dir / "campaign.sbatch").string()),
+        fmt::arg("dir", dir.string()), fmt::arg("job", "hil-" + plan.name),
+        fmt::arg("last", chunks - 1),
+        fmt::arg("throttle", o.throttle > 0 ? fmt::format("%{}", o.throttle) : ""),
+        fmt::arg("cpus", per_task), fmt::arg("cmd", shell_join(run)));
+  } else if (o.engine == "k8s") {
+    file = dir / "campaign-job.yaml";
+    const fs::path mount = o.mount.empty() ? dir.parent_path() : o.mount;
+    std::string command;
+    std::vector<std::string> argv = run;
+    argv[0] = "hil";  // the image's
+    argv.emplace_back("--jobs");
+    argv.push_back(std::to_string(per_task));
+    for (const auto& a : argv) command += "            - " + yaml_quote(a) + "\n";
+    const std::size_t parallel = o.parallelism > 0 ? static_cast<std::size_t>(o.parallelism)
+                                                   : std::min<std::size_t>(chunks, 16);
+    text = fmt::format(
+        "# hil campaign {name}: {total} runs in {chunks} indexed completions of {k} (written by "
+        "hil campaign export).\n"
+        "# Apply: kubectl apply -f {file}\n"
+        "# The volume (claim {claim}) is mounted at {mount} and must hold the plan, its scenarios "
+        "and\n# {dir} at these paths; the image must have hil and the controllers on PATH.\n"
+        "# Exit 2 (invalid plan or scenario) fails the index at once; any other failure is "
+        "retried\n# up to backoffLimitPerIndex times. Runs already complete are skipped on a "
+        "retry.\n"
+        "apiVersion: batch/v1\n"
+        "kind: Job\n"
+        "metadata:\n"
+        "  name: {job}\n"
+        "spec:\n"
+        "  completionMode: Indexed\n"
+        "  completions: {chunks}\n"
+        "  parallelism: {parallel}\n"
+        "  backoffLimitPerIndex: 3\n"
+        "  podFailurePolicy:\n"
+        "    rules:\n"
+        "      - action: FailIndex\n"
+        "        onExitCodes:\n"
+        "          containerName: hil\n"
+        "          operator: In\n"
+        "          values: [2]\n"
+        "      - action: Ignore\n"
+        "        onPodConditions:\n"
+        "          - type: DisruptionTarget\n"
+        "  template:\n"
+        "    spec:\n"
+        "      restartPolicy: Never\n"
+        "      containers:\n"
+        "        - name: hil\n"
+        "          image: {image}\n"
+        "          command:\n{command}"
+        "          env:\n"
+        "            - name: JOB_COMPLETION_INDEX\n"
+        "              valueFrom:\n"
+        "                fieldRef:\n"
+        "                  fieldPath: "
+        "metadata.annotations['batch.kubernetes.io/job-completion-index']\n"
+        "          resources:\n"
+        "            requests:\n"
+        "              cpu: \"{cpus}\"\n"
+        "          volumeMounts:\n"
+        "            - name: campaign\n"
+        "              mountPath: {mountq}\n"
+        "      volumes:\n"
+        "        - name: campaign\n"
+        "          persistentVolumeClaim:\n"
+        "            claimName: {claim}\n",
+        fmt::arg("name", plan.name), fmt::arg("total", total), fmt::arg("chunks", chunks),
+        fmt::arg("k", k), fmt::arg("file", (dir / "campaign-job.yaml").string()),
+        fmt::arg("claim", o.claim), fmt::arg("mount", mount.string()),
+        fmt::arg("mountq", yaml_quote(mount.string())), fmt::arg("dir", dir.string()),
+        fmt::arg("job", k8s_name(plan.name)), fmt::arg("parallel", parallel),
+        fmt::arg("image", yaml_quote(o.image)), fmt::arg("command", command),
+        fmt::arg("cpus", per_task));
+  } else {
+    file = dir / "campaign-parallel.sh";
+    text = fmt::format(
+        "#!/bin/sh\n"
+        "# hil campaign {name}: {total} runs in {chunks} GNU parallel jobs of {k} (written by hil "
+        "campaign export).\n"
+        "# Each job's chunk index is its $PARALLEL_SEQ - 1. Add --sshloginfile FILE to spread "
+        "the jobs\n# over hosts that see {dir}, the plan and its scenarios at these paths. "
+        "Running this again\n# skips the jobs the joblog records as done (--resume); use "
+        "--resume-failed to retry failed ones.\n"
+        "seq 1 {chunks} | parallel -N0 --jobs {jobs} --joblog {joblog} --resume {cmd} --jobs 1\n",
+        fmt::arg("name", plan.name), fmt::arg("total", total), fmt::arg("chunks", chunks),
+        fmt::arg("k", k), fmt::arg("dir", dir.string()),
+        fmt::arg("jobs", o.parallelism > 0 ? std::to_string(o.parallelism) : std::string("100%")),
+        fmt::arg("joblog", shell_join({(dir / "parallel.joblog").string()})),
+        fmt::arg("cmd", shell_join(run)));
+  }
+  write_atomically(file, text);
+  fs::permissions(file, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec,
+                  fs::perm_options::add);
+  std::cerr << fmt::format("hil campaign: {} runs in {} chunks of {}: wrote\n", total, chunks, k);
+  std::cout << file.string() << "\n";
+  return 0;
+}
+
+int campaign_report_command(const fs::path& dir, bool json) {
+  const nlohmann::json report = campaign_report(dir);
+  write_atomically(dir / "report.json", report.dump(2) + "\n");
+  write_atomically(dir / "report.csv", report_runs_csv(report));
+  write_atomically(dir / "report_groups.csv", report_groups_csv(report));
+  if (json)
+    std::cout << report.dump(2) << "\n";
+  else
+    std::cout << report_text(report);
+  return report.value("complete", false) ? 0 : 1;
+}
+
+}  // namespace hil::app

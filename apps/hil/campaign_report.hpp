@@ -1,0 +1,38 @@
+// SPDX-License-Identifier: MIT
+// `hil campaign report DIR`: every run's parameters, verdict and metrics in one table (CSV and
+// JSON), pass rates with their 95 % Wilson interval per group, percentiles and the worst run of
+// each metric with the command that replays it, the first failing point along each swept axis.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace hil::app {
+
+/// The Wilson score interval of `k` successes in `n` trials at `z` standard deviations (1.96 for
+/// 95 %). {0, 1} for n = 0.
+struct Interval {
+  double lo = 0, hi = 1;
+};
+Interval wilson_interval(std::size_t k, std::size_t n, double z = 1.959963984540054);
+
+/// The q-quantile (0 <= q <= 1) of sorted values, interpolated linearly between order
+/// statistics (Hyndman and Fan type 7, numpy's default). NaN if empty.
+double quantile(const std::vector<double>& sorted, double q);
+
+/// Reads the campaign directory (campaign.json, each run's manifest.json and summary.json).
+/// Throws std::runtime_error if it is not a campaign directory.
+nlohmann::json campaign_report(const std::filesystem::path& dir);
+
+/// The runs table as CSV (one row per run, a column per parameter and metric).
+std::string report_runs_csv(const nlohmann::json& report);
+/// The groups table as CSV.
+std::string report_groups_csv(const nlohmann::json& report);
+/// What a person reads on the terminal.
+std::string report_text(const nlohmann::json& report);
+
+}  // namespace hil::app

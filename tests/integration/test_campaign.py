@@ -1,0 +1,401 @@
+# SPDX-License-Identifier: MIT
+"""Campaigns (docs/campaigns.md) with the unchanged balance_pid on the robot: `hil run --set`
+changes any scenario key and records it; a 3 x 4 sweep is 12 numbered runs whose replay commands
+reproduce their files byte for byte; a campaign killed halfway (SIGINT, or SIGKILL of the
+executor) is finished by a second invocation without running any complete run again, with the
+same report as an uninterrupted one; --index from the three engines' variables selects the same
+chunk; the exit codes say executed / invalid / infrastructure; the exported Slurm, Kubernetes and
+GNU parallel files carry the contract (the parallel one is run for real when GNU parallel is
+installed)."""
+import json
+import os
+import shlex
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+import unittest
+
+from hil_harness import BIN, HIL, SRC
+
+ROBOT = os.path.join(SRC, "scenarios", "balance_robot.toml")
+RUN_FILES = ("trace.csv", "events.jsonl", "bus.pcapng", "scenario.toml")
+
+
+def hil(*args, env=None, timeout=600, cwd=None):
+    e = dict(os.environ)
+    for k in ("SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX", "PARALLEL_SEQ"):
+        e.pop(k, None)
+    e.update(env or {})
+    return subprocess.run([HIL, *args], capture_output=True, text=True, timeout=timeout, env=e, cwd=cwd)
+
+
+def comparable(report):
+    """A report without what depends on where and when it ran."""
+    out = json.loads(json.dumps(report))
+    for r in out["runs"]:
+        r.pop("run_directory", None)
+        r.pop("replay", None)
+    for m in out["metrics"].values():
+        m["worst"].pop("replay", None)
+    out.pop("plan", None)
+    return out
+
+
+def complete_runs(out):
+    """Run directories whose summary.json holds a final verdict, with that file's bytes."""
+    done = {}
+    runs = os.path.join(out, "runs")
+    for name in sorted(os.listdir(runs)) if os.path.isdir(runs) else []:
+        path = os.path.join(runs, name, "summary.json")
+        try:
+            with open(path, "rb") as f:
+                data = f.read()
+            if json.loads(data)["verdict"]["result"] in ("PASS", "FAIL", "INVALID"):
+                done[name] = (data, os.stat(path).st_mtime_ns)
+        except (OSError, ValueError, KeyError):
+            pass
+    return done
+
+
+def wait_no_process_mentions(text, timeout=30):
+    """Waits until no process has `text` in its command line (the runs of a killed executor
+    stop on their parent-death signal and write their files)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        busy = False
+        for pid in os.listdir("/proc"):
+            if not pid.isdigit():
+                continue
+            try:
+                with open("/proc/%s/cmdline" % pid, "rb") as f:
+                    if text.encode() in f.read():
+                        busy = True
+                        break
+            except OSError:
+                pass
+        if not busy:
+            return
+        time.sleep(0.02)
+    raise AssertionError("processes of %s still running after %d s" % (text, timeout))
+
+
+class CampaignTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="hil-campaign-")
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def plan(self, body, name="plan.toml"):
+        path = os.path.join(self.tmp, name)
+        with open(path, "w") as f:
+            f.write('[campaign]\nscenario = "%s"\nseed = 3\n%s' % (ROBOT, body))
+        return path
+
+    SWEEP_3x4 = (
+        '[[sweep]]\nkey = "plant.params.initial_tilt_deg"\nvalues = [2.0, 6.0, 10.0]\n'
+        '[[sweep]]\nkey = "time.call_cost_us"\nvalues = [5.0, 50.0, 500.0, 5000.0]\n'
+    )
+
+    def test_set_changes_any_key_and_is_recorded(self):
+        out = os.path.join(self.tmp, "r")
+        r = hil("run", ROBOT, "--out", out, "--set", "plant.params.initial_tilt_deg=12",
+                "--set", "device[md25].options.battery_open_circuit_v=11.1", "--set", "run.duration_s=3")
+        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)  # 12 degrees: it falls
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["provenance"]["overrides"]["set"], [
+            "plant.params.initial_tilt_deg=12", "device[md25].options.battery_open_circuit_v=11.1",
+            "run.duration_s=3"])
+        self.assertAlmostEqual(s["metrics"]["max_abs_tilt_deg"], 60.0)
+        self.assertAlmostEqual(s["duration_s"], 3.0)
+        with open(os.path.join(out, "scenario.toml")) as f:
+            text = f.read()
+        self.assertIn("initial_tilt_deg = 12.0", text)
+        self.assertIn("battery_open_circuit_v = 11.1", text)
+        # The same grammar in every command that reads a scenario.
+        r = hil("check", ROBOT, "--set", "plant.params.initial_tilt_degg=1")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--set plant.params.initial_tilt_degg:1:5: key 'plant.params.initial_tilt_degg': "
+                      "unknown key (did you mean \"initial_tilt_deg\"?)", r.stderr)
+        r = hil("signals", ROBOT, "--set", "device.md26.options.x=1")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn('has no [[device]] with name = "md26" (did you mean "md25"?); it has: md25, imu',
+                      r.stderr)
+        r = hil("check", ROBOT, "--set", 'assert["never falls"].no_event=')
+        self.assertEqual(r.returncode, 2, r.stderr)
+        r = hil("check", ROBOT, "--set", "plant.type.x=1")
+        self.assertIn("'plant.type' is a value", r.stderr)
+        r = hil("check", ROBOT, "--set", "noequals")
+        self.assertIn('--set "noequals": expected KEY=VALUE', r.stderr)
+        r = hil("run", ROBOT, "--out", os.path.join(self.tmp, "bad"), "--set", "run.duration_s=-1")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--set run.duration_s:1:5: key 'run.duration_s'", r.stderr)
+
+    def test_sweep_is_twelve_numbered_runs_each_replayed_byte_for_byte(self):
+        plan = self.plan(self.SWEEP_3x4)
+        listing = hil("campaign", "list", plan)
+        self.assertEqual(listing.returncode, 0, listing.stderr)
+        lines = listing.stdout.splitlines()
+        self.assertIn("12 run(s) = 1 case(s) x 3 (plant.params.initial_tilt_deg) x 4 (time.call_cost_us)",
+                      lines[0])
+        self.assertEqual([l.split()[0] for l in lines[1:]], ["%05d" % i for i in range(12)])
+        self.assertIn("plant.params.initial_tilt_deg=6.0", lines[1 + 5])
+        self.assertIn("time.call_cost_us=50.0", lines[1 + 5])
+        self.assertEqual(hil("campaign", "list", plan).stdout, listing.stdout)  # stable
+        as_json = [json.loads(l) for l in hil("campaign", "list", plan, "--json").stdout.splitlines()]
+        self.assertEqual([j["index"] for j in as_json], list(range(12)))
+        self.assertEqual(len({j["params"]["run.seed"] for j in as_json}), 12)
+
+        out = os.path.join(self.tmp, "c")
+        r = hil("campaign", "run", plan, "--out", out, "--jobs", "2")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("12/12 done", r.stderr)
+        for i in range(12):
+            rd = os.path.join(out, "runs", "%05d" % i)
+            with open(os.path.join(rd, "manifest.json")) as f:
+                m = json.load(f)
+            self.assertEqual(m["index"], i)
+            for key in ("plan_sha256", "scenario_sha256", "controller", "hil_version", "seed", "sets"):
+                self.assertIn(key, m)
+            self.assertEqual(len(m["controller"]["sha256"]), 64)
+            self.assertEqual(m["overrides"]["set"], m["sets"])
+            with open(os.path.join(rd, "summary.json")) as f:
+                self.assertEqual(json.load(f)["provenance"]["seeds"]["run"], m["seed"])
+            # The replay command, as written, into a directory of its own.
+            replay = shlex.split(m["replay_command"]) + ["--out", os.path.join(self.tmp, "replay%d" % i)]
+            self.assertEqual(replay[0], HIL if os.path.isabs(HIL) else replay[0])
+            p = subprocess.run(replay, capture_output=True, text=True, timeout=120)
+            self.assertIn(p.returncode, (0, 1), p.stderr)
+            for name in RUN_FILES:
+                with open(os.path.join(rd, name), "rb") as a, \
+                        open(os.path.join(self.tmp, "replay%d" % i, name), "rb") as b:
+                    self.assertEqual(a.read(), b.read(), "run %d: %s differs from its replay" % (i, name))
+        report = hil("campaign", "report", out)
+        self.assertEqual(report.returncode, 0, report.stderr)
+        self.assertIn("first failing point along each swept axis", report.stdout)
+        with open(os.path.join(out, "report.csv")) as f:
+            rows = f.read().splitlines()
+        self.assertEqual(len(rows), 13)
+        self.assertTrue(rows[0].startswith("index,group,plant.params.initial_tilt_deg,run.seed,"
+                                           "time.call_cost_us,result,causes,"))
+        # The robot holds 2 degrees at every call cost and falls from 10 degrees at any.
+        with open(os.path.join(out, "report.json")) as f:
+            rep = json.load(f)
+        by_group = {(g["params"]["plant.params.initial_tilt_deg"], g["params"]["time.call_cost_us"]): g
+                    for g in rep["groups"]}
+        for cost in (5.0, 50.0, 500.0, 5000.0):
+            self.assertEqual(by_group[(2.0, cost)]["pass"], 1)
+            self.assertEqual(by_group[(10.0, cost)]["fail"], 1)
+        ff = [f for f in rep["first_failing"] if f["axis"] == ["plant.params.initial_tilt_deg"]
+              and f["held"] == {"time.call_cost_us": 5.0}]
+        self.assertEqual(len(ff), 1)
+        self.assertEqual(ff[0]["first_failing"], 10.0)
+        self.assertEqual(ff[0]["last_passing"], 6.0)
+
+    def interrupted_then_resumed(self, how):
+        body = ('[[sweep]]\nkey = "plant.params.initial_tilt_deg"\n'
+                'range = { from = 1.0, to = 9.0, step = 0.25 }\n'
+                '[monte_carlo]\nn = 2\n[monte_carlo.vary]\n'
+                '"time.call_cost_us" = { distribution = "uniform", min = 5.0, max = 200.0 }\n')
+        plan = self.plan(body)
+        ref = os.path.join(self.tmp, "ref")
+        r = hil("campaign", "run", plan, "--out", ref, "--jobs", "2")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        total = 66
+        self.assertEqual(len(complete_runs(ref)), total)
+
+        out = os.path.join(self.tmp, "cut-" + how)
+        env = dict(os.environ)
+        proc = subprocess.Popen([HIL, "campaign", "run", plan, "--out", out, "--jobs", "2"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        deadline = time.monotonic() + 120
+        while len(complete_runs(out)) < total // 3 and time.monotonic() < deadline:
+            self.assertIsNone(proc.poll(), "the campaign ended before it could be interrupted")
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGINT if how == "sigint" else signal.SIGKILL)
+        _, err = proc.communicate(timeout=60)
+        if how == "sigint":
+            self.assertEqual(proc.returncode, 130, err)
+            self.assertIn("run the same command again to finish them", err)
+        wait_no_process_mentions(out)
+        before = complete_runs(out)
+        self.assertLess(len(before), total, "the interruption came too late to test anything")
+        self.assertGreater(len(before), 0)
+        rep = hil("campaign", "report", out)
+        self.assertEqual(rep.returncode, 1)  # incomplete, and says so
+        self.assertIn("INCOMPLETE: %d of %d runs have no verdict" % (total - len(before), total), rep.stdout)
+
+        r = hil("campaign", "run", plan, "--out", out, "--jobs", "2")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("(%d already)" % len(before), r.stderr)
+        after = complete_runs(out)
+        self.assertEqual(len(after), total)
+        for name, (data, mtime) in before.items():  # not one of them executed again
+            self.assertEqual(after[name], (data, mtime), name)
+        a = hil("campaign", "report", ref, "--json")
+        b = hil("campaign", "report", out, "--json")
+        self.assertEqual(a.returncode, 0)
+        self.assertEqual(b.returncode, 0)
+        self.assertEqual(comparable(json.loads(a.stdout)), comparable(json.loads(b.stdout)))
+        # And a third invocation has nothing left to do.
+        r = hil("campaign", "run", plan, "--out", out)
+        self.assertEqual(r.returncode, 0)
+        self.assertIn("%d/%d done (%d already)" % (total, total, total), r.stderr)
+
+    def test_ctrl_c_then_resume(self):
+        self.interrupted_then_resumed("sigint")
+
+    def test_kill_9_of_the_executor_then_resume(self):
+        self.interrupted_then_resumed("sigkill")
+
+    def test_two_executors_on_one_campaign_run_each_run_once(self):
+        plan = self.plan('[[sweep]]\nkey = "plant.params.initial_tilt_deg"\n'
+                         'range = { from = 1.0, to = 6.5, step = 0.25 }\n')
+        out = os.path.join(self.tmp, "two")
+        procs = [subprocess.Popen([HIL, "campaign", "run", plan, "--out", out, "--jobs", "1"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for _ in range(2)]
+        executed = 0
+        for p in procs:
+            _, err = p.communicate(timeout=300)
+            self.assertEqual(p.returncode, 0, err)
+            last = [l for l in err.splitlines() if "/23 done" in l][-1]
+            done = int(last.split("hil campaign: ")[1].split("/")[0])
+            already = int(last.split("(")[1].split(" already")[0]) if "already)" in last else 0
+            executed += done - already
+        self.assertEqual(len(complete_runs(out)), 23)
+        self.assertEqual(executed, 23)  # each run by one of the two
+
+    def test_index_from_each_engine_selects_the_same_chunk(self):
+        plan = self.plan(self.SWEEP_3x4)
+        chunks = {}
+        for label, args, env in (
+                ("index", ["--index", "1"], {}),
+                ("slurm", [], {"SLURM_ARRAY_TASK_ID": "1"}),
+                ("k8s", [], {"JOB_COMPLETION_INDEX": "1"}),
+                ("parallel", [], {"PARALLEL_SEQ": "2"})):
+            out = os.path.join(self.tmp, label)
+            r = hil("campaign", "run", plan, "--out", out, "--chunk", "4", *args, env=env)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            chunks[label] = sorted(complete_runs(out))
+        self.assertEqual(chunks["index"], ["00004", "00005", "00006", "00007"])
+        for label in ("slurm", "k8s", "parallel"):
+            self.assertEqual(chunks[label], chunks["index"], label)
+        # --count 3 cuts the same chunks.
+        out = os.path.join(self.tmp, "count")
+        r = hil("campaign", "run", plan, "--out", out, "--count", "3", "--index", "1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(sorted(complete_runs(out)), chunks["index"])
+
+    def test_exit_codes(self):
+        plan = self.plan(self.SWEEP_3x4)
+        out = os.path.join(self.tmp, "x")
+        # Invalid: an index beyond the chunks, a chunk without an index, a bad plan, a value the
+        # scenario refuses, another plan in the same directory.
+        r = hil("campaign", "run", plan, "--out", out, "--chunk", "4", "--index", "3")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("index 3 (from --index) is outside the plan's chunks 0..2", r.stderr)
+        r = hil("campaign", "run", plan, "--out", out, "--chunk", "4")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("give --index, or run under a Slurm array", r.stderr)
+        bad = self.plan('[[sweep]]\nkey = "plant.params.initial_tilt_deg"\nvalue = [1]\n', "bad.toml")
+        r = hil("campaign", "run", bad, "--out", out)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("bad.toml:6:9: key 'sweep[0].value': unknown key (did you mean \"values\"?)", r.stderr)
+        refused = self.plan('[[sweep]]\nkey = "plant.params.initial_tilt_deg"\nvalues = [2.0, 500.0]\n',
+                            "refused.toml")
+        r = hil("campaign", "run", refused, "--out", os.path.join(self.tmp, "refused"), "--jobs", "1")
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("run 1 is invalid (hil run exit 2)", r.stderr)
+        self.assertIn("initial_tilt_deg", r.stderr)
+        self.assertIn("1 run(s) refused by hil run as invalid", r.stderr)
+        self.assertEqual(sorted(complete_runs(os.path.join(self.tmp, "refused"))), ["00000"])  # the other ran
+        rep = hil("campaign", "report", os.path.join(self.tmp, "refused"), "--json")
+        self.assertEqual(rep.returncode, 1)  # not complete: a run has no verdict
+        rep = json.loads(rep.stdout)
+        self.assertEqual(rep["counts"], {"pass": 1, "fail": 0, "invalid": 0, "refused": 1, "missing": 0})
+        self.assertEqual(rep["runs"][1]["result"], "REFUSED")
+        self.assertIn("initial_tilt_deg", rep["runs"][1]["refused"])
+        self.assertEqual([g["refused"] for g in rep["groups"]], [0, 1])
+        r = hil("campaign", "run", plan, "--out", os.path.join(self.tmp, "refused"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("holds the campaign of another plan", r.stderr)
+        # Infrastructure: a run directory that cannot be made (a file in its place); the others
+        # are executed, and the next invocation, the obstacle gone, completes the campaign.
+        os.makedirs(os.path.join(out, "runs"))
+        with open(os.path.join(out, "runs", "00003"), "w") as f:
+            f.write("in the way")
+        r = hil("campaign", "run", plan, "--out", out)
+        self.assertEqual(r.returncode, 3, r.stderr)
+        self.assertIn("run 3:", r.stderr)
+        self.assertEqual(len(complete_runs(out)), 11)
+        os.remove(os.path.join(out, "runs", "00003"))
+        r = hil("campaign", "run", plan, "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("12/12 done (11 already)", r.stderr)
+        # Executed, whatever the verdicts: 5 of these 12 runs fail.
+        self.assertEqual(hil("campaign", "report", out).returncode, 0)
+
+    def test_exported_files_carry_the_contract(self):
+        plan = self.plan(self.SWEEP_3x4)
+        out = os.path.join(self.tmp, "e")
+        r = hil("campaign", "export", plan, "--slurm", "--out", out, "--chunk", "5", "--throttle", "2")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        sbatch = r.stdout.strip()
+        self.assertEqual(sbatch, os.path.join(out, "campaign.sbatch"))
+        with open(sbatch) as f:
+            text = f.read()
+        self.assertIn("#SBATCH --array=0-2%2\n", text)  # 12 runs in chunks of 5: 0, 1, 2
+        self.assertIn("#SBATCH --output=%s/logs/%%A_%%a.out\n" % out, text)
+        self.assertIn(" campaign run %s --out %s --chunk 5 --jobs 1\n" % (plan, out), text)
+        self.assertTrue(os.path.isdir(os.path.join(out, "logs")))  # Slurm does not create it
+
+        import yaml  # python3-yaml
+        r = hil("campaign", "export", plan, "--k8s", "--out", out, "--chunk", "5", "--image", "reg/hil:1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(r.stdout.strip()) as f:
+            job = yaml.safe_load(f)
+        self.assertEqual(job["kind"], "Job")
+        spec = job["spec"]
+        self.assertEqual(spec["completionMode"], "Indexed")
+        self.assertEqual(spec["completions"], 3)
+        self.assertGreaterEqual(spec["backoffLimitPerIndex"], 1)
+        rules = spec["podFailurePolicy"]["rules"]
+        self.assertIn({"action": "FailIndex",
+                       "onExitCodes": {"containerName": "hil", "operator": "In", "values": [2]}}, rules)
+        pod = spec["template"]["spec"]
+        self.assertEqual(pod["restartPolicy"], "Never")  # required by podFailurePolicy
+        c = pod["containers"][0]
+        self.assertEqual(c["name"], "hil")
+        self.assertEqual(c["image"], "reg/hil:1")
+        self.assertEqual(c["command"][:4], ["hil", "campaign", "run", plan])
+        self.assertIn("--chunk", c["command"])
+        self.assertNotIn("--index", c["command"])  # from JOB_COMPLETION_INDEX
+        env = {e["name"]: e for e in c["env"]}
+        self.assertEqual(env["JOB_COMPLETION_INDEX"]["valueFrom"]["fieldRef"]["fieldPath"],
+                         "metadata.annotations['batch.kubernetes.io/job-completion-index']")
+        self.assertEqual(c["volumeMounts"][0]["mountPath"], self.tmp)
+
+        r = hil("campaign", "export", plan, "--parallel", "--out", out, "--chunk", "5")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        script = r.stdout.strip()
+        with open(script) as f:
+            text = f.read()
+        self.assertIn("seq 1 3 | parallel -N0 ", text)
+        self.assertIn("--joblog %s/parallel.joblog --resume " % out, text)
+        if shutil.which("parallel") is None:
+            if os.environ.get("HIL_NO_SKIP"):
+                self.fail("GNU parallel is not installed (scripts/setup.sh installs it)")
+            self.skipTest("GNU parallel is not installed")
+        p = subprocess.run(["sh", script], capture_output=True, text=True, timeout=300)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        self.assertEqual(len(complete_runs(out)), 12)
+        with open(os.path.join(out, "parallel.joblog")) as f:
+            self.assertEqual(len(f.read().splitlines()), 4)  # a header and 3 jobs
+
+
+if __name__ == "__main__":
+    unittest.main()
