@@ -357,6 +357,7 @@ std::string read_scenario_file(const fs::path& path, const std::string& at) {
 }
 
 toml::table parse_toml(const std::string& text, const std::string& file_name) {
+  check_non_ascii_placement(text, file_name);
   try {
     return toml::parse(std::string_view(text), std::string_view(file_name));
   } catch (const toml::parse_error& e) {
@@ -953,8 +954,9 @@ Scenario load_scenario(const std::filesystem::path& path, const ScenarioOverride
   return s;
 }
 
-Scenario parse_scenario(const std::string& text, const std::string& file_name) {
-  Scenario s = parse_text(text, file_name);
+Scenario parse_scenario(const std::string& text, const std::string& file_name,
+                        const std::vector<std::string>& sets) {
+  Scenario s = parse_text(text, file_name, sets);
   resolve_scenario(s);
   return s;
 }

@@ -235,7 +235,8 @@ std::string scenario_fingerprint(std::string_view text);
 /// ScenarioError naming the file if it changed.
 Scenario load_scenario(const std::filesystem::path& path, const std::string& fingerprint);
 /// load_scenario of a text (tests, fuzzers); `file_name` is what errors name.
-Scenario parse_scenario(const std::string& text, const std::string& file_name);
+Scenario parse_scenario(const std::string& text, const std::string& file_name,
+                        const std::vector<std::string>& sets = {});
 
 /// Completes a parsed scenario without building a World (emulator/scenario_resolve.cpp): builds
 /// the plant from its parameters, reads and checks every device's options into its config (each

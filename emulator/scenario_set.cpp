@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "emulator/scenario_set.hpp"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "emulator/scenario.hpp"
@@ -13,11 +15,88 @@ const MergedArray* merged_array(std::string_view key) {
   return nullptr;
 }
 
+void check_non_ascii_placement(std::string_view text, const std::string& file) {
+  enum class In { kCode, kComment, kBasic, kLiteral, kMultiBasic, kMultiLiteral } in = In::kCode;
+  std::size_t line = 1, col = 0;
+  auto starts = [&](std::size_t i, const char* s) { return text.substr(i, 3) == s; };
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if ((c & 0xC0) != 0x80) ++col;  // a UTF-8 continuation byte is not a column
+    if (c == '\n') {
+      ++line;
+      col = 0;
+      if (in == In::kComment || in == In::kBasic || in == In::kLiteral) in = In::kCode;
+      continue;
+    }
+    switch (in) {
+      case In::kCode:
+        if (c >= 0x80) {
+          // The code point, for the message.
+          std::uint32_t cp = c;
+          std::size_t extra = c >= 0xF0 ? 3 : c >= 0xE0 ? 2 : c >= 0xC0 ? 1 : 0;
+          cp &= extra == 3 ? 0x07 : extra == 2 ? 0x0F : extra == 1 ? 0x1F : 0xFF;
+          for (std::size_t k = 1; k <= extra && i + k < text.size(); ++k)
+            cp = (cp << 6) | (static_cast<unsigned char>(text[i + k]) & 0x3F);
+          throw ScenarioError(fmt::format(
+              "{}:{}:{}: a non-ASCII character (U+{:04X}) outside a string or a comment (TOML "
+              "allows it only in quoted keys, strings and comments)",
+              file, line, col, cp));
+        }
+        if (c == '#') {
+          in = In::kComment;
+        } else if (starts(i, "\"\"\"")) {
+          in = In::kMultiBasic;
+          i += 2;
+          col += 2;
+        } else if (starts(i, "'''")) {
+          in = In::kMultiLiteral;
+          i += 2;
+          col += 2;
+        } else if (c == '"') {
+          in = In::kBasic;
+        } else if (c == '\'') {
+          in = In::kLiteral;
+        }
+        break;
+      case In::kBasic:
+      case In::kMultiBasic:
+        if (c == '\\' && i + 1 < text.size() && text[i + 1] != '\n') {
+          ++i;  // an escaped character (an escaped newline is counted above)
+          if ((static_cast<unsigned char>(text[i]) & 0xC0) != 0x80) ++col;
+        } else if (in == In::kBasic && c == '"') {
+          in = In::kCode;
+        } else if (in == In::kMultiBasic && starts(i, "\"\"\"")) {
+          // """" ends with the last three quotes: a quote may end the string's text.
+          while (i + 3 < text.size() && text[i + 3] == '"') ++i, ++col;
+          in = In::kCode;
+          i += 2;
+          col += 2;
+        }
+        break;
+      case In::kLiteral:
+        if (c == '\'') in = In::kCode;
+        break;
+      case In::kMultiLiteral:
+        if (starts(i, "'''")) {
+          while (i + 3 < text.size() && text[i + 3] == '\'') ++i, ++col;
+          in = In::kCode;
+          i += 2;
+          col += 2;
+        }
+        break;
+      case In::kComment:
+        break;
+    }
+  }
+}
+
 toml::table parse_assigned_value(const std::string& value, const std::string& where) {
   try {
     const std::string text = fmt::format("v = {}", value);
+    check_non_ascii_placement(text, where);
     return toml::parse(std::string_view(text), std::string_view(where));
   } catch (const toml::parse_error&) {
+  } catch (const ScenarioError&) {
   }
   // A bare word is a string; parsed as one so that it too carries where it came from.
   if (value.find("'''") == std::string::npos && value.find('\n') == std::string::npos) {
@@ -133,7 +212,39 @@ toml::table& find_entry(toml::table& root, const MergedArray& m, const std::stri
       have.empty() ? "none" : name_list(have)));
 }
 
+/// Moves every key of `from` into `into`, tables key by key.
+void merge_into(toml::table& into, toml::table& from) {
+  for (auto&& [k, v] : from) {
+    toml::node* there = into.get(k);
+    if (there != nullptr && there->is_table() && v.is_table())
+      merge_into(*there->as_table(), *v.as_table());
+    else
+      into.insert_or_assign(k, std::move(v));
+  }
+}
+
+bool bare(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+}
+
 }  // namespace
+
+std::string canonical_key(const std::string& key) {
+  const std::vector<Segment> segs = split_key(key);
+  std::string out;
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    const std::string& t = segs[i].text;
+    const bool identity = i > 0 && i == 1 && merged_array(segs[0].text) != nullptr;
+    if (identity) {
+      out += bare(t) ? "[" + t + "]" : "[\"" + t + "\"]";
+    } else {
+      out += (out.empty() ? "" : ".") + (bare(t) ? t : "\"" + t + "\"");
+    }
+  }
+  return out;
+}
 
 void apply_sets(toml::table& root, const std::vector<std::string>& sets,
                 const std::string& scenario_file) {
@@ -169,8 +280,15 @@ void apply_sets(toml::table& root, const std::vector<std::string>& sets,
         continue;
       }
       if (i + 1 == segs.size()) {
+        if (value.find_first_of("\r\n") != std::string::npos)
+          throw ScenarioError(fmt::format("--set {}: the value holds a line break", key));
         toml::table one = parse_assigned_value(value, "--set " + key);
-        t->insert_or_assign(s.text, std::move(*one.get("v")));
+        toml::node* v = one.get("v");
+        toml::node* there = t->get(s.text);
+        if (v->is_table() && there != nullptr && there->is_table())
+          merge_into(*there->as_table(), *v->as_table());
+        else
+          t->insert_or_assign(s.text, std::move(*v));
         break;
       }
       toml::node* n = t->get(s.text);

@@ -7,11 +7,15 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-60}
 BUILD=build-fuzz
 CC=clang CXX=clang++ cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIL_FUZZ=ON -DHIL_BENCH=OFF >/dev/null
-cmake --build "$BUILD" -j"$(nproc)" --target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz
-mkdir -p "$BUILD/corpus/wire" "$BUILD/corpus/world" "$BUILD/corpus/daq" "$BUILD/corpus/engine" "$BUILD/corpus/scenario"
+cmake --build "$BUILD" -j"$(nproc)" --target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz campaign_fuzz
+mkdir -p "$BUILD/corpus/wire" "$BUILD/corpus/world" "$BUILD/corpus/daq" "$BUILD/corpus/engine" "$BUILD/corpus/scenario" "$BUILD/corpus/campaign"
 # The shipped scenarios seed the scenario fuzzer (valid files to mutate from).
 cp scenarios/*.toml "$BUILD/corpus/scenario/"
-for target in wire world daq engine scenario; do
+# The shipped campaign plans seed the campaign fuzzer.
+for f in examples/experiments/*/campaign.toml; do
+  if [[ -e "$f" ]]; then cp "$f" "$BUILD/corpus/campaign/$(basename "$(dirname "$f")").toml"; fi
+done
+for target in wire world daq engine scenario campaign; do
   echo "fuzz: ${target}_fuzz for ${SECONDS_PER_TARGET} s"
   "$BUILD/fuzz/${target}_fuzz" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
     -max_len=4096 "$BUILD/corpus/$target" 2>&1 | tail -n 12

@@ -13,9 +13,11 @@
 #include <chrono>
 #include <csignal>
 #include <cstring>
+#include <deque>
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -24,6 +26,7 @@
 #include "apps/hil/provenance.hpp"
 #include "apps/hil/run_dir.hpp"
 #include "emulator/scenario.hpp"
+#include "emulator/scenario_set.hpp"
 
 namespace hil::app {
 
@@ -81,41 +84,118 @@ Shard resolve_shard(const CampaignOptions& o, std::size_t total) {
   s.sharded = o.index || o.count || o.chunk;
   if (!s.sharded) return s;
   if (o.chunk && *o.chunk < 1) throw std::invalid_argument("--chunk: at least 1 run per chunk");
-  if (o.count && *o.count < 1) throw std::invalid_argument("--count: at least 1 chunk");
-  std::size_t k = 1;
-  if (o.chunk)
-    k = static_cast<std::size_t>(*o.chunk);
-  else if (o.count)
-    k = (total + static_cast<std::size_t>(*o.count) - 1) / static_cast<std::size_t>(*o.count);
-  k = std::max<std::size_t>(k, 1);
-  s.chunk = k;
-  s.chunks = (total + k - 1) / k;
-  if (o.count && o.chunk && static_cast<std::size_t>(*o.count) != s.chunks)
-    throw std::invalid_argument(
-        fmt::format("--count {} with --chunk {}: the plan's {} runs make {} chunks of {}", *o.count,
-                    *o.chunk, total, s.chunks, k));
+  // At most 10^9 chunks of at most 10^8 runs: index x total stays within 64 bits.
+  if (o.count && (*o.count < 1 || *o.count > 1'000'000'000))
+    throw std::invalid_argument("--count: 1 to 1000000000 chunks");
+  if (o.count && o.chunk)
+    throw std::invalid_argument("give --chunk (runs per chunk) or --count (chunks), not both");
+  // --chunk K: chunks of K consecutive runs (the last may be shorter). --count N: exactly N
+  // chunks, run i in chunk floor(i N / total) (sizes differ by at most one; with more chunks
+  // than runs some are empty).
+  if (o.chunk) {
+    s.chunk = static_cast<std::size_t>(*o.chunk);
+    s.chunks = (total + s.chunk - 1) / s.chunk;
+  } else if (o.count) {
+    s.chunks = static_cast<std::size_t>(*o.count);
+  } else {
+    s.chunk = 1;
+    s.chunks = total;
+  }
   std::optional<long long> idx = o.index;
   s.index_from = "--index";
-  for (const auto& [name, offset] : {std::pair<const char*, long long>{"SLURM_ARRAY_TASK_ID", 0},
-                                     {"JOB_COMPLETION_INDEX", 0},
-                                     {"PARALLEL_SEQ", -1}}) {
-    if (idx) break;
-    idx = env_index(name, offset);
-    s.index_from = name;
+  if (!idx) {
+    // One engine's variable. Two (GNU parallel inside a Slurm job) are ambiguous: the exported
+    // scripts pass --index themselves.
+    std::vector<std::string> found;
+    for (const auto& [name, offset] : {std::pair<const char*, long long>{"SLURM_ARRAY_TASK_ID", 0},
+                                       {"JOB_COMPLETION_INDEX", 0},
+                                       {"PARALLEL_SEQ", -1}}) {
+      if (const auto v = env_index(name, offset)) {
+        if (!idx) {
+          idx = v;
+          s.index_from = name;
+        }
+        found.push_back(fmt::format("{}={}", name, std::getenv(name)));
+      }
+    }
+    if (found.size() > 1)
+      throw std::invalid_argument(fmt::format(
+          "--chunk/--count without --index, and {} are all set: which engine's index is this "
+          "chunk's? Give --index",
+          fmt::join(found, ", ")));
   }
   if (!idx)
     throw std::invalid_argument(
         "--chunk/--count without --index: give --index, or run under a Slurm array "
         "(SLURM_ARRAY_TASK_ID), a Kubernetes Indexed Job (JOB_COMPLETION_INDEX) or GNU parallel "
         "(PARALLEL_SEQ)");
-  if (*idx < 0 || static_cast<std::size_t>(*idx) >= s.chunks)
-    throw std::invalid_argument(
-        fmt::format("index {} (from {}) is outside the plan's chunks 0..{} ({} runs, {} per chunk)",
-                    *idx, s.index_from, s.chunks - 1, total, k));
+  if (*idx < 0 || static_cast<std::size_t>(*idx) >= std::max<std::size_t>(s.chunks, 1))
+    throw std::invalid_argument(fmt::format(
+        "index {} (from {}) is outside the plan's chunks 0..{} ({} runs{})", *idx, s.index_from,
+        std::max<std::size_t>(s.chunks, 1) - 1, total,
+        o.chunk ? fmt::format(", {} per chunk", s.chunk) : fmt::format(" in {} chunks", s.chunks)));
   s.index = static_cast<std::size_t>(*idx);
-  s.lo = s.index * k;
-  s.hi = std::min(total, s.lo + k);
+  if (o.count) {
+    s.lo = s.index * total / s.chunks;
+    s.hi = (s.index + 1) * total / s.chunks;
+  } else {
+    s.lo = std::min(total, s.index * s.chunk);
+    s.hi = std::min(total, s.lo + s.chunk);
+  }
   return s;
+}
+
+/// The files each case's runs are made of, hashed: every scenario file read (bases included) and
+/// the controller binary. The first run of each case is loaded as `hil run` loads it, so a key
+/// the scenario does not have (a typo in a sweep) is an error here, located in the plan.
+nlohmann::json case_inputs(const Plan& plan, const fs::path& bin_dir) {
+  nlohmann::json out = nlohmann::json::array();
+  const std::size_t per_case = plan.size() / plan.cases.size();
+  for (std::size_t c = 0; c < plan.cases.size(); ++c) {
+    const PlanCase& pc = plan.cases[c];
+    const PlannedRun r = plan_run(plan, c * per_case);
+    emulator::ScenarioOverrides o;
+    o.sets = r.sets;
+    if (!pc.command.empty()) o.command = pc.command;
+    emulator::Scenario s;
+    try {
+      s = emulator::load_scenario(pc.scenario, o);
+    } catch (const emulator::ScenarioError& e) {
+      std::string what = e.what();
+      // "--set KEY..." names the assignment: say where the plan makes it.
+      if (what.rfind("--set ", 0) == 0) {
+        const std::string key = what.substr(6, what.find_first_of(":= ", 6) - 6);
+        std::string canon;
+        try {
+          canon = emulator::canonical_key(key);
+        } catch (const emulator::ScenarioError&) {
+        }
+        for (const auto& [k, where] : plan.key_where)
+          if (k == canon)
+            throw emulator::ScenarioError(
+                fmt::format("{}: {} refuses it (run {}, the first of case {}): {}", where,
+                            pc.scenario.string(), r.index, c, what));
+      }
+      throw emulator::ScenarioError(fmt::format("{}: run {} (the first of case {}) is invalid: {}",
+                                                plan.file.string(), r.index, c, what));
+    }
+    nlohmann::json files = nlohmann::json::array();
+    for (const auto& f : s.files)
+      files.push_back(
+          {{"path", fs::absolute(f).lexically_normal().string()}, {"sha256", sha256_file(f)}});
+    std::string program = s.command.empty() ? "" : s.command[0];
+    if (!program.empty() && program.find('/') == std::string::npos && fs::exists(bin_dir / program))
+      program = (bin_dir / program).string();
+    const auto found = program.empty() ? std::nullopt : find_program(program);
+    if (!found)
+      throw emulator::ScenarioError(fmt::format(
+          "{}: case {} ({}): {}", plan.file.string(), c, pc.scenario.string(),
+          program.empty() ? "no controller: give [[matrix]] command or the scenario's [run] command"
+                          : fmt::format("cannot find the controller program \"{}\"", program)));
+    out.push_back({{"scenario_files", files},
+                   {"controller", {{"path", found->string()}, {"sha256", sha256_file(*found)}}}});
+  }
+  return out;
 }
 
 fs::path campaign_dir(const CampaignOptions& o, const Plan& plan) {
@@ -153,10 +233,11 @@ nlohmann::json campaign_json(const Plan& plan) {
 }
 
 /// Creates the campaign directory, or checks that the one there holds this plan's campaign.
-void open_campaign_dir(const fs::path& dir, const Plan& plan) {
+void open_campaign_dir(const fs::path& dir, const Plan& plan, const nlohmann::json& inputs) {
   fs::create_directories(dir / "runs");
   const fs::path file = dir / "campaign.json";
-  const nlohmann::json mine = campaign_json(plan);
+  nlohmann::json mine = campaign_json(plan);
+  mine["inputs"] = inputs;
   if (!fs::exists(file)) {
     // Written to a file of this process and linked into place: of campaigns starting at once (a
     // Slurm array on a shared filesystem), one creates it and the others compare.
@@ -167,7 +248,7 @@ void open_campaign_dir(const fs::path& dir, const Plan& plan) {
     fs::remove(tmp);
     if (rc != 0 && err != EEXIST)
       throw std::runtime_error(fmt::format("{}: {}", file.string(), std::strerror(err)));
-    if (!fs::exists(dir / "plan.toml")) write_atomically(dir / "plan.toml", plan.text);
+    if (rc == 0) write_atomically(dir / "plan.toml", plan.text);  // by the one that created it
   }
   const auto there = read_json(file);
   if (!there) throw std::runtime_error(fmt::format("{}: unreadable", file.string()));
@@ -177,6 +258,31 @@ void open_campaign_dir(const fs::path& dir, const Plan& plan) {
         "runs would not be this plan's. Give another --out, or remove that directory",
         dir.string(), there->value("plan", "?"), there->value("plan_sha256", "").substr(0, 12),
         plan.file.string(), plan.sha256.substr(0, 12)));
+  // The same text elsewhere (another folder's scenarios), or a scenario or controller changed
+  // since the campaign began: its runs would mix two rigs.
+  if ((*there)["cases"] != mine["cases"])
+    throw std::invalid_argument(fmt::format(
+        "{} holds a campaign of this plan's text with other scenarios or commands ({} there): "
+        "give another --out",
+        dir.string(), there->value("plan", "?")));
+  if ((*there)["inputs"] != inputs) {
+    std::string what;
+    const auto& a = (*there)["inputs"];
+    for (std::size_t c = 0; c < inputs.size() && c < a.size(); ++c) {
+      if (a[c]["controller"] != inputs[c]["controller"])
+        what = fmt::format("the controller {} (sha256 {}… then, {}… now)",
+                           inputs[c]["controller"]["path"].get<std::string>(),
+                           a[c]["controller"].value("sha256", "").substr(0, 12),
+                           inputs[c]["controller"].value("sha256", "").substr(0, 12));
+      else if (a[c]["scenario_files"] != inputs[c]["scenario_files"])
+        what = fmt::format("case {}'s scenario files ({})", c, inputs[c]["scenario_files"].dump());
+      if (!what.empty()) break;
+    }
+    throw std::invalid_argument(fmt::format(
+        "{}: {} changed since this campaign began: its runs would mix two rigs. Restore it, or "
+        "give another --out",
+        dir.string(), what.empty() ? "an input" : what));
+  }
 }
 
 nlohmann::json manifest_of(const Plan& plan, const PlannedRun& r, const fs::path& self,
@@ -206,10 +312,58 @@ nlohmann::json manifest_of(const Plan& plan, const PlannedRun& r, const fs::path
 }
 
 /// Complete: a final verdict, and the manifest of this very run (plan and overrides).
+/// The run files a complete run keeps (their sizes are in its manifest).
+constexpr const char* kKeptFiles[] = {"summary.json", "scenario.toml", "trace.csv",
+                                      "bus.pcapng",   "events.jsonl",  "faults.jsonl",
+                                      "bridge.json",  "engine.json"};
+
+/// Complete: a final verdict, recorded in the manifest of this very run (plan and overrides)
+/// after the run ended, and every file it then had still there at its size. A run whose files
+/// were damaged or deleted since, or whose manifest the executor could not finish (killed as
+/// the run ended), is run again.
 bool run_complete(const fs::path& run_dir, const Plan& plan, const PlannedRun& r) {
   if (!is_final(verdict_of(run_dir))) return false;
   const auto m = read_json(run_dir / "manifest.json");
-  return m && m->value("plan_sha256", "") == plan.sha256 && (*m)["sets"] == nlohmann::json(r.sets);
+  if (!m || m->value("plan_sha256", "") != plan.sha256 || (*m)["sets"] != nlohmann::json(r.sets) ||
+      !m->contains("verdict") || !(*m)["files"].is_object())
+    return false;
+  for (const auto& [name, f] : (*m)["files"].items()) {
+    std::error_code ec;
+    const auto size = fs::file_size(run_dir / name, ec);
+    if (ec || size != f.value("bytes", std::uintmax_t{0})) return false;
+  }
+  return true;
+}
+
+/// {file: {bytes, sha256}} of the run files in `run_dir`.
+nlohmann::json kept_files(const fs::path& run_dir) {
+  nlohmann::json files = nlohmann::json::object();
+  for (const char* name : kKeptFiles) {
+    std::error_code ec;
+    const auto size = fs::file_size(run_dir / name, ec);
+    if (ec) continue;
+    files[name] = {{"bytes", size}, {"sha256", sha256_file(run_dir / name)}};
+  }
+  return files;
+}
+
+/// Whether a `hil run` holds `run_dir` (its RunDir lock): one of a killed executor may still be
+/// writing its files.
+bool run_dir_in_use(const fs::path& run_dir) {
+  const int fd = ::open(run_dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool busy = ::flock(fd, LOCK_EX | LOCK_NB) != 0;
+  ::close(fd);
+  return busy;
+}
+
+/// The executors' lock of one run (read-only is enough for flock: a complete campaign on a
+/// read-only filesystem is still checked). -1 with errno if it cannot be opened.
+int open_run_lock(const fs::path& run_dir) {
+  const fs::path f = run_dir / ".campaign.lock";
+  int fd = ::open(f.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0 && errno == ENOENT) fd = ::open(f.c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0644);
+  return fd;
 }
 
 std::string log_tail(const fs::path& log, std::size_t lines) {
@@ -293,6 +447,7 @@ long max_rss_kb() {
 
 int campaign_list(const CampaignOptions& o) {
   const Plan plan = load_plan(o.plan);
+  (void)case_inputs(plan, o.self.parent_path());  // a key the scenario does not have: an error
   const std::size_t n = plan.size();
   if (!o.json) {
     std::string shape = fmt::format("{} case(s)", plan.cases.size());
@@ -330,7 +485,7 @@ int campaign_run(const CampaignOptions& o) {
     plan = load_plan(o.plan);
     shard = resolve_shard(o, plan.size());
     dir = fs::absolute(campaign_dir(o, plan)).lexically_normal();
-    open_campaign_dir(dir, plan);
+    open_campaign_dir(dir, plan, case_inputs(plan, o.self.parent_path()));
   } catch (const emulator::ScenarioError& e) {
     std::cerr << "hil campaign: " << e.what() << "\n";
     return kCampaignInvalid;
@@ -359,6 +514,9 @@ int campaign_run(const CampaignOptions& o) {
   ::sigaction(SIGTERM, &sa, &old_term);
 
   std::map<pid_t, Running> running;
+  // Runs another process holds (an executor on the same chunk, or the dying hil run of a killed
+  // one): taken up again once free, so that exit 0 means every run of the chunk has a verdict.
+  std::deque<std::size_t> busy;
   std::size_t next = shard.lo, skipped = 0, done = 0, pass = 0, fail = 0, invalid = 0, errors = 0,
               refused = 0;
   std::vector<std::size_t> refused_runs;  // the first few, for the closing message
@@ -371,7 +529,8 @@ int campaign_run(const CampaignOptions& o) {
     last_print = now;
     const double el = std::chrono::duration<double>(now - start).count();
     const double rate = el > 0 ? static_cast<double>(done) / el : 0;
-    const std::size_t left = total - skipped - done - refused - errors;
+    const std::size_t accounted = skipped + done + refused + errors;
+    const std::size_t left = accounted < total ? total - accounted : 0;
     const std::string line = fmt::format(
         "{}/{} done{} · {} pass, {} fail, {} invalid{}, {} error · {:.1f} runs/s · ETA {}",
         skipped + done, total, skipped > 0 ? fmt::format(" ({} already)", skipped) : "", pass, fail,
@@ -391,9 +550,9 @@ int campaign_run(const CampaignOptions& o) {
     const std::string verdict = verdict_of(r.dir);
     const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     if (is_final(verdict)) {
-      ++done;
-      (verdict == "PASS" ? pass : verdict == "FAIL" ? fail : invalid) += 1;
-      // The manifest gains what the run recorded: scenario, controller and version hashes.
+      // The manifest gains what the run recorded (scenario, controller and version hashes, its
+      // files' sizes and hashes): only then is the run complete.
+      bool recorded = false;
       if (auto m = read_json(r.dir / "manifest.json")) {
         if (const auto s = read_json(r.dir / "summary.json"); s && s->contains("provenance")) {
           const auto& p = (*s)["provenance"];
@@ -403,13 +562,20 @@ int campaign_run(const CampaignOptions& o) {
           (*m)["seeds"] = p.value("seeds", nlohmann::json::object());
           (*m)["overrides"] = p.value("overrides", nlohmann::json::object());
         }
+        (*m)["files"] = kept_files(r.dir);
         (*m)["verdict"] = verdict;
         try {
           write_atomically(r.dir / "manifest.json", m->dump(2) + "\n");
+          recorded = true;
         } catch (const std::exception& e) {
-          std::cerr << "\nhil campaign: " << e.what() << "\n";
-          ++errors;
+          std::cerr << "\nhil campaign: run " << r.index << ": " << e.what() << "\n";
         }
+      }
+      if (recorded) {
+        ++done;
+        (verdict == "PASS" ? pass : verdict == "FAIL" ? fail : invalid) += 1;
+      } else {
+        ++errors;
       }
     } else if (g_stop_signal != 0) {
       // Stopped with the campaign: incomplete, run again by the next invocation.
@@ -447,29 +613,35 @@ int campaign_run(const CampaignOptions& o) {
       forwarded = true;
       for (const auto& [pid, r] : running) ::kill(pid, SIGTERM);
     }
-    while (g_stop_signal == 0 && next < shard.hi &&
-           running.size() < static_cast<std::size_t>(jobs)) {
-      const std::size_t i = next++;
+    std::size_t busy_tries = busy.size();  // each deferred run tried once per pass
+    while (g_stop_signal == 0 && running.size() < static_cast<std::size_t>(jobs) &&
+           (next < shard.hi || busy_tries > 0)) {
+      std::size_t i = 0;
+      if (next < shard.hi) {
+        i = next++;
+      } else {
+        i = busy.front();
+        busy.pop_front();
+        --busy_tries;
+      }
       const PlannedRun r = plan_run(plan, i);
       const fs::path run_dir = dir / "runs" / run_dir_name(plan, i);
       try {
-        fs::create_directories(run_dir);
-        // Another executor on the same run (the same chunk started twice): it keeps the run.
-        const int lock =
-            ::open((run_dir / ".campaign.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-        if (lock < 0)
-          throw std::runtime_error(
-              fmt::format("{}: {}", (run_dir / ".campaign.lock").string(), std::strerror(errno)));
-        if (::flock(lock, LOCK_EX | LOCK_NB) != 0) {
-          ::close(lock);
-          std::cerr << fmt::format(
-              "\nhil campaign: run {} is being run by another executor; "
-              "left to it\n",
-              i);
+        if (run_complete(run_dir, plan, r)) {  // read only: no lock needed to skip
           ++skipped;
           continue;
         }
-        if (run_complete(run_dir, plan, r)) {
+        fs::create_directories(run_dir);
+        const int lock = open_run_lock(run_dir);
+        if (lock < 0)
+          throw std::runtime_error(
+              fmt::format("{}: {}", (run_dir / ".campaign.lock").string(), std::strerror(errno)));
+        if (::flock(lock, LOCK_EX | LOCK_NB) != 0 || run_dir_in_use(run_dir)) {
+          ::close(lock);
+          busy.push_back(i);
+          continue;
+        }
+        if (run_complete(run_dir, plan, r)) {  // finished by the other one meanwhile
           ::close(lock);
           ++skipped;
           continue;
@@ -487,7 +659,13 @@ int campaign_run(const CampaignOptions& o) {
       }
     }
     progress(false);
-    if (running.empty() && (next >= shard.hi || g_stop_signal != 0)) break;
+    if (running.empty() && (g_stop_signal != 0 || (next >= shard.hi && busy.empty()))) break;
+    if (running.empty()) {
+      // Only runs another process holds are left: look again shortly (their state is re-read,
+      // not assumed).
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
     int status = 0;
     const pid_t pid = ::waitpid(-1, &status, 0);
     if (pid > 0)
@@ -503,7 +681,7 @@ int campaign_run(const CampaignOptions& o) {
     std::cerr << fmt::format(
         "hil campaign: stopped by signal {}; {} run(s) of this chunk have no verdict: run the "
         "same command again to finish them\n",
-        static_cast<int>(g_stop_signal), total - skipped - done);
+        static_cast<int>(g_stop_signal), total - std::min(total, skipped + done));
     return kCampaignInterrupted;
   }
   if (refused > 0)
@@ -526,6 +704,13 @@ int campaign_run(const CampaignOptions& o) {
 }
 
 namespace {
+
+/// A path for an #SBATCH --output pattern: % is Slurm's, %% a literal one.
+std::string slurm_escape(const std::string& s) {
+  std::string out;
+  for (const char c : s) out += c == '%' ? std::string("%%") : std::string(1, c);
+  return out;
+}
 
 /// A Kubernetes object name: lower-case letters, digits and '-', at most 52 characters (a Job's
 /// pods add a suffix).
@@ -553,9 +738,19 @@ int campaign_export(const CampaignOptions& o) {
   const fs::path dir = fs::absolute(campaign_dir(o, plan)).lexically_normal();
   const std::size_t total = plan.size();
   // Default chunk: at most 100 array tasks / pods (each start costs a scheduler about a second).
-  const std::size_t k =
-      o.chunk ? static_cast<std::size_t>(std::max(1LL, *o.chunk)) : (total + 99) / 100;
+  if (o.chunk && *o.chunk < 1) throw std::invalid_argument("--chunk: at least 1 run per chunk");
+  const std::size_t k = o.chunk ? static_cast<std::size_t>(*o.chunk) : (total + 99) / 100;
   const std::size_t chunks = (total + k - 1) / k;
+  if (o.engine == "slurm") {
+    // #SBATCH lines are not a shell: a path with white space or quotes cannot be written there,
+    // and Slurm expands % in --output (%% is a literal %).
+    for (const std::string& p : {dir.string(), plan.file.string(), o.self.string()})
+      if (p.find_first_of(" \t\n\"'\\") != std::string::npos)
+        throw std::invalid_argument(fmt::format(
+            "--slurm: \"{}\" holds white space, a quote or a backslash, which an #SBATCH line "
+            "cannot carry: use a path without them",
+            p));
+  }
   fs::create_directories(dir / "logs");
   const std::vector<std::string> run{o.self.string(), "campaign",   "run",     plan.file.string(),
                                      "--out",         dir.string(), "--chunk", std::to_string(k)};
@@ -579,13 +774,13 @@ int campaign_export(const CampaignOptions& o) {
         "#SBATCH --array=0-{last}{throttle}\n"
         "#SBATCH --ntasks=1\n"
         "#SBATCH --cpus-per-task={cpus}\n"
-        "#SBATCH --output={dir}/logs/%A_%a.out\n"
-        "#SBATCH --error={dir}/logs/%A_%a.out\n"
-        "exec {cmd} --jobs {cpus}\n",
+        "#SBATCH --output={logdir}/logs/%A_%a.out\n"
+        "#SBATCH --error={logdir}/logs/%A_%a.out\n"
+        "exec {cmd} --index \"$SLURM_ARRAY_TASK_ID\" --jobs {cpus}\n",
         fmt::arg("name", plan.name), fmt::arg("total", total), fmt::arg("chunks", chunks),
         fmt::arg("k", k), fmt::arg("file", (dir / "campaign.sbatch").string()),
-        fmt::arg("dir", dir.string()), fmt::arg("job", "hil-" + plan.name),
-        fmt::arg("last", chunks - 1),
+        fmt::arg("dir", dir.string()), fmt::arg("logdir", slurm_escape(dir.string())),
+        fmt::arg("job", "hil-" + plan.name), fmt::arg("last", chunks - 1),
         fmt::arg("throttle", o.throttle > 0 ? fmt::format("%{}", o.throttle) : ""),
         fmt::arg("cpus", per_task), fmt::arg("cmd", shell_join(run)));
   } else if (o.engine == "k8s") {
@@ -594,6 +789,8 @@ int campaign_export(const CampaignOptions& o) {
     std::string command;
     std::vector<std::string> argv = run;
     argv[0] = "hil";  // the image's
+    argv.emplace_back("--index");
+    argv.emplace_back("$(JOB_COMPLETION_INDEX)");  // Kubernetes expands it from the env below
     argv.emplace_back("--jobs");
     argv.push_back(std::to_string(per_task));
     for (const auto& a : argv) command += "            - " + yaml_quote(a) + "\n";
@@ -663,13 +860,14 @@ int campaign_export(const CampaignOptions& o) {
         "#!/bin/sh\n"
         "# hil campaign {name}: {total} runs in {chunks} GNU parallel jobs of {k} (written by hil "
         "campaign export).\n"
-        "# Each job's chunk index is its $PARALLEL_SEQ - 1. Add --sshloginfile FILE to spread "
-        "the jobs\n# over hosts that see {dir}, the plan and its scenarios at these paths. "
-        "Running this again\n# skips the jobs the joblog records as done (--resume); use "
-        "--resume-failed to retry failed ones.\n"
-        "seq 1 {chunks} | parallel -N0 --jobs {jobs} --joblog {joblog} --resume {cmd} --jobs 1\n",
-        fmt::arg("name", plan.name), fmt::arg("total", total), fmt::arg("chunks", chunks),
-        fmt::arg("k", k), fmt::arg("dir", dir.string()),
+        "# Each job runs the chunk its input line names (-q: the words reach hil as written). Add\n"
+        "# --sshloginfile FILE to spread the jobs over hosts that see {dir}, the plan and its\n"
+        "# scenarios at these paths. Running this again skips the jobs the joblog records as "
+        "done\n# (--resume); use --resume-failed to retry failed ones.\n"
+        "seq 0 {last} | parallel -q --jobs {jobs} --joblog {joblog} --resume {cmd} --index {{}} "
+        "--jobs 1\n",
+        fmt::arg("last", chunks - 1), fmt::arg("name", plan.name), fmt::arg("total", total),
+        fmt::arg("chunks", chunks), fmt::arg("k", k), fmt::arg("dir", dir.string()),
         fmt::arg("jobs", o.parallelism > 0 ? std::to_string(o.parallelism) : std::string("100%")),
         fmt::arg("joblog", shell_join({(dir / "parallel.joblog").string()})),
         fmt::arg("cmd", shell_join(run)));
@@ -682,15 +880,28 @@ int campaign_export(const CampaignOptions& o) {
   return 0;
 }
 
-int campaign_report_command(const fs::path& dir, bool json) {
-  const nlohmann::json report = campaign_report(dir);
-  write_atomically(dir / "report.json", report.dump(2) + "\n");
-  write_atomically(dir / "report.csv", report_runs_csv(report));
-  write_atomically(dir / "report_groups.csv", report_groups_csv(report));
+int campaign_report_command(const fs::path& dir, bool json, double fail_below) {
+  nlohmann::json report;
+  try {
+    report = campaign_report(dir, fail_below);
+  } catch (const std::exception& e) {
+    std::cerr << "hil campaign report: " << e.what() << "\n";
+    return 3;
+  }
+  // Printed first: a directory that cannot be written (read-only) still gets its report read.
   if (json)
     std::cout << report.dump(2) << "\n";
   else
     std::cout << report_text(report);
+  std::cout << std::flush;
+  try {
+    write_atomically(dir / "report.json", report.dump(2) + "\n");
+    write_atomically(dir / "report.csv", report_runs_csv(report));
+    write_atomically(dir / "report_groups.csv", report_groups_csv(report));
+  } catch (const std::exception& e) {
+    std::cerr << "hil campaign report: the report files were not written: " << e.what() << "\n";
+    return 3;
+  }
   return report.value("complete", false) ? 0 : 1;
 }
 

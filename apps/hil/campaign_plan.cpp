@@ -13,6 +13,7 @@
 
 #include "apps/hil/provenance.hpp"
 #include "emulator/scenario.hpp"
+#include "emulator/scenario_set.hpp"
 
 namespace hil::app {
 
@@ -124,32 +125,40 @@ PlanValue value_of(const toml::node& n) {
   return v;
 }
 
-PlanValue number_value(double d, bool integral) {
+PlanValue integer_value(std::int64_t i) {
   PlanValue v;
-  if (integral) {
-    const auto i = static_cast<std::int64_t>(std::llround(d));
-    v.toml = std::to_string(i);
-    v.json = i;
-  } else {
-    // A grid point computed as from + k * step, cut to 12 significant digits (0.3, not
-    // 0.30000000000000004).
-    const double r = std::stod(fmt::format("{:.12g}", d));
-    v.toml = toml_double(r);
-    v.json = r;
-  }
+  v.toml = std::to_string(i);
+  v.json = i;
   return v;
+}
+
+/// A number as drawn or computed, written in its shortest exact form.
+PlanValue double_value(double d) {
+  PlanValue v;
+  v.toml = toml_double(d);
+  v.json = d;
+  return v;
+}
+
+/// A float grid point from + k * step: 0.1 * 3 is written 0.3, not 0.30000000000000004, when
+/// the 12-digit form is within 1e-9 steps of it (it always is for a step of a few digits).
+PlanValue grid_value(double exact, double step) {
+  const double r = std::stod(fmt::format("{:.12g}", exact));
+  return double_value(std::abs(r - exact) <= 1e-9 * std::abs(step) ? r : exact);
 }
 
 /// The keys and values of a `set` table, flattened: `{"a.b" = 1}` and `{a = {b = 1}}` are the
 /// same assignment "a.b=1".
-void flatten_sets(const toml::table& t, const std::string& prefix,
-                  std::vector<std::pair<std::string, PlanValue>>& out) {
+void flatten_sets(const PlanReader& r, const toml::table& t, const std::string& prefix,
+                  const std::string& at, std::vector<std::pair<std::string, PlanValue>>& out) {
   for (auto&& [k, v] : t) {
     const std::string key = prefix + std::string(k.str());
-    if (const auto* sub = v.as_table())
-      flatten_sets(*sub, key + ".", out);
-    else
+    if (const auto* sub = v.as_table()) {
+      if (sub->empty()) r.fail(&v, at + "." + key, "an empty table sets nothing");
+      flatten_sets(r, *sub, key + ".", at, out);
+    } else {
       out.emplace_back(key, value_of(v));
+    }
   }
 }
 
@@ -162,7 +171,7 @@ std::vector<std::string> read_sets(const PlanReader& r, const toml::node* n,
     r.fail(n, key,
            "expected a table of scenario keys and values, e.g. { \"time.call_cost_us\" = 5.0 }");
   std::vector<std::pair<std::string, PlanValue>> flat;
-  flatten_sets(*t, "", flat);
+  flatten_sets(r, *t, "", key, flat);
   for (const auto& [k, v] : flat) sets.push_back(k + "=" + v.toml);
   return sets;
 }
@@ -189,7 +198,7 @@ std::uint64_t seed_at(const PlanReader& r, const toml::table& t, const std::stri
 }
 
 fs::path scenario_path(const PlanReader& r, const toml::node* n, const std::string& key,
-                       const fs::path& base) {
+                       const fs::path& base, bool check) {
   const auto* s = n != nullptr ? n->as_string() : nullptr;
   if (s == nullptr || s->get().empty())
     r.fail(n, key, "expected the path of a scenario file (relative to the plan)");
@@ -197,7 +206,7 @@ fs::path scenario_path(const PlanReader& r, const toml::node* n, const std::stri
   if (p.is_relative()) p = base / p;
   p = p.lexically_normal();
   std::error_code ec;
-  if (!fs::is_regular_file(p, ec))
+  if (check && !fs::is_regular_file(p, ec))
     r.fail(n, key, fmt::format("{}: no such scenario file", p.string()));
   return p;
 }
@@ -266,6 +275,16 @@ Distribution read_distribution(const PlanReader& r, const toml::table& t, const 
                                  : Distribution::Kind::kInteger;
     d.a = number_at(r, t, prefix, "min", integral);
     d.b = number_at(r, t, prefix, "max", integral);
+    if (k == "integer" && integral) {
+      d.ia = t.get("min")->as_integer()->get();
+      d.ib = t.get("max")->as_integer()->get();
+    }
+    if (k == "integer" && integral) {
+      d.ia = t.get("min")->as_integer()->get();
+      d.ib = t.get("max")->as_integer()->get();
+      if (d.ib < d.ia)
+        r.fail(t.get("max"), prefix + "max", fmt::format("must be at least min ({})", d.ia));
+    }
     if (!(d.a < d.b) && !(k == "integer" && d.a == d.b))
       r.fail(t.get("max"), prefix + "max", fmt::format("must be above min ({})", d.a));
     if (k == "loguniform" && d.a <= 0)
@@ -338,20 +357,26 @@ std::uint64_t derive_seed(std::uint64_t campaign_seed, std::uint64_t index) {
 }
 
 Plan load_plan(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec))
+    throw ScenarioError(
+        fmt::format("{}: no such campaign plan (not a regular file)", file.string()));
+  if (fs::file_size(file, ec) > 4u * 1024 * 1024)
+    throw ScenarioError(fmt::format("{}: larger than 4 MiB: not a campaign plan", file.string()));
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ScenarioError(fmt::format("{}: cannot read the plan", file.string()));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_plan(text, file);
+}
+
+Plan parse_plan(const std::string& text, const fs::path& file, bool check_scenarios) {
   Plan p;
   p.file = fs::absolute(file).lexically_normal();
-  {
-    std::error_code ec;
-    if (!fs::is_regular_file(p.file, ec))
-      throw ScenarioError(
-          fmt::format("{}: no such campaign plan (not a regular file)", file.string()));
-    std::ifstream in(p.file, std::ios::binary);
-    if (!in) throw ScenarioError(fmt::format("{}: cannot read the plan", file.string()));
-    p.text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  p.text = text;
   p.sha256 = sha256_text(p.text);
   const PlanReader r{file.string()};
   toml::table root;
+  emulator::check_non_ascii_placement(p.text, file.string());
   try {
     root = toml::parse(std::string_view(p.text), std::string_view(file.string()));
   } catch (const toml::parse_error& e) {
@@ -367,7 +392,12 @@ Plan load_plan(const fs::path& file) {
            "a plan needs a [campaign] table (its scenario, seed and name)");
   r.only(*campaign, "campaign.", {"name", "scenario", "seed", "set"});
   {
+    // A name from the file's stem is made safe (`my plan.toml` → `my_plan`); a written one must be.
     p.name = p.file.stem().string();
+    for (char& c : p.name)
+      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') c = '_';
+    if (p.name.empty() || p.name[0] == '.') p.name = "campaign" + p.name;
+    if (p.name.size() > 100) p.name.resize(100);
     if (const toml::node* n = campaign->get("name")) {
       if (!n->is_string()) r.fail(n, "campaign.name", "expected a string");
       p.name = n->as_string()->get();
@@ -384,9 +414,44 @@ Plan load_plan(const fs::path& file) {
   }
   p.seed = seed_at(r, *campaign, "campaign.", "seed", 1);
   p.sets = read_sets(r, campaign->get("set"), "campaign.set");
+  // Every key the plan assigns, in one spelling, with where it is written: a key assigned in
+  // two places (or a table and a key inside it) would leave one of them silently unapplied.
+  struct Assigned {
+    std::string key, at, where;
+    int matrix = -1;  ///< a [[matrix]] entry's set: entries are alternatives, not rivals
+  };
+  std::vector<Assigned> assigned;
+  auto claim = [&](const std::string& key, const toml::node* n, const std::string& at,
+                   int matrix = -1) {
+    if (key.empty() || key.find('=') != std::string::npos)
+      r.fail(n, at,
+             fmt::format("\"{}\": expected a scenario key such as "
+                         "plant.params.initial_tilt_deg",
+                         key));
+    std::string canon;
+    try {
+      canon = emulator::canonical_key(key);
+    } catch (const ScenarioError& e) {
+      r.fail(n, at, e.what());
+    }
+    for (const Assigned& a : assigned) {
+      if (matrix >= 0 && a.matrix >= 0 && matrix != a.matrix) continue;
+      const bool same = a.key == canon;
+      const bool nested = canon.rfind(a.key + ".", 0) == 0 || canon.rfind(a.key + "[", 0) == 0 ||
+                          a.key.rfind(canon + ".", 0) == 0 || a.key.rfind(canon + "[", 0) == 0;
+      if (same || nested)
+        r.fail(n, at,
+               fmt::format("\"{}\" {} \"{}\", assigned at {} ({}): each key in one place (zip "
+                           "keys that move together with keys = [...])",
+                           key, same ? "is" : "overlaps", a.key, a.where, a.at));
+    }
+    assigned.push_back({canon, at, r.at(n), matrix});
+    p.key_where.emplace_back(canon, fmt::format("{}: key '{}'", r.at(n), at));
+  };
+  for (const auto& s : p.sets) claim(key_of(s), campaign->get("set"), "campaign.set");
   std::optional<fs::path> default_scenario;
   if (const toml::node* n = campaign->get("scenario"))
-    default_scenario = scenario_path(r, n, "campaign.scenario", base);
+    default_scenario = scenario_path(r, n, "campaign.scenario", base, check_scenarios);
 
   // --- the matrix: scenarios x commands ---------------------------------------------------------
   if (const toml::node* m = root.get("matrix")) {
@@ -401,11 +466,11 @@ Plan load_plan(const fs::path& file) {
       if (const toml::node* s = t.get("scenario")) {
         if (const auto* list = s->as_array()) {
           for (std::size_t i = 0; i < list->size(); ++i)
-            scenarios.push_back(
-                scenario_path(r, &(*list)[i], fmt::format("{}scenario[{}]", prefix, i), base));
+            scenarios.push_back(scenario_path(
+                r, &(*list)[i], fmt::format("{}scenario[{}]", prefix, i), base, check_scenarios));
           if (scenarios.empty()) r.fail(s, prefix + "scenario", "an empty list of scenarios");
         } else {
-          scenarios.push_back(scenario_path(r, s, prefix + "scenario", base));
+          scenarios.push_back(scenario_path(r, s, prefix + "scenario", base, check_scenarios));
         }
       } else if (default_scenario) {
         scenarios.push_back(*default_scenario);
@@ -425,6 +490,8 @@ Plan load_plan(const fs::path& file) {
         commands.emplace_back();  // the scenario's own
       }
       const std::vector<std::string> sets = read_sets(r, t.get("set"), prefix + "set");
+      for (const auto& a : sets)
+        claim(key_of(a), t.get("set"), prefix + "set", static_cast<int>(e));
       for (const auto& s : scenarios)
         for (const auto& c : commands) p.cases.push_back({s, c, sets});
     }
@@ -435,19 +502,6 @@ Plan load_plan(const fs::path& file) {
   }
 
   // --- the grid -------------------------------------------------------------------------------
-  std::set<std::string> varied;  // a key varies on one axis only
-  auto claim = [&](const std::string& key, const toml::node* n, const std::string& at) {
-    if (key.empty() || key.find('=') != std::string::npos)
-      r.fail(n, at,
-             fmt::format("\"{}\": expected a scenario key such as "
-                         "plant.params.initial_tilt_deg",
-                         key));
-    if (!varied.insert(key).second)
-      r.fail(n, at,
-             fmt::format("\"{}\" is varied twice (each key on one axis; zip keys that "
-                         "move together with keys = [...])",
-                         key));
-  };
   if (const toml::node* s = root.get("sweep")) {
     const auto* arr = s->as_array();
     if (arr == nullptr || arr->empty() || !arr->is_array_of_tables())
@@ -525,10 +579,25 @@ Plan load_plan(const fs::path& file) {
             r.fail(g->get("n"), gp + "n", "expected an integer from 2 to 1000000");
           n = static_cast<std::size_t>(nn);
           step = (to - from) / static_cast<double>(n - 1);
-          integral = integral && std::floor(step) == step;
+          integral = false;  // a linspace is of floats
         }
-        for (std::size_t i = 0; i < n; ++i)
-          axis.points.push_back({number_value(from + static_cast<double>(i) * step, integral)});
+        if (integral) {
+          // Integers stay integers, exactly (a seed range near 2^60 keeps every point).
+          const std::int64_t f = g->get("from")->as_integer()->get();
+          const std::int64_t s = g->get("step")->as_integer()->get();
+          n = static_cast<std::size_t>((g->get("to")->as_integer()->get() - f) / s) + 1;
+          for (std::size_t i = 0; i < n; ++i)
+            axis.points.push_back({integer_value(f + static_cast<std::int64_t>(i) * s)});
+        } else {
+          for (std::size_t i = 0; i < n; ++i)
+            axis.points.push_back({grid_value(from + static_cast<double>(i) * step, step)});
+        }
+        for (std::size_t i = 1; i < axis.points.size(); ++i)
+          if (axis.points[i][0].toml == axis.points[i - 1][0].toml)
+            r.fail(g, gp + (is_range ? "step" : "n"),
+                   fmt::format("points {} and {} are the same number ({}): the step is below "
+                               "what a double resolves there",
+                               i - 1, i, axis.points[i][0].toml));
       }
       p.sweeps.push_back(std::move(axis));
     }
@@ -550,23 +619,24 @@ Plan load_plan(const fs::path& file) {
     }
     for (const auto& d : p.vary) claim(d.key, t->get("vary"), "monte_carlo.vary." + d.key);
   }
-  // A key set everywhere and swept is a plan that does not say what it means.
-  for (const auto& s : p.sets)
-    if (varied.count(key_of(s)) != 0)
-      r.fail(campaign->get("set"), "campaign.set",
-             fmt::format("\"{}\" is also swept or sampled", key_of(s)));
-  p.seed_is_set = varied.count("run.seed") != 0 ||
-                  std::any_of(p.sets.begin(), p.sets.end(),
-                              [](const std::string& s) { return key_of(s) == "run.seed"; });
-  for (const auto& c : p.cases)
-    for (const auto& s : c.sets) p.seed_is_set = p.seed_is_set || key_of(s) == "run.seed";
+  p.seed_is_set = std::any_of(assigned.begin(), assigned.end(), [](const Assigned& a) {
+    return a.key == "run.seed" || a.key == "run";
+  });
 
   long double total = static_cast<long double>(p.cases.size());
   for (const auto& s : p.sweeps) total *= static_cast<long double>(s.points.size());
   total *= static_cast<long double>(std::max<std::size_t>(1, p.mc_n));
   if (total > static_cast<long double>(kMaxRuns))
-    throw ScenarioError(fmt::format("{}: the plan expands to {:.0Lf} runs (at most {})",
-                                    file.string(), total, kMaxRuns));
+    throw ScenarioError(fmt::format(
+        "{}: the plan expands to {:.0Lf} runs (at most {}): {} case(s){}{}", file.string(), total,
+        kMaxRuns, p.cases.size(),
+        [&] {
+          std::string s;
+          for (const auto& a : p.sweeps)
+            s += fmt::format(" x {} ({})", a.points.size(), fmt::join(a.keys, ", "));
+          return s;
+        }(),
+        p.mc_n > 0 ? fmt::format(" x {} samples", p.mc_n) : ""));
   return p;
 }
 
@@ -610,15 +680,20 @@ PlannedRun plan_run(const Plan& plan, std::size_t index) {
     PlanValue v;
     const double u = uniform01(plan.mc_seed, r.sample, d.key, c2++);
     switch (d.kind) {
+      // Drawn values are written exactly and kept within [min, max] (rounding in the
+      // arithmetic cannot carry a draw past a bound).
       case Distribution::Kind::kUniform:
-        v = number_value(d.a + u * (d.b - d.a), false);
+        v = double_value(std::clamp(d.a + u * (d.b - d.a), d.a, d.b));
         break;
       case Distribution::Kind::kLogUniform:
-        v = number_value(std::exp(std::log(d.a) + u * (std::log(d.b) - std::log(d.a))), false);
+        v = double_value(
+            std::clamp(std::exp(std::log(d.a) + u * (std::log(d.b) - std::log(d.a))), d.a, d.b));
         break;
       case Distribution::Kind::kInteger: {
-        const double span = d.b - d.a + 1;
-        v = number_value(d.a + std::min(std::floor(u * span), span - 1), true);
+        const auto span = static_cast<std::uint64_t>(d.ib - d.ia) + 1;
+        const auto k = std::min<std::uint64_t>(
+            span - 1, static_cast<std::uint64_t>(u * static_cast<long double>(span)));
+        v = integer_value(d.ia + static_cast<std::int64_t>(k));
         break;
       }
       case Distribution::Kind::kChoice:
@@ -634,7 +709,7 @@ PlannedRun plan_run(const Plan& plan, std::size_t index) {
         }
         if (d.min) x = std::max(x, *d.min);
         if (d.max) x = std::min(x, *d.max);
-        v = number_value(x, false);
+        v = double_value(x);
         break;
       }
     }

@@ -34,6 +34,7 @@ struct Distribution {
   std::string key;
   enum class Kind { kUniform, kNormal, kLogUniform, kInteger, kChoice } kind = Kind::kUniform;
   double a = 0, b = 0;             ///< uniform/loguniform/integer: min, max; normal: mean, sd
+  std::int64_t ia = 0, ib = 0;     ///< integer: min, max exactly
   std::optional<double> min, max;  ///< normal: truncated to [min, max] (redrawn)
   std::vector<PlanValue> choices;  ///< choice
 };
@@ -58,6 +59,8 @@ struct Plan {
   std::vector<Distribution> vary;
   std::vector<std::string> sets;  ///< [campaign] set: applied to every run, after the seed
   bool seed_is_set = false;       ///< the plan sets, sweeps or samples run.seed itself
+  /// Each key the plan assigns (canonical_key) and "PLAN:LINE:COL: key '...'" of where.
+  std::vector<std::pair<std::string, std::string>> key_where;
 
   [[nodiscard]] std::size_t size() const;
   /// Number of distinct groups (case x sweep point); the Monte Carlo samples of a group share it.
@@ -80,6 +83,11 @@ struct PlannedRun {
 
 /// Reads and checks a plan; throws emulator::ScenarioError naming PLAN:LINE:COL and the key.
 Plan load_plan(const std::filesystem::path& file);
+/// A plan from its text (`file` names it in errors; relative scenario paths are taken from
+/// `file`'s folder). `check_scenarios`: each scenario must be a regular file (the fuzzer does
+/// without).
+Plan parse_plan(const std::string& text, const std::filesystem::path& file,
+                bool check_scenarios = true);
 
 /// Run `index` (< plan.size()) of the plan.
 PlannedRun plan_run(const Plan& plan, std::size_t index);

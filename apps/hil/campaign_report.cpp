@@ -74,7 +74,25 @@ std::string percent(double x) { return fmt::format("{:.1f}%", 100.0 * x); }
 
 }  // namespace
 
-nlohmann::json campaign_report(const fs::path& dir) {
+std::string recorded_verdict(const fs::path& run_dir, const nlohmann::json& manifest,
+                             const std::string& plan_sha256) {
+  if (!manifest.is_object() || manifest.value("plan_sha256", "") != plan_sha256 ||
+      !manifest.contains("verdict") || !manifest["files"].is_object())
+    return "";
+  const auto summary = read_json(run_dir / "summary.json");
+  if (!summary || !(*summary)["verdict"].is_object()) return "";
+  const std::string v = (*summary)["verdict"].value("result", "");
+  if (v != "PASS" && v != "FAIL" && v != "INVALID") return "";
+  if (v != manifest.value("verdict", "")) return "";
+  for (const auto& [name, f] : manifest["files"].items()) {
+    std::error_code ec;
+    const auto size = fs::file_size(run_dir / name, ec);
+    if (ec || size != f.value("bytes", std::uintmax_t{0})) return "";
+  }
+  return v;
+}
+
+nlohmann::json campaign_report(const fs::path& dir, double fail_below) {
   const auto campaign = read_json(dir / "campaign.json");
   if (!campaign || campaign->value("format", "") != "hil-campaign 1")
     throw std::runtime_error(fmt::format(
@@ -126,6 +144,9 @@ nlohmann::json campaign_report(const fs::path& dir) {
   std::set<std::string> param_names, metric_names;
   std::size_t pass = 0, fail = 0, invalid = 0, refused = 0, missing = 0;
   std::vector<std::size_t> missing_runs, refused_runs;
+  std::size_t foreign = 0;  // run directories of another plan's campaign
+  std::map<std::size_t, std::pair<nlohmann::json, std::size_t>> case_inputs;  // first run's
+  std::vector<std::string> mixed;
   const std::size_t per_group = std::max<std::size_t>(1, (*campaign).value("monte_carlo_n", 0));
   for (std::size_t i = 0; i < n; ++i) {
     const fs::path rd = dir / "runs" / fmt::format("{:0{}}", i, width);
@@ -134,24 +155,41 @@ nlohmann::json campaign_report(const fs::path& dir) {
     nlohmann::json row;
     row["index"] = i;
     row["run_directory"] = rd.string();
-    std::string result;
-    if (summary && (*summary)["verdict"].is_object())
-      result = (*summary)["verdict"].value("result", "");
-    if (!manifest) result = "";
-    const bool final = result == "PASS" || result == "FAIL" || result == "INVALID";
-    if (!final && manifest && manifest->contains("refused")) {
+    const std::string plan_sha = (*campaign).value("plan_sha256", "");
+    std::string result = manifest ? recorded_verdict(rd, *manifest, plan_sha) : "";
+    const bool final = !result.empty();
+    if (manifest && manifest->value("plan_sha256", "") != plan_sha) {
+      row["foreign"] = "its manifest is of another plan (sha256 " +
+                       manifest->value("plan_sha256", "").substr(0, 12) + "…)";
+      ++foreign;
+    } else if (!final && manifest && manifest->contains("refused")) {
       result = "REFUSED";
       row["refused"] = (*manifest)["refused"];
     }
-    if (manifest) {
-      row["group"] = (*manifest)["group"];
+    const bool ours = manifest && !row.contains("foreign");
+    if (ours) {
       row["params"] = (*manifest)["params"];
       row["replay"] = (*manifest).value("replay_command", "");
       for (const auto& [k, v] : (*manifest)["params"].items()) param_names.insert(k);
+      // The inputs of a case are one set of files: a scenario or controller changed between
+      // runs (a resume after an edit) makes a campaign of two rigs.
+      if (final) {
+        const std::size_t c = manifest->value("case", std::size_t{0});
+        nlohmann::json in{{"scenario_files", manifest->value("scenario_files", nlohmann::json())},
+                          {"controller", manifest->value("controller", nlohmann::json())}};
+        if (in["controller"].is_object())
+          in["controller"].erase("command");  // a swept command is a parameter, not an input
+        auto [it, fresh] = case_inputs.emplace(c, std::make_pair(in, i));
+        if (!fresh && it->second.first != in && mixed.size() < 20)
+          mixed.push_back(
+              fmt::format("run {} and run {} (case {}) ran from different files: {} "
+                          "vs {}",
+                          it->second.second, i, c, it->second.first.dump(), in.dump()));
+      }
     }
     row["group"] = i / per_group;
     row["result"] = final || result == "REFUSED" ? result : "MISSING";
-    if (final) {
+    if (final && ours) {
       nlohmann::json causes = nlohmann::json::array();
       for (const auto& c : (*summary)["verdict"].value("causes", nlohmann::json::array()))
         causes.push_back(c.is_object() ? nlohmann::json(c.value("how", c.dump())) : c);
@@ -159,10 +197,12 @@ nlohmann::json campaign_report(const fs::path& dir) {
       nlohmann::json metrics = nlohmann::json::object();
       if ((*summary)["metrics"].is_object())
         for (const auto& [k, v] : (*summary)["metrics"].items())
-          if (v.is_number() || v.is_null()) {
+          // settle_s is the scenario's own setting echoed beside the metrics, not a result.
+          if ((v.is_number() || v.is_null()) && k != "settle_s") {
             metrics[k] = v;
             metric_names.insert(k);
-            if (v.is_number() && std::isfinite(v.get<double>()))
+            // The figures are of judged runs: an INVALID run could not be evaluated as asked.
+            if (v.is_number() && std::isfinite(v.get<double>()) && result != "INVALID")
               metric_values[k].emplace_back(v.get<double>(), i);
           }
       row["metrics"] = metrics;
@@ -187,7 +227,9 @@ nlohmann::json campaign_report(const fs::path& dir) {
     }
     runs.push_back(std::move(row));
   }
-  report["complete"] = missing == 0 && refused == 0;
+  report["complete"] = missing == 0 && refused == 0 && mixed.empty();
+  report["foreign_runs"] = foreign;
+  report["mixed_inputs"] = mixed;
   report["counts"] = {{"pass", pass},
                       {"fail", fail},
                       {"invalid", invalid},
@@ -202,7 +244,18 @@ nlohmann::json campaign_report(const fs::path& dir) {
                                                                    static_cast<double>(pass + fail))
                                                   : nlohmann::json()},
                          {"wilson95", nlohmann::json::array({all.lo, all.hi})}};
-  report["param_names"] = param_names;
+  // Parameters in plan order: the case, the sweeps' keys, then the rest.
+  std::vector<std::string> ordered;
+  auto take = [&](const std::string& k) {
+    if (param_names.erase(k) != 0) ordered.push_back(k);
+  };
+  take("case.scenario");
+  take("case.command");
+  for (const auto& s : (*campaign)["sweeps"])
+    for (const auto& k : s["keys"]) take(k.get<std::string>());
+  ordered.insert(ordered.end(), param_names.begin(), param_names.end());
+  report["param_names"] = ordered;
+  report["fail_below"] = fail_below;
   report["metric_names"] = metric_names;
 
   nlohmann::json gj = nlohmann::json::array();
@@ -280,12 +333,14 @@ nlohmann::json campaign_report(const fs::path& dir) {
       for (const std::size_t g : gs) {
         const auto& pt = sweeps[a]["points"][groups[g].point[a]];
         const nlohmann::json value = pt.size() == 1 ? pt[0] : pt;
-        if (groups[g].fail > 0) {
-          first = value;
+        const std::size_t judged = groups[g].pass + groups[g].fail;
+        if (groups[g].missing > 0 || groups[g].refused > 0 || judged == 0) {
+          incomplete = true;
           break;
         }
-        if (groups[g].missing > 0 || groups[g].refused > 0 || groups[g].pass == 0) {
-          incomplete = true;
+        // A point fails when its pass rate is below the threshold (default 1: any failure).
+        if (static_cast<double>(groups[g].pass) < fail_below * static_cast<double>(judged)) {
+          first = value;
           break;
         }
         last_pass = value;
@@ -359,7 +414,14 @@ std::string report_text(const nlohmann::json& report) {
         "REFUSED: {} runs were refused by hil run as invalid for their parameters "
         "(first: {}; each run's hil.log says why)\n",
         c["refused"].get<std::size_t>(), report["refused_runs_first"].dump());
-  if (!report["complete"].get<bool>())
+  for (const auto& m : report.value("mixed_inputs", nlohmann::json::array()))
+    out += "MIXED INPUTS: " + m.get<std::string>() + "\n";
+  if (report.value("foreign_runs", 0) > 0)
+    out += fmt::format(
+        "FOREIGN: {} run directories hold another plan's runs (counted as without a "
+        "verdict)\n",
+        report["foreign_runs"].get<std::size_t>());
+  if (c["missing"].get<std::size_t>() > 0)
     out += fmt::format(
         "INCOMPLETE: {} of {} runs have no verdict (first: {}); every figure below "
         "is of the runs that have one\n",
@@ -415,7 +477,7 @@ std::string report_text(const nlohmann::json& report) {
       out += fmt::format("… {} groups in all: report_groups.csv\n", report["groups"].size());
   }
   if (!report["metrics"].empty()) {
-    out += "\nmetric (runs with a verdict)        min        p5       p50       p95       max\n";
+    out += "\nmetric (PASS and FAIL runs)         min        p5       p50       p95       max\n";
     for (const auto& [name, m] : report["metrics"].items())
       out += fmt::format("{:<32} {:>9.4g} {:>9.4g} {:>9.4g} {:>9.4g} {:>9.4g}\n", name,
                          m["min"].get<double>(), m["p05"].get<double>(), m["p50"].get<double>(),
@@ -428,8 +490,19 @@ std::string report_text(const nlohmann::json& report) {
           m["worst"]["replay"].get<std::string>());
   }
   if (!report["first_failing"].empty()) {
-    out += "\nfirst failing point along each swept axis:\n";
+    out += report.value("fail_below", 1.0) >= 1.0
+               ? "\nfirst failing point along each swept axis (a point with any failing run):\n"
+               : fmt::format(
+                     "\nfirst failing point along each swept axis (a pass rate below "
+                     "{}):\n",
+                     percent(report["fail_below"].get<double>()));
+    std::size_t shown = 0;
     for (const auto& f : report["first_failing"]) {
+      if (++shown > 40) {
+        out += fmt::format("  … {} lines in all: report.json \"first_failing\"\n",
+                           report["first_failing"].size());
+        break;
+      }
       std::string held;
       for (const auto& [k, v] : f["held"].items())
         held += (held.empty() ? "" : ", ") + k + "=" + short_value(v);

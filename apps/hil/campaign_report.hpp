@@ -24,9 +24,18 @@ Interval wilson_interval(std::size_t k, std::size_t n, double z = 1.959963984540
 /// statistics (Hyndman and Fan type 7, numpy's default). NaN if empty.
 double quantile(const std::vector<double>& sorted, double q);
 
+/// The final verdict (PASS, FAIL, INVALID) of a run directory of a campaign, or "" if it has
+/// none that counts: its summary.json holds that verdict, its manifest (`manifest`, as read from
+/// the directory) is of the plan `plan_sha256`, recorded the verdict once the run ended, and
+/// every file it then listed is still there at its size. A run whose files were damaged since,
+/// or whose manifest the executor could not finish (killed as the run ended), has none.
+std::string recorded_verdict(const std::filesystem::path& run_dir, const nlohmann::json& manifest,
+                             const std::string& plan_sha256);
+
 /// Reads the campaign directory (campaign.json, each run's manifest.json and summary.json).
-/// Throws std::runtime_error if it is not a campaign directory.
-nlohmann::json campaign_report(const std::filesystem::path& dir);
+/// Along each swept axis, a point fails when its pass rate is below `fail_below` (1: when any
+/// of its runs fails). Throws std::runtime_error if it is not a campaign directory.
+nlohmann::json campaign_report(const std::filesystem::path& dir, double fail_below = 1.0);
 
 /// The runs table as CSV (one row per run, a column per parameter and metric).
 std::string report_runs_csv(const nlohmann::json& report);

@@ -186,10 +186,16 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
 
 /// `--set KEY=VALUE` on a command that reads a scenario (one help text, one grammar).
 void add_sets(CLI::App* command, std::vector<std::string>& sets) {
-  command->add_option("--set", sets,
-                      "override a scenario key: KEY=VALUE, VALUE in TOML syntax (repeatable; e.g. "
-                      "plant.params.initial_tilt_deg=5, device.md25.options.x=1, "
-                      "fault[NAME].delay_ms=2; docs/scenarios.md)");
+  // One value per --set: a vector option would otherwise take `--` as the end of its values and
+  // parse the controller's own flags after it as hil's.
+  command
+      ->add_option("--set", sets,
+                   "override a scenario key: KEY=VALUE, VALUE in TOML syntax (repeatable; e.g. "
+                   "plant.params.initial_tilt_deg=5, device.md25.options.x=1, "
+                   "fault[NAME].delay_ms=2; docs/scenarios.md)")
+      ->expected(1)
+      ->allow_extra_args(false)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
 }
 
 hil::emulator::Scenario load_with_sets(const std::string& path,
@@ -327,7 +333,10 @@ int main(int argc, char** argv) {
       "linearize", "A, B, C, D and eigenvalues at the operating point, as JSON");
   linearize->add_option("name", plant_name, "plant type (balance_robot, double_pendulum, ...)")
       ->required();
-  linearize->add_option("--set", plant_sets, "override a parameter: key=value (repeatable)");
+  linearize->add_option("--set", plant_sets, "override a parameter: key=value (repeatable)")
+      ->expected(1)
+      ->allow_extra_args(false)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
 
   hil::app::MarginOptions margin_options;
   auto* margin = app.add_subcommand("margin", "measure a stability margin of the controller");
@@ -415,6 +424,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 100'000));
   c_report->add_option("dir", report_dir, "campaign directory")->required();
   c_report->add_flag("--json", campaign_options.json, "print the report as JSON");
+  double fail_below = 1.0;
+  c_report
+      ->add_option("--fail-below", fail_below,
+                   "along a swept axis, a point fails when its pass rate is below this (default 1: "
+                   "any failing run)")
+      ->check(CLI::Range(0.0, 1.0));
 
   app.set_version_flag("--version", hil::app::version_line());
 
@@ -490,7 +505,8 @@ int main(int argc, char** argv) {
       if (*chunk_option || *export_chunk) campaign_options.chunk = c_chunk;
       if (*c_list) return hil::app::campaign_list(campaign_options);
       if (*c_run) return hil::app::campaign_run(campaign_options);
-      if (*c_report) return hil::app::campaign_report_command(report_dir, campaign_options.json);
+      if (*c_report)
+        return hil::app::campaign_report_command(report_dir, campaign_options.json, fail_below);
       if (!*slurm_flag && !*k8s_flag && !*parallel_flag)
         throw std::invalid_argument("campaign export: give --slurm, --k8s or --parallel");
       campaign_options.engine = *slurm_flag ? "slurm" : *k8s_flag ? "k8s" : "parallel";

@@ -124,6 +124,35 @@ linspace = { from = 0.0, to = 0.3, n = 4 }
   EXPECT_EQ(shell_join({"a b", "it's", "plain=1"}), "'a b' 'it'\\''s' plain=1");
 }
 
+TEST_F(PlanTest, IntegersStayExactAndARunSeedInAnySpellingIsTheRunsOwn) {
+  const Plan p = load_plan(write(R"(
+[campaign]
+scenario = "rig.toml"
+[[sweep]]
+key = '"run".seed'
+range = { from = 1152921504606846976, to = 1152921504606846980, step = 1 }
+[monte_carlo]
+n = 50
+[monte_carlo.vary]
+"u" = { distribution = "uniform", min = 1.0000000000001, max = 1.0000000000009 }
+"i" = { distribution = "integer", min = 9007199254740993, max = 9007199254740995 }
+)"));
+  ASSERT_EQ(p.sweeps[0].points.size(), 5u);
+  EXPECT_EQ(p.sweeps[0].points[4][0].toml, "1152921504606846980");
+  EXPECT_TRUE(p.seed_is_set);
+  const PlannedRun r = plan_run(p, 0);
+  EXPECT_EQ(r.sets.front(), "\"run\".seed=1152921504606846976");  // no derived seed before it
+  for (std::size_t i = 0; i < 50; ++i) {
+    const PlannedRun s = plan_run(p, i);
+    const double u = s.params["u"];
+    EXPECT_GE(u, 1.0000000000001);
+    EXPECT_LE(u, 1.0000000000009);
+    const auto k = s.params["i"].get<std::int64_t>();
+    EXPECT_GE(k, 9007199254740993);
+    EXPECT_LE(k, 9007199254740995);
+  }
+}
+
 TEST_F(PlanTest, MonteCarloDrawsStayInTheirDistributions) {
   const Plan p = load_plan(write(R"(
 [campaign]
@@ -187,8 +216,53 @@ TEST_F(PlanTest, ErrorsNameThePlanLineAndKey) {
             std::string::npos);
   EXPECT_NE(error_of("[campaign]\nscenario = \"rig.toml\"\n[[sweep]]\nkey = \"a\"\nvalues = "
                      "[1]\n[[sweep]]\nkey = \"a\"\nvalues = [2]\n")
-                .find(":7:7: key 'sweep[1].key': \"a\" is varied twice"),
+                .find(":7:7: key 'sweep[1].key': \"a\" is \"a\", assigned at "),
             std::string::npos);
+  // One key, two spellings: still one key (else the later --set wins and the report shows the
+  // other value).
+  const std::string head = "[campaign]\nscenario = \"rig.toml\"\n";
+  EXPECT_NE(error_of(head + "[[sweep]]\nkey = \"plant.params.t\"\nvalues = [20.0]\n[[sweep]]\nkey "
+                            "= 'plant.\"params\".t'\nvalues = [1.0]\n")
+                .find("key 'sweep[1].key': \"plant.\"params\".t\" is \"plant.params.t\""),
+            std::string::npos);
+  EXPECT_NE(error_of(head + "set = { 'device[\"md25\"].options.k' = 1 }\n[[sweep]]\nkey = "
+                            "\"device.md25.options.k\"\nvalues = [2]\n")
+                .find("is \"device[md25].options.k\""),
+            std::string::npos);
+  EXPECT_NE(
+      error_of(head + "[[sweep]]\nkey = \"plant.params\"\nvalues = [{t = 1}]\n[monte_carlo]\nn "
+                      "= 2\n[monte_carlo.vary]\n\"plant.params.t\" = { distribution = "
+                      "\"uniform\", min = 0, max = 1 }\n")
+          .find("overlaps \"plant.params\""),
+      std::string::npos);
+  EXPECT_NE(error_of(head + "set = { \"run.duration_s\" = 3.0 }\n[[matrix]]\nset = { "
+                            "\"run.duration_s\" = 4.0 }\n")
+                .find("key 'matrix[0].set': \"run.duration_s\" is \"run.duration_s\""),
+            std::string::npos);
+  EXPECT_NE(
+      error_of(head + "[[matrix]]\nset = { \"a\" = 1 }\n[[sweep]]\nkey = \"a\"\nvalues = [2]\n")
+          .find("key 'sweep[0].key'"),
+      std::string::npos);
+  // Two [[matrix]] entries may each set a key: they are alternatives.
+  EXPECT_EQ(error_of(head + "[[matrix]]\nset = { \"a\" = 1 }\n[[matrix]]\nset = { \"a\" = 2 }\n"),
+            "");
+  EXPECT_NE(
+      error_of(head + "set = { \"run.duration_s\" = {} }\n").find("an empty table sets nothing"),
+      std::string::npos);
+  // A fine step keeps its points apart (no rounding to 12 digits then).
+  const Plan fine = load_plan(
+      write(head +
+            "[[sweep]]\nkey = \"x\"\nrange = { from = 1.0, to = 1.000000000002, step = 5e-13 }\n"));
+  ASSERT_GE(fine.size(), 4u);
+  EXPECT_EQ(fine.sweeps[0].points[1][0].toml, "1.0000000000005");
+  for (std::size_t i = 1; i < fine.size(); ++i)
+    EXPECT_NE(fine.sweeps[0].points[i][0].toml, fine.sweeps[0].points[i - 1][0].toml);
+  // A step below what a double resolves there is an error, not a grid of one repeated value.
+  EXPECT_NE(
+      error_of(head + "[[sweep]]\nkey = \"x\"\nrange = { from = 1e17, to = 1.0000000000000001e17, "
+                      "step = 1.5 }\n")
+          .find("are the same number"),
+      std::string::npos);
   EXPECT_NE(error_of("[campaign]\nscenario = \"rig.toml\"\n[[sweep]]\nkey = \"a\"\n")
                 .find("give exactly one of values, range, linspace"),
             std::string::npos);

@@ -309,6 +309,16 @@ const Broken kBroken[] = {
       {"b.toml", rig}},
      "s.toml:2:1:",
      "has only its 'name'"},
+    // toml++ 3.3 reaches undefined behaviour on some of these (fuzz/campaign_fuzz.cpp found
+    // U+00A7): they are refused before it parses.
+    {"a non-ASCII character where a key starts",
+     {{"s.toml", "# comment \u00b0 and \"\u00e9\" are fine\n\u00a7 = 1\n" + rig}},
+     "s.toml:2:1: a non-ASCII character (U+00A7) outside a string or a comment",
+     ""},
+    {"a non-ASCII character after a multi-line string",
+     {{"s.toml", "description = \"\"\"\n\u00e9 \\\"\"\" still in\"\"\"\" x = \uFE50\n" + rig}},
+     "s.toml:2:25: a non-ASCII character (U+FE50)",
+     ""},
     {"a removed device still wired",
      {{"s.toml", "extends = \"b.toml\"\n[[device]]\nname = \"md25\"\nremove = true\n"},
       {"b.toml", rig}},

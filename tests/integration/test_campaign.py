@@ -44,7 +44,8 @@ def comparable(report):
 
 
 def complete_runs(out):
-    """Run directories whose summary.json holds a final verdict, with that file's bytes."""
+    """Complete run directories, as the executor counts them: summary.json holds a final verdict
+    and the manifest records it (written once the run ended), with summary.json's bytes."""
     done = {}
     runs = os.path.join(out, "runs")
     for name in sorted(os.listdir(runs)) if os.path.isdir(runs) else []:
@@ -52,7 +53,9 @@ def complete_runs(out):
         try:
             with open(path, "rb") as f:
                 data = f.read()
-            if json.loads(data)["verdict"]["result"] in ("PASS", "FAIL", "INVALID"):
+            with open(os.path.join(runs, name, "manifest.json")) as f:
+                recorded = "verdict" in json.load(f)
+            if json.loads(data)["verdict"]["result"] in ("PASS", "FAIL", "INVALID") and recorded:
                 done[name] = (data, os.stat(path).st_mtime_ns)
         except (OSError, ValueError, KeyError):
             pass
@@ -179,8 +182,9 @@ class CampaignTest(unittest.TestCase):
         with open(os.path.join(out, "report.csv")) as f:
             rows = f.read().splitlines()
         self.assertEqual(len(rows), 13)
-        self.assertTrue(rows[0].startswith("index,group,plant.params.initial_tilt_deg,run.seed,"
-                                           "time.call_cost_us,result,causes,"))
+        # Parameters in plan order, then the seed.
+        self.assertTrue(rows[0].startswith("index,group,plant.params.initial_tilt_deg,time.call_cost_us,"
+                                           "run.seed,result,causes,"), rows[0])
         # The robot holds 2 degrees at every call cost and falls from 10 degrees at any.
         with open(os.path.join(out, "report.json")) as f:
             rep = json.load(f)
@@ -269,6 +273,85 @@ class CampaignTest(unittest.TestCase):
         self.assertEqual(len(complete_runs(out)), 23)
         self.assertEqual(executed, 23)  # each run by one of the two
 
+    def test_controller_arguments_and_a_changed_rig(self):
+        # A matrix of two controllers, one with flags: the replay command passes them on.
+        plan = self.plan('[[matrix]]\ncommand = [["balance_pid"], ["balance_pid", "--controller", "fopid"]]\n'
+                         '[[sweep]]\nkey = "plant.params.initial_tilt_deg"\nvalues = [0.5]\n')
+        out = os.path.join(self.tmp, "ctl")
+        r = hil("campaign", "run", plan, "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(os.path.join(out, "runs", "00001", "manifest.json")) as f:
+            m = json.load(f)
+        self.assertEqual(m["params"]["case.command"], "balance_pid --controller fopid")
+        self.assertTrue(m["replay_command"].endswith(" -- balance_pid --controller fopid"))
+        replay = shlex.split(m["replay_command"])
+        cut = replay.index("--")
+        replay = replay[:cut] + ["--out", os.path.join(self.tmp, "ctl-replay")] + replay[cut:]
+        p = subprocess.run(replay, capture_output=True, text=True, timeout=120)
+        self.assertIn(p.returncode, (0, 1), p.stderr)
+        for name in RUN_FILES:
+            with open(os.path.join(out, "runs", "00001", name), "rb") as a, \
+                    open(os.path.join(self.tmp, "ctl-replay", name), "rb") as b:
+                self.assertEqual(a.read(), b.read(), name)
+        # A run file damaged after the run: the run is executed again, and only it.
+        os.remove(os.path.join(out, "runs", "00000", "trace.csv"))
+        r = hil("campaign", "run", plan, "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("2/2 done (1 already)", r.stderr)
+        # The scenario changed since the campaign began: refused, not mixed in.
+        scenario = os.path.join(self.tmp, "rig.toml")
+        shutil.copy(ROBOT, scenario)
+        plan2 = os.path.join(self.tmp, "plan2.toml")
+        with open(plan2, "w") as f:
+            f.write('[campaign]\nscenario = "rig.toml"\n[[sweep]]\nkey = "plant.params.initial_tilt_deg"\n'
+                    'values = [1.0, 2.0]\n')
+        out2 = os.path.join(self.tmp, "edit")
+        r = hil("campaign", "run", plan2, "--out", out2, "--chunk", "1", "--index", "0")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(scenario, "a") as f:
+            f.write("# edited\n")
+        r = hil("campaign", "run", plan2, "--out", out2)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("case 0's scenario files", r.stderr)
+        self.assertIn("changed since this campaign began: its runs would mix two rigs", r.stderr)
+        # The same plan text elsewhere, with other scenarios: refused too.
+        os.makedirs(os.path.join(self.tmp, "other"))
+        shutil.copy(ROBOT, os.path.join(self.tmp, "other", "rig.toml"))
+        shutil.copy(plan2, os.path.join(self.tmp, "other", "plan2.toml"))
+        r = hil("campaign", "run", os.path.join(self.tmp, "other", "plan2.toml"), "--out", out2)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("with other scenarios or commands", r.stderr)
+        # A run directory of another plan's campaign is not counted.
+        with open(os.path.join(out2, "runs", "00000", "manifest.json")) as f:
+            m = json.load(f)
+        m["plan_sha256"] = "0" * 64
+        with open(os.path.join(out2, "runs", "00000", "manifest.json"), "w") as f:
+            json.dump(m, f)
+        rep = hil("campaign", "report", out2)
+        self.assertEqual(rep.returncode, 1)
+        self.assertIn("FOREIGN: 1 run directories hold another plan's runs", rep.stdout)
+        self.assertIn("0 pass, 0 fail", rep.stdout)
+
+    def test_plan_keys_are_checked_against_the_scenario_before_any_run(self):
+        plan = self.plan('[[sweep]]\nkey = "plant.params.initial_tilt_degg"\nvalues = [1.0, 2.0]\n')
+        for cmd in ("list", "run"):
+            r = hil("campaign", cmd, plan, "--out", os.path.join(self.tmp, "typo")) if cmd == "run" \
+                else hil("campaign", cmd, plan)
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("plan.toml:5:7: key 'sweep[0].key': %s refuses it (run 0, the first of case 0): "
+                          "--set plant.params.initial_tilt_degg:1:5: key 'plant.params.initial_tilt_degg': "
+                          "unknown key (did you mean \"initial_tilt_deg\"?)" % ROBOT, r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "typo", "runs", "00000")))
+        # A table value merges into the table, as extends does: the other parameters stay.
+        out = os.path.join(self.tmp, "merge")
+        r = hil("run", ROBOT, "--out", out, "--set", "plant.params={initial_tilt_deg = 3.0}")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        with open(os.path.join(out, "scenario.toml")) as f:
+            self.assertIn("hold_s = 0.29999999999999999", f.read())  # the base's 0.3
+        r = hil("check", ROBOT, "--set", "plant.params.initial_tilt_deg=3.0\nhold_s = 99")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("the value holds a line break", r.stderr)
+
     def test_index_from_each_engine_selects_the_same_chunk(self):
         plan = self.plan(self.SWEEP_3x4)
         chunks = {}
@@ -289,6 +372,19 @@ class CampaignTest(unittest.TestCase):
         r = hil("campaign", "run", plan, "--out", out, "--count", "3", "--index", "1")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(sorted(complete_runs(out)), chunks["index"])
+        # --count N makes exactly N chunks that cover every run once: 12 runs in 5 (2, 2, 3, 2, 3)
+        # and in 14 (two empty).
+        for n in (5, 14):
+            out = os.path.join(self.tmp, "count%d" % n)
+            for i in range(n):
+                r = hil("campaign", "run", plan, "--out", out, "--count", str(n), "--index", str(i))
+                self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertEqual(sorted(complete_runs(out)), ["%05d" % i for i in range(12)])
+        # Two engines' variables: ambiguous, refused.
+        r = hil("campaign", "run", plan, "--out", os.path.join(self.tmp, "amb"), "--chunk", "4",
+                env={"SLURM_ARRAY_TASK_ID": "0", "PARALLEL_SEQ": "2"})
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("are all set: which engine's index is this chunk's? Give --index", r.stderr)
 
     def test_exit_codes(self):
         plan = self.plan(self.SWEEP_3x4)
@@ -350,7 +446,18 @@ class CampaignTest(unittest.TestCase):
             text = f.read()
         self.assertIn("#SBATCH --array=0-2%2\n", text)  # 12 runs in chunks of 5: 0, 1, 2
         self.assertIn("#SBATCH --output=%s/logs/%%A_%%a.out\n" % out, text)
-        self.assertIn(" campaign run %s --out %s --chunk 5 --jobs 1\n" % (plan, out), text)
+        self.assertIn(' campaign run %s --out %s --chunk 5 --index "$SLURM_ARRAY_TASK_ID" --jobs 1\n'
+                      % (plan, out), text)
+        # An #SBATCH line cannot carry a space; a % is doubled.
+        r = hil("campaign", "export", plan, "--slurm", "--out", os.path.join(self.tmp, "a b"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("which an #SBATCH line cannot carry", r.stderr)
+        r = hil("campaign", "export", plan, "--slurm", "--out", os.path.join(self.tmp, "p%j"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(r.stdout.strip()) as f:
+            self.assertIn("#SBATCH --output=%s/p%%%%j/logs/%%A_%%a.out\n" % self.tmp, f.read())
+        r = hil("campaign", "export", plan, "--slurm", "--out", out, "--chunk", "0")
+        self.assertEqual(r.returncode, 2)
         self.assertTrue(os.path.isdir(os.path.join(out, "logs")))  # Slurm does not create it
 
         import yaml  # python3-yaml
@@ -373,24 +480,29 @@ class CampaignTest(unittest.TestCase):
         self.assertEqual(c["image"], "reg/hil:1")
         self.assertEqual(c["command"][:4], ["hil", "campaign", "run", plan])
         self.assertIn("--chunk", c["command"])
-        self.assertNotIn("--index", c["command"])  # from JOB_COMPLETION_INDEX
+        # The index from the variable Kubernetes expands in the command.
+        self.assertEqual(c["command"][c["command"].index("--index") + 1], "$(JOB_COMPLETION_INDEX)")
         env = {e["name"]: e for e in c["env"]}
         self.assertEqual(env["JOB_COMPLETION_INDEX"]["valueFrom"]["fieldRef"]["fieldPath"],
                          "metadata.annotations['batch.kubernetes.io/job-completion-index']")
         self.assertEqual(c["volumeMounts"][0]["mountPath"], self.tmp)
 
+        # GNU parallel, run for real, into a directory whose name needs quoting.
+        out = os.path.join(self.tmp, "it's a \"dir\" \u00fc")
         r = hil("campaign", "export", plan, "--parallel", "--out", out, "--chunk", "5")
         self.assertEqual(r.returncode, 0, r.stderr)
         script = r.stdout.strip()
         with open(script) as f:
             text = f.read()
-        self.assertIn("seq 1 3 | parallel -N0 ", text)
-        self.assertIn("--joblog %s/parallel.joblog --resume " % out, text)
+        self.assertIn("seq 0 2 | parallel -q ", text)
+        self.assertIn(" --index {} --jobs 1\n", text)
         if shutil.which("parallel") is None:
             if os.environ.get("HIL_NO_SKIP"):
                 self.fail("GNU parallel is not installed (scripts/setup.sh installs it)")
             self.skipTest("GNU parallel is not installed")
-        p = subprocess.run(["sh", script], capture_output=True, text=True, timeout=300)
+        # Inside a Slurm job too (the index is the script's, not the environment's).
+        p = subprocess.run(["sh", script], capture_output=True, text=True, timeout=300,
+                           env=dict(os.environ, SLURM_ARRAY_TASK_ID="0"))
         self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
         self.assertEqual(len(complete_runs(out)), 12)
         with open(os.path.join(out, "parallel.joblog")) as f:
