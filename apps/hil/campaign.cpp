@@ -23,6 +23,7 @@
 
 #include "apps/hil/campaign_plan.hpp"
 #include "apps/hil/campaign_report.hpp"
+#include "apps/hil/entry.hpp"
 #include "apps/hil/provenance.hpp"
 #include "apps/hil/run_dir.hpp"
 #include "emulator/scenario.hpp"
@@ -399,6 +400,9 @@ pid_t spawn_run(const fs::path& self, const std::vector<std::string>& args, cons
   for (auto& a : argv) cargv.push_back(a.data());
   cargv.push_back(nullptr);
   const int out = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  std::cout.flush();  // nothing of the executor's buffers may be written twice
+  std::cerr.flush();
+  std::fflush(nullptr);
   if (out < 0) throw std::runtime_error(fmt::format("{}: {}", log.string(), std::strerror(errno)));
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
@@ -421,9 +425,17 @@ pid_t spawn_run(const fs::path& self, const std::vector<std::string>& args, cons
     if (null >= 0) ::dup2(null, 0);
     ::dup2(out, 1);
     ::dup2(out, 2);
-    ::execv(cargv[0], cargv.data());
-    std::fprintf(stderr, "hil campaign: cannot execute %s: %s\n", cargv[0], std::strerror(errno));
-    ::_exit(127);
+    ::close(out);
+    // Nothing of the executor's stays open in the run (other runs' locks among it).
+    ::close_range(3, ~0U, 0);
+    // The run's `hil run` is this very program's: called here rather than exec'ed again, which
+    // saves each run hil's own start (its libraries' relocations, a few ms; bench/). The
+    // replay command runs the same function through a fresh exec.
+    const int rc = hil_main(static_cast<int>(argv.size()), cargv.data());
+    std::cout.flush();
+    std::cerr.flush();
+    std::fflush(nullptr);
+    ::_exit(rc);
   }
   ::close(out);
   return pid;

@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/hil/campaign.hpp"
+#include "apps/hil/entry.hpp"
 #include "apps/hil/inspect.hpp"
 #include "apps/hil/margin.hpp"
 #include "apps/hil/provenance.hpp"
@@ -182,8 +183,6 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   return WEXITSTATUS(status);
 }
 
-}  // namespace
-
 /// `--set KEY=VALUE` on a command that reads a scenario (one help text, one grammar).
 void add_sets(CLI::App* command, std::vector<std::string>& sets) {
   // One value per --set: a vector option would otherwise take `--` as the end of its values and
@@ -205,7 +204,9 @@ hil::emulator::Scenario load_with_sets(const std::string& path,
   return hil::emulator::load_scenario(path, overrides);
 }
 
-int main(int argc, char** argv) {
+}  // namespace
+
+int hil::app::hil_main(int argc, char** argv) {
   // A reader of hil's output that goes away (hil run … | head) must not turn the run's verdict
   // into SIGPIPE's exit status: writes then fail instead.
   ::signal(SIGPIPE, SIG_IGN);
@@ -435,6 +436,7 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
 
+  spdlog::drop("hil");  // a campaign's forked run calls this again in the executor's copy
   auto logger = spdlog::stderr_color_mt("hil");
   spdlog::set_default_logger(logger);
   spdlog::set_level(spdlog::level::from_str(log_level));
@@ -528,3 +530,5 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+
+int main(int argc, char** argv) { return hil::app::hil_main(argc, argv); }
