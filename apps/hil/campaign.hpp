@@ -32,6 +32,9 @@ struct CampaignOptions {
   int parallelism = 0;          ///< k8s: pods at once (0: min(chunks, 16))
 };
 
+/// The campaign directory: --out, or campaigns/<plan name>.
+std::filesystem::path campaign_directory(const CampaignOptions& o, const std::string& plan_name);
+
 int campaign_list(const CampaignOptions& o);
 int campaign_run(const CampaignOptions& o);
 int campaign_export(const CampaignOptions& o);

@@ -37,16 +37,6 @@ double quantile(const std::vector<double>& sorted, double q) {
 
 namespace {
 
-std::optional<nlohmann::json> read_json(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) return std::nullopt;
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-}
-
 /// Metrics whose worst value is the smallest (a time to failure); every other metric's worst is
 /// its largest (an error, an excursion, a peak).
 bool smaller_is_worse(const std::string& metric) { return metric.rfind("time_to_", 0) == 0; }
@@ -74,12 +64,22 @@ std::string percent(double x) { return fmt::format("{:.1f}%", 100.0 * x); }
 
 }  // namespace
 
+std::optional<nlohmann::json> read_json_file(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 std::string recorded_verdict(const fs::path& run_dir, const nlohmann::json& manifest,
                              const std::string& plan_sha256) {
   if (!manifest.is_object() || manifest.value("plan_sha256", "") != plan_sha256 ||
       !manifest.contains("verdict") || !manifest["files"].is_object())
     return "";
-  const auto summary = read_json(run_dir / "summary.json");
+  const auto summary = read_json_file(run_dir / "summary.json");
   if (!summary || !(*summary)["verdict"].is_object()) return "";
   const std::string v = (*summary)["verdict"].value("result", "");
   if (v != "PASS" && v != "FAIL" && v != "INVALID") return "";
@@ -93,7 +93,7 @@ std::string recorded_verdict(const fs::path& run_dir, const nlohmann::json& mani
 }
 
 nlohmann::json campaign_report(const fs::path& dir, double fail_below) {
-  const auto campaign = read_json(dir / "campaign.json");
+  const auto campaign = read_json_file(dir / "campaign.json");
   if (!campaign || campaign->value("format", "") != "hil-campaign 1")
     throw std::runtime_error(fmt::format(
         "{}: not a campaign directory (no readable campaign.json; `hil campaign run` writes it)",
@@ -150,8 +150,8 @@ nlohmann::json campaign_report(const fs::path& dir, double fail_below) {
   const std::size_t per_group = std::max<std::size_t>(1, (*campaign).value("monte_carlo_n", 0));
   for (std::size_t i = 0; i < n; ++i) {
     const fs::path rd = dir / "runs" / fmt::format("{:0{}}", i, width);
-    const auto manifest = read_json(rd / "manifest.json");
-    const auto summary = read_json(rd / "summary.json");
+    const auto manifest = read_json_file(rd / "manifest.json");
+    const auto summary = read_json_file(rd / "summary.json");
     nlohmann::json row;
     row["index"] = i;
     row["run_directory"] = rd.string();

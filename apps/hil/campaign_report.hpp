@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,10 @@ Interval wilson_interval(std::size_t k, std::size_t n, double z = 1.959963984540
 /// The q-quantile (0 <= q <= 1) of sorted values, interpolated linearly between order
 /// statistics (Hyndman and Fan type 7, numpy's default). NaN if empty.
 double quantile(const std::vector<double>& sorted, double q);
+
+/// A JSON file's contents; nullopt if it is missing or not whole JSON (a cut or placeholder file
+/// is "not there" to a campaign).
+std::optional<nlohmann::json> read_json_file(const std::filesystem::path& path);
 
 /// The final verdict (PASS, FAIL, INVALID) of a run directory of a campaign, or "" if it has
 /// none that counts: its summary.json holds that verdict, its manifest (`manifest`, as read from
