@@ -136,59 +136,6 @@ Shard resolve_shard(const CampaignOptions& o, std::size_t total) {
   return s;
 }
 
-/// The files each case's runs are made of, hashed: every scenario file read (bases included) and
-/// the controller binary. The first run of each case is loaded as `hil run` loads it, so a key
-/// the scenario does not have (a typo in a sweep) is an error here, located in the plan.
-nlohmann::json case_inputs(const Plan& plan, const fs::path& bin_dir) {
-  nlohmann::json out = nlohmann::json::array();
-  const std::size_t per_case = plan.size() / plan.cases.size();
-  for (std::size_t c = 0; c < plan.cases.size(); ++c) {
-    const PlanCase& pc = plan.cases[c];
-    const PlannedRun r = plan_run(plan, c * per_case);
-    emulator::ScenarioOverrides o;
-    o.sets = r.sets;
-    if (!pc.command.empty()) o.command = pc.command;
-    emulator::Scenario s;
-    try {
-      s = emulator::load_scenario(pc.scenario, o);
-    } catch (const emulator::ScenarioError& e) {
-      std::string what = e.what();
-      // "--set KEY..." names the assignment: say where the plan makes it.
-      if (what.rfind("--set ", 0) == 0) {
-        const std::string key = what.substr(6, what.find_first_of(":= ", 6) - 6);
-        std::string canon;
-        try {
-          canon = emulator::canonical_key(key);
-        } catch (const emulator::ScenarioError&) {
-        }
-        for (const auto& [k, where] : plan.key_where)
-          if (k == canon)
-            throw emulator::ScenarioError(
-                fmt::format("{}: {} refuses it (run {}, the first of case {}): {}", where,
-                            pc.scenario.string(), r.index, c, what));
-      }
-      throw emulator::ScenarioError(fmt::format("{}: run {} (the first of case {}) is invalid: {}",
-                                                plan.file.string(), r.index, c, what));
-    }
-    nlohmann::json files = nlohmann::json::array();
-    for (const auto& f : s.files)
-      files.push_back(
-          {{"path", fs::absolute(f).lexically_normal().string()}, {"sha256", sha256_file(f)}});
-    std::string program = s.command.empty() ? "" : s.command[0];
-    if (!program.empty() && program.find('/') == std::string::npos && fs::exists(bin_dir / program))
-      program = (bin_dir / program).string();
-    const auto found = program.empty() ? std::nullopt : find_program(program);
-    if (!found)
-      throw emulator::ScenarioError(fmt::format(
-          "{}: case {} ({}): {}", plan.file.string(), c, pc.scenario.string(),
-          program.empty() ? "no controller: give [[matrix]] command or the scenario's [run] command"
-                          : fmt::format("cannot find the controller program \"{}\"", program)));
-    out.push_back({{"scenario_files", files},
-                   {"controller", {{"path", found->string()}, {"sha256", sha256_file(*found)}}}});
-  }
-  return out;
-}
-
 nlohmann::json campaign_json(const Plan& plan) {
   nlohmann::json j;
   j["format"] = "hil-campaign 1";
@@ -261,8 +208,20 @@ void open_campaign_dir(const fs::path& dir, const Plan& plan, const nlohmann::js
                            inputs[c]["controller"]["path"].get<std::string>(),
                            a[c]["controller"].value("sha256", "").substr(0, 12),
                            inputs[c]["controller"].value("sha256", "").substr(0, 12));
-      else if (a[c]["scenario_files"] != inputs[c]["scenario_files"])
-        what = fmt::format("case {}'s scenario files ({})", c, inputs[c]["scenario_files"].dump());
+      else if (a[c]["scenario_files"] != inputs[c]["scenario_files"]) {
+        what = fmt::format("case {}'s scenario files", c);
+        const auto& then = a[c]["scenario_files"];
+        const auto& now = inputs[c]["scenario_files"];
+        for (std::size_t f = 0; f < std::max(then.size(), now.size()); ++f)
+          if (f >= then.size() || f >= now.size() || then[f] != now[f]) {
+            what =
+                fmt::format("case {}'s scenario file {} (sha256 {}… then, {}… now)", c,
+                            f < now.size() ? now[f].value("path", "?") : then[f].value("path", "?"),
+                            f < then.size() ? then[f].value("sha256", "").substr(0, 12) : "none",
+                            f < now.size() ? now[f].value("sha256", "").substr(0, 12) : "none");
+            break;
+          }
+      }
       if (!what.empty()) break;
     }
     throw std::invalid_argument(fmt::format(
@@ -309,17 +268,11 @@ constexpr const char* kKeptFiles[] = {"summary.json", "scenario.toml", "trace.cs
 /// were damaged or deleted since, or whose manifest the executor could not finish (killed as
 /// the run ended), is run again.
 bool run_complete(const fs::path& run_dir, const Plan& plan, const PlannedRun& r) {
-  if (!is_final(verdict_of(run_dir))) return false;
   const auto m = read_json_file(run_dir / "manifest.json");
-  if (!m || m->value("plan_sha256", "") != plan.sha256 || (*m)["sets"] != nlohmann::json(r.sets) ||
-      !m->contains("verdict") || !(*m)["files"].is_object())
-    return false;
-  for (const auto& [name, f] : (*m)["files"].items()) {
-    std::error_code ec;
-    const auto size = fs::file_size(run_dir / name, ec);
-    if (ec || size != f.value("bytes", std::uintmax_t{0})) return false;
-  }
-  return true;
+  // The same rule as the report's (recorded_verdict), and this very run's index and --sets.
+  return m && (*m)["sets"] == nlohmann::json(r.sets) &&
+         m->value("index", std::size_t{0}) == r.index &&
+         !recorded_verdict(run_dir, *m, plan.sha256).empty();
 }
 
 /// {file: {bytes, sha256}} of the run files in `run_dir`.
@@ -449,7 +402,8 @@ fs::path campaign_directory(const CampaignOptions& o, const std::string& plan_na
 
 int campaign_list(const CampaignOptions& o) {
   const Plan plan = load_plan(o.plan);
-  (void)case_inputs(plan, o.self.parent_path());  // a key the scenario does not have: an error
+  (void)check_plan_inputs(plan,
+                          o.self.parent_path());  // a key the scenario does not have: an error
   const std::size_t n = plan.size();
   if (!o.json) {
     std::string shape = fmt::format("{} case(s)", plan.cases.size());
@@ -487,7 +441,7 @@ int campaign_run(const CampaignOptions& o) {
     plan = load_plan(o.plan);
     shard = resolve_shard(o, plan.size());
     dir = fs::absolute(campaign_directory(o, plan.name)).lexically_normal();
-    open_campaign_dir(dir, plan, case_inputs(plan, o.self.parent_path()));
+    open_campaign_dir(dir, plan, check_plan_inputs(plan, o.self.parent_path()));
   } catch (const emulator::ScenarioError& e) {
     std::cerr << "hil campaign: " << e.what() << "\n";
     return kCampaignInvalid;
@@ -500,8 +454,10 @@ int campaign_run(const CampaignOptions& o) {
   }
   const int jobs = o.jobs > 0 ? o.jobs : cores();
   const std::size_t total = shard.hi - shard.lo;
-  std::cerr << fmt::format("hil campaign: {}: runs {}..{} of {}{} into {}, {} at a time\n",
-                           plan.name, shard.lo, shard.hi == 0 ? 0 : shard.hi - 1, plan.size(),
+  std::cerr << fmt::format("hil campaign: {}: {} of {}{} into {}, {} at a time\n", plan.name,
+                           shard.hi > shard.lo ? fmt::format("runs {}..{}", shard.lo, shard.hi - 1)
+                                               : std::string("no runs (an empty chunk)"),
+                           plan.size(),
                            shard.sharded ? fmt::format(" (chunk {} of {}, index from {})",
                                                        shard.index, shard.chunks, shard.index_from)
                                          : "",
@@ -650,6 +606,9 @@ int campaign_run(const CampaignOptions& o) {
         }
         write_atomically(run_dir / "manifest.json",
                          manifest_of(plan, r, o.self, run_dir).dump(2) + "\n");
+        // A summary.json left from an earlier attempt must not pass for this one's verdict if
+        // this hil run ends before it replaces the run files.
+        fs::remove(run_dir / "summary.json");
         std::vector<std::string> args = replay_args(plan, r, run_dir);
         // The run directory holds the manifest (and maybe an interrupted run): replaced.
         args.insert(std::find(args.begin(), args.end(), "--out"), "--force");

@@ -47,6 +47,7 @@ std::string yaml_quote(const std::string& s) {
 
 int campaign_export(const CampaignOptions& o) {
   const Plan plan = load_plan(o.plan);
+  (void)check_plan_inputs(plan, o.self.parent_path());  // what every task would refuse
   const fs::path dir = fs::absolute(campaign_directory(o, plan.name)).lexically_normal();
   const std::size_t total = plan.size();
   // Default chunk: at most 100 array tasks / pods (each start costs a scheduler about a second).
@@ -56,7 +57,7 @@ int campaign_export(const CampaignOptions& o) {
   if (o.engine == "slurm") {
     // #SBATCH lines are not a shell: a path with white space or quotes cannot be written there,
     // and Slurm expands % in --output (%% is a literal %).
-    for (const std::string& p : {dir.string(), plan.file.string(), o.self.string()})
+    for (const std::string& p : {dir.string()})
       if (p.find_first_of(" \t\n\"'\\") != std::string::npos)
         throw std::invalid_argument(fmt::format(
             "--slurm: \"{}\" holds white space, a quote or a backslash, which an #SBATCH line "

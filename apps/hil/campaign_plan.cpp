@@ -323,17 +323,19 @@ Distribution read_distribution(const PlanReader& r, const toml::table& t, const 
 /// `[monte_carlo.vary]`: each entry is a distribution table; a table without `distribution` is
 /// a level of a dotted key written unquoted.
 void read_vary(const PlanReader& r, const toml::table& t, const std::string& key_prefix,
-               std::vector<Distribution>& out) {
+               std::vector<Distribution>& out, std::vector<const toml::node*>& nodes) {
   for (auto&& [k, v] : t) {
     const std::string key = key_prefix + std::string(k.str());
     const auto* sub = v.as_table();
     if (sub == nullptr)
       r.fail(&v, "monte_carlo.vary." + key,
              "expected a distribution, e.g. { distribution = \"uniform\", min = 1, max = 2 }");
-    if (sub->contains("distribution"))
+    if (sub->contains("distribution")) {
       out.push_back(read_distribution(r, *sub, key, "monte_carlo.vary.\"" + key + "\"."));
-    else
-      read_vary(r, *sub, key + ".", out);
+      nodes.push_back(&v);
+    } else {
+      read_vary(r, *sub, key + ".", out, nodes);
+    }
   }
 }
 
@@ -479,6 +481,9 @@ Plan parse_plan(const std::string& text, const fs::path& file, bool check_scenar
       }
       std::vector<std::vector<std::string>> commands;
       if (const toml::node* c = t.get("command")) {
+        // The entry's command is its cases' run.command: sweeping or setting that too would
+        // be silently overridden by it (the command goes after `--`).
+        claim("run.command", c, prefix + "command", static_cast<int>(e));
         const auto* list = c->as_array();
         if (list != nullptr && !list->empty() && (*list)[0].is_array()) {
           for (std::size_t i = 0; i < list->size(); ++i)
@@ -602,6 +607,7 @@ Plan parse_plan(const std::string& text, const fs::path& file, bool check_scenar
       p.sweeps.push_back(std::move(axis));
     }
   }
+  std::vector<const toml::node*> vary_nodes;  // where each distribution is written
   if (const toml::node* m = root.get("monte_carlo")) {
     const auto* t = m->as_table();
     if (t == nullptr) r.fail(m, "monte_carlo", "expected a table");
@@ -615,13 +621,29 @@ Plan parse_plan(const std::string& text, const fs::path& file, bool check_scenar
     p.mc_seed = seed_at(r, *t, "monte_carlo.", "seed", p.seed);
     if (const toml::node* v = t->get("vary")) {
       if (!v->is_table()) r.fail(v, "monte_carlo.vary", "expected a table of keys");
-      read_vary(r, *v->as_table(), "", p.vary);
+      read_vary(r, *v->as_table(), "", p.vary, vary_nodes);
     }
-    for (const auto& d : p.vary) claim(d.key, t->get("vary"), "monte_carlo.vary." + d.key);
+    for (std::size_t i = 0; i < p.vary.size(); ++i)
+      claim(p.vary[i].key, vary_nodes[i], "monte_carlo.vary." + p.vary[i].key);
   }
-  p.seed_is_set = std::any_of(assigned.begin(), assigned.end(), [](const Assigned& a) {
-    return a.key == "run.seed" || a.key == "run";
-  });
+  // The plan's own run.seed: the key itself, or a `run` table that holds one (a table merges,
+  // so `run = {duration_s = 3}` keeps the derived seed).
+  auto holds_seed = [](const nlohmann::json& v) { return v.is_object() && v.contains("seed"); };
+  p.seed_is_set = std::any_of(assigned.begin(), assigned.end(),
+                              [](const Assigned& a) { return a.key == "run.seed"; });
+  for (const auto& s : p.sweeps)
+    for (std::size_t k = 0; k < s.keys.size(); ++k)
+      if (emulator::canonical_key(s.keys[k]) == "run")
+        for (const auto& pt : s.points) p.seed_is_set = p.seed_is_set || holds_seed(pt[k].json);
+  for (const auto& d : p.vary)
+    if (emulator::canonical_key(d.key) == "run")
+      for (const auto& c : d.choices) p.seed_is_set = p.seed_is_set || holds_seed(c.json);
+  auto set_holds_seed = [](const std::string& s) {
+    return emulator::canonical_key(key_of(s)) == "run" && s.find("seed") != std::string::npos;
+  };
+  p.seed_is_set = p.seed_is_set || std::any_of(p.sets.begin(), p.sets.end(), set_holds_seed);
+  for (const auto& c : p.cases)
+    p.seed_is_set = p.seed_is_set || std::any_of(c.sets.begin(), c.sets.end(), set_holds_seed);
 
   long double total = static_cast<long double>(p.cases.size());
   for (const auto& s : p.sweeps) total *= static_cast<long double>(s.points.size());
@@ -690,10 +712,13 @@ PlannedRun plan_run(const Plan& plan, std::size_t index) {
             std::clamp(std::exp(std::log(d.a) + u * (std::log(d.b) - std::log(d.a))), d.a, d.b));
         break;
       case Distribution::Kind::kInteger: {
-        const auto span = static_cast<std::uint64_t>(d.ib - d.ia) + 1;
+        // In unsigned arithmetic (ib - ia may exceed INT64_MAX); a span of 2^64 wraps to 0.
+        const std::uint64_t span =
+            static_cast<std::uint64_t>(d.ib) - static_cast<std::uint64_t>(d.ia) + 1;
+        const long double whole = span == 0 ? 18446744073709551616.0L : span;
         const auto k = std::min<std::uint64_t>(
-            span - 1, static_cast<std::uint64_t>(u * static_cast<long double>(span)));
-        v = integer_value(d.ia + static_cast<std::int64_t>(k));
+            span - 1, static_cast<std::uint64_t>(static_cast<long double>(u) * whole));
+        v = integer_value(static_cast<std::int64_t>(static_cast<std::uint64_t>(d.ia) + k));
         break;
       }
       case Distribution::Kind::kChoice:
@@ -717,6 +742,56 @@ PlannedRun plan_run(const Plan& plan, std::size_t index) {
     r.params[d.key] = v.json;
   }
   return r;
+}
+
+nlohmann::json check_plan_inputs(const Plan& plan, const fs::path& bin_dir) {
+  nlohmann::json out = nlohmann::json::array();
+  const std::size_t per_case = plan.size() / plan.cases.size();
+  for (std::size_t c = 0; c < plan.cases.size(); ++c) {
+    const PlanCase& pc = plan.cases[c];
+    const PlannedRun r = plan_run(plan, c * per_case);
+    emulator::ScenarioOverrides o;
+    o.sets = r.sets;
+    if (!pc.command.empty()) o.command = pc.command;
+    emulator::Scenario s;
+    try {
+      s = emulator::load_scenario(pc.scenario, o);
+    } catch (const emulator::ScenarioError& e) {
+      std::string what = e.what();
+      // "--set KEY..." names the assignment: say where the plan makes it.
+      if (what.rfind("--set ", 0) == 0) {
+        const std::string key = what.substr(6, what.find_first_of(":= ", 6) - 6);
+        std::string canon;
+        try {
+          canon = emulator::canonical_key(key);
+        } catch (const emulator::ScenarioError&) {
+        }
+        for (const auto& [k, where] : plan.key_where)
+          if (k == canon)
+            throw emulator::ScenarioError(
+                fmt::format("{}: {} refuses it (run {}, the first of case {}): {}", where,
+                            pc.scenario.string(), r.index, c, what));
+      }
+      throw emulator::ScenarioError(fmt::format("{}: run {} (the first of case {}) is invalid: {}",
+                                                plan.file.string(), r.index, c, what));
+    }
+    nlohmann::json files = nlohmann::json::array();
+    for (const auto& f : s.files)
+      files.push_back(
+          {{"path", fs::absolute(f).lexically_normal().string()}, {"sha256", sha256_file(f)}});
+    std::string program = s.command.empty() ? "" : s.command[0];
+    if (!program.empty() && program.find('/') == std::string::npos && fs::exists(bin_dir / program))
+      program = (bin_dir / program).string();
+    const auto found = program.empty() ? std::nullopt : find_program(program);
+    if (!found)
+      throw emulator::ScenarioError(fmt::format(
+          "{}: case {} ({}): {}", plan.file.string(), c, pc.scenario.string(),
+          program.empty() ? "no controller: give [[matrix]] command or the scenario's [run] command"
+                          : fmt::format("cannot find the controller program \"{}\"", program)));
+    out.push_back({{"scenario_files", files},
+                   {"controller", {{"path", found->string()}, {"sha256", sha256_file(*found)}}}});
+  }
+  return out;
 }
 
 std::string run_dir_name(const Plan& plan, std::size_t index) {

@@ -89,6 +89,13 @@ Plan load_plan(const std::filesystem::path& file);
 Plan parse_plan(const std::string& text, const std::filesystem::path& file,
                 bool check_scenarios = true);
 
+/// The files each case's runs are made of, hashed: every scenario file read (bases included)
+/// and the controller binary ({scenario_files: [{path, sha256}], controller: {path, sha256}} per
+/// case). The first run of each case is loaded as `hil run` loads it, so a key the scenario does
+/// not have (a typo in a sweep) is a ScenarioError here, located in the plan. `bin_dir`: where
+/// hil finds a controller named without a path.
+nlohmann::json check_plan_inputs(const Plan& plan, const std::filesystem::path& bin_dir);
+
 /// Run `index` (< plan.size()) of the plan.
 PlannedRun plan_run(const Plan& plan, std::size_t index);
 

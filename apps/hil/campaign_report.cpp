@@ -145,7 +145,8 @@ nlohmann::json campaign_report(const fs::path& dir, double fail_below) {
   std::size_t pass = 0, fail = 0, invalid = 0, refused = 0, missing = 0;
   std::vector<std::size_t> missing_runs, refused_runs;
   std::size_t foreign = 0;  // run directories of another plan's campaign
-  std::map<std::size_t, std::pair<nlohmann::json, std::size_t>> case_inputs;  // first run's
+  std::map<std::pair<std::size_t, std::string>, std::pair<nlohmann::json, std::size_t>>
+      case_inputs;  // per case and program: the first run's inputs
   std::vector<std::string> mixed;
   const std::size_t per_group = std::max<std::size_t>(1, (*campaign).value("monte_carlo_n", 0));
   for (std::size_t i = 0; i < n; ++i) {
@@ -157,11 +158,17 @@ nlohmann::json campaign_report(const fs::path& dir, double fail_below) {
     row["run_directory"] = rd.string();
     const std::string plan_sha = (*campaign).value("plan_sha256", "");
     std::string result = manifest ? recorded_verdict(rd, *manifest, plan_sha) : "";
-    const bool final = !result.empty();
-    if (manifest && manifest->value("plan_sha256", "") != plan_sha) {
-      row["foreign"] = "its manifest is of another plan (sha256 " +
-                       manifest->value("plan_sha256", "").substr(0, 12) + "…)";
+    bool final = !result.empty();
+    if (manifest && (manifest->value("plan_sha256", "") != plan_sha ||
+                     manifest->value("index", std::size_t{0}) != i)) {
+      row["foreign"] = manifest->value("plan_sha256", "") != plan_sha
+                           ? "its manifest is of another plan (sha256 " +
+                                 manifest->value("plan_sha256", "").substr(0, 12) + "…)"
+                           : fmt::format("its manifest is of run {}, not {}",
+                                         manifest->value("index", std::size_t{0}), i);
       ++foreign;
+      result.clear();
+      final = false;
     } else if (!final && manifest && manifest->contains("refused")) {
       result = "REFUSED";
       row["refused"] = (*manifest)["refused"];
@@ -175,11 +182,13 @@ nlohmann::json campaign_report(const fs::path& dir, double fail_below) {
       // runs (a resume after an edit) makes a campaign of two rigs.
       if (final) {
         const std::size_t c = manifest->value("case", std::size_t{0});
+        const nlohmann::json ctl = manifest->value("controller", nlohmann::json::object());
+        // One program path is one binary, and one case one set of scenario files (a swept
+        // command may run several programs: each is compared with itself).
         nlohmann::json in{{"scenario_files", manifest->value("scenario_files", nlohmann::json())},
-                          {"controller", manifest->value("controller", nlohmann::json())}};
-        if (in["controller"].is_object())
-          in["controller"].erase("command");  // a swept command is a parameter, not an input
-        auto [it, fresh] = case_inputs.emplace(c, std::make_pair(in, i));
+                          {"controller_sha256", ctl.is_object() ? ctl.value("sha256", "") : ""}};
+        const std::string program = ctl.is_object() ? ctl.value("path", "") : "";
+        auto [it, fresh] = case_inputs.emplace(std::make_pair(c, program), std::make_pair(in, i));
         if (!fresh && it->second.first != in && mixed.size() < 20)
           mixed.push_back(
               fmt::format("run {} and run {} (case {}) ran from different files: {} "
@@ -418,7 +427,8 @@ std::string report_text(const nlohmann::json& report) {
     out += "MIXED INPUTS: " + m.get<std::string>() + "\n";
   if (report.value("foreign_runs", 0) > 0)
     out += fmt::format(
-        "FOREIGN: {} run directories hold another plan's runs (counted as without a "
+        "FOREIGN: {} run directories hold another plan's or another run's files (counted as "
+        "without a "
         "verdict)\n",
         report["foreign_runs"].get<std::size_t>());
   if (c["missing"].get<std::size_t>() > 0)

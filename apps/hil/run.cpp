@@ -351,6 +351,16 @@ int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force,
 }
 
 int run(const RunOptions& o) {
+  // Ctrl-C and SIGTERM are taken from the start to the end: one that comes while the run is being
+  // set up, or while its files are written after the controller ended, is an interruption the
+  // run reports (INTERRUPTED), not a kill that leaves the verdict to the guardian.
+  {
+    struct sigaction sa {};
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(SIGINT, &sa, nullptr);
+    ::sigaction(SIGTERM, &sa, nullptr);
+  }
   // --- what to run -------------------------------------------------------------------------
   auto prepared =
       prepare_scenario(o.scenario, o.time, o.bus_timing, std::nullopt, o.command, o.sets, "run");
@@ -739,10 +749,6 @@ int run(const RunOptions& o) {
     stopper.follow_up();
     return false;
   };
-  struct sigaction sa {
-  }, old_int{}, old_term{};
-  sa.sa_handler = on_interrupt;
-  sigemptyset(&sa.sa_mask);
   if (served) {
     server->set_tick_hook([&] { return poll_child(); });
     const int pidfd = pidfd_open(stopper.pid);
@@ -751,9 +757,6 @@ int run(const RunOptions& o) {
     if (pidfd >= 0) ::close(pidfd);
     interrupted = interrupted || server->interrupted();
   } else {
-    g_interrupt = 0;
-    ::sigaction(SIGINT, &sa, &old_int);
-    ::sigaction(SIGTERM, &sa, &old_term);
     // Wake as soon as the controller exits (a pidfd is readable then), else every 20 ms.
     const int pidfd = pidfd_open(stopper.pid);
     while (!poll_child()) {
@@ -765,8 +768,6 @@ int run(const RunOptions& o) {
       }
     }
     if (pidfd >= 0) ::close(pidfd);
-    ::sigaction(SIGINT, &old_int, nullptr);
-    ::sigaction(SIGTERM, &old_term, nullptr);
   }
   if (!exited) {
     // Interrupted (Ctrl-C or SIGTERM to hil): the controller got the same terminal signal or

@@ -142,6 +142,16 @@ n = 50
   EXPECT_TRUE(p.seed_is_set);
   const PlannedRun r = plan_run(p, 0);
   EXPECT_EQ(r.sets.front(), "\"run\".seed=1152921504606846976");  // no derived seed before it
+  // A `run` table without a seed merges: the derived seed stays.
+  const Plan t =
+      load_plan(write("[campaign]\nscenario = \"rig.toml\"\n[[sweep]]\nkey = \"run\"\nvalues = "
+                      "[{duration_s = 2.5}, "
+                      "{duration_s = 3.0}]\n[monte_carlo]\nn = 3\n"));
+  EXPECT_FALSE(t.seed_is_set);
+  EXPECT_EQ(plan_run(t, 4).sets.front(), "run.seed=" + std::to_string(derive_seed(1, 4)));
+  const Plan t2 = load_plan(write(
+      "[campaign]\nscenario = \"rig.toml\"\n[[sweep]]\nkey = \"run\"\nvalues = [{seed = 5}]\n"));
+  EXPECT_TRUE(t2.seed_is_set);
   for (std::size_t i = 0; i < 50; ++i) {
     const PlannedRun s = plan_run(p, i);
     const double u = s.params["u"];
@@ -243,6 +253,15 @@ TEST_F(PlanTest, ErrorsNameThePlanLineAndKey) {
       error_of(head + "[[matrix]]\nset = { \"a\" = 1 }\n[[sweep]]\nkey = \"a\"\nvalues = [2]\n")
           .find("key 'sweep[0].key'"),
       std::string::npos);
+  // A [[matrix]] command is its cases' run.command: sweeping that too would be overridden.
+  EXPECT_NE(
+      error_of(head + "[[matrix]]\ncommand = [\"a\"]\n[[sweep]]\nkey = \"run.command\"\nvalues = "
+                      "[[\"b\"], [\"c\"]]\n")
+          .find("key 'sweep[0].key': \"run.command\" is \"run.command\", assigned at "),
+      std::string::npos);
+  EXPECT_NE(error_of(head + "set = { \"run.command\" = [\"b\"] }\n[[matrix]]\ncommand = [\"a\"]\n")
+                .find("key 'matrix[0].command'"),
+            std::string::npos);
   // Two [[matrix]] entries may each set a key: they are alternatives.
   EXPECT_EQ(error_of(head + "[[matrix]]\nset = { \"a\" = 1 }\n[[matrix]]\nset = { \"a\" = 2 }\n"),
             "");

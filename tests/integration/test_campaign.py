@@ -214,17 +214,29 @@ class CampaignTest(unittest.TestCase):
         out = os.path.join(self.tmp, "cut-" + how)
         env = dict(os.environ)
         proc = subprocess.Popen([HIL, "campaign", "run", plan, "--out", out, "--jobs", "2"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                                start_new_session=True)
         deadline = time.monotonic() + 120
         while len(complete_runs(out)) < total // 3 and time.monotonic() < deadline:
             self.assertIsNone(proc.poll(), "the campaign ended before it could be interrupted")
             time.sleep(0.005)
-        proc.send_signal(signal.SIGINT if how == "sigint" else signal.SIGKILL)
+        if how == "ctrl-c":  # the terminal's: SIGINT to the whole process group
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGINT if how == "sigint" else signal.SIGKILL)
         _, err = proc.communicate(timeout=60)
-        if how == "sigint":
+        if how in ("sigint", "ctrl-c"):
             self.assertEqual(proc.returncode, 130, err)
             self.assertIn("run the same command again to finish them", err)
         wait_no_process_mentions(out)
+        # The runs stopped with it end INTERRUPTED (or were done), never ERROR.
+        for name in os.listdir(os.path.join(out, "runs")):
+            try:
+                with open(os.path.join(out, "runs", name, "summary.json")) as f:
+                    v = json.load(f)["verdict"]["result"]
+            except (OSError, ValueError, KeyError):
+                continue
+            self.assertIn(v, ("PASS", "FAIL", "INVALID", "INTERRUPTED", "INCOMPLETE"), name)
         before = complete_runs(out)
         self.assertLess(len(before), total, "the interruption came too late to test anything")
         self.assertGreater(len(before), 0)
@@ -251,6 +263,9 @@ class CampaignTest(unittest.TestCase):
 
     def test_ctrl_c_then_resume(self):
         self.interrupted_then_resumed("sigint")
+
+    def test_ctrl_c_to_the_process_group_then_resume(self):
+        self.interrupted_then_resumed("ctrl-c")
 
     def test_kill_9_of_the_executor_then_resume(self):
         self.interrupted_then_resumed("sigkill")
@@ -312,7 +327,7 @@ class CampaignTest(unittest.TestCase):
             f.write("# edited\n")
         r = hil("campaign", "run", plan2, "--out", out2)
         self.assertEqual(r.returncode, 2)
-        self.assertIn("case 0's scenario files", r.stderr)
+        self.assertIn("case 0's scenario file %s (sha256 " % scenario, r.stderr)
         self.assertIn("changed since this campaign began: its runs would mix two rigs", r.stderr)
         # The same plan text elsewhere, with other scenarios: refused too.
         os.makedirs(os.path.join(self.tmp, "other"))
@@ -321,6 +336,39 @@ class CampaignTest(unittest.TestCase):
         r = hil("campaign", "run", os.path.join(self.tmp, "other", "plan2.toml"), "--out", out2)
         self.assertEqual(r.returncode, 2)
         self.assertIn("with other scenarios or commands", r.stderr)
+        # A summary.json left by an earlier attempt is not taken for a new attempt's verdict: run 1
+        # damaged, its controller gone, the retry is refused, not counted as the old PASS.
+        ctl = os.path.join(self.tmp, "ctl-copy")
+        shutil.copy(os.path.join(BIN, "balance_pid"), ctl)
+        ctl2 = ctl + "-2"  # byte-identical: a second program on a swept command
+        shutil.copy(ctl, ctl2)
+        plan4 = self.plan('[[sweep]]\nkey = "run.command"\nvalues = [["%s"], ["%s"]]\n' % (ctl, ctl2), "plan4.toml")
+        out4 = os.path.join(self.tmp, "twoprog")
+        self.assertEqual(hil("campaign", "run", plan4, "--out", out4).returncode, 0)
+        rep = hil("campaign", "report", out4)
+        self.assertEqual(rep.returncode, 0, rep.stdout)
+        self.assertNotIn("MIXED", rep.stdout)  # two programs are not one changed program
+        # Run 1 damaged and its program gone: the retry is refused, and the old summary.json is
+        # not taken for its verdict.
+        os.remove(os.path.join(out4, "runs", "00001", "trace.csv"))
+        os.rename(ctl2, ctl2 + ".away")
+        r = hil("campaign", "run", plan4, "--out", out4)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("1 run(s) refused", r.stderr)
+        rep = json.loads(hil("campaign", "report", out4, "--json").stdout)
+        self.assertEqual(rep["runs"][1]["result"], "REFUSED")
+        self.assertEqual(rep["counts"]["pass"], 1)
+        os.rename(ctl2 + ".away", ctl2)
+        self.assertEqual(hil("campaign", "run", plan4, "--out", out4).returncode, 0)
+        # A run directory copied over another is not counted as that run.
+        shutil.rmtree(os.path.join(out4, "runs", "00001"))
+        shutil.copytree(os.path.join(out4, "runs", "00000"), os.path.join(out4, "runs", "00001"))
+        rep = hil("campaign", "report", out4)
+        self.assertEqual(rep.returncode, 1)
+        self.assertIn("FOREIGN: 1 run directories", rep.stdout)
+        r = hil("campaign", "run", plan4, "--out", out4)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("2/2 done (1 already)", r.stderr)
         # A run directory of another plan's campaign is not counted.
         with open(os.path.join(out2, "runs", "00000", "manifest.json")) as f:
             m = json.load(f)
@@ -329,7 +377,7 @@ class CampaignTest(unittest.TestCase):
             json.dump(m, f)
         rep = hil("campaign", "report", out2)
         self.assertEqual(rep.returncode, 1)
-        self.assertIn("FOREIGN: 1 run directories hold another plan's runs", rep.stdout)
+        self.assertIn("FOREIGN: 1 run directories hold another plan's or another run's files", rep.stdout)
         self.assertIn("0 pass, 0 fail", rep.stdout)
 
     def test_plan_keys_are_checked_against_the_scenario_before_any_run(self):
