@@ -780,9 +780,7 @@ nlohmann::json check_plan_inputs(const Plan& plan, const fs::path& bin_dir) {
       files.push_back(
           {{"path", fs::absolute(f).lexically_normal().string()}, {"sha256", sha256_file(f)}});
     std::string program = s.command.empty() ? "" : s.command[0];
-    if (!program.empty() && program.find('/') == std::string::npos && fs::exists(bin_dir / program))
-      program = (bin_dir / program).string();
-    const auto found = program.empty() ? std::nullopt : find_program(program);
+    const auto found = program.empty() ? std::nullopt : find_controller(program, bin_dir);
     if (!found)
       throw emulator::ScenarioError(fmt::format(
           "{}: case {} ({}): {}", plan.file.string(), c, pc.scenario.string(),

@@ -84,6 +84,13 @@ nlohmann::json host_json() {
           {"cpu", cpu}};
 }
 
+std::optional<fs::path> find_controller(const std::string& name, const fs::path& bin_dir) {
+  std::error_code ec;
+  if (!name.empty() && name.find('/') == std::string::npos && fs::exists(bin_dir / name, ec))
+    return find_program((bin_dir / name).string());
+  return find_program(name);
+}
+
 std::optional<fs::path> find_program(const std::string& name) {
   if (name.find('/') != std::string::npos) {
     if (::access(name.c_str(), X_OK) == 0) return fs::path(name);

@@ -31,6 +31,11 @@ nlohmann::json host_json();
 /// The program `name` would run as (execvp's PATH search); nullopt if there is none.
 std::optional<std::filesystem::path> find_program(const std::string& name);
 
+/// The controller `name` names as hil runs it: a bare name next to `bin_dir` (where hil and the
+/// reference controllers are built) first, then as find_program finds it.
+std::optional<std::filesystem::path> find_controller(const std::string& name,
+                                                     const std::filesystem::path& bin_dir);
+
 /// Why LD_PRELOAD cannot serve `program`, or nullopt if it can: a statically linked ELF (no
 /// PT_INTERP), a set-user-ID / set-group-ID program for another user, file capabilities (the
 /// dynamic loader ignores LD_PRELOAD in secure-execution mode). Scripts are judged by their

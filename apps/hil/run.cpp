@@ -378,11 +378,10 @@ int run(const RunOptions& o) {
         o.scenario.string());
     return kExitInvalid;
   }
-  // A bare program name is looked up next to `hil` first (where the reference controllers are
-  // built), then on PATH.
-  if (command[0].find('/') == std::string::npos && fs::exists(o.bin_dir / command[0]))
-    command[0] = (o.bin_dir / command[0]).string();
-  const auto program = find_program(command[0]);
+  const auto program = find_controller(command[0], o.bin_dir);
+  // One found next to hil runs by that path (its argv[0] too); one on PATH keeps its name.
+  if (program && command[0].find('/') == std::string::npos && *program == o.bin_dir / command[0])
+    command[0] = program->string();
   if (!program) {
     std::cerr << fmt::format(
         "hil run: cannot find the controller program \"{}\" (not a path, not next to hil, not on "
