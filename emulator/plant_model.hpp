@@ -64,14 +64,28 @@ struct PlantLinearization {
 /// Throws std::invalid_argument if the plant has no linearisation.
 PlantLinearization linearize_plant(const PlantModel& plant, const std::string& type);
 
-/// One plant type: its name, a summary line, its factory (reads and checks its [plant.params])
-/// and its parameter table as documentation rows.
+/// A time plot `hil report` draws by default for a plant type: its title, the unit its values
+/// are shown in, the factor from the trace's unit to it, and the trace columns it plots
+/// ("x.tilt_rad y.tilt_deg": space-separated; x. states, u. inputs, y. outputs).
+struct PlotDoc {
+  std::string_view title;
+  std::string_view unit;
+  double scale = 1.0;
+  std::string_view columns;
+};
+
+/// One plant type: its name, a summary line, its factory (reads and checks its [plant.params]),
+/// its parameter table as documentation rows, and the plots a run report shows of it (none: the
+/// report plots every state and every input).
 struct PlantType {
   std::string_view name;
   std::string_view summary;
   std::unique_ptr<PlantModel> (*make)(Options& params);
   std::vector<ParamDoc> (*params)();
+  std::span<const PlotDoc> plots = {};
 };
+/// The plant type named `name`; nullptr if there is none.
+const PlantType* find_plant_type(std::string_view name);
 /// Every plant type, in the order the docs list them.
 std::span<const PlantType* const> plant_registry();
 /// Builds the plant named by a scenario (the one factory map of plant types).

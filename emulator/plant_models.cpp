@@ -41,13 +41,18 @@ std::span<const std::string_view> plant_types() {
   return kNames;
 }
 
-std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params) {
+const PlantType* find_plant_type(std::string_view name) {
   const auto it = std::find_if(kPlantTypes.begin(), kPlantTypes.end(),
-                               [&](const PlantType* t) { return t->name == type; });
-  if (it == kPlantTypes.end())
+                               [&](const PlantType* t) { return t->name == name; });
+  return it == kPlantTypes.end() ? nullptr : *it;
+}
+
+std::unique_ptr<PlantModel> make_plant(const std::string& type, Options params) {
+  const PlantType* plant_type = find_plant_type(type);
+  if (plant_type == nullptr)
     throw ScenarioError(fmt::format("{}: unknown plant type \"{}\"", params.where(""), type));
   try {
-    return (*it)->make(params);
+    return plant_type->make(params);
   } catch (const ScenarioError&) {
     throw;
   } catch (const std::invalid_argument& e) {

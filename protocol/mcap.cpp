@@ -4,6 +4,8 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <string>
+#include <unordered_map>
 
 namespace hil::protocol::mcap {
 
@@ -244,6 +246,163 @@ void Writer::finish() {
   u32(footer, 0);  // summary CRC: not available
   emit(record(kFooter, footer));
   emit(kMagic);
+}
+
+}  // namespace hil::protocol::mcap
+
+namespace hil::protocol::mcap {
+
+namespace {
+
+/// A bounds-checked little-endian cursor over one record's content.
+class Cursor {
+ public:
+  explicit Cursor(std::string_view bytes) : bytes_(bytes) {}
+  bool u16(std::uint16_t& v) { return take(v); }
+  bool u32(std::uint32_t& v) { return take(v); }
+  bool u64(std::uint64_t& v) { return take(v); }
+  bool str(std::string_view& s) {
+    std::uint32_t n = 0;
+    if (!u32(n) || n > bytes_.size() - at_) return false;
+    s = bytes_.substr(at_, n);
+    at_ += n;
+    return true;
+  }
+  [[nodiscard]] std::string_view rest() const { return bytes_.substr(at_); }
+
+ private:
+  template <typename T>
+  bool take(T& v) {
+    if (bytes_.size() - at_ < sizeof(T)) return false;
+    v = 0;
+    for (std::size_t i = 0; i < sizeof(T); ++i)
+      v |= static_cast<T>(static_cast<T>(static_cast<unsigned char>(bytes_[at_ + i])) << (8 * i));
+    at_ += sizeof(T);
+    return true;
+  }
+  std::string_view bytes_;
+  std::size_t at_ = 0;
+};
+
+struct ChannelInfo {
+  std::string topic, encoding;
+};
+
+/// Reads the records of `data` (the file after its magic, or a chunk's records) starting at file
+/// offset `base`; false with `error` set at the first bad record.
+class RecordReader {
+ public:
+  RecordReader(const std::function<void(const MessageView&)>& on_message, ReadResult& result)
+      : on_message_(on_message), result_(result) {}
+
+  /// `in_chunk`: the records of a chunk (no chunks, no footer inside).
+  bool records(std::string_view data, std::uint64_t base, bool in_chunk) {
+    std::size_t at = 0;
+    while (at < data.size()) {
+      if (data.size() - at < 9) return fail(base + at, "a record header cut short", !in_chunk);
+      const auto opcode = static_cast<std::uint8_t>(data[at]);
+      std::uint64_t length = 0;
+      for (int i = 0; i < 8; ++i)
+        length |= static_cast<std::uint64_t>(static_cast<unsigned char>(data[at + 1 + i]))
+                  << (8 * i);
+      if (length > data.size() - at - 9)
+        return fail(base + at, "record 0x" + hex(opcode) + " longer than what follows it",
+                    !in_chunk);
+      const std::string_view content = data.substr(at + 9, length);
+      if (!record(opcode, content, base + at + 9, in_chunk)) return false;
+      at += 9 + length;
+      if (opcode == kFooter && !in_chunk) {
+        const std::string_view rest = data.substr(at);
+        if (rest.size() < kMagic.size() && kMagic.substr(0, rest.size()) == rest)
+          return fail(base + at, "the file ends inside the closing magic", true);
+        if (rest != kMagic) return fail(base + at, "no closing magic after the Footer");
+        result_.footer = true;
+        return true;
+      }
+    }
+    if (!in_chunk) return fail(base + at, "the file ends without a Footer", true);
+    return true;
+  }
+
+ private:
+  static std::string hex(std::uint8_t v) {
+    static constexpr char kDigits[] = "0123456789abcdef";
+    return {kDigits[v >> 4], kDigits[v & 15]};
+  }
+  bool fail(std::uint64_t offset, const std::string& what, bool cut = false) {
+    result_.error = what + " at byte " + std::to_string(offset) + (cut ? " (cut short)" : "");
+    return false;
+  }
+  bool record(std::uint8_t opcode, std::string_view content, std::uint64_t offset, bool in_chunk) {
+    Cursor c(content);
+    if (opcode == kChannel) {
+      std::uint16_t id = 0, schema = 0;
+      std::string_view topic, encoding;
+      if (!c.u16(id) || !c.u16(schema) || !c.str(topic) || !c.str(encoding))
+        return fail(offset, "a Channel record cut short");
+      channels_[id] = ChannelInfo{std::string(topic), std::string(encoding)};
+      return true;
+    }
+    if (opcode == kMessage) {
+      MessageView m;
+      if (!c.u16(m.channel) || !c.u32(m.sequence) || !c.u64(m.log_time_ns) ||
+          !c.u64(m.publish_time_ns))
+        return fail(offset, "a Message record cut short");
+      const auto it = channels_.find(m.channel);
+      if (it == channels_.end())
+        return fail(offset, "a message on channel " + std::to_string(m.channel) +
+                                " that no Channel record named before it");
+      m.topic = it->second.topic;
+      m.encoding = it->second.encoding;
+      m.data = c.rest();
+      ++result_.messages;
+      on_message_(m);
+      return true;
+    }
+    if (opcode == kChunk) {
+      if (in_chunk) return fail(offset, "a Chunk inside a Chunk");
+      std::uint64_t start = 0, end = 0, size = 0, records_length = 0;
+      std::uint32_t crc = 0;
+      std::string_view compression;
+      if (!c.u64(start) || !c.u64(end) || !c.u64(size) || !c.u32(crc) || !c.str(compression) ||
+          !c.u64(records_length) || records_length != c.rest().size())
+        return fail(offset, "a Chunk record whose lengths do not add up");
+      if (!compression.empty()) {
+        ++result_.skipped_chunks;
+        return true;
+      }
+      const std::string_view inner = c.rest();
+      if (size != inner.size())
+        return fail(offset, "an uncompressed Chunk whose size is not its records' length");
+      if (crc != 0) {
+        const auto actual = static_cast<std::uint32_t>(::crc32(
+            0L, reinterpret_cast<const Bytef*>(inner.data()), static_cast<uInt>(inner.size())));
+        if (actual != crc) return fail(offset, "a Chunk whose CRC-32 does not match its records");
+      }
+      return records(inner, offset + (content.size() - inner.size()), true);
+    }
+    if (opcode == kFooter && in_chunk) return fail(offset, "a Footer inside a Chunk");
+    return true;  // Header, Schema, indexes, summary records: nothing a message needs
+  }
+
+  const std::function<void(const MessageView&)>& on_message_;
+  ReadResult& result_;
+  std::unordered_map<std::uint16_t, ChannelInfo> channels_;
+};
+
+}  // namespace
+
+ReadResult read_messages(std::string_view file,
+                         const std::function<void(const MessageView&)>& on_message) {
+  ReadResult result;
+  if (file.substr(0, kMagic.size()) != kMagic) {
+    result.error = file.size() < kMagic.size() && kMagic.substr(0, file.size()) == file
+                       ? "the file ends inside the magic at byte 0 (cut short)"
+                       : "not an MCAP file (no magic at byte 0)";
+    return result;
+  }
+  RecordReader(on_message, result).records(file.substr(kMagic.size()), kMagic.size(), false);
+  return result;
 }
 
 }  // namespace hil::protocol::mcap

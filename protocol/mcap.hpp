@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -88,5 +89,31 @@ class Writer {
   std::uint64_t message_count_ = 0, first_time_ = 0, last_time_ = 0;
   std::uint32_t metadata_count_ = 0;
 };
+
+/// One message as read back: its channel's topic and message encoding, its times, its data
+/// (a view into the file's bytes).
+struct MessageView {
+  std::uint16_t channel = 0;
+  std::string_view topic, encoding;
+  std::uint32_t sequence = 0;
+  std::uint64_t log_time_ns = 0, publish_time_ns = 0;
+  std::string_view data;
+};
+
+/// What read_messages() found.
+struct ReadResult {
+  std::uint64_t messages = 0;      ///< every message seen (before any error)
+  bool footer = false;             ///< the file ended with a Footer and the closing magic
+  std::size_t skipped_chunks = 0;  ///< compressed chunks (not read: no decompressor here)
+  std::string error;  ///< "" if the file was whole; else what stopped it, at which byte
+};
+
+/// Reads an MCAP file (all of it in `file`) record by record from the start: Channel records
+/// (in chunks or not) name the topics, and each Message record is passed to `on_message` in file
+/// order, inside uncompressed chunks too (a chunk's CRC-32 is checked when it is not 0). Every
+/// length is checked against what is there; a file cut short stops at its last whole record with
+/// error() saying so. A message on a channel no Channel record named before it is an error.
+ReadResult read_messages(std::string_view file,
+                         const std::function<void(const MessageView&)>& on_message);
 
 }  // namespace hil::protocol::mcap

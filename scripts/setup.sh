@@ -9,7 +9,7 @@ PACKAGES=(
   libeigen3-dev libboost-dev libspdlog-dev libfmt-dev libtomlplusplus-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libssl-dev zlib1g-dev i2c-tools libi2c-dev python3 python3-smbus python3-smbus2 tshark
-  slurmctld slurmd slurm-client munge parallel python3-yaml
+  slurmctld slurmd slurm-client munge parallel python3-yaml chromium
 )
 
 missing=()
@@ -18,6 +18,13 @@ for p in "${PACKAGES[@]}"; do
     missing+=("$p")
   fi
 done
+
+# Node.js and npm install the report's plotting library (web/package-lock.json) at build time:
+# Debian's nodejs and npm, unless a node with its npm is already there (NodeSource's nodejs
+# package carries npm itself and conflicts with Debian's).
+if ! command -v npm >/dev/null 2>&1; then
+  missing+=(nodejs npm)
+fi
 
 if ((${#missing[@]} == 0)); then
   echo "setup: all ${#PACKAGES[@]} packages present"

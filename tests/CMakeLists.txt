@@ -10,7 +10,7 @@ function(hil_unit_test name)
 endfunction()
 
 hil_unit_test(protocol_test protocol/adapter_profile_test.cpp protocol/smbus_test.cpp
-  protocol/emulator_wire_test.cpp protocol/pcap_test.cpp)
+  protocol/emulator_wire_test.cpp protocol/pcap_test.cpp protocol/mcap_test.cpp)
 target_link_libraries(protocol_test PRIVATE hil::protocol)
 
 hil_unit_test(plants_test plants/bench_test.cpp plants/balance_robot_test.cpp plants/double_pendulum_test.cpp
@@ -29,8 +29,8 @@ target_link_libraries(emulator_test PRIVATE hil::emulator)
 add_subdirectory(integration)
 
 # The run verdict's rules (apps/hil/verdict.cpp, docs/verdict.md).
-hil_unit_test(apps_test apps/verdict_test.cpp apps/campaign_test.cpp)
-target_link_libraries(apps_test PRIVATE hil_verdict hil_campaign)
+hil_unit_test(apps_test apps/verdict_test.cpp apps/campaign_test.cpp apps/report_test.cpp)
+target_link_libraries(apps_test PRIVATE hil_verdict hil_campaign hil_report)
 
 # The bridge session over a loopback transport into a World (joins emulator and bridge).
 hil_unit_test(bridge_test bridge/i2c_session_test.cpp bridge/virtual_clock_test.cpp bridge/socket_transport_test.cpp)

@@ -18,9 +18,49 @@ add_dependencies(hil_campaign hil_version_file)
 target_include_directories(hil_campaign PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hil_campaign PUBLIC hil::emulator nlohmann_json::nlohmann_json PRIVATE fmt::fmt OpenSSL::Crypto)
 
+# The run report (docs/see-a-run.md): a library so that what it reads from a run directory is
+# unit-tested (apps_test); the scripts and styles it inlines are built into hil alone.
+add_library(hil_report STATIC report.cpp)
+target_include_directories(hil_report PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hil_report PUBLIC hil::emulator nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
+
+# report.html's plotting library, uPlot, comes from npm (web/package-lock.json), installed into
+# the build tree by `npm ci`; it, the page's own script and styles (apps/hil/web/) are inlined
+# into hil as string literals. Without npm the build goes on and `hil report` says why it cannot.
+set(HIL_WEB_DIR ${PROJECT_BINARY_DIR}/web)
+set(HIL_REPORT_ASSETS_CPP ${CMAKE_CURRENT_BINARY_DIR}/report_assets.cpp)
+set(HIL_PAGE_JS ${CMAKE_CURRENT_SOURCE_DIR}/web/report.js)
+set(HIL_PAGE_CSS ${CMAKE_CURRENT_SOURCE_DIR}/web/report.css)
+find_program(HIL_NPM npm)
+if(HIL_NPM)
+  set(HIL_UPLOT_JS ${HIL_WEB_DIR}/node_modules/uplot/dist/uPlot.iife.min.js)
+  set(HIL_UPLOT_CSS ${HIL_WEB_DIR}/node_modules/uplot/dist/uPlot.min.css)
+  file(MAKE_DIRECTORY ${HIL_WEB_DIR})
+  add_custom_command(OUTPUT ${HIL_UPLOT_JS} ${HIL_UPLOT_CSS}
+    COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/package.json
+            ${PROJECT_SOURCE_DIR}/web/package-lock.json ${HIL_WEB_DIR}
+    COMMAND ${HIL_NPM} ci --no-audit --no-fund --loglevel=error
+    COMMAND ${CMAKE_COMMAND} -E touch ${HIL_UPLOT_JS} ${HIL_UPLOT_CSS}
+    WORKING_DIRECTORY ${HIL_WEB_DIR}
+    DEPENDS ${PROJECT_SOURCE_DIR}/web/package.json ${PROJECT_SOURCE_DIR}/web/package-lock.json
+    COMMENT "npm ci in ${HIL_WEB_DIR} (web/package-lock.json: uPlot, playwright-core)")
+else()
+  message(WARNING "npm not found: hil report will refuse to write reports (scripts/setup.sh "
+                  "installs nodejs and npm)")
+  set(HIL_UPLOT_JS "")
+  set(HIL_UPLOT_CSS "")
+endif()
+add_custom_command(OUTPUT ${HIL_REPORT_ASSETS_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${HIL_REPORT_ASSETS_CPP} -DPLOT_JS=${HIL_UPLOT_JS}
+          -DPLOT_CSS=${HIL_UPLOT_CSS} -DPAGE_JS=${HIL_PAGE_JS} -DPAGE_CSS=${HIL_PAGE_CSS}
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  DEPENDS ${HIL_UPLOT_JS} ${HIL_UPLOT_CSS} ${HIL_PAGE_JS} ${HIL_PAGE_CSS}
+          ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
+  COMMENT "report.html assets")
+
 add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp margin.cpp run_dir.cpp campaign.cpp campaign_export.cpp
-  pcap_decode.cpp)
-target_link_libraries(hil PRIVATE hil_campaign hil_verdict hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
+  pcap_decode.cpp ${HIL_REPORT_ASSETS_CPP})
+target_link_libraries(hil PRIVATE hil_report hil_campaign hil_verdict hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
   nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_include_directories(hil PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(hil PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -30,6 +30,7 @@
 #include "apps/hil/margin.hpp"
 #include "apps/hil/pcap_decode.hpp"
 #include "apps/hil/provenance.hpp"
+#include "apps/hil/report.hpp"
 #include "apps/hil/run.hpp"
 #include "apps/hil/serve.hpp"
 #include "bridge/socket_transport.hpp"
@@ -303,6 +304,21 @@ int hil::app::hil_main(int argc, char** argv) {
                   "serve socket)")
       ->check(CLI::IsMember({"in-process", "served"}));
   add_sets(run, run_options.sets);
+  bool run_report = false;
+  std::vector<std::string> run_plots;
+  run->add_flag("--report", run_report,
+                "write report.html into the run directory at the end (hil report)");
+  run->add_option("--plot", run_plots,
+                  "with --report: also plot these trace columns (COL[,COL...]; repeatable)");
+
+  hil::app::ReportOptions report_options;
+  std::vector<std::string> report_plots;
+  auto* report = app.add_subcommand(
+      "report", "write report.html of a run directory: verdict, plots, loop periods, bus");
+  report->add_option("run_dir", report_options.run_dir, "run directory")->required();
+  report->add_option("--plot", report_plots,
+                     "also plot these trace columns together (COL[,COL...]; repeatable)");
+  report->add_option("--out", report_options.out, "where to write (default RUN_DIR/report.html)");
 
   std::string check_path;
   std::vector<std::string> check_sets, signals_sets;
@@ -466,7 +482,21 @@ int hil::app::hil_main(int argc, char** argv) {
       run_options.bus_timing = run_bus_timing;
       run_options.preload = find_preload();
       run_options.bin_dir = self_dir();
+      if (!run_plots.empty() && !run_report)
+        throw std::invalid_argument("run: --plot goes with --report");
+      if (run_report) {
+        run_options.report = [&](const fs::path& dir) {
+          hil::app::ReportOptions r;
+          r.run_dir = dir;
+          r.plots = hil::app::plot_columns(run_plots);
+          return hil::app::report_command(r, hil::app::built_in_report_assets());
+        };
+      }
       return hil::app::run(run_options);
+    }
+    if (*report) {
+      report_options.plots = hil::app::plot_columns(report_plots);
+      return hil::app::report_command(report_options, hil::app::built_in_report_assets());
     }
     if (*margin_delay) {
       margin_options.self = self_dir() / "hil";

@@ -925,6 +925,11 @@ int run(const RunOptions& o) {
         << "result: ERROR (summary.json could not be written; the verdict above is not on disk)\n";
     return kExitError;
   }
+  if (o.report && o.report(dir) != 0) {
+    std::cout << "result: ERROR (the run's report could not be written; the verdict above is in "
+                 "summary.json)\n";
+    return verdict.exit_code == kExitPass ? kExitError : verdict.exit_code;
+  }
   return verdict.exit_code;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@ struct RunOptions {
   /// A run's faults.jsonl to replay instead of the faults' random streams ("": none).
   std::filesystem::path replay_faults;
   std::vector<std::string> sets;  ///< --set KEY=VALUE, in order (emulator/scenario_set.hpp)
+  /// --report: called with the run directory once its summary.json is written; its non-zero
+  /// return (the report could not be written) turns a PASS into ERROR.
+  std::function<int(const std::filesystem::path& run_dir)> report;
 };
 
 /// Returns the process exit status (verdict.hpp ExitCode): 0 PASS, 1 FAIL, 2 INVALID (scenario,

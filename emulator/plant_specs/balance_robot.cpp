@@ -162,6 +162,15 @@ std::unique_ptr<PlantModel> make_balance_robot(Options& params) {
 
 }  // namespace
 
+/// The robot's report plots: the tilt and the wheels, the MD25's drive, what the IMU measures.
+constexpr std::array<PlotDoc, 5> kRobotPlots{{
+    {"Tilt", "deg", 180.0 / std::numbers::pi, "x.tilt_rad"},
+    {"Wheel speeds", "rad/s", 1.0, "y.left_rate_radps y.right_rate_radps"},
+    {"Motor volts", "V", 1.0, "u.left_voltage_v u.right_voltage_v"},
+    {"IMU gyro", "rad/s", 1.0, "y.imu_gyro_x_radps y.imu_gyro_y_radps y.imu_gyro_z_radps"},
+    {"IMU accel", "m/s²", 1.0, "y.imu_accel_x_mps2 y.imu_accel_y_mps2 y.imu_accel_z_mps2"},
+}};
+
 extern constinit const PlantType kBalanceRobotPlant{
     "balance_robot",
     "two-wheeled balancing robot (thesis seed 000)",
@@ -171,6 +180,7 @@ extern constinit const PlantType kBalanceRobotPlant{
                                                                    plants::BalanceRobotParams{}),
                        describe_params<RobotSetup>(kRobotSetup, RobotSetup{}));
     },
+    kRobotPlots,
 };
 
 }  // namespace hil::emulator

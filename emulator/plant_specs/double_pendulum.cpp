@@ -3,6 +3,9 @@
 // conditions, factory and record.
 #include "emulator/plant_adapter.hpp"
 
+#include <array>
+#include <numbers>
+
 #include <fmt/format.h>
 
 #include "emulator/params.hpp"
@@ -97,6 +100,13 @@ std::unique_ptr<PlantModel> make_double_pendulum(Options& params) {
 
 }  // namespace
 
+/// The pendulum's report plots: the cart, both rods, the motor's volts.
+constexpr std::array<PlotDoc, 3> kPendulumPlots{{
+    {"Cart position", "m", 1.0, "x.x_m"},
+    {"Rod angles", "deg", 180.0 / std::numbers::pi, "x.theta1_rad x.theta2_rad"},
+    {"Motor volts", "V", 1.0, "u.v"},
+}};
+
 extern constinit const PlantType kDoublePendulumPlant{
     "double_pendulum",
     "double inverted pendulum on a cart",
@@ -106,6 +116,7 @@ extern constinit const PlantType kDoublePendulumPlant{
                            plants::kDoublePendulumParams, plants::DoublePendulumParams{}),
                        describe_params<PendulumSetup>(kPendulumSetup, PendulumSetup{}));
     },
+    kPendulumPlots,
 };
 
 }  // namespace hil::emulator

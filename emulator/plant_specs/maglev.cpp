@@ -2,6 +2,8 @@
 // The maglev (plants/maglev.hpp) as a plant type: its spec, initial conditions, factory and record.
 #include "emulator/plant_adapter.hpp"
 
+#include <array>
+
 #include <fmt/format.h>
 
 #include "emulator/params.hpp"
@@ -98,6 +100,13 @@ std::unique_ptr<PlantModel> make_maglev(Options& params) {
 
 }  // namespace
 
+/// The maglev's report plots: the gap, the coil's volts and current.
+constexpr std::array<PlotDoc, 3> kMaglevPlots{{
+    {"Gap", "mm", 1e3, "x.gap_m"},
+    {"Coil volts", "V", 1.0, "u.coil_v"},
+    {"Coil current", "A", 1.0, "x.current_a"},
+}};
+
 extern constinit const PlantType kMaglevPlant{
     "maglev",
     "magnetic levitation of a steel ball",
@@ -107,6 +116,7 @@ extern constinit const PlantType kMaglevPlant{
       return join_docs(describe_params<plants::MaglevParams>(plants::kMaglevParams, p),
                        describe_params<MaglevSetup>(kMaglevSetup, maglev_setup_defaults(p)));
     },
+    kMaglevPlots,
 };
 
 }  // namespace hil::emulator

@@ -1,0 +1,611 @@
+// SPDX-License-Identifier: MIT
+#include "apps/hil/report.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <tuple>
+
+#include <fmt/format.h>
+
+#include "emulator/bus_decode.hpp"
+#include "emulator/plant_model.hpp"
+#include "emulator/scenario.hpp"
+#include "protocol/mcap.hpp"
+#include "protocol/pcap.hpp"
+
+namespace hil::app {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// At most this many fault instants are drawn (a noise fault applies at every plant step); the
+/// declared windows are always shown.
+constexpr std::size_t kMaxFaultInstants = 5000;
+constexpr std::size_t kMaxEvents = 5000;
+
+std::string read_whole(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw std::runtime_error(
+        fmt::format("cannot read {}: {}", path.string(), std::strerror(errno)));
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// trace.csv, column by column. A last line without its newline (a run cut short) is left out;
+/// a row with the wrong number of cells ends the trace there (noted).
+struct Trace {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> values;  // per column
+};
+
+Trace read_trace(const fs::path& path, std::vector<std::string>& notes) {
+  Trace trace;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    notes.push_back("trace.csv is not there: no time plots");
+    return trace;
+  }
+  const std::string text = read_whole(path);
+  std::size_t at = 0, line = 0;
+  auto next_line = [&](std::string_view& out) {
+    const std::size_t end = text.find('\n', at);
+    if (end == std::string::npos) return false;  // no line, or one cut short
+    out = std::string_view(text).substr(at, end - at);
+    at = end + 1;
+    ++line;
+    return true;
+  };
+  std::string_view header;
+  if (!next_line(header)) {
+    notes.push_back("trace.csv has no header line: no time plots");
+    return trace;
+  }
+  for (std::size_t start = 0;;) {
+    const std::size_t comma = header.find(',', start);
+    trace.columns.emplace_back(header.substr(start, comma - start));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  trace.values.resize(trace.columns.size());
+  std::string_view row;
+  while (next_line(row)) {
+    std::size_t column = 0, start = 0;
+    bool bad = false;
+    for (;;) {
+      const std::size_t comma = row.find(',', start);
+      const std::string_view cell = row.substr(start, comma - start);
+      if (column >= trace.columns.size()) {
+        bad = true;
+        break;
+      }
+      double v = kNaN;
+      const auto [end, err] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+      if (err != std::errc() || end != cell.data() + cell.size()) v = kNaN;
+      trace.values[column++].push_back(v);
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    if (bad || column != trace.columns.size()) {
+      notes.push_back(fmt::format(
+          "trace.csv line {} has {} cells where the header has {}: the trace is shown up to the "
+          "line before it",
+          line, bad ? std::string("more") : std::to_string(column), trace.columns.size()));
+      const std::size_t rows = trace.values.front().size() - 1;
+      for (auto& v : trace.values) v.resize(rows);
+      break;
+    }
+  }
+  if (at < text.size())
+    notes.push_back(
+        fmt::format("trace.csv ends inside line {} (the run was cut short there)", line + 1));
+  return trace;
+}
+
+/// The trace column of a signal as assertions and --plot name it: a column's own name,
+/// "plant.NAME" as the World resolves it (outputs, then inputs, then states); -1 if none.
+int find_column(const Trace& trace, const std::string& name) {
+  auto index = [&](const std::string& column) {
+    const auto it = std::find(trace.columns.begin(), trace.columns.end(), column);
+    return it == trace.columns.end() ? -1 : static_cast<int>(it - trace.columns.begin());
+  };
+  if (const int i = index(name); i >= 0) return i;
+  if (name.rfind("plant.", 0) == 0) {
+    const std::string bare = name.substr(6);
+    for (const char* prefix : {"y.", "u.", "x."})
+      if (const int i = index(prefix + bare); i >= 0) return i;
+  }
+  return -1;
+}
+
+/// Each line of a JSON-lines file as an object; a line that is not one is counted in `bad`.
+std::vector<json> read_json_lines(const fs::path& path, std::size_t& bad) {
+  std::vector<json> out;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    try {
+      json j = json::parse(line);
+      if (j.is_object()) {
+        out.push_back(std::move(j));
+        continue;
+      }
+    } catch (const json::exception&) {
+    }
+    ++bad;
+  }
+  return out;
+}
+
+double number_or_nan(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : kNaN;
+}
+
+json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
+  json out = json::object();
+  std::size_t bad = 0;
+  json events = json::array();
+  std::size_t n_events = 0;
+  for (const json& e : read_json_lines(dir / "events.jsonl", bad)) {
+    if (++n_events > kMaxEvents) continue;
+    events.push_back({{"t", number_or_nan(e, "t")},
+                      {"kind", e.value("kind", "")},
+                      {"source", e.value("source", "")},
+                      {"detail", e.value("detail", "")}});
+  }
+  if (n_events > kMaxEvents)
+    notes.push_back(
+        fmt::format("events.jsonl has {} events: the first {} are marked", n_events, kMaxEvents));
+  out["events"] = std::move(events);
+  out["event_count"] = n_events;
+  json instants = json::array();
+  std::size_t n_faults = 0;
+  if (fs::exists(dir / "faults.jsonl")) {
+    for (const json& f : read_json_lines(dir / "faults.jsonl", bad)) {
+      if (++n_faults > kMaxFaultInstants) continue;
+      instants.push_back({{"t", number_or_nan(f, "t")},
+                          {"fault", f.value("fault", "")},
+                          {"effect", f.value("effect", "")}});
+    }
+  }
+  if (n_faults > kMaxFaultInstants)
+    notes.push_back(fmt::format("faults.jsonl has {} applications: the first {} are marked",
+                                n_faults, kMaxFaultInstants));
+  out["fault_instants"] = std::move(instants);
+  out["fault_count"] = n_faults;
+  if (bad > 0)
+    notes.push_back(
+        fmt::format("{} lines of events.jsonl/faults.jsonl are not JSON objects "
+                    "(left out)",
+                    bad));
+  return out;
+}
+
+/// Every loop period run.mcap's /loop topic holds.
+json loop_periods(const fs::path& dir, std::vector<std::string>& notes) {
+  const fs::path path = dir / "run.mcap";
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    notes.push_back("run.mcap is not there ([trace] mcap = false): no loop-period histogram");
+    return nullptr;
+  }
+  const std::string bytes = read_whole(path);
+  json t = json::array(), period = json::array(), late = json::array();
+  std::string request;
+  std::size_t bad = 0;
+  const protocol::mcap::ReadResult r =
+      protocol::mcap::read_messages(bytes, [&](const protocol::mcap::MessageView& m) {
+        if (m.topic != "/loop") return;
+        try {
+          const json j = json::parse(m.data);
+          t.push_back(number_or_nan(j, "t"));
+          period.push_back(number_or_nan(j, "period_ms"));
+          late.push_back(j.value("late", false));
+          if (request.empty()) request = j.value("request", "");
+        } catch (const json::exception&) {
+          ++bad;
+        }
+      });
+  if (!r.error.empty())
+    notes.push_back(fmt::format("run.mcap: {}; the loop periods before it are shown", r.error));
+  if (bad > 0) notes.push_back(fmt::format("run.mcap: {} /loop messages are not JSON", bad));
+  return {{"t", std::move(t)},
+          {"period_ms", std::move(period)},
+          {"late", std::move(late)},
+          {"request", request}};
+}
+
+/// Per-address statistics of bus.pcapng: messages, reads, writes, data bytes, failed messages
+/// (a failed transfer's records carry a comment), first and last time.
+json bus_statistics(const fs::path& dir, const emulator::Scenario& scenario, double duration_s,
+                    std::vector<std::string>& notes) {
+  const fs::path path = dir / "bus.pcapng";
+  json rows = json::array();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    notes.push_back(fmt::format("bus.pcapng: {}: no bus statistics", std::strerror(errno)));
+    return rows;
+  }
+  protocol::pcap::CaptureReader reader([&](std::uint8_t* buffer, std::size_t n) -> std::size_t {
+    for (;;) {
+      const ssize_t got = ::read(fd, buffer, n);
+      if (got >= 0) return static_cast<std::size_t>(got);
+      if (errno != EINTR) return 0;
+    }
+  });
+  struct Stats {
+    std::uint64_t messages = 0, reads = 0, writes = 0, bytes = 0, failures = 0;
+  };
+  std::map<std::tuple<std::uint8_t, std::uint16_t, bool>, Stats> stats;
+  std::optional<emulator::BusDecoder> decoder;
+  try {
+    decoder.emplace(emulator::bus_devices(scenario));
+  } catch (const std::invalid_argument&) {
+  }
+  protocol::pcap::Record r;
+  while (reader.next(r)) {
+    const bool ten_bit = (r.flags & 0x0010U) != 0;  // I2C_M_TEN
+    Stats& s = stats[{r.bus, r.address, ten_bit}];
+    ++s.messages;
+    ((r.flags & 1U) != 0 ? s.reads : s.writes) += 1;
+    s.bytes += r.data.size();
+    if (!r.comment.empty()) ++s.failures;
+  }
+  ::close(fd);
+  if (!reader.error().empty())
+    notes.push_back(
+        fmt::format("bus.pcapng: {}; the messages before it are counted", reader.error()));
+  for (const auto& [key, s] : stats) {
+    const auto& [bus, address, ten_bit] = key;
+    const std::string part = decoder
+                                 ? std::string(decoder->part(bus, ten_bit ? 0x0010U : 0U,
+                                                             static_cast<std::uint8_t>(address)))
+                                 : std::string();
+    rows.push_back(
+        {{"bus", fmt::format("i2c-{}", bus)},
+         {"address", ten_bit ? fmt::format("0x{:03x}", address) : fmt::format("0x{:02x}", address)},
+         {"device", part},
+         {"messages", s.messages},
+         {"per_s", duration_s > 0 ? static_cast<double>(s.messages) / duration_s : kNaN},
+         {"reads", s.reads},
+         {"writes", s.writes},
+         {"bytes", s.bytes},
+         {"failures", s.failures}});
+  }
+  return rows;
+}
+
+/// The device a "DEVICE.PORT" or "plant.SIGNAL" names ("" for the plant).
+std::string device_of(const std::string& end) {
+  if (end.rfind("plant.", 0) == 0) return "";
+  return end.substr(0, end.find('.'));
+}
+
+json series_of(const Trace& trace, const std::vector<std::string>& names,
+               std::vector<std::string>& missing) {
+  json series = json::array();
+  for (const std::string& name : names) {
+    const int i = find_column(trace, name);
+    if (i < 0) {
+      missing.push_back(name);
+      continue;
+    }
+    series.push_back({{"column", i}, {"label", trace.columns[static_cast<std::size_t>(i)]}});
+  }
+  return series;
+}
+
+std::vector<std::string> split_columns(std::string_view text) {
+  std::vector<std::string> out;
+  std::istringstream in{std::string(text)};
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
+}
+
+/// The plots the report draws: the plant type's own, one per signal with step assertions (with
+/// the reference and each step's window), the controller's commands (device signals wired into
+/// the devices that drive the plant), then those asked for.
+json plots_of(const Trace& trace, const emulator::Scenario& scenario, const json& assertions,
+              const std::vector<std::vector<std::string>>& requested,
+              std::vector<std::string>& notes) {
+  json plots = json::array();
+  if (trace.columns.empty()) return plots;
+  std::vector<std::string> missing;
+  auto add = [&](std::string title, std::string unit, double scale, json series, std::string kind) {
+    if (series.empty()) return;
+    plots.push_back({{"title", std::move(title)},
+                     {"unit", std::move(unit)},
+                     {"scale", scale},
+                     {"series", std::move(series)},
+                     {"kind", std::move(kind)}});
+  };
+  const emulator::PlantType* type = emulator::find_plant_type(scenario.plant_type);
+  if (type != nullptr && !type->plots.empty()) {
+    for (const emulator::PlotDoc& p : type->plots)
+      add(std::string(p.title), std::string(p.unit), p.scale,
+          series_of(trace, split_columns(p.columns), missing), "plant");
+  } else {  // a plant type without its own plots: every state, every input
+    std::vector<std::string> states, inputs;
+    for (const std::string& c : trace.columns) {
+      if (c.rfind("x.", 0) == 0) states.push_back(c);
+      if (c.rfind("u.", 0) == 0) inputs.push_back(c);
+    }
+    add("Plant state", "", 1.0, series_of(trace, states, missing), "plant");
+    add("Plant inputs", "", 1.0, series_of(trace, inputs, missing), "plant");
+  }
+  // Step responses, one plot per signal.
+  std::map<std::string, json> steps;  // by column name
+  std::vector<std::string> step_order;
+  for (std::size_t i = 0; i < scenario.assertions.size(); ++i) {
+    const emulator::AssertionSpec& a = scenario.assertions[i];
+    if (!a.step_from || !a.step_to) continue;
+    const int column = find_column(trace, a.signal);
+    if (column < 0) {
+      missing.push_back(a.signal);
+      continue;
+    }
+    const std::string& name = trace.columns[static_cast<std::size_t>(column)];
+    json step{{"name", a.name},
+              {"from_s", a.from_s},
+              {"to_s", a.to_s},
+              {"step_from", *a.step_from},
+              {"step_to", *a.step_to},
+              {"settle_band", a.settle_band},
+              {"max_overshoot", a.max_overshoot},
+              {"max_settle_s", a.max_settle_s >= 1e299 ? json(nullptr) : json(a.max_settle_s)}};
+    // What the run measured (summary.json's assertion of the same index).
+    if (assertions.is_array() && i < assertions.size() && assertions[i].is_object()) {
+      const json& m = assertions[i];
+      step["passed"] = m.value("passed", false);
+      step["overshoot_pct"] = m.contains("overshoot_pct") ? m["overshoot_pct"] : json(nullptr);
+      step["settling_s"] = m.contains("settling_s") ? m["settling_s"] : json(nullptr);
+      step["detail"] = m.value("detail", "");
+    }
+    if (!steps.contains(name)) step_order.push_back(name);
+    steps[name].push_back(std::move(step));
+  }
+  const std::vector<double>& t = trace.values.front();
+  for (const std::string& name : step_order) {
+    json& list = steps[name];
+    std::sort(list.begin(), list.end(), [](const json& a, const json& b) {
+      return a["from_s"].get<double>() < b["from_s"].get<double>();
+    });
+    // The reference: each step's target over its window, the first step's start before it.
+    json reference = json::array();
+    for (const double ti : t) {
+      double r = list.front()["step_from"].get<double>();
+      for (const json& s : list)
+        if (ti >= s["from_s"].get<double>()) r = s["step_to"].get<double>();
+      reference.push_back(r);
+    }
+    json series = series_of(trace, {name}, missing);
+    plots.push_back({{"title", fmt::format("Step response of {}", name)},
+                     {"unit", ""},
+                     {"scale", 1.0},
+                     {"series", std::move(series)},
+                     {"reference", std::move(reference)},
+                     {"steps", std::move(list)},
+                     {"kind", "step"}});
+  }
+  // The controller's commands: into each device wired to a plant input, what other devices
+  // feed it (a DAQ board's AO into an amplifier).
+  std::set<std::string> drivers;
+  for (const emulator::WireSpec& w : scenario.wires)
+    if (w.to.rfind("plant.", 0) == 0 && !device_of(w.from).empty())
+      drivers.insert(device_of(w.from));
+  std::vector<std::string> commands;
+  for (const emulator::WireSpec& w : scenario.wires) {
+    const std::string from = device_of(w.from);
+    if (drivers.contains(device_of(w.to)) && !from.empty() && !drivers.contains(from) &&
+        std::find(commands.begin(), commands.end(), w.from) == commands.end())
+      commands.push_back(w.from);
+  }
+  add("Controller's commands", "", 1.0, series_of(trace, commands, missing), "commands");
+  if (!missing.empty()) {
+    std::string list;
+    for (const std::string& m : missing) list += (list.empty() ? "" : ", ") + m;
+    notes.push_back(fmt::format("not in trace.csv, so not plotted: {}", list));
+  }
+  // Asked for: every column must be there.
+  for (const std::vector<std::string>& columns : requested) {
+    std::vector<std::string> absent;
+    json series = series_of(trace, columns, absent);
+    if (!absent.empty()) {
+      std::string known;
+      for (const std::string& c : trace.columns) known += (known.empty() ? "" : " ") + c;
+      throw std::runtime_error(fmt::format("--plot {}: trace.csv has no column \"{}\" (it has: {})",
+                                           fmt::join(columns, ","), absent.front(), known));
+    }
+    std::string title;
+    for (const std::string& c : columns) title += (title.empty() ? "" : ", ") + c;
+    add(title, "", 1.0, std::move(series), "requested");
+  }
+  return plots;
+}
+
+std::string html_escape(std::string_view s) {
+  std::string out;
+  for (const char c : s) {
+    switch (c) {
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::vector<std::string>> plot_columns(const std::vector<std::string>& values) {
+  std::vector<std::vector<std::string>> out;
+  for (const std::string& v : values) {
+    std::vector<std::string> columns;
+    for (std::size_t start = 0;;) {
+      const std::size_t comma = v.find(',', start);
+      std::string c = v.substr(start, comma - start);
+      if (c.empty())
+        throw std::invalid_argument(fmt::format("--plot \"{}\": an empty column name", v));
+      columns.push_back(std::move(c));
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    out.push_back(std::move(columns));
+  }
+  return out;
+}
+
+json report_data(const ReportOptions& o, std::vector<std::string>& notes) {
+  const fs::path& dir = o.run_dir;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw std::runtime_error(
+        fmt::format("{} is not a directory (give a run directory)", dir.string()));
+  const fs::path summary_path = dir / "summary.json";
+  if (!fs::exists(summary_path, ec))
+    throw std::runtime_error(fmt::format(
+        "{} is not a run directory: it has no summary.json (a run still going has none yet)",
+        dir.string()));
+  json summary;
+  try {
+    summary = json::parse(read_whole(summary_path));
+  } catch (const json::parse_error& e) {
+    throw std::runtime_error(fmt::format("{}: not JSON: {}", summary_path.string(), e.what()));
+  }
+  if (!summary.is_object() || !summary["verdict"].is_object())
+    throw std::runtime_error(
+        fmt::format("{}: no verdict object (not a hil run's summary)", summary_path.string()));
+  emulator::Scenario scenario;
+  try {
+    scenario = emulator::load_scenario(dir / "scenario.toml");
+  } catch (const std::exception& e) {
+    throw std::runtime_error(e.what());
+  }
+  Trace trace = read_trace(dir / "trace.csv", notes);
+  const json assertions = summary.contains("assertions") ? summary["assertions"] : json::array();
+  json plots = plots_of(trace, scenario, assertions, o.plots, notes);
+  const double duration = summary.value("engine_time_s", summary.value("duration_s", 0.0));
+  json data{{"title", fmt::format("{} — {}", scenario.name, fs::absolute(dir).filename().string())},
+            {"scenario",
+             {{"name", scenario.name},
+              {"description", scenario.description},
+              {"plant", scenario.plant_type}}},
+            {"summary", summary},
+            {"trace", {{"columns", trace.columns}, {"values", std::move(trace.values)}}},
+            {"plots", std::move(plots)},
+            {"markers", events_and_faults(dir, notes)},
+            {"loop", loop_periods(dir, notes)},
+            {"bus", bus_statistics(dir, scenario, duration, notes)},
+            {"notes", notes}};
+  return data;
+}
+
+std::string report_html(const json& data, const ReportAssets& assets) {
+  // Inside <script type="application/json">, "<" only ever appears in strings: as \u003c it
+  // can neither end the element nor open a comment.
+  std::string payload = data.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string escaped;
+  escaped.reserve(payload.size() + payload.size() / 64);
+  for (const char c : payload) {
+    if (c == '<')
+      escaped += "\\u003c";
+    else
+      escaped += c;
+  }
+  std::string out;
+  out.reserve(escaped.size() + assets.plot_js.size() + assets.page_js.size() + 4096);
+  out += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
+  // No network at view time: nothing may be fetched, not even a favicon.
+  out +=
+      "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; "
+      "script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data:\">\n"
+      "<link rel=\"icon\" href=\"data:,\">\n";
+  out += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
+  out += fmt::format("<title>{}</title>\n", html_escape(data.value("title", "hil run")));
+  out += "<style>\n";
+  out += assets.plot_css;
+  out += "\n";
+  out += assets.page_css;
+  out += "\n</style>\n</head>\n<body>\n<main id=\"report\"></main>\n";
+  out += "<script type=\"application/json\" id=\"hil-data\">";
+  out += escaped;
+  out += "</script>\n<script>\n";
+  out += assets.plot_js;
+  out += "\n</script>\n<script>\n";
+  out += assets.page_js;
+  out += "\n</script>\n</body>\n</html>\n";
+  return out;
+}
+
+int report_command(const ReportOptions& o, const ReportAssets& assets) {
+  std::error_code ec;
+  try {
+    if (assets.plot_js.empty())
+      throw std::runtime_error(
+          "this hil was built without npm, so without the plotting library (uPlot) report.html "
+          "inlines: install nodejs and npm (scripts/setup.sh does) and rebuild");
+    std::vector<std::string> notes;
+    const json data = report_data(o, notes);
+    const std::string html = report_html(data, assets);
+    const fs::path out = o.out.empty() ? o.run_dir / "report.html" : o.out;
+    const fs::path tmp = out.string() + fmt::format(".tmp-{}", ::getpid());
+    {
+      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+      if (!f)
+        throw std::runtime_error(
+            fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
+      f.write(html.data(), static_cast<std::streamsize>(html.size()));
+      f.flush();
+      if (!f) {
+        const std::string why = std::strerror(errno);
+        f.close();
+        fs::remove(tmp);
+        throw std::runtime_error(fmt::format("writing {}: {}", tmp.string(), why));
+      }
+    }
+    fs::rename(tmp, out, ec);
+    if (ec) {
+      fs::remove(tmp);
+      throw std::runtime_error(fmt::format("cannot write {}: {}", out.string(), ec.message()));
+    }
+    for (const std::string& n : notes) std::cerr << "hil report: note: " << n << "\n";
+    std::cout << "report: " << out.string() << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "hil report: " << e.what() << "\n";
+    return 2;
+  }
+}
+
+}  // namespace hil::app
