@@ -377,7 +377,10 @@ class RecordReader {
       if (crc != 0) {
         const auto actual = static_cast<std::uint32_t>(::crc32(
             0L, reinterpret_cast<const Bytef*>(inner.data()), static_cast<uInt>(inner.size())));
-        if (actual != crc) return fail(offset, "a Chunk whose CRC-32 does not match its records");
+        if (actual != crc) {  // the framing holds: skip this chunk, read on
+          if (result_.damaged_chunks++ == 0) result_.damage = "at byte " + std::to_string(offset);
+          return true;
+        }
       }
       return records(inner, offset + (content.size() - inner.size()), true);
     }

@@ -105,12 +105,15 @@ struct ReadResult {
   std::uint64_t messages = 0;      ///< every message seen (before any error)
   bool footer = false;             ///< the file ended with a Footer and the closing magic
   std::size_t skipped_chunks = 0;  ///< compressed chunks (not read: no decompressor here)
+  std::size_t damaged_chunks = 0;  ///< chunks whose CRC-32 does not match (their messages skipped)
+  std::string damage;              ///< where the first damaged chunk is ("at byte N")
   std::string error;  ///< "" if the file was whole; else what stopped it, at which byte
 };
 
 /// Reads an MCAP file (all of it in `file`) record by record from the start: Channel records
 /// (in chunks or not) name the topics, and each Message record is passed to `on_message` in file
-/// order, inside uncompressed chunks too (a chunk's CRC-32 is checked when it is not 0). Every
+/// order, inside uncompressed chunks too (a chunk's CRC-32 is checked when it is not 0; a chunk
+/// that fails it is skipped and counted, the records after it are read on). Every
 /// length is checked against what is there; a file cut short stops at its last whole record with
 /// error() saying so. A message on a channel no Channel record named before it is an error.
 ReadResult read_messages(std::string_view file,

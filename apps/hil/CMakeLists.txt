@@ -31,6 +31,8 @@ set(HIL_WEB_DIR ${PROJECT_BINARY_DIR}/web)
 set(HIL_REPORT_ASSETS_CPP ${CMAKE_CURRENT_BINARY_DIR}/report_assets.cpp)
 set(HIL_PAGE_JS ${CMAKE_CURRENT_SOURCE_DIR}/web/report.js)
 set(HIL_PAGE_CSS ${CMAKE_CURRENT_SOURCE_DIR}/web/report.css)
+set(HIL_CAMPAIGN_JS ${CMAKE_CURRENT_SOURCE_DIR}/web/campaign.js)
+set(HIL_COMMON_JS ${CMAKE_CURRENT_SOURCE_DIR}/web/common.js)
 find_program(HIL_NPM npm)
 if(HIL_NPM)
   set(HIL_UPLOT_JS ${HIL_WEB_DIR}/node_modules/uplot/dist/uPlot.iife.min.js)
@@ -53,8 +55,10 @@ endif()
 add_custom_command(OUTPUT ${HIL_REPORT_ASSETS_CPP}
   COMMAND ${CMAKE_COMMAND} -DOUT=${HIL_REPORT_ASSETS_CPP} -DPLOT_JS=${HIL_UPLOT_JS}
           -DPLOT_CSS=${HIL_UPLOT_CSS} -DPAGE_JS=${HIL_PAGE_JS} -DPAGE_CSS=${HIL_PAGE_CSS}
+          -DCAMPAIGN_JS=${HIL_CAMPAIGN_JS} -DCOMMON_JS=${HIL_COMMON_JS}
           -P ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
-  DEPENDS ${HIL_UPLOT_JS} ${HIL_UPLOT_CSS} ${HIL_PAGE_JS} ${HIL_PAGE_CSS}
+  DEPENDS ${HIL_UPLOT_JS} ${HIL_UPLOT_CSS} ${HIL_PAGE_JS} ${HIL_PAGE_CSS} ${HIL_CAMPAIGN_JS}
+          ${HIL_COMMON_JS}
           ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   COMMENT "report.html assets")
 

@@ -25,6 +25,7 @@
 #include "apps/hil/campaign_report.hpp"
 #include "apps/hil/entry.hpp"
 #include "apps/hil/provenance.hpp"
+#include "apps/hil/report.hpp"
 #include "apps/hil/run_dir.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/scenario_set.hpp"
@@ -664,7 +665,7 @@ int campaign_run(const CampaignOptions& o) {
   return kCampaignExecuted;
 }
 
-int campaign_report_command(const fs::path& dir, bool json, double fail_below) {
+int campaign_report_command(const fs::path& dir, bool json, double fail_below, bool html) {
   nlohmann::json report;
   try {
     report = campaign_report(dir, fail_below);
@@ -685,6 +686,13 @@ int campaign_report_command(const fs::path& dir, bool json, double fail_below) {
   } catch (const std::exception& e) {
     std::cerr << "hil campaign report: the report files were not written: " << e.what() << "\n";
     return 3;
+  }
+  if (html) {
+    if (const std::string problem = write_campaign_html(dir, report, built_in_report_assets());
+        !problem.empty()) {
+      std::cerr << "hil campaign report: --html: " << problem << "\n";
+      return 3;
+    }
   }
   return report.value("complete", false) ? 0 : 1;
 }

@@ -40,6 +40,7 @@ int campaign_run(const CampaignOptions& o);
 int campaign_export(const CampaignOptions& o);
 /// Exit 0 if every run has a verdict, 1 if some have none (the report says which), 3 if the
 /// directory is not a campaign's or the report files cannot be written (the report is printed).
-int campaign_report_command(const std::filesystem::path& dir, bool json, double fail_below);
+int campaign_report_command(const std::filesystem::path& dir, bool json, double fail_below,
+                            bool html = false);
 
 }  // namespace hil::app

@@ -442,6 +442,10 @@ int hil::app::hil_main(int argc, char** argv) {
       ->check(CLI::Range(0, 100'000));
   c_report->add_option("dir", report_dir, "campaign directory")->required();
   c_report->add_flag("--json", campaign_options.json, "print the report as JSON");
+  bool campaign_html = false;
+  c_report->add_flag("--html", campaign_html,
+                     "also write DIR/report.html (pass rates, heat maps, metrics against each "
+                     "parameter, ECDFs) and the worst runs' report.html");
   double fail_below = 1.0;
   c_report
       ->add_option("--fail-below", fail_below,
@@ -485,11 +489,21 @@ int hil::app::hil_main(int argc, char** argv) {
       if (!run_plots.empty() && !run_report)
         throw std::invalid_argument("run: --plot goes with --report");
       if (run_report) {
-        run_options.report = [&](const fs::path& dir) {
+        run_options.report_plots = hil::app::plot_columns(run_plots);
+        run_options.report = [&](const fs::path& dir, fs::path& written) -> std::string {
           hil::app::ReportOptions r;
           r.run_dir = dir;
-          r.plots = hil::app::plot_columns(run_plots);
-          return hil::app::report_command(r, hil::app::built_in_report_assets());
+          r.plots = run_options.report_plots;
+          r.dir_locked = true;  // hil run holds it
+          try {
+            std::vector<std::string> notes;
+            written = hil::app::write_run_report(r, hil::app::built_in_report_assets(), notes);
+            for (const std::string& n : notes) std::cerr << "hil report: note: " << n << "\n";
+            return "";
+          } catch (const std::exception& e) {
+            std::cerr << "hil report: " << e.what() << "\n";
+            return e.what();
+          }
         };
       }
       return hil::app::run(run_options);
@@ -559,7 +573,8 @@ int hil::app::hil_main(int argc, char** argv) {
       if (*c_list) return hil::app::campaign_list(campaign_options);
       if (*c_run) return hil::app::campaign_run(campaign_options);
       if (*c_report)
-        return hil::app::campaign_report_command(report_dir, campaign_options.json, fail_below);
+        return hil::app::campaign_report_command(report_dir, campaign_options.json, fail_below,
+                                                 campaign_html);
       if (!*slurm_flag && !*k8s_flag && !*parallel_flag)
         throw std::invalid_argument("campaign export: give --slurm, --k8s or --parallel");
       campaign_options.engine = *slurm_flag ? "slurm" : *k8s_flag ? "k8s" : "parallel";

@@ -2,6 +2,7 @@
 #include "apps/hil/report.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -51,11 +52,26 @@ std::string read_whole(const fs::path& path) {
 }
 
 /// trace.csv, column by column. A last line without its newline (a run cut short) is left out;
-/// a row with the wrong number of cells ends the trace there (noted).
+/// a row with the wrong number of cells ends the trace there. Both are noted, and so are cells
+/// that are not numbers and values that are not finite (gaps in the plots).
 struct Trace {
   std::vector<std::string> columns;
   std::vector<std::vector<double>> values;  // per column
 };
+
+/// A trace cell as a number (spaces around it and a leading '+' allowed); nullopt if it is none.
+/// "nan", "inf" and a value beyond the double range are numbers that are not finite.
+std::optional<double> cell_number(std::string_view cell) {
+  while (!cell.empty() && (cell.front() == ' ' || cell.front() == '\t')) cell.remove_prefix(1);
+  while (!cell.empty() && (cell.back() == ' ' || cell.back() == '\t')) cell.remove_suffix(1);
+  if (!cell.empty() && cell.front() == '+') cell.remove_prefix(1);
+  double v = kNaN;
+  const auto [end, err] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+  if (end != cell.data() + cell.size() || cell.empty()) return std::nullopt;
+  if (err == std::errc::result_out_of_range) return std::numeric_limits<double>::infinity();
+  if (err != std::errc()) return std::nullopt;
+  return v;
+}
 
 Trace read_trace(const fs::path& path, std::vector<std::string>& notes) {
   Trace trace;
@@ -64,12 +80,17 @@ Trace read_trace(const fs::path& path, std::vector<std::string>& notes) {
     notes.push_back("trace.csv is not there: no time plots");
     return trace;
   }
+  if (!fs::is_regular_file(path, ec)) {
+    notes.push_back("trace.csv is not a file: no time plots");
+    return trace;
+  }
   const std::string text = read_whole(path);
   std::size_t at = 0, line = 0;
   auto next_line = [&](std::string_view& out) {
     const std::size_t end = text.find('\n', at);
     if (end == std::string::npos) return false;  // no line, or one cut short
     out = std::string_view(text).substr(at, end - at);
+    if (!out.empty() && out.back() == '\r') out.remove_suffix(1);  // CRLF
     at = end + 1;
     ++line;
     return true;
@@ -86,46 +107,62 @@ Trace read_trace(const fs::path& path, std::vector<std::string>& notes) {
     start = comma + 1;
   }
   trace.values.resize(trace.columns.size());
+  std::vector<std::size_t> not_numbers(trace.columns.size()), not_finite(trace.columns.size());
   std::string_view row;
+  bool stopped = false;
   while (next_line(row)) {
     std::size_t column = 0, start = 0;
-    bool bad = false;
+    bool more = false;
     for (;;) {
       const std::size_t comma = row.find(',', start);
-      const std::string_view cell = row.substr(start, comma - start);
       if (column >= trace.columns.size()) {
-        bad = true;
+        more = true;
         break;
       }
-      double v = kNaN;
-      const auto [end, err] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
-      if (err != std::errc() || end != cell.data() + cell.size()) v = kNaN;
-      trace.values[column++].push_back(v);
+      const std::optional<double> v = cell_number(row.substr(start, comma - start));
+      if (!v)
+        ++not_numbers[column];
+      else if (!std::isfinite(*v))
+        ++not_finite[column];
+      trace.values[column++].push_back(v ? *v : kNaN);
       if (comma == std::string_view::npos) break;
       start = comma + 1;
     }
-    if (bad || column != trace.columns.size()) {
+    if (more || column != trace.columns.size()) {
       notes.push_back(fmt::format(
           "trace.csv line {} has {} cells where the header has {}: the trace is shown up to the "
           "line before it",
-          line, bad ? std::string("more") : std::to_string(column), trace.columns.size()));
+          line, more ? std::string("more") : std::to_string(column), trace.columns.size()));
       const std::size_t rows = trace.values.front().size() - 1;
       for (auto& v : trace.values) v.resize(rows);
+      stopped = true;
       break;
     }
   }
-  if (at < text.size())
+  if (!stopped && at < text.size())
     notes.push_back(
         fmt::format("trace.csv ends inside line {} (the run was cut short there)", line + 1));
+  auto list = [&](const std::vector<std::size_t>& counts) {
+    std::string out;
+    for (std::size_t c = 0; c < counts.size(); ++c)
+      if (counts[c] > 0)
+        out += fmt::format("{}{} ({})", out.empty() ? "" : ", ", trace.columns[c], counts[c]);
+    return out;
+  };
+  if (const std::string l = list(not_numbers); !l.empty())
+    notes.push_back(fmt::format("trace.csv cells that are not numbers, shown as gaps: {}", l));
+  if (const std::string l = list(not_finite); !l.empty())
+    notes.push_back(
+        fmt::format("trace.csv values that are not finite (nan, inf), shown as gaps: {}", l));
   return trace;
 }
 
 /// The trace column of a signal as assertions and --plot name it: a column's own name,
 /// "plant.NAME" as the World resolves it (outputs, then inputs, then states); -1 if none.
-int find_column(const Trace& trace, const std::string& name) {
+int find_column(const std::vector<std::string>& columns, const std::string& name) {
   auto index = [&](const std::string& column) {
-    const auto it = std::find(trace.columns.begin(), trace.columns.end(), column);
-    return it == trace.columns.end() ? -1 : static_cast<int>(it - trace.columns.begin());
+    const auto it = std::find(columns.begin(), columns.end(), column);
+    return it == columns.end() ? -1 : static_cast<int>(it - columns.begin());
   };
   if (const int i = index(name); i >= 0) return i;
   if (name.rfind("plant.", 0) == 0) {
@@ -134,6 +171,9 @@ int find_column(const Trace& trace, const std::string& name) {
       if (const int i = index(prefix + bare); i >= 0) return i;
   }
   return -1;
+}
+int find_column(const Trace& trace, const std::string& name) {
+  return find_column(trace.columns, name);
 }
 
 /// Each line of a JSON-lines file as an object; a line that is not one is counted in `bad`.
@@ -160,18 +200,29 @@ double number_or_nan(const json& j, const char* key) {
   const auto it = j.find(key);
   return it != j.end() && it->is_number() ? it->get<double>() : kNaN;
 }
+/// A field as text: a string as it is, anything else but null as its JSON.
+std::string text_of(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return "";
+  return it->is_string() ? it->get<std::string>() : it->dump();
+}
 
 json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
   json out = json::object();
   std::size_t bad = 0;
   json events = json::array();
   std::size_t n_events = 0;
+  std::size_t untimed = 0;
   for (const json& e : read_json_lines(dir / "events.jsonl", bad)) {
+    if (!std::isfinite(number_or_nan(e, "t"))) {
+      ++untimed;
+      continue;
+    }
     if (++n_events > kMaxEvents) continue;
     events.push_back({{"t", number_or_nan(e, "t")},
-                      {"kind", e.value("kind", "")},
-                      {"source", e.value("source", "")},
-                      {"detail", e.value("detail", "")}});
+                      {"kind", text_of(e, "kind")},
+                      {"source", text_of(e, "source")},
+                      {"detail", text_of(e, "detail")}});
   }
   if (n_events > kMaxEvents)
     notes.push_back(
@@ -182,10 +233,14 @@ json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
   std::size_t n_faults = 0;
   if (fs::exists(dir / "faults.jsonl")) {
     for (const json& f : read_json_lines(dir / "faults.jsonl", bad)) {
+      if (!std::isfinite(number_or_nan(f, "t"))) {
+        ++untimed;
+        continue;
+      }
       if (++n_faults > kMaxFaultInstants) continue;
       instants.push_back({{"t", number_or_nan(f, "t")},
-                          {"fault", f.value("fault", "")},
-                          {"effect", f.value("effect", "")}});
+                          {"fault", text_of(f, "fault")},
+                          {"effect", text_of(f, "effect")}});
     }
   }
   if (n_faults > kMaxFaultInstants)
@@ -195,18 +250,31 @@ json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
   out["fault_count"] = n_faults;
   if (bad > 0)
     notes.push_back(
-        fmt::format("{} lines of events.jsonl/faults.jsonl are not JSON objects "
-                    "(left out)",
-                    bad));
+        fmt::format("{} lines of events.jsonl/faults.jsonl are not JSON objects (left out)", bad));
+  if (untimed > 0)
+    notes.push_back(fmt::format(
+        "{} lines of events.jsonl/faults.jsonl have no numeric \"t\" (left out)", untimed));
   return out;
 }
 
-/// Every loop period run.mcap's /loop topic holds.
-json loop_periods(const fs::path& dir, std::vector<std::string>& notes) {
+/// Every loop period run.mcap's /loop topic holds. `summary` says whether the run wrote the file;
+/// `read` gets how many were read.
+json loop_periods(const fs::path& dir, const json& summary, std::vector<std::string>& notes,
+                  json& read) {
   const fs::path path = dir / "run.mcap";
   std::error_code ec;
   if (!fs::exists(path, ec)) {
-    notes.push_back("run.mcap is not there ([trace] mcap = false): no loop-period histogram");
+    const json files = summary.value("files", json::object());
+    const bool written = files.is_object() && files.contains("run.mcap") &&
+                         files["run.mcap"].is_object() && files["run.mcap"].value("exists", false);
+    notes.push_back(written ? "run.mcap is gone (summary.json says the run wrote it): no "
+                              "loop-period histogram"
+                            : "the run wrote no run.mcap ([trace] mcap = false): no "
+                              "loop-period histogram");
+    return nullptr;
+  }
+  if (!fs::is_regular_file(path, ec)) {
+    notes.push_back("run.mcap is not a file: no loop-period histogram");
     return nullptr;
   }
   const std::string bytes = read_whole(path);
@@ -218,17 +286,39 @@ json loop_periods(const fs::path& dir, std::vector<std::string>& notes) {
         if (m.topic != "/loop") return;
         try {
           const json j = json::parse(m.data);
-          t.push_back(number_or_nan(j, "t"));
-          period.push_back(number_or_nan(j, "period_ms"));
-          late.push_back(j.value("late", false));
-          if (request.empty()) request = j.value("request", "");
+          const double ti = number_or_nan(j, "t"), p = number_or_nan(j, "period_ms");
+          if (!j.is_object() || !std::isfinite(ti) || !std::isfinite(p) || !j.contains("late") ||
+              !j["late"].is_boolean()) {
+            ++bad;
+            return;
+          }
+          t.push_back(ti);
+          period.push_back(p);
+          late.push_back(j["late"].get<bool>());
+          if (request.empty()) request = text_of(j, "request");
         } catch (const json::exception&) {
           ++bad;
         }
       });
   if (!r.error.empty())
-    notes.push_back(fmt::format("run.mcap: {}; the loop periods before it are shown", r.error));
-  if (bad > 0) notes.push_back(fmt::format("run.mcap: {} /loop messages are not JSON", bad));
+    notes.push_back(fmt::format("run.mcap: {}; the {} loop periods before it are shown", r.error,
+                                period.size()));
+  if (r.damaged_chunks > 0)
+    notes.push_back(
+        fmt::format("run.mcap: {} chunks fail their CRC-32 (the first {}); their messages are "
+                    "left out",
+                    r.damaged_chunks, r.damage));
+  if (r.skipped_chunks > 0)
+    notes.push_back(fmt::format(
+        "run.mcap: {} chunks are compressed, which this reader does not decompress; their loop "
+        "periods are left out (hil writes uncompressed chunks: was the file recompressed?)",
+        r.skipped_chunks));
+  if (bad > 0)
+    notes.push_back(fmt::format(
+        "run.mcap: {} /loop messages are not JSON objects with numeric t and period_ms and a "
+        "boolean late (left out)",
+        bad));
+  read["loop_periods"] = period.size();
   return {{"t", std::move(t)},
           {"period_ms", std::move(period)},
           {"late", std::move(late)},
@@ -238,9 +328,14 @@ json loop_periods(const fs::path& dir, std::vector<std::string>& notes) {
 /// Per-address statistics of bus.pcapng: messages, reads, writes, data bytes, failed messages
 /// (a failed transfer's records carry a comment), first and last time.
 json bus_statistics(const fs::path& dir, const emulator::Scenario& scenario, double duration_s,
-                    std::vector<std::string>& notes) {
+                    std::vector<std::string>& notes, json& read) {
   const fs::path path = dir / "bus.pcapng";
   json rows = json::array();
+  std::error_code ec;
+  if (fs::exists(path, ec) && !fs::is_regular_file(path, ec)) {
+    notes.push_back("bus.pcapng is not a file: no bus statistics");
+    return rows;
+  }
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) {
     notes.push_back(fmt::format("bus.pcapng: {}: no bus statistics", std::strerror(errno)));
@@ -257,13 +352,27 @@ json bus_statistics(const fs::path& dir, const emulator::Scenario& scenario, dou
     std::uint64_t messages = 0, reads = 0, writes = 0, bytes = 0, failures = 0;
   };
   std::map<std::tuple<std::uint8_t, std::uint16_t, bool>, Stats> stats;
+  // What answers where: the map the capture carries (as `hil pcap decode` reads it), else the
+  // scenario's devices.
   std::optional<emulator::BusDecoder> decoder;
-  try {
-    decoder.emplace(emulator::bus_devices(scenario));
-  } catch (const std::invalid_argument&) {
-  }
+  auto scenario_decoder = [&] {
+    try {
+      decoder.emplace(emulator::bus_devices(scenario));
+    } catch (const std::invalid_argument&) {
+    }
+  };
   protocol::pcap::Record r;
+  std::uint64_t messages = 0;
   while (reader.next(r)) {
+    if (!decoder) {
+      try {
+        if (auto m = emulator::parse_device_map(reader.interfaces()[r.interface].description))
+          decoder.emplace(*m);
+      } catch (const std::invalid_argument&) {
+      }
+      if (!decoder) scenario_decoder();
+    }
+    ++messages;
     const bool ten_bit = (r.flags & 0x0010U) != 0;  // I2C_M_TEN
     Stats& s = stats[{r.bus, r.address, ten_bit}];
     ++s.messages;
@@ -272,9 +381,10 @@ json bus_statistics(const fs::path& dir, const emulator::Scenario& scenario, dou
     if (!r.comment.empty()) ++s.failures;
   }
   ::close(fd);
+  read["bus_messages"] = messages;
   if (!reader.error().empty())
-    notes.push_back(
-        fmt::format("bus.pcapng: {}; the messages before it are counted", reader.error()));
+    notes.push_back(fmt::format("bus.pcapng: {}; the {} messages before it are counted",
+                                reader.error(), messages));
   for (const auto& [key, s] : stats) {
     const auto& [bus, address, ten_bit] = key;
     const std::string part = decoder
@@ -515,8 +625,17 @@ json report_data(const ReportOptions& o, std::vector<std::string>& notes) {
   Trace trace = read_trace(dir / "trace.csv", notes);
   const json assertions = summary.contains("assertions") ? summary["assertions"] : json::array();
   json plots = plots_of(trace, scenario, assertions, o.plots, notes);
-  const double duration = summary.value("engine_time_s", summary.value("duration_s", 0.0));
-  json data{{"title", fmt::format("{} — {}", scenario.name, fs::absolute(dir).filename().string())},
+  double duration = number_or_nan(summary, "engine_time_s");
+  if (!std::isfinite(duration)) duration = number_or_nan(summary, "duration_s");
+  json read{{"trace_rows", trace.values.empty() ? 0 : trace.values.front().size()}};
+  json markers = events_and_faults(dir, notes);
+  read["events"] = markers["event_count"];
+  read["fault_applications"] = markers["fault_count"];
+  json loop = loop_periods(dir, summary, notes, read);
+  json bus = bus_statistics(dir, scenario, duration, notes, read);
+  std::string name = fs::absolute(dir).lexically_normal().string();
+  while (name.size() > 1 && name.back() == '/') name.pop_back();
+  json data{{"title", fmt::format("{} — {}", scenario.name, fs::path(name).filename().string())},
             {"scenario",
              {{"name", scenario.name},
               {"description", scenario.description},
@@ -524,17 +643,21 @@ json report_data(const ReportOptions& o, std::vector<std::string>& notes) {
             {"summary", summary},
             {"trace", {{"columns", trace.columns}, {"values", std::move(trace.values)}}},
             {"plots", std::move(plots)},
-            {"markers", events_and_faults(dir, notes)},
-            {"loop", loop_periods(dir, notes)},
-            {"bus", bus_statistics(dir, scenario, duration, notes)},
+            {"markers", std::move(markers)},
+            {"loop", std::move(loop)},
+            {"bus", std::move(bus)},
+            {"read", std::move(read)},
             {"notes", notes}};
   return data;
 }
 
-std::string report_html(const json& data, const ReportAssets& assets) {
+namespace {
+
+/// One self-contained page: `data` as JSON for `page_js`, the plotting library and the styles.
+std::string html_page(const json& data, const ReportAssets& assets, std::string_view page_js) {
   // Inside <script type="application/json">, "<" only ever appears in strings: as \u003c it
   // can neither end the element nor open a comment.
-  std::string payload = data.dump(-1, ' ', false, json::error_handler_t::replace);
+  const std::string payload = data.dump(-1, ' ', false, json::error_handler_t::replace);
   std::string escaped;
   escaped.reserve(payload.size() + payload.size() / 64);
   for (const char c : payload) {
@@ -544,7 +667,7 @@ std::string report_html(const json& data, const ReportAssets& assets) {
       escaped += c;
   }
   std::string out;
-  out.reserve(escaped.size() + assets.plot_js.size() + assets.page_js.size() + 4096);
+  out.reserve(escaped.size() + assets.plot_js.size() + page_js.size() + 4096);
   out += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
   // No network at view time: nothing may be fetched, not even a favicon.
   out +=
@@ -552,7 +675,7 @@ std::string report_html(const json& data, const ReportAssets& assets) {
       "script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data:\">\n"
       "<link rel=\"icon\" href=\"data:,\">\n";
   out += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
-  out += fmt::format("<title>{}</title>\n", html_escape(data.value("title", "hil run")));
+  out += fmt::format("<title>{}</title>\n", html_escape(data.value("title", "hil")));
   out += "<style>\n";
   out += assets.plot_css;
   out += "\n";
@@ -563,42 +686,213 @@ std::string report_html(const json& data, const ReportAssets& assets) {
   out += "</script>\n<script>\n";
   out += assets.plot_js;
   out += "\n</script>\n<script>\n";
-  out += assets.page_js;
+  out += assets.common_js;
+  out += "\n";
+  out += page_js;
   out += "\n</script>\n</body>\n</html>\n";
   return out;
 }
 
-int report_command(const ReportOptions& o, const ReportAssets& assets) {
-  std::error_code ec;
-  try {
-    if (assets.plot_js.empty())
+/// Writes `text` to `path` whole or not at all (a temporary file beside it, renamed).
+void write_whole(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + fmt::format(".tmp-{}", ::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f)
       throw std::runtime_error(
-          "this hil was built without npm, so without the plotting library (uPlot) report.html "
-          "inlines: install nodejs and npm (scripts/setup.sh does) and rebuild");
-    std::vector<std::string> notes;
-    const json data = report_data(o, notes);
-    const std::string html = report_html(data, assets);
-    const fs::path out = o.out.empty() ? o.run_dir / "report.html" : o.out;
-    const fs::path tmp = out.string() + fmt::format(".tmp-{}", ::getpid());
-    {
-      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-      if (!f)
-        throw std::runtime_error(
-            fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
-      f.write(html.data(), static_cast<std::streamsize>(html.size()));
-      f.flush();
-      if (!f) {
-        const std::string why = std::strerror(errno);
-        f.close();
-        fs::remove(tmp);
-        throw std::runtime_error(fmt::format("writing {}: {}", tmp.string(), why));
+          fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
+    f.write(text.data(), static_cast<std::streamsize>(text.size()));
+    f.flush();
+    if (!f) {
+      const std::string why = std::strerror(errno);
+      f.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw std::runtime_error(fmt::format("writing {}: {}", tmp.string(), why));
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), ec.message()));
+  }
+}
+
+/// `j` with every integer beyond ±2^53 as a string (JavaScript's numbers are doubles).
+json js_safe(const json& j) {
+  constexpr std::uint64_t kExact = std::uint64_t{1} << 53;
+  if (j.is_number_unsigned())
+    return j.get<std::uint64_t>() > kExact ? json(std::to_string(j.get<std::uint64_t>())) : j;
+  if (j.is_number_integer()) {
+    const auto v = j.get<std::int64_t>();
+    return (v > static_cast<std::int64_t>(kExact) || v < -static_cast<std::int64_t>(kExact))
+               ? json(std::to_string(v))
+               : j;
+  }
+  if (j.is_array()) {
+    json out = json::array();
+    for (const json& e : j) out.push_back(js_safe(e));
+    return out;
+  }
+  if (j.is_object()) {
+    json out = json::object();
+    for (const auto& [k, v] : j.items()) out[k] = js_safe(v);
+    return out;
+  }
+  return j;
+}
+
+}  // namespace
+
+std::string report_html(const json& data, const ReportAssets& assets) {
+  return html_page(data, assets, assets.page_js);
+}
+
+json campaign_page_data(const fs::path& dir, const json& report) {
+  json campaign = json::object();
+  try {
+    campaign = json::parse(read_whole(dir / "campaign.json"));
+  } catch (const std::exception& e) {
+    throw std::runtime_error(fmt::format("{}: {}", (dir / "campaign.json").string(), e.what()));
+  }
+  json links = json::array();
+  for (const json& r : report.value("runs", json::array())) {
+    const std::string run_dir = r.value("run_directory", "");
+    if (run_dir.empty()) {
+      links.push_back(nullptr);
+      continue;
+    }
+    std::error_code ec;
+    fs::path rel = fs::relative(run_dir, dir, ec);
+    if (ec || rel.empty()) rel = fs::path(run_dir);
+    links.push_back(fs::exists(fs::path(run_dir) / "report.html", ec)
+                        ? (rel / "report.html").generic_string()
+                        : rel.generic_string() + "/");
+  }
+  json cases = json::array();
+  for (const json& c : campaign.value("cases", json::array())) {
+    std::string command;
+    for (const json& w : c.value("command", json::array()))
+      command += (command.empty() ? "" : " ") + w.get<std::string>();
+    cases.push_back({{"scenario", c.value("scenario_name", "")}, {"command", command}});
+  }
+  return {{"title", fmt::format("campaign {}", report.value("campaign", std::string("?")))},
+          {"report", js_safe(report)},
+          {"sweeps", campaign.value("sweeps", json::array())},
+          {"cases", std::move(cases)},
+          {"monte_carlo_n", campaign.value("monte_carlo_n", 0)},
+          {"links", std::move(links)}};
+}
+
+std::string campaign_html(const json& data, const ReportAssets& assets) {
+  return html_page(data, assets, assets.campaign_js);
+}
+
+std::string write_campaign_html(const fs::path& dir, const json& report,
+                                const ReportAssets& assets) {
+  if (assets.plot_js.empty())
+    return "this hil was built without npm, so without the plotting library (uPlot) report.html "
+           "inlines: install nodejs and npm (scripts/setup.sh does) and rebuild";
+  std::string problems;
+  // The worst run of each metric gets its own report, so the campaign page links to it.
+  std::set<std::size_t> worst;
+  const json metrics = report.value("metrics", json::object());
+  for (const auto& [name, m] : metrics.items())
+    if (m.contains("worst") && m["worst"].is_object() && m["worst"]["index"].is_number())
+      worst.insert(m["worst"]["index"].get<std::size_t>());
+  for (const json& r : report.value("runs", json::array())) {
+    if (!r["index"].is_number() || !worst.contains(r["index"].get<std::size_t>())) continue;
+    ReportOptions o;
+    o.run_dir = r.value("run_directory", "");
+    try {
+      std::vector<std::string> notes;
+      (void)write_run_report(o, assets, notes);
+    } catch (const std::exception& e) {
+      problems += fmt::format("{}run {}: {}", problems.empty() ? "" : "; ",
+                              r["index"].get<std::size_t>(), e.what());
+    }
+  }
+  try {
+    write_whole(dir / "report.html", campaign_html(campaign_page_data(dir, report), assets));
+    std::cout << "report: " << (dir / "report.html").string() << "\n";
+  } catch (const std::exception& e) {
+    problems += fmt::format("{}{}", problems.empty() ? "" : "; ", e.what());
+  }
+  return problems;
+}
+
+std::string plot_column_error(const std::vector<std::string>& columns,
+                              const std::vector<std::vector<std::string>>& plots) {
+  for (const std::vector<std::string>& plot : plots)
+    for (const std::string& c : plot)
+      if (find_column(columns, c) < 0) {
+        std::string known;
+        for (const std::string& k : columns) known += (known.empty() ? "" : " ") + k;
+        return fmt::format("--plot {}: trace.csv has no column \"{}\" (it has: {})",
+                           fmt::join(plot, ","), c, known);
       }
+  return "";
+}
+
+namespace {
+
+/// Holds the run directory's lock (the one `hil run` holds while it writes the directory) for
+/// as long as it lives, so that no run starts in it, and none is going on, while it is read.
+class DirLock {
+ public:
+  explicit DirLock(const fs::path& dir) {
+    fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd_ < 0)
+      throw std::runtime_error(
+          fmt::format("cannot open {}: {}", dir.string(), std::strerror(errno)));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw std::runtime_error(fmt::format(
+          "{} is in use by a hil run (or another report): report it when that has ended",
+          dir.string()));
     }
-    fs::rename(tmp, out, ec);
-    if (ec) {
-      fs::remove(tmp);
-      throw std::runtime_error(fmt::format("cannot write {}: {}", out.string(), ec.message()));
-    }
+  }
+  DirLock(const DirLock&) = delete;
+  DirLock& operator=(const DirLock&) = delete;
+  ~DirLock() { ::close(fd_); }
+
+ private:
+  int fd_ = -1;
+};
+
+}  // namespace
+
+fs::path write_run_report(const ReportOptions& o, const ReportAssets& assets,
+                          std::vector<std::string>& notes) {
+  if (assets.plot_js.empty())
+    throw std::runtime_error(
+        "this hil was built without npm, so without the plotting library (uPlot) report.html "
+        "inlines: install nodejs and npm (scripts/setup.sh does) and rebuild");
+  const fs::path out = o.out.empty() ? o.run_dir / "report.html" : o.out;
+  if (!o.out.empty()) {
+    if (out.extension() != ".html")
+      throw std::runtime_error(
+          fmt::format("--out {}: give a file name ending in .html (the report is HTML; a run's "
+                      "own files are never overwritten)",
+                      out.string()));
+    std::error_code ec;
+    const fs::file_status st = fs::symlink_status(out, ec);
+    if (fs::exists(st) && !fs::is_regular_file(st))
+      throw std::runtime_error(
+          fmt::format("--out {} exists and is not a regular file", out.string()));
+  }
+  std::optional<DirLock> lock;
+  if (!o.dir_locked && fs::is_directory(o.run_dir)) lock.emplace(o.run_dir);
+  const json data = report_data(o, notes);
+  write_whole(out, report_html(data, assets));
+  return out;
+}
+
+int report_command(const ReportOptions& o, const ReportAssets& assets) {
+  try {
+    std::vector<std::string> notes;
+    const fs::path out = write_run_report(o, assets, notes);
     for (const std::string& n : notes) std::cerr << "hil report: note: " << n << "\n";
     std::cout << "report: " << out.string() << "\n";
     return 0;

@@ -28,6 +28,7 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/hil/provenance.hpp"
+#include "apps/hil/report.hpp"
 #include "apps/hil/run_dir.hpp"
 #include "apps/hil/verdict.hpp"
 #include "emulator/engine.hpp"
@@ -377,6 +378,15 @@ int run(const RunOptions& o) {
   nlohmann::json& overrides = prepared->overrides;
   const std::string& resolved = prepared->resolved;
   if (o.engine != "in-process") overrides["engine"] = o.engine;
+  if (!o.report_plots.empty()) {  // a --plot typo is found now, not after the run
+    const emulator::World world(scenario);
+    std::vector<std::string> columns{"t_s"};
+    for (const auto& [name, ref] : world.all_signals()) columns.push_back(name);
+    if (const std::string error = plot_column_error(columns, o.report_plots); !error.empty()) {
+      std::cerr << "hil run: " << error << "\n";
+      return kExitInvalid;
+    }
+  }
   const bool virtual_time = scenario.time_mode == "virtual";
   const bool served = o.engine == "served";
   std::vector<std::string> command = scenario.command;
@@ -904,7 +914,7 @@ int run(const RunOptions& o) {
       if (free_bytes < 64 * 1024) in.disk_free = free_bytes;
     }
   }
-  const Verdict verdict = decide(in);
+  Verdict verdict = decide(in);
   summary["verdict"] = verdict.to_json();
   summary["passed"] = verdict.result == "PASS";
   if (summary.contains("engine_time_s") && wall_s > 0)
@@ -914,8 +924,21 @@ int run(const RunOptions& o) {
   fs::remove(dir / "bridge.json", ec);
   fs::remove(dir / "bridge.json.owner", ec);
   fs::remove(dir / "bridge.json.refused", ec);
-  const bool summary_written = write_summary(summary);
+  bool summary_written = write_summary(summary);
   if (!sock_dir.empty()) fs::remove_all(sock_dir);
+  // --report: written from the files as they now are; one that cannot be is a file asked for
+  // and not written, which the verdict counts (and summary.json says so).
+  fs::path report_path;
+  if (summary_written && o.report) {
+    if (const std::string problem = o.report(dir, report_path); !problem.empty()) {
+      in.file_problems.push_back("report.html was not written: " + problem);
+      verdict = decide(in);
+      summary["verdict"] = verdict.to_json();
+      summary["passed"] = verdict.result == "PASS";
+      summary_written = write_summary(summary);
+      report_path.clear();
+    }
+  }
 
   print_summary(summary, scenario.name, scenario.time_mode, wall_s, virtual_time,
                 fs::path(command[0]).filename().string(), stopper.how, describe_status(status),
@@ -925,11 +948,7 @@ int run(const RunOptions& o) {
         << "result: ERROR (summary.json could not be written; the verdict above is not on disk)\n";
     return kExitError;
   }
-  if (o.report && o.report(dir) != 0) {
-    std::cout << "result: ERROR (the run's report could not be written; the verdict above is in "
-                 "summary.json)\n";
-    return verdict.exit_code == kExitPass ? kExitError : verdict.exit_code;
-  }
+  if (!report_path.empty()) std::cout << "report: " << report_path.string() << "\n";
   return verdict.exit_code;
 }
 

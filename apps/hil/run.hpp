@@ -30,9 +30,14 @@ struct RunOptions {
   /// A run's faults.jsonl to replay instead of the faults' random streams ("": none).
   std::filesystem::path replay_faults;
   std::vector<std::string> sets;  ///< --set KEY=VALUE, in order (emulator/scenario_set.hpp)
-  /// --report: called with the run directory once its summary.json is written; its non-zero
-  /// return (the report could not be written) turns a PASS into ERROR.
-  std::function<int(const std::filesystem::path& run_dir)> report;
+  /// --report: called with the run directory once its summary.json is written; it writes the
+  /// report and returns "" (and where it wrote, in `written`), or why it could not, which makes
+  /// the run an ERROR (a file asked for was not written, docs/verdict.md).
+  std::function<std::string(const std::filesystem::path& run_dir, std::filesystem::path& written)>
+      report;
+  /// --plot with --report: checked against the scenario's trace columns before the run starts
+  /// (a column it lacks is INVALID).
+  std::vector<std::vector<std::string>> report_plots;
 };
 
 /// Returns the process exit status (verdict.hpp ExitCode): 0 PASS, 1 FAIL, 2 INVALID (scenario,

@@ -92,6 +92,10 @@ RunDir::RunDir(const fs::path& out, const std::string& scenario_name, bool force
       std::error_code ec;
       fs::remove(path_ / name, ec);
     }
+    // A report killed while it wrote left its temporary file (apps/hil/report.cpp).
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(path_, ec))
+      if (e.path().filename().string().rfind("report.html.tmp-", 0) == 0) fs::remove(e.path(), ec);
   }
 }
 

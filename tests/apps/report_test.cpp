@@ -7,6 +7,10 @@
 // early by what the data holds.
 #include "apps/hil/report.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -102,7 +106,7 @@ TEST_F(ReportData, PlantPlotsStepsAndCommands) {
   EXPECT_TRUE(std::isnan(data["trace"]["values"][5][1].get<double>()));  // nan: null in the page
   EXPECT_EQ(data["trace"]["values"][0].size(), 4u);                      // the cut line is left out
   EXPECT_TRUE(has_note(notes, "trace.csv ends inside line 6"));
-  EXPECT_TRUE(has_note(notes, "run.mcap is not there"));
+  EXPECT_TRUE(has_note(notes, "the run wrote no run.mcap"));
   EXPECT_TRUE(has_note(notes, "bus.pcapng"));
   EXPECT_TRUE(has_note(notes, "1 lines of events.jsonl/faults.jsonl are not JSON objects"));
   ASSERT_EQ(data["markers"]["events"].size(), 1u);
@@ -131,6 +135,72 @@ TEST_F(ReportData, ColumnsAskedForAndPlantSignalNames) {
   }
   EXPECT_THROW((void)plot_columns({"a,,b"}), std::invalid_argument);
   EXPECT_THROW((void)plot_columns({""}), std::invalid_argument);
+}
+
+TEST_F(ReportData, OddCellsAndLinesAreSaidNotHidden) {
+  // CRLF line ends, spaces and '+' around numbers, a word, an out-of-range value, then a row
+  // with too many cells: the trace ends before it, and no "cut short" is claimed.
+  write(dir_ / "trace.csv",
+        "t_s,x.gap_m,sensor.volts\r\n"
+        "0.0, 0.008 ,+5.0\r\n"
+        "0.1,abc,1e400\r\n"
+        "0.2,0.007,6.0,9\r\n"
+        "0.3,0.007,6.0\r\n");
+  write(dir_ / "events.jsonl",
+        "{\"t\":0.1,\"kind\":5,\"detail\":{\"a\":1}}\n{\"t\":\"1\",\"kind\":\"x\"}\n");
+  ReportOptions o;
+  o.run_dir = dir_;
+  std::vector<std::string> notes;
+  const json data = report_data(o, notes);
+  EXPECT_EQ(data["trace"]["columns"], json::parse(R"(["t_s", "x.gap_m", "sensor.volts"])"));
+  EXPECT_EQ(data["trace"]["values"][1][0], 0.008);
+  EXPECT_EQ(data["trace"]["values"][2][0], 5.0);
+  EXPECT_EQ(data["trace"]["values"][0].size(), 2u);
+  EXPECT_TRUE(has_note(notes, "trace.csv line 4 has more cells where the header has 3"));
+  EXPECT_FALSE(has_note(notes, "cut short"));
+  EXPECT_TRUE(has_note(notes, "cells that are not numbers, shown as gaps: x.gap_m (1)"));
+  EXPECT_TRUE(has_note(notes, "not finite (nan, inf), shown as gaps: sensor.volts (1)"));
+  // A field of the wrong type is shown as its JSON; a line without a numeric t is left out, said.
+  ASSERT_EQ(data["markers"]["events"].size(), 1u);
+  EXPECT_EQ(data["markers"]["events"][0]["kind"], "5");
+  EXPECT_EQ(data["markers"]["events"][0]["detail"], "{\"a\":1}");
+  EXPECT_TRUE(has_note(notes, "1 lines of events.jsonl/faults.jsonl have no numeric \"t\""));
+  EXPECT_EQ(data["read"]["trace_rows"], 2);
+}
+
+TEST_F(ReportData, PlotColumnsAreCheckedBeforeARun) {
+  const std::vector<std::string> columns{"t_s", "x.gap_m", "y.gap_m", "sensor.volts"};
+  EXPECT_EQ(plot_column_error(columns, plot_columns({"plant.gap_m,sensor.volts"})), "");
+  EXPECT_EQ(plot_column_error(columns, plot_columns({"x.gap_m", "sensor.nope"})),
+            "--plot sensor.nope: trace.csv has no column \"sensor.nope\" (it has: t_s x.gap_m "
+            "y.gap_m sensor.volts)");
+}
+
+TEST_F(ReportData, OutIsAnHtmlFileAndTheDirectoryIsLocked) {
+  const ReportAssets assets{"/*plot*/", "", "", "", "", ""};
+  ReportOptions o;
+  o.run_dir = dir_;
+  std::vector<std::string> notes;
+  o.out = dir_ / "summary.json";  // never a run's own file
+  EXPECT_THROW((void)write_run_report(o, assets, notes), std::runtime_error);
+  EXPECT_NE(std::ifstream(dir_ / "summary.json").get(), '<');
+  o.out = dir_ / "elsewhere.html";
+  EXPECT_EQ(write_run_report(o, assets, notes), dir_ / "elsewhere.html");
+  // While a run holds the directory's lock, no report is written.
+  const int fd = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  o.out.clear();
+  try {
+    (void)write_run_report(o, assets, notes);
+    FAIL() << "written while locked";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("is in use by a hil run"), std::string::npos);
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "report.html"));
+  o.dir_locked = true;  // hil run --report: the caller holds it
+  EXPECT_EQ(write_run_report(o, assets, notes), dir_ / "report.html");
+  ::close(fd);
 }
 
 TEST_F(ReportData, NotARunDirectoryIsNamed) {
@@ -162,8 +232,8 @@ TEST_F(ReportData, TheDataCannotEndThePageEarly) {
   ReportOptions o;
   o.run_dir = dir_;
   std::vector<std::string> notes;
-  const std::string html =
-      report_html(report_data(o, notes), ReportAssets{"/*plot*/", "/*css*/", "/*page*/", ""});
+  const std::string html = report_html(report_data(o, notes),
+                                       ReportAssets{"/*plot*/", "/*css*/", "/*page*/", "", "", ""});
   std::size_t closes = 0;
   for (std::size_t at = html.find("</script>"); at != std::string::npos;
        at = html.find("</script>", at + 1))

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// Opens a report.html in Debian's headless Chromium through playwright-core (npm, installed in
+// Opens a report.html (a run's or a campaign's) in Debian's headless Chromium through playwright-core (npm, installed in
 // the build tree: web/package-lock.json) and prints what a viewer would see as one JSON object:
 // console errors and page errors, every request the page made, what the page says it drew
 // (window.hilReport), the verdict text, the first paint time, and the pixel variance of a
@@ -25,13 +25,15 @@ const { chromium } = require(path.join(modules, "playwright-core"));
     page.on("request", (r) => { if (r.url() !== url) out.requests.push(r.url()); });
     const started = Date.now();
     await page.goto(url, { waitUntil: "load" });
-    await page.waitForFunction(() => window.hilReport && window.hilReport.ready, null, { timeout: 20000 });
+    // A run's page (window.hilReport) or a campaign's (window.hilCampaign).
+    const page_state = () => window.hilReport || window.hilCampaign;
+    await page.waitForFunction(() => (window.hilReport || window.hilCampaign || {}).ready, null, { timeout: 20000 });
     out.load_ms = Date.now() - started;
     if (clickColumn) {
       await page.selectOption("#add-column", { label: clickColumn });
       await page.click("#add-plot");
     }
-    out.report = await page.evaluate(() => window.hilReport);
+    out.report = await page.evaluate(page_state);
     out.verdict = await page.textContent("#verdict");
     out.canvases = await page.evaluate(() => document.querySelectorAll("canvas").length);
     out.first_paint_ms = await page.evaluate(() => {

@@ -33,8 +33,9 @@ class DaqmxTest(unittest.TestCase):
     def test_c_conformance_program_passes_every_check(self):
         # In virtual time (`hil serve --time virtual`): the program's sample clocks, timeouts and
         # late-sample checks run on the engine's clock, so they are exact and not at the mercy
-        # of a shared CI machine.
-        with Emulator(DAQ_BENCH, extra=["--time", "virtual"]) as emu:
+        # of a shared CI machine. The program's computing between calls costs a fixed time (not
+        # its measured CPU time, which a loaded machine inflates: 0.0999 s once in CI).
+        with Emulator(DAQ_BENCH, extra=["--time", "virtual", "--set", "time.cpu_time=fixed"]) as emu:
             r = emu.run([os.path.join(BIN, "daqmx_conformance")], timeout=120)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertRegex(r.stdout, r"\n\d+ checks, 0 failed\n")

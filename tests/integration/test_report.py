@@ -5,6 +5,7 @@ playwright-core (npm, installed in the build tree): no console or page error, no
 row as a data point, a screenshot that is not blank; the verdict on the page is summary.json's,
 also for a failing run; markers, step windows, loop periods and bus statistics are the run's own
 numbers; bad input is refused with the reason and leaves nothing behind."""
+import fcntl
 import json
 import os
 import re
@@ -217,7 +218,7 @@ class ReportTest(unittest.TestCase):
         p = run(["report", out])
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertIn("trace.csv ends inside line", p.stderr)
-        self.assertIn("run.mcap is not there", p.stderr)
+        self.assertIn("run.mcap is gone (summary.json says the run wrote it)", p.stderr)
         data = embedded(os.path.join(out, "report.html"))
         self.assertTrue(any("trace.csv ends inside line" in n for n in data["notes"]))
         self.assertEqual(len(data["trace"]["values"][0]), trace_rows(out) - 1)
@@ -228,11 +229,177 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(run(["run", scenario("balance_robot.toml"), "--out", out]).returncode, 0)
         os.makedirs(os.path.join(out, "report.html", "in-the-way"))
         p = run(["run", scenario("balance_robot.toml"), "--out", out, "--force", "--report"])
-        self.assertEqual(p.returncode, 3, p.stdout + p.stderr)  # PASS, but no report: ERROR
-        self.assertIn("result: PASS", p.stdout)
-        self.assertIn("result: ERROR (the run's report could not be written", p.stdout)
+        self.assertEqual(p.returncode, 3, p.stdout + p.stderr)  # it held, but no report: ERROR
+        self.assertNotIn("result: PASS", p.stdout)
+        self.assertIn("result: ERROR", p.stdout)
         self.assertIn("hil report: cannot write", p.stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+        self.assertEqual(summary["verdict"]["result"], "ERROR")  # on disk too
+        self.assertFalse(summary["passed"])
+        self.assertTrue(any("report.html was not written" in c.get("why", "")
+                            for c in summary["verdict"]["causes"]), summary["verdict"])
         self.assertEqual([n for n in os.listdir(out) if "tmp" in n], [])
+
+    def test_a_plot_typo_is_invalid_before_the_run(self):
+        out = os.path.join(self.tmp, "typo")
+        for bad, message in (("x.tilt_rad,x.no_such", 'no column "x.no_such"'),
+                             ("x.tilt_rad,", "an empty column name")):
+            p = run(["run", scenario("balance_robot.toml"), "--out", out, "--report", "--plot", bad])
+            self.assertEqual(p.returncode, 2, p.stdout + p.stderr)
+            self.assertIn(message, p.stderr)
+            self.assertFalse(os.path.exists(out), "the run started")
+
+    def test_no_report_while_a_run_holds_the_directory(self):
+        out = os.path.join(self.tmp, "held")
+        self.assertEqual(run(["run", scenario("balance_robot.toml"), "--out", out]).returncode, 0)
+        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # what hil run holds while it writes
+            p = run(["report", out])
+            self.assertEqual(p.returncode, 2)
+            self.assertIn("is in use by a hil run", p.stderr)
+            self.assertFalse(os.path.exists(os.path.join(out, "report.html")))
+        finally:
+            os.close(fd)
+        # --out is an HTML file, never one of the run's own.
+        p = run(["report", out, "--out", os.path.join(out, "summary.json")])
+        self.assertEqual(p.returncode, 2)
+        self.assertIn("ending in .html", p.stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            json.load(f)
+
+    @unittest.skipUnless(HAVE_BROWSER or os.environ.get("HIL_NO_SKIP") == "1",
+                         "chromium, node or playwright-core missing")
+    def test_a_fault_after_an_event_is_drawn_where_it_acted(self):
+        with open(scenario("balance_robot_faults.toml")) as f:
+            text = f.read().replace('extends = "balance_robot.toml"',
+                                    f'extends = "{scenario("balance_robot.toml")}"')
+        text += ("\n[[fault]]\nname = \"after-nack\"\ntarget = \"imu.gyro_y_radps\"\nkind = \"noise\"\n"
+                 "stddev = 0.01\nafter_event = \"i2c_nack\"\nfrom_s = 1.0\nfor_s = 1.0\n"
+                 "\n[[fault]]\nname = \"never\"\ntarget = \"imu.gyro_y_radps\"\nkind = \"noise\"\n"
+                 "stddev = 0.01\nafter_event = \"fell\"\nfrom_s = 0.0\nfor_s = 1.0\noptional = true\n")
+        path = os.path.join(self.tmp, "after_event.toml")
+        with open(path, "w") as f:
+            f.write(text)
+        out = os.path.join(self.tmp, "after_event")
+        p = run(["run", path, "--out", out, "--report"])
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            declared = {d["name"]: d for d in json.load(f)["faults"]["declared"]}
+        seen = browse(os.path.join(out, "report.html"), os.path.join(self.tmp, "ae.png"))
+        self.assertEqual(seen["page_errors"], [])
+        windows = {w["name"]: w for w in seen["report"]["fault_windows"]}
+        opened = declared["after-nack"]["opened_s"]
+        self.assertAlmostEqual(windows["after-nack"]["from"], opened + 1.0)
+        self.assertAlmostEqual(windows["after-nack"]["to"], opened + 2.0)
+        self.assertLessEqual(windows["after-nack"]["from"], declared["after-nack"]["first_s"])
+        self.assertTrue(windows["never"]["never_opened"])
+        self.assertIsNone(windows["never"]["from"])
+        self.assertAlmostEqual(windows["imu-nack-burst"]["from"], 3.0)
+
+
+PLAN = """[campaign]
+name = "report_html"
+scenario = "{scenario}"
+seed = 5
+[[matrix]]
+command = [["balance_pid", "--controller", "pid"], ["balance_pid", "--controller", "pid-retuned"]]
+[[sweep]]
+key = "device.md25.options.regulation_kp"
+values = [0.0, 0.5]
+[[sweep]]
+key = "plant.params.initial_tilt_deg"
+values = [1.0, 3.0, 8.0]
+[monte_carlo]
+n = 2
+"""
+
+
+class CampaignReportTest(unittest.TestCase):
+    """`hil campaign report DIR --html`: the campaign's page and the worst runs' own reports."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="hil-campaign-report-")
+        cls.plan = os.path.join(cls.tmp, "plan.toml")
+        with open(cls.plan, "w") as f:
+            f.write(PLAN.format(scenario=scenario("balance_robot.toml")))
+        cls.dir = os.path.join(cls.tmp, "campaign")
+        p = run(["campaign", "run", cls.plan, "--out", cls.dir, "--jobs", "2"], timeout=300)
+        assert p.returncode == 0, p.stdout + p.stderr
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    @unittest.skipUnless(HAVE_BROWSER or os.environ.get("HIL_NO_SKIP") == "1",
+                         "chromium, node or playwright-core missing")
+    def test_the_page_and_the_worst_runs(self):
+        p = run(["campaign", "report", self.dir, "--html"])
+        html = os.path.join(self.dir, "report.html")
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        self.assertIn(f"report: {html}", p.stdout)
+        with open(os.path.join(self.dir, "report.json")) as f:
+            report = json.load(f)
+        data = embedded(html)
+        self.assertEqual(data["report"]["pass_rate"], report["pass_rate"])
+        # Seeds beyond 2^53 reach the page as text, digit for digit.
+        for r, shown in zip(report["runs"], data["report"]["runs"]):
+            seed = r["params"]["run.seed"]
+            self.assertEqual(str(seed), str(shown["params"]["run.seed"]))
+            if seed > 2 ** 53:
+                self.assertIsInstance(shown["params"]["run.seed"], str)
+        worst = {m["worst"]["index"] for m in report["metrics"].values()}
+        for r in report["runs"]:
+            link = data["links"][r["index"]]
+            if r["index"] in worst:
+                self.assertEqual(link, f"runs/{r['index']:05d}/report.html")
+                self.assertTrue(os.path.isfile(os.path.join(self.dir, link)))
+            else:
+                self.assertEqual(link, f"runs/{r['index']:05d}/")
+        seen = browse(html, os.path.join(self.tmp, "campaign.png"))
+        self.assertEqual(seen["console_errors"], [])
+        self.assertEqual(seen["page_errors"], [])
+        self.assertEqual(seen["requests"], [])
+        self.assertEqual(seen["report"]["errors"], [])
+        self.assertGreater(seen["variance"]["variance"], 100.0)
+        self.assertTrue(seen["verdict"].startswith("complete"), seen["verdict"])
+        # One heat map per case over the two swept axes; each cell is the groups' counts.
+        heat = seen["report"]["heatmaps"]
+        self.assertEqual(len(heat), 2)
+        for h in heat:
+            for gi, g in enumerate(report["groups"]):
+                case, rest = divmod(gi, 6)
+                kp, tilt = divmod(rest, 3)
+                if case == h["case"]:
+                    self.assertEqual(h["cells"][kp][tilt], [g["pass"], g["pass"] + g["fail"]])
+        kinds = [p["kind"] for p in seen["report"]["plots"]]
+        metrics = report["metric_names"]
+        self.assertEqual(kinds.count("ecdf"), len(metrics))
+        self.assertEqual(kinds.count("scatter"),
+                         sum(1 for m in metrics for _ in ("kp", "tilt")
+                             if any(isinstance(r["metrics"].get(m), (int, float)) for r in report["runs"])))
+        for p in seen["report"]["plots"]:
+            self.assertGreater(p["points"], 0, p["title"])
+        # A worst run's own report opens too.
+        index = sorted(worst)[0]
+        run_seen = browse(os.path.join(self.dir, data["links"][index]), os.path.join(self.tmp, "worst.png"))
+        self.assertEqual(run_seen["page_errors"], [])
+        with open(os.path.join(self.dir, "runs", f"{index:05d}", "summary.json")) as f:
+            self.assertTrue(run_seen["verdict"].startswith(json.load(f)["verdict"]["result"]))
+
+    @unittest.skipUnless(HAVE_BROWSER or os.environ.get("HIL_NO_SKIP") == "1",
+                         "chromium, node or playwright-core missing")
+    def test_an_incomplete_campaign_says_so(self):
+        copy = os.path.join(self.tmp, "incomplete")
+        shutil.copytree(self.dir, copy)
+        os.remove(os.path.join(copy, "runs", "00003", "summary.json"))
+        p = run(["campaign", "report", copy, "--html"])
+        self.assertEqual(p.returncode, 1, p.stdout + p.stderr)  # incomplete
+        seen = browse(os.path.join(copy, "report.html"), os.path.join(self.tmp, "incomplete.png"))
+        self.assertTrue(seen["verdict"].startswith("INCOMPLETE: 1 of 24 runs"), seen["verdict"])
+        self.assertEqual(seen["page_errors"], [])
 
 
 if __name__ == "__main__":

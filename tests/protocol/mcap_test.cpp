@@ -54,16 +54,22 @@ TEST(McapReader, ReadsBackEveryMessageAcrossChunks) {
   }
 }
 
-TEST(McapReader, AFlippedByteInAChunkFailsItsCrc) {
-  std::string file = sample_file(1 << 16, 20);
+TEST(McapReader, AChunkThatFailsItsCrcIsSkippedAndTheRestRead) {
+  std::string file = sample_file(256, 100);
+  ReadResult whole;
+  const std::size_t total = read_all(file, whole).size();
   const std::size_t at = file.find("{\"i\":7}");
   ASSERT_NE(at, std::string::npos);
   file[at + 5] = '8';
   ReadResult r;
   const auto seen = read_all(file, r);
-  EXPECT_NE(r.error.find("CRC-32"), std::string::npos) << r.error;
-  EXPECT_TRUE(seen.empty());  // the one chunk is refused whole
-  EXPECT_FALSE(r.footer);
+  EXPECT_EQ(r.error, "");
+  EXPECT_TRUE(r.footer);
+  EXPECT_EQ(r.damaged_chunks, 1u);
+  EXPECT_EQ(r.damage.rfind("at byte ", 0), 0u) << r.damage;
+  EXPECT_LT(seen.size(), total);  // the damaged chunk's messages are left out
+  EXPECT_GT(seen.size(), 0u);     // the other chunks are read
+  for (const Seen& m : seen) EXPECT_NE(m.data, "{\"i\":8}");  // the message as damaged is not
 }
 
 TEST(McapReader, AFileCutAnywhereGivesItsWholeChunksAndSaysSo) {

@@ -17,68 +17,25 @@
   const dpr = window.devicePixelRatio || 1;
   const later = [];  // what draws charts: run after the first paint
 
-  // ---- small DOM helpers -------------------------------------------------------------------
-  function el(tag, attrs, ...children) {
-    const e = document.createElement(tag);
-    for (const [k, v] of Object.entries(attrs || {})) {
-      if (k === "class") e.className = v;
-      else if (k === "text") e.textContent = v;
-      else e.setAttribute(k, v);
-    }
-    for (const c of children) {
-      if (c == null) continue;
-      e.appendChild(typeof c === "string" ? document.createTextNode(c) : c);
-    }
-    return e;
-  }
-  function num(v) {
-    if (v === null || v === undefined) return "—";
-    if (typeof v !== "number") return typeof v === "object" ? JSON.stringify(v) : String(v);
-    if (!Number.isFinite(v)) return String(v);
-    if (Number.isInteger(v)) return String(v);
-    const a = Math.abs(v);
-    if (a !== 0 && (a >= 1e5 || a < 1e-3)) return v.toExponential(3);
-    return String(+v.toPrecision(4));
-  }
-  /// A time in seconds: fixed to 0.1 µs, without trailing zeros.
-  function secs(v) {
-    if (typeof v !== "number" || !Number.isFinite(v)) return num(v);
-    return String(+v.toFixed(7));
-  }
-  function table(headers, rows, cls) {
-    const t = el("table", { class: cls || "" });
-    t.appendChild(el("thead", {}, el("tr", {}, ...headers.map((h) => el("th", { text: h })))));
-    const body = el("tbody");
-    for (const r of rows) {
-      body.appendChild(
-        el("tr", {}, ...r.map((c) => (c instanceof Node ? el("td", {}, c) : el("td", { text: c }))))
-      );
-    }
-    t.appendChild(body);
-    return t;
-  }
-  function section(title, id) {
-    const s = el("section", { id: id });
-    s.appendChild(el("h2", { text: title }));
-    root.appendChild(s);
-    return s;
-  }
-  const palette = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b"];
+  const { el, num, secs, table, palette, width } = window.hilPage;
+  const section = (title, id) => window.hilPage.section(root, title, id);
 
   // ---- verdict -----------------------------------------------------------------------------
   const verdict = summary.verdict || {};
-  const result = verdict.result || "UNKNOWN";
+  const result = typeof verdict.result === "string" && verdict.result ? verdict.result : "UNKNOWN";
   const head = el("header", {});
   head.appendChild(el("h1", { text: data.title || "hil run" }));
   if (data.scenario && data.scenario.description)
     head.appendChild(el("p", { class: "description", text: data.scenario.description }));
   head.appendChild(
     el("div", { class: "verdict " + result.toLowerCase(), id: "verdict" },
-      el("span", { class: "result", text: result }), " ", verdict.why || "")
+      el("span", { class: "result", text: result }), " ", String(verdict.why || ""))
   );
   if (Array.isArray(verdict.causes) && verdict.causes.length > 0) {
     head.appendChild(el("ul", { class: "causes" },
-      ...verdict.causes.map((c) => el("li", { text: typeof c === "string" ? c : JSON.stringify(c) }))));
+      ...verdict.causes.map((c) => el("li", { text: typeof c === "string" ? c :
+        c && typeof c === "object" ? [c.class, c.how].filter(Boolean).join(" / ") + (c.why ? ": " + c.why : "") :
+          JSON.stringify(c) }))));
   }
   const controller = summary.controller || {};
   const facts = [
@@ -125,9 +82,16 @@
   const markers = data.markers || {};
   const events = markers.events || [];
   const faultInstants = markers.fault_instants || [];
-  const faultWindows = ((summary.faults || {}).declared || []).map((f) => ({
-    name: f.name, from: f.from_s, to: f.for_s != null ? f.from_s + f.for_s : null,
-    applied: f.applied,
+  // A fault's window as it acted: from_s after the run's start, or after its event (after_event:
+  // opened_s, when the event came; a window whose event never came never opened).
+  const faultWindows = (state.fault_windows = ((summary.faults || {}).declared || []).map((f) => {
+    const triggered = typeof f.after_event === "string" && f.after_event !== "";
+    const base = triggered ? (typeof f.opened_s === "number" ? f.opened_s : null) : 0;
+    const from = base == null || typeof f.from_s !== "number" ? null : base + f.from_s;
+    return {
+      name: f.name, from: from, to: from != null && typeof f.for_s === "number" ? from + f.for_s : null,
+      applied: f.applied, after_event: triggered ? f.after_event : null, never_opened: triggered && base == null,
+    };
   }));
 
   /// A uPlot plugin that draws with `draw(u, ctx, bbox)` after the series, clipped to the plot.
@@ -154,6 +118,8 @@
     return drawPlugin((u, ctx, { top, height }) => {
       const xmax = u.scales.x.max;
       ctx.font = 10 * dpr + "px sans-serif";
+      ctx.textAlign = "left";
+      ctx.textBaseline = "alphabetic";
       for (const w of faultWindows) {
         if (w.from == null) continue;
         const x0 = u.valToPos(w.from, "x", true);
@@ -188,6 +154,8 @@
   function stepsPlugin(plot, values) {
     return drawPlugin((u, ctx, { top, height }) => {
       ctx.font = 11 * dpr + "px sans-serif";
+      ctx.textAlign = "left";
+      ctx.textBaseline = "alphabetic";
       for (const s of plot.steps) {
         const to = Math.min(s.to_s, u.scales.x.max);
         const x0 = u.valToPos(s.from_s, "x", true);
@@ -232,15 +200,14 @@
           ctx.arc(px, py, 3.5 * dpr, 0, 2 * Math.PI);
           ctx.fill();
           const pct = s.overshoot_pct != null ? num(s.overshoot_pct) : "?";
-          ctx.fillText("overshoot " + pct + " %", px + 5 * dpr, py + (step >= 0 ? -5 : 14) * dpr);
+          // Inside the plot, below the "settled" labels along its top.
+          const ly = Math.min(top + height - 4 * dpr, Math.max(top + 26 * dpr, py + (step >= 0 ? -5 : 14) * dpr));
+          ctx.fillText("overshoot " + pct + " %", px + 5 * dpr, ly);
         }
       }
     });
   }
 
-  function width() {
-    return Math.max(480, Math.min(1200, document.documentElement.clientWidth - 48));
-  }
   const charts = [];
   window.addEventListener("resize", () => {
     for (const c of charts) c.setSize({ width: width(), height: c.height });
@@ -325,15 +292,20 @@
     const s = section("Events and faults", "events");
     const rows = [];
     for (const e of events) rows.push([e.t, "event", e.kind, e.source, e.detail]);
-    for (const w of faultWindows)
-      rows.push([w.from, "fault", w.name, "declared window to " + secs(w.to) + " s", "applied " + num(w.applied) + " times"]);
+    for (const w of faultWindows) {
+      const where = w.never_opened ? "never opened: its event " + w.after_event + " never came" :
+        "window " + secs(w.from) + " – " + (w.to != null ? secs(w.to) + " s" : "the end") +
+        (w.after_event ? " (after " + w.after_event + ")" : "");
+      rows.push([w.from != null ? w.from : Infinity, "fault", w.name, where, "applied " + num(w.applied) + " times"]);
+    }
     rows.sort((a, b) => a[0] - b[0]);
-    for (const r of rows) r[0] = secs(r[0]);
+    for (const r of rows) r[0] = r[0] === Infinity ? "—" : secs(r[0]);
     const shown = rows.slice(0, 200);
+    const total = (markers.event_count || 0) + faultWindows.length;
     if (rows.length === 0) s.appendChild(el("p", { text: "No events, no faults." }));
     else s.appendChild(table(["t (s)", "", "kind", "source", "detail"], shown, "events"));
-    if (rows.length > shown.length)
-      s.appendChild(el("p", { text: (rows.length - shown.length) + " more rows: events.jsonl and faults.jsonl hold them all." }));
+    if (total > shown.length)
+      s.appendChild(el("p", { text: (total - shown.length) + " more rows: events.jsonl and faults.jsonl hold them all." }));
   }
 
   // ---- the controller's loop ------------------------------------------------------------
@@ -372,7 +344,7 @@
       }
       const hist = el("div", { class: "plot", "data-kind": "histogram" });
       hist.appendChild(el("h3", { text: "Loop period histogram (ms)" + (outside > 0 ?
-        "; " + outside + " periods outside " + num(lo) + "–" + num(hi) + " ms are in the edge bins" : "") }));
+        "; " + outside + (outside === 1 ? " period" : " periods") + " outside " + num(lo) + "–" + num(hi) + " ms are in the edge bins" : "") }));
       loopBox.appendChild(hist);
       new uPlot({
         width: width(), height: 200,
@@ -425,21 +397,25 @@
   // ---- files ----------------------------------------------------------------------------
   {
     const s = section("Files", "files");
-    const rows = Object.entries(summary.files || {}).map(([name, f]) => [name,
-      f.complete ? "complete" : "incomplete", Object.entries(f)
-        .filter(([k]) => k !== "complete" && k !== "exists").map(([k, v]) => k + " = " + num(v)).join(", ")]);
-    s.appendChild(table(["file", "", ""], rows, "files"));
+    const read = data.read || {};
+    const now = {
+      "trace.csv": read.trace_rows != null ? read.trace_rows + " rows" : "",
+      "run.mcap": read.loop_periods != null ? read.loop_periods + " loop periods" : "",
+      "bus.pcapng": read.bus_messages != null ? read.bus_messages + " messages" : "",
+      "events.jsonl": read.events != null ? read.events + " events" : "",
+      "faults.jsonl": read.fault_applications != null ? read.fault_applications + " applications" : "",
+    };
+    const files = summary.files && typeof summary.files === "object" ? summary.files : {};
+    const rows = Object.entries(files).map(([name, f]) => [name,
+      f && f.complete ? "complete" : "incomplete", Object.entries(f || {})
+        .filter(([k]) => k !== "complete" && k !== "exists").map(([k, v]) => k + " = " + num(v)).join(", "),
+      now[name] || ""]);
+    s.appendChild(table(["file", "when the run ended", "(summary.json)", "read by this report"], rows, "files"));
   }
 
   // The charts are drawn after the first paint (the verdict and the tables show at once).
-  let finished = false;
-  const finish = () => {
-    if (finished) return;
-    finished = true;
+  window.hilPage.afterFirstPaint(() => {
     for (const f of later) f();
     state.ready = true;
-    document.body.setAttribute("data-ready", "1");
-  };
-  requestAnimationFrame(() => setTimeout(finish, 0));
-  setTimeout(finish, 200);  // a page opened in the background gets no animation frames
+  });
 })();
