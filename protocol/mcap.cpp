@@ -364,25 +364,32 @@ class RecordReader {
       std::uint64_t start = 0, end = 0, size = 0, records_length = 0;
       std::uint32_t crc = 0;
       std::string_view compression;
+      // The record's own length is the framing; a chunk whose inner lengths do not add up is
+      // damaged like one that fails its CRC-32: skipped, the records after it read on.
+      auto damaged = [&] {
+        if (result_.damaged_chunks++ == 0) result_.damage = "at byte " + std::to_string(offset);
+        return true;
+      };
       if (!c.u64(start) || !c.u64(end) || !c.u64(size) || !c.u32(crc) || !c.str(compression) ||
           !c.u64(records_length) || records_length != c.rest().size())
-        return fail(offset, "a Chunk record whose lengths do not add up");
+        return damaged();
       if (!compression.empty()) {
         ++result_.skipped_chunks;
         return true;
       }
       const std::string_view inner = c.rest();
-      if (size != inner.size())
-        return fail(offset, "an uncompressed Chunk whose size is not its records' length");
+      if (size != inner.size()) return damaged();
       if (crc != 0) {
         const auto actual = static_cast<std::uint32_t>(::crc32(
             0L, reinterpret_cast<const Bytef*>(inner.data()), static_cast<uInt>(inner.size())));
-        if (actual != crc) {  // the framing holds: skip this chunk, read on
-          if (result_.damaged_chunks++ == 0) result_.damage = "at byte " + std::to_string(offset);
-          return true;
-        }
+        if (actual != crc) return damaged();
+        return records(inner, offset + (content.size() - inner.size()), true);
       }
-      return records(inner, offset + (content.size() - inner.size()), true);
+      // No CRC to check: records that do not parse make the chunk damaged, not the file.
+      const std::string before = result_.error;
+      if (records(inner, offset + (content.size() - inner.size()), true)) return true;
+      result_.error = before;
+      return damaged();
     }
     if (opcode == kFooter && in_chunk) return fail(offset, "a Footer inside a Chunk");
     return true;  // Header, Schema, indexes, summary records: nothing a message needs

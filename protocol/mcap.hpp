@@ -105,9 +105,12 @@ struct ReadResult {
   std::uint64_t messages = 0;      ///< every message seen (before any error)
   bool footer = false;             ///< the file ended with a Footer and the closing magic
   std::size_t skipped_chunks = 0;  ///< compressed chunks (not read: no decompressor here)
-  std::size_t damaged_chunks = 0;  ///< chunks whose CRC-32 does not match (their messages skipped)
-  std::string damage;              ///< where the first damaged chunk is ("at byte N")
-  std::string error;  ///< "" if the file was whole; else what stopped it, at which byte
+  /// Chunks whose CRC-32 does not match, whose lengths do not add up, or (without a CRC) whose
+  /// records do not parse: skipped (a CRC-checked one whole; one without, after the messages
+  /// read from it before the damage).
+  std::size_t damaged_chunks = 0;
+  std::string damage;  ///< where the first damaged chunk is ("at byte N")
+  std::string error;   ///< "" if the file was whole; else what stopped it, at which byte
 };
 
 /// Reads an MCAP file (all of it in `file`) record by record from the start: Channel records

@@ -5,7 +5,7 @@
 # tests again under ASan+UBSan (clang), the bridge runtime's threaded tests under TSan (clang),
 # and each libFuzzer target for a bounded time.
 # Usage: scripts/test.sh [--quick]   (--quick: skip the sanitizer build and fuzzing)
-# Environment: HIL_FUZZ_SECONDS (default 45 per target).
+# Environment: HIL_FUZZ_SECONDS (default 40 per target: 8 targets keep CI under 30 min).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -60,8 +60,8 @@ if ((QUICK == 0)); then
   cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1 exit_race_tsan
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 run_ctest build-tsan -R bridge_threads
 
-  echo "== fuzzing (${HIL_FUZZ_SECONDS:-45} s per target) =="
-  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-45}"; then
+  echo "== fuzzing (${HIL_FUZZ_SECONDS:-40} s per target) =="
+  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-40}"; then
     passed=$((passed + 2))
   else
     failed=$((failed + 1))

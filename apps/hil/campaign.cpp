@@ -687,6 +687,7 @@ int campaign_report_command(const fs::path& dir, bool json, double fail_below, b
     std::cerr << "hil campaign report: the report files were not written: " << e.what() << "\n";
     return 3;
   }
+  if (!json) std::cout << "\nwritten: report.csv (every run), report_groups.csv, report.json\n";
   if (html) {
     if (const std::string problem = write_campaign_html(dir, report, built_in_report_assets());
         !problem.empty()) {

@@ -529,7 +529,6 @@ std::string report_text(const nlohmann::json& report) {
                                 : ", last passes at " + short_value(f["last_passing"])));
     }
   }
-  out += "\nwritten: report.csv (every run), report_groups.csv, report.json\n";
   return out;
 }
 

@@ -95,6 +95,7 @@ Trace read_trace(const fs::path& path, std::vector<std::string>& notes) {
     ++line;
     return true;
   };
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) at = 3;  // a UTF-8 byte order mark
   std::string_view header;
   if (!next_line(header)) {
     notes.push_back("trace.csv has no header line: no time plots");
@@ -212,7 +213,7 @@ json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
   std::size_t bad = 0;
   json events = json::array();
   std::size_t n_events = 0;
-  std::size_t untimed = 0;
+  std::size_t untimed = 0, lines_before = 0;
   for (const json& e : read_json_lines(dir / "events.jsonl", bad)) {
     if (!std::isfinite(number_or_nan(e, "t"))) {
       ++untimed;
@@ -229,6 +230,8 @@ json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
         fmt::format("events.jsonl has {} events: the first {} are marked", n_events, kMaxEvents));
   out["events"] = std::move(events);
   out["event_count"] = n_events;
+  out["event_lines"] = n_events + untimed + bad;
+  lines_before = n_events + untimed + bad;
   json instants = json::array();
   std::size_t n_faults = 0;
   if (fs::exists(dir / "faults.jsonl")) {
@@ -248,6 +251,7 @@ json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
                                 n_faults, kMaxFaultInstants));
   out["fault_instants"] = std::move(instants);
   out["fault_count"] = n_faults;
+  out["fault_lines"] = n_faults + untimed + bad - lines_before;
   if (bad > 0)
     notes.push_back(
         fmt::format("{} lines of events.jsonl/faults.jsonl are not JSON objects (left out)", bad));
@@ -259,18 +263,20 @@ json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
 
 /// Every loop period run.mcap's /loop topic holds. `summary` says whether the run wrote the file;
 /// `read` gets how many were read.
-json loop_periods(const fs::path& dir, const json& summary, std::vector<std::string>& notes,
-                  json& read) {
+json loop_periods(const fs::path& dir, const json& summary, bool mcap_on,
+                  std::vector<std::string>& notes, json& read) {
   const fs::path path = dir / "run.mcap";
   std::error_code ec;
   if (!fs::exists(path, ec)) {
     const json files = summary.value("files", json::object());
     const bool written = files.is_object() && files.contains("run.mcap") &&
                          files["run.mcap"].is_object() && files["run.mcap"].value("exists", false);
-    notes.push_back(written ? "run.mcap is gone (summary.json says the run wrote it): no "
-                              "loop-period histogram"
-                            : "the run wrote no run.mcap ([trace] mcap = false): no "
-                              "loop-period histogram");
+    notes.push_back(written   ? "run.mcap is gone (summary.json says the run wrote it): no "
+                                "loop-period histogram"
+                    : mcap_on ? "run.mcap is not there although the scenario asks for it (the "
+                                "run could not write it?): no loop-period histogram"
+                              : "the run wrote no run.mcap ([trace] mcap = false): no "
+                                "loop-period histogram");
     return nullptr;
   }
   if (!fs::is_regular_file(path, ec)) {
@@ -304,13 +310,13 @@ json loop_periods(const fs::path& dir, const json& summary, std::vector<std::str
     notes.push_back(fmt::format("run.mcap: {}; the {} loop periods before it are shown", r.error,
                                 period.size()));
   if (r.damaged_chunks > 0)
-    notes.push_back(
-        fmt::format("run.mcap: {} chunks fail their CRC-32 (the first {}); their messages are "
-                    "left out",
-                    r.damaged_chunks, r.damage));
+    notes.push_back(fmt::format(
+        "run.mcap: damaged chunks (CRC-32 or lengths): {}, the first {}; their messages are "
+        "left out",
+        r.damaged_chunks, r.damage));
   if (r.skipped_chunks > 0)
     notes.push_back(fmt::format(
-        "run.mcap: {} chunks are compressed, which this reader does not decompress; their loop "
+        "run.mcap: compressed chunks, which this reader does not decompress: {}; their loop "
         "periods are left out (hil writes uncompressed chunks: was the file recompressed?)",
         r.skipped_chunks));
   if (bad > 0)
@@ -631,8 +637,33 @@ json report_data(const ReportOptions& o, std::vector<std::string>& notes) {
   json markers = events_and_faults(dir, notes);
   read["events"] = markers["event_count"];
   read["fault_applications"] = markers["fault_count"];
-  json loop = loop_periods(dir, summary, notes, read);
+  read["event_lines"] = markers["event_lines"];
+  read["fault_lines"] = markers["fault_lines"];
+  json loop = loop_periods(dir, summary, scenario.trace_mcap, notes, read);
   json bus = bus_statistics(dir, scenario, duration, notes, read);
+  // A file cut at a record boundary reads as whole: what the run recorded says otherwise.
+  const json files = summary.value("files", json::object());
+  auto recorded = [&](const char* file) -> std::optional<std::uint64_t> {
+    if (!files.is_object() || !files.contains(file) || !files[file].is_object() ||
+        !files[file].contains("records") || !files[file]["records"].is_number_unsigned())
+      return std::nullopt;
+    return files[file]["records"].get<std::uint64_t>();
+  };
+  auto compare = [&](const char* file, const char* key, const char* what) {
+    const auto want = recorded(file);
+    if (!want || !read.contains(key) || !read[key].is_number()) return;
+    const auto got = read[key].get<std::uint64_t>();
+    if (got != *want)
+      notes.push_back(
+          fmt::format("{} has {} {} where summary.json recorded {} when the run "
+                      "ended: it was changed or cut since, and the report shows "
+                      "what it has now",
+                      file, got, what, *want));
+  };
+  compare("trace.csv", "trace_rows", "rows");
+  compare("bus.pcapng", "bus_messages", "messages");
+  compare("events.jsonl", "event_lines", "lines");
+  compare("faults.jsonl", "fault_lines", "lines");
   std::string name = fs::absolute(dir).lexically_normal().string();
   while (name.size() > 1 && name.back() == '/') name.pop_back();
   json data{{"title", fmt::format("{} — {}", scenario.name, fs::path(name).filename().string())},
@@ -766,7 +797,15 @@ json campaign_page_data(const fs::path& dir, const json& report) {
     std::error_code ec;
     fs::path rel = fs::relative(run_dir, dir, ec);
     if (ec || rel.empty()) rel = fs::path(run_dir);
-    links.push_back(fs::exists(fs::path(run_dir) / "report.html", ec)
+    // Its report only if the run has a verdict that counts and the report was written after
+    // its summary: never another run's report, or one of an earlier attempt.
+    const std::string result = r.value("result", "");
+    const fs::path html = fs::path(run_dir) / "report.html";
+    const bool counts = result == "PASS" || result == "FAIL" || result == "INVALID";
+    std::error_code e1, e2;
+    const auto html_time = fs::last_write_time(html, e1);
+    const auto summary_time = fs::last_write_time(fs::path(run_dir) / "summary.json", e2);
+    links.push_back(counts && !e1 && !e2 && html_time >= summary_time
                         ? (rel / "report.html").generic_string()
                         : rel.generic_string() + "/");
   }
@@ -777,12 +816,12 @@ json campaign_page_data(const fs::path& dir, const json& report) {
       command += (command.empty() ? "" : " ") + w.get<std::string>();
     cases.push_back({{"scenario", c.value("scenario_name", "")}, {"command", command}});
   }
-  return {{"title", fmt::format("campaign {}", report.value("campaign", std::string("?")))},
-          {"report", js_safe(report)},
-          {"sweeps", campaign.value("sweeps", json::array())},
-          {"cases", std::move(cases)},
-          {"monte_carlo_n", campaign.value("monte_carlo_n", 0)},
-          {"links", std::move(links)}};
+  return js_safe({{"title", fmt::format("campaign {}", report.value("campaign", std::string("?")))},
+                  {"report", report},
+                  {"sweeps", campaign.value("sweeps", json::array())},
+                  {"cases", std::move(cases)},
+                  {"monte_carlo_n", campaign.value("monte_carlo_n", 0)},
+                  {"links", std::move(links)}});
 }
 
 std::string campaign_html(const json& data, const ReportAssets& assets) {

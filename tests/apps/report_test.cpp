@@ -106,7 +106,7 @@ TEST_F(ReportData, PlantPlotsStepsAndCommands) {
   EXPECT_TRUE(std::isnan(data["trace"]["values"][5][1].get<double>()));  // nan: null in the page
   EXPECT_EQ(data["trace"]["values"][0].size(), 4u);                      // the cut line is left out
   EXPECT_TRUE(has_note(notes, "trace.csv ends inside line 6"));
-  EXPECT_TRUE(has_note(notes, "the run wrote no run.mcap"));
+  EXPECT_TRUE(has_note(notes, "run.mcap is not there although the scenario asks for it"));
   EXPECT_TRUE(has_note(notes, "bus.pcapng"));
   EXPECT_TRUE(has_note(notes, "1 lines of events.jsonl/faults.jsonl are not JSON objects"));
   ASSERT_EQ(data["markers"]["events"].size(), 1u);

@@ -223,6 +223,14 @@ class ReportTest(unittest.TestCase):
         self.assertTrue(any("trace.csv ends inside line" in n for n in data["notes"]))
         self.assertEqual(len(data["trace"]["values"][0]), trace_rows(out) - 1)
         self.assertIsNone(data["loop"])
+        # Cut at a row's end, the file reads as whole: summary.json's count says otherwise.
+        with open(trace) as f:
+            lines = f.readlines()
+        with open(trace, "w") as f:
+            f.writelines(lines[:501])
+        p = run(["report", out])
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("trace.csv has 500 rows where summary.json recorded 1001", p.stderr)
 
     def test_a_report_that_cannot_be_written_is_an_error(self):
         out = os.path.join(self.tmp, "blocked")
@@ -394,12 +402,15 @@ class CampaignReportTest(unittest.TestCase):
     def test_an_incomplete_campaign_says_so(self):
         copy = os.path.join(self.tmp, "incomplete")
         shutil.copytree(self.dir, copy)
+        self.assertEqual(run(["report", os.path.join(copy, "runs", "00003")]).returncode, 0)
         os.remove(os.path.join(copy, "runs", "00003", "summary.json"))
         p = run(["campaign", "report", copy, "--html"])
         self.assertEqual(p.returncode, 1, p.stdout + p.stderr)  # incomplete
         seen = browse(os.path.join(copy, "report.html"), os.path.join(self.tmp, "incomplete.png"))
         self.assertTrue(seen["verdict"].startswith("INCOMPLETE: 1 of 24 runs"), seen["verdict"])
         self.assertEqual(seen["page_errors"], [])
+        # The run without a verdict links to its directory, not to the report it had before.
+        self.assertEqual(embedded(os.path.join(copy, "report.html"))["links"][3], "runs/00003/")
 
 
 if __name__ == "__main__":

@@ -72,6 +72,31 @@ TEST(McapReader, AChunkThatFailsItsCrcIsSkippedAndTheRestRead) {
   for (const Seen& m : seen) EXPECT_NE(m.data, "{\"i\":8}");  // the message as damaged is not
 }
 
+TEST(McapReader, AChunkWhoseLengthsDoNotAddUpIsSkipped) {
+  std::string file = sample_file(256, 100);
+  ReadResult whole;
+  const std::size_t total = read_all(file, whole).size();
+  // The second Chunk record (the first names the channels). Its uncompressed_size (after opcode,
+  // length, start and end times) is not covered by the CRC.
+  std::size_t at = kMagic.size(), chunks = 0;
+  for (;;) {
+    ASSERT_LT(at + 9, file.size());
+    if (file[at] == '\x06' && ++chunks == 2) break;
+    std::uint64_t length = 0;
+    for (int i = 0; i < 8; ++i)
+      length |= static_cast<std::uint64_t>(static_cast<unsigned char>(file[at + 1 + i])) << (8 * i);
+    at += 9 + length;
+  }
+  file[at + 9 + 16 + 7] = '\x7f';  // uncompressed_size's top byte
+  ReadResult r;
+  const auto seen = read_all(file, r);
+  EXPECT_EQ(r.error, "");
+  EXPECT_TRUE(r.footer);
+  EXPECT_EQ(r.damaged_chunks, 1u);
+  EXPECT_LT(seen.size(), total);
+  EXPECT_GT(seen.size(), 0u);
+}
+
 TEST(McapReader, AFileCutAnywhereGivesItsWholeChunksAndSaysSo) {
   const std::string file = sample_file(256, 60);
   ReadResult whole;

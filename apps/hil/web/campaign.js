@@ -49,17 +49,27 @@
     const counts = rep.counts || {};
     const pr = rep.pass_rate || {};
     const judged = pr.judged || 0;
-    let cls, text;
-    if (!rep.complete) {
-      cls = "incomplete";
-      text = "INCOMPLETE: " + ((counts.missing || 0) + (counts.refused || 0)) + " of " +
-        (rep.runs_planned || 0) + " runs have no verdict that counts (missing " + (counts.missing || 0) +
-        ", refused " + (counts.refused || 0) + "); the figures below are of the runs that have one";
+    // Everything that makes the figures less than the plan asked for, as `hil campaign report`
+    // names it on the terminal: first, and in the headline's colour.
+    const problems = [];
+    const without = (counts.missing || 0) + (counts.refused || 0);
+    if (!rep.complete || without > 0)
+      problems.push("INCOMPLETE: " + without + " of " + (rep.runs_planned || 0) +
+        " runs have no verdict that counts (missing " + (counts.missing || 0) + ", refused " +
+        (counts.refused || 0) + "); the figures below are of the runs that have one");
+    for (const m of rep.mixed_inputs || []) problems.push("MIXED INPUTS: " + m);
+    if (rep.foreign_runs > 0)
+      problems.push("FOREIGN: " + rep.foreign_runs + " run directories hold another plan's or another run's files (counted as without a verdict)");
+    if (counts.invalid > 0)
+      problems.push("INVALID: " + counts.invalid + " runs could not be judged as asked (a fault that did not act, a refused call): they are neither passes nor failures, and left out of every rate");
+    if (problems.length > 0) {
+      const box = el("div", { class: "verdict incomplete", id: "verdict" });
+      problems.forEach((t, i) => { if (i > 0) box.appendChild(el("br")); box.appendChild(document.createTextNode(t)); });
+      head.appendChild(box);
     } else {
-      cls = "campaign";
-      text = "complete: every one of the " + (rep.runs_planned || 0) + " runs has its verdict";
+      head.appendChild(el("div", { class: "verdict campaign", id: "verdict" },
+        "complete: every one of the " + (rep.runs_planned || 0) + " runs has its verdict"));
     }
-    head.appendChild(el("div", { class: "verdict " + cls, id: "verdict" }, text));
     head.appendChild(el("p", { id: "pass-rate", text:
       "pass " + (pr.pass || 0) + " of " + judged + " judged runs" +
       (judged > 0 ? " (" + pct(pr.rate) + ", 95 % interval " + pct(pr.wilson95[0]) + " – " + pct(pr.wilson95[1]) + ")" : "") +
@@ -94,7 +104,8 @@
         String(g.invalid), String(g.missing + (g.refused || 0)), pct(g.pass_rate),
         g.pass_rate == null ? "—" : pct(g.wilson95[0]) + " – " + pct(g.wilson95[1]), bar];
     });
-    s.appendChild(table([...keys, "runs", "pass", "fail", "invalid", "missing", "pass rate", "95 % interval", ""], rows, "groups"));
+    s.appendChild(el("div", { class: "wide" },
+      table([...keys, "runs", "pass", "fail", "invalid", "missing", "pass rate", "95 % interval", ""], rows, "groups")));
   }
 
   // ---- heat maps ----------------------------------------------------------------------
@@ -105,7 +116,7 @@
     for (let c = 0; c < ncases; c++) {
       for (let i = 0; i < sweeps.length; i++) {
         for (let j = i + 1; j < sweeps.length; j++) {
-          const cells = sweeps[i].points.map(() => sweeps[j].points.map(() => ({ pass: 0, judged: 0, missing: 0 })));
+          const cells = sweeps[i].points.map(() => sweeps[j].points.map(() => ({ pass: 0, judged: 0, missing: 0, invalid: 0 })));
           groups.forEach((g, gi) => {
             const p = place(gi);
             if (p.case !== c) return;
@@ -113,6 +124,7 @@
             cell.pass += g.pass;
             cell.judged += g.pass + g.fail;
             cell.missing += g.missing + (g.refused || 0);
+            cell.invalid += g.invalid || 0;
           });
           const others = sweeps.filter((_, k) => k !== i && k !== j).map(axisLabel);
           const title = axisLabel(sweeps[i]) + " × " + axisLabel(sweeps[j]) +
@@ -124,13 +136,18 @@
           cells.forEach((row, ri) => {
             t.appendChild(el("tr", {}, el("th", { text: pointLabel(sweeps[i].points[ri]) }),
               ...row.map((cell) => {
-                if (cell.judged === 0) return el("td", { class: "empty", text: cell.missing > 0 ? "missing" : "—" });
+                const marks = (cell.missing ? " *" : "") + (cell.invalid ? " †" : "");
+                const more = (cell.missing ? ", " + cell.missing + " without a verdict" : "") +
+                  (cell.invalid ? ", " + cell.invalid + " INVALID" : "");
+                if (cell.judged === 0)
+                  return el("td", { class: "empty", title: "no judged run" + more,
+                    text: (cell.missing ? "missing" : cell.invalid ? "invalid" : "—") + marks });
                 const r = cell.pass / cell.judged;
                 // Red (0) to green (1) through yellow.
                 const hue = Math.round(120 * r);
                 return el("td", { style: "background:hsl(" + hue + ",70%,72%)",
-                  title: cell.pass + " of " + cell.judged + " passed" + (cell.missing ? ", " + cell.missing + " missing" : ""),
-                  text: pct(r) + (cell.missing ? " *" : "") });
+                  title: cell.pass + " of " + cell.judged + " judged runs passed" + more,
+                  text: pct(r) + marks });
               })));
           });
           s.appendChild(t);
@@ -143,7 +160,7 @@
     if (drawn === 0)
       s.appendChild(el("p", { text: "The plan sweeps fewer than two axes: no heat map." }));
     else
-      s.appendChild(el("p", { class: "note", text: "* some runs of the cell have no verdict yet (missing or refused)." }));
+      s.appendChild(el("p", { class: "note", text: "* some runs of the cell have no verdict that counts (missing or refused); † some are INVALID (left out of the rate)." }));
   }
 
   // ---- charts --------------------------------------------------------------------------
@@ -155,6 +172,8 @@
     const box = el("div", { class: "plot", "data-kind": kind });
     box.appendChild(el("h3", { text: title }));
     container.appendChild(box);
+    // The y axis wide enough for its label (the title above names the metric in full).
+    if (opts.axes && opts.axes[1]) opts.axes[1] = Object.assign({ size: 70, labelSize: 20 }, opts.axes[1]);
     new uPlot(Object.assign({ width: width(), height: 220, scales: { x: { time: false } } }, opts), columns, box);
     state.plots.push({ title: title, kind: kind, points: points });
   }
@@ -172,19 +191,20 @@
             .map((r) => [r.params[k], r.metrics[m], r.result]).sort((a, b) => a[0] - b[0]);
           if (pts.length === 0) continue;
           chart(box, m + " against " + k, "scatter", {
-            axes: [{ label: k }, { label: m }],
+            axes: [{ label: k }, { label: m.length <= 24 ? m : "value (see the title)" }],
             scales: { x: { time: false, range: (u, lo, hi) => {
               const pad = hi > lo ? 0.04 * (hi - lo) : Math.max(1e-9, Math.abs(lo) * 0.05 || 1);
               return [lo - pad, hi + pad];
             } } },
+            // Drawn in this order: a failure is never hidden under a pass or an INVALID run.
             series: [{ label: k },
+              { label: "INVALID", stroke: "#c99a1c", paths: () => null, points: { show: true, size: 9, fill: "#f0d488" } },
               { label: "PASS", stroke: "#2e7d32", paths: () => null, points: { show: true, size: 6, fill: "#2e7d32" } },
-              { label: "FAIL", stroke: "#c0392b", paths: () => null, points: { show: true, size: 6, fill: "#c0392b" } },
-              { label: "INVALID", stroke: "#c99a1c", paths: () => null, points: { show: true, size: 6, fill: "#c99a1c" } }],
+              { label: "FAIL", stroke: "#c0392b", paths: () => null, points: { show: true, size: 6, fill: "#c0392b" } }],
           }, [pts.map((p) => p[0]),
+            pts.map((p) => (p[2] === "INVALID" ? p[1] : null)),
             pts.map((p) => (p[2] === "PASS" ? p[1] : null)),
-            pts.map((p) => (p[2] === "FAIL" ? p[1] : null)),
-            pts.map((p) => (p[2] === "INVALID" ? p[1] : null))], pts.length);
+            pts.map((p) => (p[2] === "FAIL" ? p[1] : null))], pts.length);
         }
       }
     });
@@ -194,6 +214,8 @@
     const s = section("ECDFs of the metrics", "ecdf");
     const box = el("div", {});
     s.appendChild(box);
+    if (metricNames.length === 0)
+      box.appendChild(el("p", { text: "The runs' summaries have no metrics (this rig reports none yet)." }));
     later.push(() => {
       const ncases = Math.max(1, cases.length);
       for (const m of metricNames) {
@@ -213,9 +235,9 @@
           let k = 0;
           columns.push(xs.map((x) => { while (k < v.length && v[k] <= x) k++; return v.length ? k / v.length : null; }));
           series.push({ label: (caseName(c) || "all runs") + " (" + v.length + ")", stroke: palette[c % palette.length],
-            width: 1.5, paths: uPlot.paths.stepped({ align: 1 }) });
+            width: 1.5, paths: uPlot.paths.stepped({ align: 1 }), points: { show: false } });
         });
-        chart(box, "ECDF of " + m, "ecdf", { axes: [{ label: m }, { label: "fraction of runs ≤" }],
+        chart(box, "ECDF of " + m, "ecdf", { axes: [{ label: m }, { label: "fraction at most x" }],
           scales: { x: { time: false }, y: { range: [0, 1] } }, series: series }, columns,
           byCase.reduce((n, v) => n + v.length, 0));
       }
@@ -246,10 +268,11 @@
   {
     const s = section("Every run", "runs");
     const shown = runs.slice(0, 3000);
-    const varying = (rep.param_names || []).filter((k) => k !== "run.seed");
+    const varying = rep.param_names || [];
     const rows = shown.map((r) => [link(r.index), r.result || "—", (r.causes || []).join(", "),
       ...varying.map((k) => num((r.params || {})[k])), ...metricNames.map((m) => num((r.metrics || {})[m]))]);
-    s.appendChild(table(["", "verdict", "causes", ...varying, ...metricNames], rows, "runs"));
+    s.appendChild(el("div", { class: "wide" },
+      table(["", "verdict", "causes", ...varying, ...metricNames], rows, "runs")));
     if (runs.length > shown.length)
       s.appendChild(el("p", { text: (runs.length - shown.length) + " more runs: report.csv lists them all." }));
   }
