@@ -150,6 +150,24 @@ Trace read_trace(const fs::path& path, std::vector<std::string>& notes) {
         out += fmt::format("{}{} ({})", out.empty() ? "" : ", ", trace.columns[c], counts[c]);
     return out;
   };
+  for (std::size_t c = 0; c < trace.columns.size(); ++c)
+    for (std::size_t d = 0; d < c; ++d)
+      if (trace.columns[c] == trace.columns[d]) {
+        notes.push_back(
+            fmt::format("trace.csv names column \"{}\" twice (columns {} and {}); "
+                        "a plot of it shows the first",
+                        trace.columns[c], d + 1, c + 1));
+        break;
+      }
+  if (!trace.values.empty()) {
+    const std::vector<double>& t = trace.values.front();
+    for (std::size_t i = 1; i < t.size(); ++i)
+      if (t[i] < t[i - 1]) {
+        notes.push_back(fmt::format("trace.csv's time goes backwards at row {} ({} after {})",
+                                    i + 1, t[i], t[i - 1]));
+        break;
+      }
+  }
   if (const std::string l = list(not_numbers); !l.empty())
     notes.push_back(fmt::format("trace.csv cells that are not numbers, shown as gaps: {}", l));
   if (const std::string l = list(not_finite); !l.empty())
@@ -445,7 +463,12 @@ json plots_of(const Trace& trace, const emulator::Scenario& scenario, const json
               const std::vector<std::vector<std::string>>& requested,
               std::vector<std::string>& notes) {
   json plots = json::array();
-  if (trace.columns.empty()) return plots;
+  if (trace.columns.empty()) {
+    if (!requested.empty())  // asked for, and there is nothing to plot it from
+      throw std::runtime_error(fmt::format("--plot {}: the run directory has no readable trace.csv",
+                                           fmt::join(requested.front(), ",")));
+    return plots;
+  }
   std::vector<std::string> missing;
   auto add = [&](std::string title, std::string unit, double scale, json series, std::string kind) {
     if (series.empty()) return;

@@ -133,17 +133,20 @@ TEST_F(ReportData, ColumnsAskedForAndPlantSignalNames) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("no column \"x.no_such\""), std::string::npos) << e.what();
   }
+  fs::remove(dir_ / "trace.csv");  // nothing to plot a column from: an error too
+  EXPECT_THROW((void)report_data(o, notes), std::runtime_error);
   EXPECT_THROW((void)plot_columns({"a,,b"}), std::invalid_argument);
   EXPECT_THROW((void)plot_columns({""}), std::invalid_argument);
 }
 
 TEST_F(ReportData, OddCellsAndLinesAreSaidNotHidden) {
-  // CRLF line ends, spaces and '+' around numbers, a word, an out-of-range value, then a row
-  // with too many cells: the trace ends before it, and no "cut short" is claimed.
+  // A UTF-8 BOM, CRLF line ends, spaces and '+' around numbers, time going back, a word, an
+  // out-of-range value, then a row with too many cells: the trace ends before it, and no "cut
+  // short" is claimed.
   write(dir_ / "trace.csv",
-        "t_s,x.gap_m,sensor.volts\r\n"
-        "0.0, 0.008 ,+5.0\r\n"
-        "0.1,abc,1e400\r\n"
+        "\xEF\xBB\xBFt_s,x.gap_m,sensor.volts\r\n"
+        "0.1, 0.008 ,+5.0\r\n"
+        "0.0,abc,1e400\r\n"
         "0.2,0.007,6.0,9\r\n"
         "0.3,0.007,6.0\r\n");
   write(dir_ / "events.jsonl",
@@ -160,6 +163,7 @@ TEST_F(ReportData, OddCellsAndLinesAreSaidNotHidden) {
   EXPECT_FALSE(has_note(notes, "cut short"));
   EXPECT_TRUE(has_note(notes, "cells that are not numbers, shown as gaps: x.gap_m (1)"));
   EXPECT_TRUE(has_note(notes, "not finite (nan, inf), shown as gaps: sensor.volts (1)"));
+  EXPECT_TRUE(has_note(notes, "trace.csv's time goes backwards at row 2 (0 after 0.1)"));
   // A field of the wrong type is shown as its JSON; a line without a numeric t is left out, said.
   ASSERT_EQ(data["markers"]["events"].size(), 1u);
   EXPECT_EQ(data["markers"]["events"][0]["kind"], "5");
