@@ -226,57 +226,50 @@ std::string text_of(const json& j, const char* key) {
   return it->is_string() ? it->get<std::string>() : it->dump();
 }
 
-json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
-  json out = json::object();
-  std::size_t bad = 0;
-  json events = json::array();
-  std::size_t n_events = 0;
-  std::size_t untimed = 0, lines_before = 0;
-  for (const json& e : read_json_lines(dir / "events.jsonl", bad)) {
-    if (!std::isfinite(number_or_nan(e, "t"))) {
+/// The timed lines of one JSON-lines file (events.jsonl, faults.jsonl) as markers with `fields`
+/// as text, the first `cap` of them; `lines` counts every line read, `timed` those with a
+/// numeric t. Lines that are not objects, or have no numeric t, are noted.
+struct Markers {
+  json entries = json::array();
+  std::size_t timed = 0, lines = 0;
+};
+Markers read_markers(const fs::path& path, std::size_t cap,
+                     std::initializer_list<const char*> fields, const char* what,
+                     std::vector<std::string>& notes) {
+  Markers m;
+  std::size_t bad = 0, untimed = 0;
+  for (const json& line : read_json_lines(path, bad)) {
+    const double t = number_or_nan(line, "t");
+    if (!std::isfinite(t)) {
       ++untimed;
       continue;
     }
-    if (++n_events > kMaxEvents) continue;
-    events.push_back({{"t", number_or_nan(e, "t")},
-                      {"kind", text_of(e, "kind")},
-                      {"source", text_of(e, "source")},
-                      {"detail", text_of(e, "detail")}});
+    if (++m.timed > cap) continue;
+    json entry{{"t", t}};
+    for (const char* f : fields) entry[f] = text_of(line, f);
+    m.entries.push_back(std::move(entry));
   }
-  if (n_events > kMaxEvents)
-    notes.push_back(
-        fmt::format("events.jsonl has {} events: the first {} are marked", n_events, kMaxEvents));
-  out["events"] = std::move(events);
-  out["event_count"] = n_events;
-  out["event_lines"] = n_events + untimed + bad;
-  lines_before = n_events + untimed + bad;
-  json instants = json::array();
-  std::size_t n_faults = 0;
-  if (fs::exists(dir / "faults.jsonl")) {
-    for (const json& f : read_json_lines(dir / "faults.jsonl", bad)) {
-      if (!std::isfinite(number_or_nan(f, "t"))) {
-        ++untimed;
-        continue;
-      }
-      if (++n_faults > kMaxFaultInstants) continue;
-      instants.push_back({{"t", number_or_nan(f, "t")},
-                          {"fault", text_of(f, "fault")},
-                          {"effect", text_of(f, "effect")}});
-    }
-  }
-  if (n_faults > kMaxFaultInstants)
-    notes.push_back(fmt::format("faults.jsonl has {} applications: the first {} are marked",
-                                n_faults, kMaxFaultInstants));
-  out["fault_instants"] = std::move(instants);
-  out["fault_count"] = n_faults;
-  out["fault_lines"] = n_faults + untimed + bad - lines_before;
+  m.lines = m.timed + untimed + bad;
+  const std::string name = path.filename().string();
+  if (m.timed > cap)
+    notes.push_back(fmt::format("{} has {} {}: the first {} are marked", name, m.timed, what, cap));
   if (bad > 0)
-    notes.push_back(
-        fmt::format("{} lines of events.jsonl/faults.jsonl are not JSON objects (left out)", bad));
+    notes.push_back(fmt::format("{} lines of {} are not JSON objects (left out)", bad, name));
   if (untimed > 0)
-    notes.push_back(fmt::format(
-        "{} lines of events.jsonl/faults.jsonl have no numeric \"t\" (left out)", untimed));
-  return out;
+    notes.push_back(fmt::format("{} lines of {} have no numeric \"t\" (left out)", untimed, name));
+  return m;
+}
+
+json events_and_faults(const fs::path& dir, std::vector<std::string>& notes) {
+  Markers events =
+      read_markers(dir / "events.jsonl", kMaxEvents, {"kind", "source", "detail"}, "events", notes);
+  Markers faults;
+  if (fs::exists(dir / "faults.jsonl"))
+    faults = read_markers(dir / "faults.jsonl", kMaxFaultInstants, {"fault", "effect"},
+                          "applications", notes);
+  return {{"events", std::move(events.entries)}, {"event_count", events.timed},
+          {"event_lines", events.lines},         {"fault_instants", std::move(faults.entries)},
+          {"fault_count", faults.timed},         {"fault_lines", faults.lines}};
 }
 
 /// Every loop period run.mcap's /loop topic holds. `summary` says whether the run wrote the file;

@@ -108,7 +108,7 @@ TEST_F(ReportData, PlantPlotsStepsAndCommands) {
   EXPECT_TRUE(has_note(notes, "trace.csv ends inside line 6"));
   EXPECT_TRUE(has_note(notes, "run.mcap is not there although the scenario asks for it"));
   EXPECT_TRUE(has_note(notes, "bus.pcapng"));
-  EXPECT_TRUE(has_note(notes, "1 lines of events.jsonl/faults.jsonl are not JSON objects"));
+  EXPECT_TRUE(has_note(notes, "1 lines of events.jsonl are not JSON objects"));
   ASSERT_EQ(data["markers"]["events"].size(), 1u);
   EXPECT_EQ(data["markers"]["events"][0]["t"], 0.25);
   EXPECT_TRUE(data["loop"].is_null());
@@ -168,7 +168,7 @@ TEST_F(ReportData, OddCellsAndLinesAreSaidNotHidden) {
   ASSERT_EQ(data["markers"]["events"].size(), 1u);
   EXPECT_EQ(data["markers"]["events"][0]["kind"], "5");
   EXPECT_EQ(data["markers"]["events"][0]["detail"], "{\"a\":1}");
-  EXPECT_TRUE(has_note(notes, "1 lines of events.jsonl/faults.jsonl have no numeric \"t\""));
+  EXPECT_TRUE(has_note(notes, "1 lines of events.jsonl have no numeric \"t\""));
   EXPECT_EQ(data["read"]["trace_rows"], 2);
 }
 
