@@ -161,9 +161,10 @@ Engine::Engine(const Scenario& scenario, EngineOptions options)
     recorder_ = std::make_unique<Recorder>(*world_, *options_.trace_path);
     if (options_.stop_at_duration)
       recorder_->set_end(duration_);  // a plain server traces until stopped
-    if (options_.mcap_path && scenario_.trace_mcap) {
-      mcap_ = std::make_unique<McapLog>(*options_.mcap_path, *world_, recorder_->column_names(),
-                                        epoch_ns_);
+    const bool file = options_.mcap_path && scenario_.trace_mcap;
+    if (file || options_.live) {
+      mcap_ = std::make_unique<McapLog>(file ? options_.mcap_path : std::nullopt, *world_,
+                                        recorder_->column_names(), epoch_ns_, options_.live);
       recorder_->on_row(
           [this](const Recorder::Row& row) { mcap_->row(row.t.count(), row.values, row.text); });
     }
@@ -202,6 +203,7 @@ wire::HelloReply Engine::hello() const {
       scenario_.cpu_time == "fixed" ? wire::TimeConfig::kFixedCost : wire::TimeConfig::kMeasured;
   t.call_cost_ns = scenario_.call_cost_ns;
   t.cpu_scale = scenario_.cpu_scale;
+  t.pace = virtual_ ? options_.pace : 0.0;
   return h;
 }
 
@@ -291,23 +293,25 @@ void Engine::note_failure(const std::string& source, std::string_view kind, std:
 }
 
 void Engine::write_event(const Event& e) {
-  if (events_) {
+  if (events_ || mcap_) {
     const std::string line =
         nlohmann::json{
             {"t", seconds(e.time)}, {"source", e.source}, {"kind", e.kind}, {"detail", e.detail}}
             .dump() +
         "\n";
-    events_->append(line, seconds(e.time));
-    events_->flush();  // rare, and the record a user looks for first
+    if (events_) {
+      events_->append(line, seconds(e.time));
+      events_->flush();  // rare, and the record a user looks for first
+    }
     if (mcap_) mcap_->event(e.time.count(), std::string_view(line).substr(0, line.size() - 1));
   }
   if (options_.on_event) options_.on_event(e);
 }
 
 void Engine::write_fault(const FaultRecord& r) {
-  if (!faults_) return;
+  if (!faults_ && !mcap_) return;
   const std::string line = fault_record_line(r);
-  faults_->append(line + "\n", seconds(r.time));
+  if (faults_) faults_->append(line + "\n", seconds(r.time));
   if (mcap_) mcap_->fault(r.time.count(), line);
 }
 
@@ -332,7 +336,7 @@ nlohmann::json Engine::files() const {
   };
   if (recorder_) describe(recorder_->trace());
   if (pcap_) describe(*pcap_);
-  if (mcap_) describe(mcap_->file());
+  if (mcap_ && mcap_->file()) describe(*mcap_->file());
   if (events_) describe(*events_);
   if (faults_) describe(*faults_);
   return out;
@@ -343,7 +347,7 @@ std::string Engine::write_error() const {
   if (pcap_ && !pcap_->error().empty()) return pcap_->error();
   if (events_ && !events_->error().empty()) return events_->error();
   if (faults_ && !faults_->error().empty()) return faults_->error();
-  if (mcap_ && !mcap_->file().error().empty()) return mcap_->file().error();
+  if (mcap_ && mcap_->file() && !mcap_->file()->error().empty()) return mcap_->file()->error();
   return "";
 }
 

@@ -53,11 +53,17 @@ struct EngineOptions {
     if (std::filesystem::exists(dir / "faults.replay.jsonl", ec))
       replay_faults = dir / "faults.replay.jsonl";
   }
+  /// The live view (`hil run --live`): run.mcap's topics and messages as they are written, and
+  /// the run's clock. Needs a trace (trace_path); owned by the caller, outlives the engine.
+  TopicFeed* live = nullptr;
   /// Called for every device/plant event as it happens (the server logs them).
   std::function<void(const Event&)> on_event;
   /// Virtual time: tell clients the run's duration, so their bridge stops them there (`hil run`).
   /// A plain `hil serve` has no end: its clients are never stopped by the clock.
   bool stop_at_duration = true;
+  /// Virtual time: the clients' bridges run it at most `pace` × real time (TimeConfig::pace; 0:
+  /// as fast as it goes).
+  double pace = 0.0;
   /// Wall time: when engine time 0 was (default: when the engine is made).
   std::optional<std::chrono::steady_clock::time_point> start;
 };

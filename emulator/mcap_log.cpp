@@ -56,15 +56,35 @@ std::string json_string(std::string_view s) {
 
 }  // namespace
 
-McapLog::McapLog(const std::filesystem::path& path, const World& world,
-                 const std::vector<std::string>& columns, std::uint64_t epoch_ns)
-    : file_(path), epoch_ns_(epoch_ns) {
-  writer_ = std::make_unique<protocol::mcap::Writer>(
-      [this](std::string_view bytes) { file_.append(bytes, last_s_); }, "", "hil-bridge");
+std::uint16_t McapLog::add_topic(const std::string& topic, const std::string& schema_name,
+                                 const std::string& schema) {
+  const std::uint16_t id =
+      writer_ ? writer_->add_channel(writer_->add_schema(schema_name, "jsonschema", schema), topic,
+                                     "json")
+              : next_channel_++;  // as the file's: 0, 1, …
+  if (feed_) feed_->channel(id, topic, schema_name, schema);
+  return id;
+}
+
+void McapLog::send(std::uint16_t channel, std::int64_t t_ns, std::string_view payload) {
+  const std::uint64_t log_ns = epoch_ns_ + static_cast<std::uint64_t>(t_ns);
+  if (writer_) writer_->message(channel, log_ns, payload);
+  if (feed_) feed_->message(channel, log_ns, payload);
+  ++messages_;
+}
+
+McapLog::McapLog(const std::optional<std::filesystem::path>& path, const World& world,
+                 const std::vector<std::string>& columns, std::uint64_t epoch_ns, TopicFeed* feed)
+    : feed_(feed), epoch_ns_(epoch_ns) {
   const Scenario& s = world.scenario();
-  writer_->add_metadata(
-      "hil-bridge",
-      {{"scenario", s.name}, {"epoch_ns", std::to_string(epoch_ns)}, {"time_mode", s.time_mode}});
+  if (path) {
+    file_.emplace(*path);
+    writer_ = std::make_unique<protocol::mcap::Writer>(
+        [this](std::string_view bytes) { file_->append(bytes, last_s_); }, "", "hil-bridge");
+    writer_->add_metadata(
+        "hil-bridge",
+        {{"scenario", s.name}, {"epoch_ns", std::to_string(epoch_ns)}, {"time_mode", s.time_mode}});
+  }
   // One topic per signal group ("x.tilt_rad" -> /plant/state, key tilt_rad), in the order
   // the trace's columns first name them.
   std::map<std::string, std::size_t> group_of;
@@ -93,9 +113,7 @@ McapLog::McapLog(const std::filesystem::path& path, const World& world,
                                         : "device/" + n;
     std::string title = "hil." + path;
     std::replace(title.begin(), title.end(), '/', '.');
-    const auto schema =
-        writer_->add_schema(title, "jsonschema", object_schema(title, properties[g]));
-    groups_[g].channel = writer_->add_channel(schema, "/" + path, "json");
+    groups_[g].channel = add_topic("/" + path, title, object_schema(title, properties[g]));
   }
   const nlohmann::json bus_properties{
       {"bus", {{"type", "integer"}}},
@@ -106,34 +124,32 @@ McapLog::McapLog(const std::filesystem::path& path, const World& world,
       {"text", {{"type", "string"}, {"description", "registers and values (hil pcap decode)"}}},
       {"comment", {{"type", "string"}, {"description", "what failed, if it did"}}}};
   bus_channel_ =
-      writer_->add_channel(writer_->add_schema("hil.bus_message", "jsonschema",
-                                               object_schema("hil.bus_message", bus_properties)),
-                           "/bus", "json");
+      add_topic("/bus", "hil.bus_message", object_schema("hil.bus_message", bus_properties));
   const nlohmann::json event_properties{{"source", {{"type", "string"}}},
                                         {"kind", {{"type", "string"}}},
                                         {"detail", {{"type", "string"}}}};
-  events_channel_ = writer_->add_channel(
-      writer_->add_schema("hil.event", "jsonschema", object_schema("hil.event", event_properties)),
-      "/events", "json");
+  events_channel_ = add_topic("/events", "hil.event", object_schema("hil.event", event_properties));
   const nlohmann::json fault_properties{
       {"seq", {{"type", "integer"}}},   {"fault", {{"type", "string"}}},
       {"target", {{"type", "string"}}}, {"kind", {{"type", "string"}}},
       {"effect", {{"type", "string"}}}, {"value", {{"type", {"number", "null"}}}},
       {"bits", {{"type", "string"}}}};
-  faults_channel_ = writer_->add_channel(
-      writer_->add_schema("hil.fault", "jsonschema", object_schema("hil.fault", fault_properties)),
-      "/faults", "json");
+  faults_channel_ = add_topic("/faults", "hil.fault", object_schema("hil.fault", fault_properties));
   const nlohmann::json loop_properties{
       {"period_ms", {{"type", "number"}, {"description", "to the loop request's next repeat"}}},
       {"late", {{"type", "boolean"}}},
       {"request", {{"type", "string"}, {"description", "the request the loop repeats"}}}};
-  loop_channel_ = writer_->add_channel(
-      writer_->add_schema("hil.loop", "jsonschema", object_schema("hil.loop", loop_properties)),
-      "/loop", "json");
+  loop_channel_ = add_topic("/loop", "hil.loop", object_schema("hil.loop", loop_properties));
   decoder_.emplace(bus_devices(s));
 }
 
 McapLog::~McapLog() { finish(); }
+
+void McapLog::declare(const World& world, const std::vector<std::string>& columns,
+                      TopicFeed& feed) {
+  McapLog log(std::nullopt, world, columns, 0, &feed);
+  log.feed_ = nullptr;  // the topics only: the run is not over
+}
 
 void McapLog::loop(std::string_view request, const std::vector<std::int64_t>& times_ns,
                    double late_factor) {
@@ -153,15 +169,16 @@ void McapLog::loop(std::string_view request, const std::vector<std::int64_t>& ti
     message_ =
         fmt::format("{{\"t\":{},\"period_ms\":{:.9g},\"late\":{},\"request\":{}}}",
                     seconds_text(times_ns[i]), periods[i], periods[i] > late_factor * median, what);
-    writer_->message(loop_channel_, epoch_ns_ + static_cast<std::uint64_t>(times_ns[i]), message_);
+    send(loop_channel_, times_ns[i], message_);
   }
 }
 
 void McapLog::finish() {
   if (finished_) return;
   finished_ = true;
-  writer_->finish();
-  file_.flush();
+  if (writer_) writer_->finish();
+  if (file_) file_->flush();
+  if (feed_) feed_->finished();
 }
 
 void McapLog::row(std::int64_t t_ns, std::span<const double> values,
@@ -181,8 +198,9 @@ void McapLog::row(std::int64_t t_ns, std::span<const double> values,
         message_ += "null";  // JSON has no NaN or infinity
     }
     message_ += '}';
-    writer_->message(g.channel, epoch_ns_ + static_cast<std::uint64_t>(t_ns), message_);
+    send(g.channel, t_ns, message_);
   }
+  if (feed_) feed_->time(epoch_ns_ + static_cast<std::uint64_t>(t_ns));
 }
 
 void McapLog::bus_message(std::int64_t t_ns, std::uint8_t bus, const protocol::I2cMessage& m,
@@ -213,19 +231,19 @@ void McapLog::bus_message(std::int64_t t_ns, std::uint8_t bus, const protocol::I
     append_json_string(message_, comment);
   }
   message_ += '}';
-  writer_->message(bus_channel_, epoch_ns_ + static_cast<std::uint64_t>(t_ns), message_);
+  send(bus_channel_, t_ns, message_);
 }
 
 void McapLog::event(std::int64_t t_ns, std::string_view json) {
   if (finished_) return;
   last_s_ = std::max(last_s_, static_cast<double>(t_ns) * 1e-9);
-  writer_->message(events_channel_, epoch_ns_ + static_cast<std::uint64_t>(t_ns), json);
+  send(events_channel_, t_ns, json);
 }
 
 void McapLog::fault(std::int64_t t_ns, std::string_view json) {
   if (finished_) return;
   last_s_ = std::max(last_s_, static_cast<double>(t_ns) * 1e-9);
-  writer_->message(faults_channel_, epoch_ns_ + static_cast<std::uint64_t>(t_ns), json);
+  send(faults_channel_, t_ns, json);
 }
 
 }  // namespace hil::emulator

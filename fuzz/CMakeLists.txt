@@ -1,5 +1,5 @@
 # libFuzzer targets (configure with clang and -DHIL_FUZZ=ON; see scripts/fuzz.sh).
-foreach(target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz campaign_fuzz pcap_fuzz mcap_fuzz)
+foreach(target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz campaign_fuzz pcap_fuzz mcap_fuzz live_fuzz)
   add_executable(${target} ${target}.cpp)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
@@ -12,4 +12,5 @@ target_link_libraries(scenario_fuzz PRIVATE hil::emulator)
 target_link_libraries(campaign_fuzz PRIVATE hil_campaign)
 target_link_libraries(pcap_fuzz PRIVATE hil::emulator)
 target_link_libraries(mcap_fuzz PRIVATE hil::protocol)
+target_link_libraries(live_fuzz PRIVATE hil_server nlohmann_json::nlohmann_json)
 target_compile_definitions(campaign_fuzz PRIVATE HIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -137,6 +137,7 @@ void encode_body(Writer& w, const Body& body) {
           w.u8(static_cast<std::uint8_t>(t.cpu_time));
           w.u64(t.call_cost_ns);
           w.u64(std::bit_cast<std::uint64_t>(t.cpu_scale));
+          w.u64(std::bit_cast<std::uint64_t>(t.pace));
         } else if constexpr (std::is_same_v<T, I2cTransfer>) {
           w.u64(b.time_ns);
           w.u8(b.after_wait);
@@ -313,12 +314,17 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
       t.cpu_time = static_cast<TimeConfig::CpuTime>(r.u8());
       t.call_cost_ns = r.u64();
       t.cpu_scale = std::bit_cast<double>(r.u64());
+      t.pace = std::bit_cast<double>(r.u64());
       if (t.mode > TimeConfig::kVirtual || t.cpu_time > TimeConfig::kFixedCost) {
         error = "unknown time mode";
         return std::nullopt;
       }
       if (!(t.cpu_scale >= 0.0 && t.cpu_scale <= 1e6)) {
         error = "cpu_scale out of range";
+        return std::nullopt;
+      }
+      if (!(t.pace >= 0.0 && t.pace <= 1e6)) {
+        error = "pace out of range";
         return std::nullopt;
       }
       body = std::move(h);

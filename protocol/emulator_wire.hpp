@@ -81,6 +81,9 @@ struct TimeConfig {
   CpuTime cpu_time = kMeasured;    ///< measured thread CPU time, or a fixed cost per bridge call
   std::uint64_t call_cost_ns = 0;  ///< the fixed cost (kFixedCost)
   double cpu_scale = 1.0;          ///< charged time = cpu_scale × (measured CPU | fixed cost)
+  /// Virtual time runs at most `pace` × real time, so a person can watch (`hil run --pace`);
+  /// 0: as fast as it goes. It changes when things happen in real time, never in engine time.
+  double pace = 0.0;
   friend bool operator==(const TimeConfig&, const TimeConfig&) = default;
 };
 

@@ -7,19 +7,21 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-60}
 BUILD=build-fuzz
 CC=clang CXX=clang++ cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIL_FUZZ=ON -DHIL_BENCH=OFF >/dev/null
-cmake --build "$BUILD" -j"$(nproc)" --target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz campaign_fuzz pcap_fuzz mcap_fuzz
-mkdir -p "$BUILD/corpus/wire" "$BUILD/corpus/world" "$BUILD/corpus/daq" "$BUILD/corpus/engine" "$BUILD/corpus/scenario" "$BUILD/corpus/campaign" "$BUILD/corpus/pcap" "$BUILD/corpus/mcap"
+cmake --build "$BUILD" -j"$(nproc)" --target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz campaign_fuzz pcap_fuzz mcap_fuzz live_fuzz
+mkdir -p "$BUILD/corpus/wire" "$BUILD/corpus/world" "$BUILD/corpus/daq" "$BUILD/corpus/engine" "$BUILD/corpus/scenario" "$BUILD/corpus/campaign" "$BUILD/corpus/pcap" "$BUILD/corpus/mcap" "$BUILD/corpus/live"
 # The shipped scenarios seed the scenario fuzzer (valid files to mutate from).
 cp scenarios/*.toml "$BUILD/corpus/scenario/"
 # A robot run's first messages seed the capture decoder's fuzzer.
 cp fuzz/seeds/robot.pcapng "$BUILD/corpus/pcap/"
 # A small MCAP file of one chunk (a schema, a channel, three /loop messages) seeds the MCAP reader's.
 cp fuzz/seeds/loop.mcap "$BUILD/corpus/mcap/"
+# A viewer's subscribe and unsubscribe seed the live view's client-message decoder.
+cp fuzz/seeds/live/*.json "$BUILD/corpus/live/"
 # The shipped campaign plans seed the campaign fuzzer.
 for f in examples/experiments/*/campaign.toml; do
   if [[ -e "$f" ]]; then cp "$f" "$BUILD/corpus/campaign/$(basename "$(dirname "$f")").toml"; fi
 done
-for target in wire world daq engine scenario campaign pcap mcap; do
+for target in wire world daq engine scenario campaign pcap mcap live; do
   echo "fuzz: ${target}_fuzz for ${SECONDS_PER_TARGET} s"
   "$BUILD/fuzz/${target}_fuzz" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
     -max_len=4096 "$BUILD/corpus/$target" 2>&1 | tail -n 12

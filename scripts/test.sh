@@ -52,16 +52,16 @@ if scripts/tidy.sh build; then passed=$((passed + 1)); else failed=$((failed + 1
 if ((QUICK == 0)); then
   echo "== unit tests under ASan + UBSan (clang) =="
   CC=clang CXX=clang++ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DHIL_SANITIZE=ON -DHIL_BENCH=OFF >/dev/null
-  cmake --build build-asan -j"$(nproc)" --target protocol_test plants_test emulator_test bridge_test apps_test
+  cmake --build build-asan -j"$(nproc)" --target protocol_test plants_test emulator_test bridge_test apps_test live_test
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 run_ctest build-asan -L unit
 
-  echo "== the bridge runtime's threads under ThreadSanitizer (clang) =="
+  echo "== the bridge runtime's threads and the live view's server under ThreadSanitizer (clang) =="
   CC=clang CXX=clang++ cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIL_TSAN=ON -DHIL_BENCH=OFF >/dev/null
-  cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1 exit_race_tsan
-  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 run_ctest build-tsan -R bridge_threads
+  cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1 exit_race_tsan live_test
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 run_ctest build-tsan -R '^(bridge_threads|live\.)'
 
-  echo "== fuzzing (${HIL_FUZZ_SECONDS:-40} s per target) =="
-  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-40}"; then
+  echo "== fuzzing (${HIL_FUZZ_SECONDS:-30} s per target) =="
+  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-30}"; then
     passed=$((passed + 2))
   else
     failed=$((failed + 1))

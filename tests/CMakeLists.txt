@@ -26,6 +26,10 @@ hil_unit_test(emulator_test emulator/i2c_bus_test.cpp emulator/md25_test.cpp
   emulator/controller_model_test.cpp emulator/bus_decode_test.cpp)
 target_link_libraries(emulator_test PRIVATE hil::emulator)
 
+# The live view: its protocol codec and its server against a Beast WebSocket client.
+hil_unit_test(live_test PREFIX "live." emulator/live_server_test.cpp)
+target_link_libraries(live_test PRIVATE hil_server Boost::headers nlohmann_json::nlohmann_json)
+
 add_subdirectory(integration)
 
 # The run verdict's rules (apps/hil/verdict.cpp, docs/verdict.md).

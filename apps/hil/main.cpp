@@ -264,6 +264,13 @@ int hil::app::hil_main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e6));
   serve->add_option("--socket-mode", serve_options.socket_mode,
                     "mode of a unix socket (octal; default 0600)");
+  serve->add_option("--live", serve_options.live,
+                    "serve a live view on [HOST:]PORT (Foxglove WebSocket; host default "
+                    "127.0.0.1); needs --run-dir or --trace");
+  serve
+      ->add_option("--pace", serve_options.pace,
+                   "virtual time: the clients run at most this many times real time")
+      ->check(CLI::Range(1e-3, 1e6));
   add_sets(serve, serve_options.sets);
   double serve_duration = 0;
   auto* duration_option = serve
@@ -310,6 +317,17 @@ int hil::app::hil_main(int argc, char** argv) {
                 "write report.html into the run directory at the end (hil report)");
   run->add_option("--plot", run_plots,
                   "with --report: also plot these trace columns (COL[,COL...]; repeatable)");
+  run->add_option("--live", run_options.live,
+                  "serve a live view on [HOST:]PORT (Foxglove WebSocket; host default 127.0.0.1) "
+                  "while the run goes; implies --engine served");
+  run->add_option("--live-wait", run_options.live_wait_s,
+                  "with --live: wait up to this many seconds for a viewer to subscribe before the "
+                  "controller starts")
+      ->check(CLI::Range(0.0, 86400.0));
+  run->add_option("--pace", run_options.pace,
+                  "virtual time: run at most this many times real time (1.0: as fast as the real "
+                  "rig), so a person can watch")
+      ->check(CLI::Range(1e-3, 1e6));
 
   hil::app::ReportOptions report_options;
   std::vector<std::string> report_plots;
@@ -486,6 +504,13 @@ int hil::app::hil_main(int argc, char** argv) {
       run_options.bus_timing = run_bus_timing;
       run_options.preload = find_preload();
       run_options.bin_dir = self_dir();
+      // The live view needs the engine in hil run's process (the in-process one lives inside the
+      // controller): --live chooses it unless --engine says otherwise (then run() refuses).
+      if (!run_options.live.empty() && run->count("--engine") == 0) run_options.engine = "served";
+      if (run->count("--live") > 0 && run_options.live.empty())
+        throw std::invalid_argument("run: --live needs [HOST:]PORT (e.g. --live 8765)");
+      if (run->count("--live-wait") > 0 && run_options.live.empty())
+        throw std::invalid_argument("run: --live-wait goes with --live");
       if (!run_plots.empty() && !run_report)
         throw std::invalid_argument("run: --plot goes with --report");
       if (run_report) {
@@ -582,6 +607,8 @@ int hil::app::hil_main(int argc, char** argv) {
     }
     if (*serve) {
       if (*duration_option) serve_options.duration_s = serve_duration;
+      if (serve->count("--live") > 0 && serve_options.live.empty())
+        throw std::invalid_argument("serve: --live needs [HOST:]PORT (e.g. --live 8765)");
       return hil::app::serve(serve_options);
     }
   } catch (const hil::emulator::ScenarioError& e) {

@@ -33,6 +33,7 @@
 #include "apps/hil/verdict.hpp"
 #include "emulator/engine.hpp"
 #include "emulator/scenario.hpp"
+#include "emulator/server/live_server.hpp"
 #include "emulator/server/server.hpp"
 #include "emulator/world.hpp"
 
@@ -328,11 +329,13 @@ std::optional<PreparedScenario> prepare_scenario(const fs::path& path, const std
   return p;
 }
 
-int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force,
-                 const std::string& scenario_name, const std::string& resolved,
-                 nlohmann::json& base, const char* who) {
+namespace {
+/// Runs `f`; what it throws is printed after "hil WHO: " and becomes the exit code: a bad
+/// argument (std::invalid_argument) INVALID, anything else ERROR. 0 if it throws nothing.
+template <typename F>
+int exit_code_of(const char* who, F&& f) {
   try {
-    dir.emplace(out, scenario_name, force);
+    f();
   } catch (const std::invalid_argument& e) {
     std::cerr << "hil " << who << ": " << e.what() << "\n";
     return kExitInvalid;
@@ -340,6 +343,15 @@ int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force,
     std::cerr << "hil " << who << ": " << e.what() << "\n";
     return kExitError;
   }
+  return 0;
+}
+}  // namespace
+
+int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force,
+                 const std::string& scenario_name, const std::string& resolved,
+                 nlohmann::json& base, const char* who) {
+  if (const int rc = exit_code_of(who, [&] { dir.emplace(out, scenario_name, force); }); rc != 0)
+    return rc;
   base["run_directory"] = dir->path().string();
   try {
     write_atomically(dir->path() / "scenario.toml", resolved);
@@ -356,6 +368,24 @@ int open_run_dir(std::optional<RunDir>& dir, const fs::path& out, bool force,
     std::cerr << "hil " << who << ": " << e.what() << "\n";
     return kExitError;
   }
+  return 0;
+}
+
+int start_live(std::optional<emulator::LiveServer>& live, const std::string& listen,
+               const std::string& scenario_name, nlohmann::json& overrides, const char* who) {
+  if (listen.empty()) return 0;
+  overrides["live"] = listen;
+  if (const int rc = exit_code_of(
+          who,
+          [&] {
+            live.emplace(emulator::LiveOptions{listen, "hil-bridge: " + scenario_name});
+          });
+      rc != 0)
+    return rc;
+  std::cerr << fmt::format(
+      "hil {}: live view on ws://{} (Foxglove or Lichtblick: Open connection > Foxglove "
+      "WebSocket)\n",
+      who, live->endpoint());
   return 0;
 }
 
@@ -389,6 +419,35 @@ int run(const RunOptions& o) {
   }
   const bool virtual_time = scenario.time_mode == "virtual";
   const bool served = o.engine == "served";
+  if (!o.live.empty() && !served) {
+    std::cerr << "hil run: --live needs the served engine (--engine served, the default with "
+                 "--live): the in-process engine lives inside the controller\n";
+    return kExitInvalid;
+  }
+  // (NaN passes a range check: it is refused here by name)
+  if (!(o.pace == 0.0 || (o.pace >= 1e-3 && o.pace <= 1e6))) {
+    std::cerr << "hil run: --pace must be a number from 0.001 to 1e6\n";
+    return kExitInvalid;
+  }
+  if (!(o.live_wait_s >= 0.0 && o.live_wait_s <= 86400.0)) {
+    std::cerr << "hil run: --live-wait must be a number of seconds from 0 to 86400\n";
+    return kExitInvalid;
+  }
+  if (o.live_wait_s > 0 && o.live.empty()) {
+    std::cerr << "hil run: --live-wait goes with --live\n";
+    return kExitInvalid;
+  }
+  if (o.pace != 0.0 && !virtual_time) {
+    std::cerr << fmt::format(
+        "hil run: --pace {} applies to virtual time; this run is in wall-clock time, which runs "
+        "at 1× real time already\n",
+        o.pace);
+    return kExitInvalid;
+  }
+  if (o.pace != 0.0) overrides["pace"] = o.pace;
+  // The live view listens from now on (a taken port is found before anything runs).
+  std::optional<emulator::LiveServer> live;  // before the engine, which feeds it
+  if (const int rc = start_live(live, o.live, scenario.name, overrides, "run"); rc != 0) return rc;
   std::vector<std::string> command = scenario.command;
   if (command.empty()) {
     std::cerr << fmt::format(
@@ -595,6 +654,48 @@ int run(const RunOptions& o) {
     eo.bus_timing = scenario.bus_timing;
     eo.write_into(dir);
     eo.on_event = emulator::log_event;
+    eo.pace = o.pace;
+    if (live) eo.live = &*live;
+    if (live && o.live_wait_s > 0) {
+      // Before the engine, whose wall clock starts when it is made: the viewer sees the topics
+      // now and subscribes; the run starts then.
+      {
+        const emulator::World preview(scenario);
+        std::vector<std::string> columns;
+        for (const auto& [name, ref] : preview.all_signals()) columns.push_back(name);
+        emulator::McapLog::declare(preview, columns, *live);
+      }
+      std::cerr << fmt::format(
+          "hil run: waiting up to {} s for a viewer to subscribe on ws://{} (--live-wait)\n",
+          o.live_wait_s, live->endpoint());
+      const bool came =
+          live->wait_for_viewer(std::chrono::milliseconds(std::llround(o.live_wait_s * 1000.0)),
+                                [] { return g_interrupt != 0; });
+      if (!came && g_interrupt == 0)
+        std::cerr << fmt::format(
+            "hil run: no viewer subscribed in {} s; the run starts without one\n", o.live_wait_s);
+      if (g_interrupt != 0) {
+        // Ctrl-C while waiting: nothing was started, and the run says so.
+        std::cerr << "hil run: interrupted while waiting for a viewer; the controller was not "
+                     "started\n";
+        Inputs in;
+        in.scenario = &scenario;
+        in.controller.started = false;
+        in.engine_started = false;
+        in.interrupted = true;
+        const Verdict v = decide(in);
+        nlohmann::json summary = base;
+        summary["interrupted"] = true;
+        summary["verdict"] = v.to_json();
+        summary["passed"] = false;
+        const bool written = write_summary(summary);
+        tell_guardian("done\n");
+        fs::remove_all(sock_dir);
+        print_summary(summary, scenario.name, scenario.time_mode, 0.0, virtual_time, "", "", "",
+                      "run");
+        return written ? v.exit_code : kExitError;
+      }
+    }
     try {
       engine.emplace(scenario, eo);
       server.emplace(*engine, emulator::ServerOptions{listen, std::chrono::microseconds(50)});
@@ -612,7 +713,7 @@ int run(const RunOptions& o) {
     bool drop = false;
     for (const char* k : {"LD_PRELOAD=", "HIL_CONNECT=", "LD_LIBRARY_PATH=", "HIL_SCENARIO=",
                           "HIL_RUN_DIR=", "HIL_TIME=", "HIL_SCENARIO_FINGERPRINT=", "HIL_REPORT=",
-                          "HIL_PARENT_PID=", "HIL_PARENT_FD=", "HIL_START_NS="})
+                          "HIL_PARENT_PID=", "HIL_PARENT_FD=", "HIL_START_NS=", "HIL_PACE="})
       drop = drop || kv.starts_with(k);
     if (!drop) env_strings.push_back(kv);
   }
@@ -651,6 +752,7 @@ int run(const RunOptions& o) {
     env_strings.push_back("HIL_SCENARIO=" + fs::absolute(dir / "scenario.toml").string());
     env_strings.push_back("HIL_SCENARIO_FINGERPRINT=" + emulator::scenario_fingerprint(resolved));
     env_strings.push_back("HIL_RUN_DIR=" + dir.string());
+    if (o.pace > 0) env_strings.push_back(fmt::format("HIL_PACE={}", o.pace));
   }
   // The drop-in libnidaqmx.so.1 sits next to the preload; DAQmx controllers find it first.
   std::string library_path = o.preload.parent_path().string();
@@ -725,6 +827,7 @@ int run(const RunOptions& o) {
   int status = 0;
   bool exited = false;
   bool interrupted = false;
+  bool interrupt_sent = false;  // the served engine's interrupt: SIGINT sent, 2 s given
   bool watchdog_fired = false;
   auto last_progress = Clock::now(), last_look = Clock::now();
   std::int64_t progress_mark = -1;
@@ -771,8 +874,25 @@ int run(const RunOptions& o) {
     const int pidfd = pidfd_open(stopper.pid);
     if (pidfd >= 0) server->watch(pidfd);  // stop as soon as the controller exits
     server->run();
-    if (pidfd >= 0) ::close(pidfd);
     interrupted = interrupted || server->interrupted();
+    if (!exited) {
+      // Interrupted: the controller gets SIGINT and 2 s to stop while the engine still answers
+      // it (its shutdown path talks to the devices: motors off, the coil at 0 V).
+      if (stopper.stage == 0) stopper.how = "stopped by hil (run interrupted)";
+      ::kill(stopper.pid, SIGINT);
+      stopper.sent.push_back(SIGINT);
+      interrupt_sent = true;
+      server->serve_for(std::chrono::seconds(2), [&] {
+        if (::waitpid(stopper.pid, &status, WNOHANG) == stopper.pid) exited = true;
+        return exited;
+      });
+    }
+    if (pidfd >= 0) ::close(pidfd);
+    if (live)
+      live->close(fmt::format("the run has ended at engine time {:.3f} s; its verdict is in {}",
+                              std::chrono::duration<double>(engine->world().now()).count(),
+                              (dir / "summary.json").string()),
+                  std::chrono::seconds(1));
   } else {
     // Wake as soon as the controller exits (a pidfd is readable then), else every 20 ms.
     const int pidfd = pidfd_open(stopper.pid);
@@ -789,10 +909,13 @@ int run(const RunOptions& o) {
   if (!exited) {
     // Interrupted (Ctrl-C or SIGTERM to hil): the controller got the same terminal signal or
     // gets one now; it has 2 s to stop (and, in-process, to write the run's files).
-    if (stopper.stage == 0) stopper.how = "stopped by hil (run interrupted)";
-    ::kill(stopper.pid, SIGINT);
-    stopper.sent.push_back(SIGINT);
-    const auto deadline = Clock::now() + std::chrono::seconds(2);
+    // (the served engine's controller had its 2 s above)
+    if (!interrupt_sent) {
+      if (stopper.stage == 0) stopper.how = "stopped by hil (run interrupted)";
+      ::kill(stopper.pid, SIGINT);
+      stopper.sent.push_back(SIGINT);
+    }
+    const auto deadline = Clock::now() + std::chrono::seconds(interrupt_sent ? 0 : 2);
     while (Clock::now() < deadline && !exited) {
       if (::waitpid(stopper.pid, &status, WNOHANG) == stopper.pid)
         exited = true;
@@ -829,19 +952,22 @@ int run(const RunOptions& o) {
   end.signal = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
   end.watchdog = watchdog_fired;
   end.stop_signals = stopper.sent;
+  std::vector<int> bridge_stops;  // what the bridge sent at the end of virtual time
   if (bridge.is_object() && bridge.contains("stop_signals"))
-    for (const auto& s : bridge["stop_signals"]) end.stop_signals.push_back(s["number"].get<int>());
-  if (virtual_time && stopper.stage == 0 && !end.stop_signals.empty()) {
-    const std::string first = signal_name(end.stop_signals.front());
+    for (const auto& s : bridge["stop_signals"]) bridge_stops.push_back(s["number"].get<int>());
+  end.stop_signals.insert(end.stop_signals.end(), bridge_stops.begin(), bridge_stops.end());
+  // (an interrupted run's controller was stopped by hil, not by the bridge)
+  if (virtual_time && stopper.stage == 0 && !interrupted && !bridge_stops.empty()) {
+    const std::string first = signal_name(bridge_stops.front());
     stopper.how =
-        end.stop_signals.size() == 1
+        bridge_stops.size() == 1
             ? fmt::format(
                   "stopped by the bridge at the end of the run ({} at {} s of virtual time)", first,
                   scenario.duration_s)
             : fmt::format("stopped by the bridge at the end of the run ({}; it ignored the first)",
                           [&] {
                             std::string s;
-                            for (int sig : end.stop_signals)
+                            for (int sig : bridge_stops)
                               s += (s.empty() ? "" : ", ") + signal_name(sig);
                             return s;
                           }());
@@ -869,6 +995,7 @@ int run(const RunOptions& o) {
   if (served) {
     extra["emulator_cpu_s"] = cpu_seconds(self);
     extra["emulator_cpu_percent"] = wall_s > 0 ? 100.0 * cpu_seconds(self) / wall_s : 0.0;
+    if (live) extra["live"] = live->summary();
     engine->flush();
     engine_summary = engine->summary(nlohmann::json::object());
     // The server first: its sessions tell the engine they are gone as they close (a session still

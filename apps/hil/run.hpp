@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "emulator/scenario.hpp"
+#include "emulator/server/live_server.hpp"
 
 namespace hil::app {
 
@@ -38,6 +39,14 @@ struct RunOptions {
   /// --plot with --report: checked against the scenario's trace columns before the run starts
   /// (a column it lacks is INVALID).
   std::vector<std::vector<std::string>> report_plots;
+  /// --live [HOST:]PORT: the live view (Foxglove WebSocket) while the run goes; needs the served
+  /// engine. "" = none.
+  std::string live;
+  /// --live-wait S: with --live, wait up to S s of wall time for a viewer to subscribe before the
+  /// controller starts (0: do not wait).
+  double live_wait_s = 0.0;
+  /// --pace X: virtual time at most X × real time (0: as fast as it goes).
+  double pace = 0.0;
 };
 
 /// Returns the process exit status (verdict.hpp ExitCode): 0 PASS, 1 FAIL, 2 INVALID (scenario,
@@ -56,6 +65,12 @@ std::optional<PreparedScenario> prepare_scenario(
     const std::filesystem::path& path, const std::string& time, const std::string& bus_timing,
     std::optional<double> duration_s, const std::vector<std::string>& command,
     const std::vector<std::string>& sets, const char* who);
+
+/// Starts the live view on `listen` ("" = none) into `live`, recorded in `overrides`, and says
+/// where it listens. Returns 0, or the exit code (a malformed address INVALID, one that cannot be
+/// listened on ERROR), the error printed.
+int start_live(std::optional<emulator::LiveServer>& live, const std::string& listen,
+               const std::string& scenario_name, nlohmann::json& overrides, const char* who);
 
 /// Opens the run directory (`out`, or a new one under runs/), and writes scenario.toml, a
 /// placeholder summary.json (verdict INCOMPLETE) and the space reserved for the verdict.

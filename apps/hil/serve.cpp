@@ -18,6 +18,7 @@
 #include "apps/hil/verdict.hpp"
 #include "emulator/engine.hpp"
 #include "emulator/scenario.hpp"
+#include "emulator/server/live_server.hpp"
 #include "emulator/server/server.hpp"
 #include "emulator/world.hpp"
 
@@ -32,6 +33,24 @@ int serve(const ServeOptions& o) {
   const emulator::Scenario& scenario = prepared->scenario;
   const bool is_run = !o.run_dir.empty();
   const bool bounded = is_run || o.duration_s.has_value();
+  if (!o.live.empty() && !is_run && o.trace.empty()) {
+    std::cerr << "hil serve: --live shows what the run records: give --run-dir or --trace\n";
+    return kExitInvalid;
+  }
+  if (!(o.pace == 0.0 || (o.pace >= 1e-3 && o.pace <= 1e6))) {
+    std::cerr << "hil serve: --pace must be a number from 0.001 to 1e6\n";
+    return kExitInvalid;
+  }
+  if (o.pace != 0.0 && scenario.time_mode != "virtual") {
+    std::cerr << fmt::format(
+        "hil serve: --pace {} applies to virtual time; this scenario runs in wall-clock time\n",
+        o.pace);
+    return kExitInvalid;
+  }
+  if (o.pace != 0.0) prepared->overrides["pace"] = o.pace;
+  std::optional<emulator::LiveServer> live;  // before the engine, which feeds it
+  if (const int rc = start_live(live, o.live, scenario.name, prepared->overrides, "serve"); rc != 0)
+    return rc;
   std::optional<RunDir> dir;
   nlohmann::json base;
   if (is_run) {
@@ -57,6 +76,8 @@ int serve(const ServeOptions& o) {
     if (!o.trace.empty()) eo.trace_path = o.trace;
   }
   eo.on_event = emulator::log_event;
+  eo.live = live ? &*live : nullptr;
+  eo.pace = o.pace;
   eo.stop_at_duration = bounded;  // virtual time: the clients' bridges stop them at the duration
   std::optional<emulator::Engine> engine;
   std::optional<emulator::Server> server;
@@ -105,6 +126,10 @@ int serve(const ServeOptions& o) {
     });
   }
   server->run();
+  if (live)
+    live->close(fmt::format("the emulator has stopped at engine time {:.3f} s",
+                            std::chrono::duration<double>(engine->world().now()).count()),
+                std::chrono::seconds(1));
   if (!is_run) return server->interrupted() ? kExitInterrupted : kExitPass;
 
   const double wall_s =
@@ -115,6 +140,7 @@ int serve(const ServeOptions& o) {
   summary.update(base);
   summary["wall_time_s"] = wall_s;
   summary["clients"] = server->clients();
+  if (live) summary["live"] = live->summary();
   summary["interrupted"] = server->interrupted();
   server.reset();
   engine.reset();  // closes the files

@@ -26,6 +26,8 @@ struct ServeOptions {
       60.0;  ///< --run-dir: no client by then ends the run (no_client; 0: wait for ever)
   std::string socket_mode = "0600";
   std::vector<std::string> sets;  ///< --set KEY=VALUE, in order
+  std::string live;               ///< --live [HOST:]PORT ("" = none)
+  double pace = 0.0;              ///< --pace: virtual time at most this × real time (0: unpaced)
 };
 
 /// Serves until SIGINT/SIGTERM, or with a run directory until the last client leaves or the

@@ -105,6 +105,8 @@ Verdict decide(const Inputs& in) {
         // The engine ran but left no results and no file says how far the run got: the missing
         // results are the cause (engine_failed below). A controller that never started the
         // engine, or whose files end early with nobody having stopped it, ended early for certain.
+      } else if (!reached_end && in.interrupted) {
+        // Interrupted: it ended early because it was asked to (the interrupted cause says so).
       } else if (!reached_end) {
         if (c.exited && c.exit_code == s.expect_exit)
           cause("fail", "ended_early",
@@ -130,7 +132,8 @@ Verdict decide(const Inputs& in) {
               "(SIGKILL): its shutdown "
               "path never ran");
       }
-      if (have_results && !c.stop_signals.empty() && t >= 0 && t < s.duration_s - 1e-3) {
+      if (have_results && !in.interrupted && !c.stop_signals.empty() && t >= 0 &&
+          t < s.duration_s - 1e-3) {
         // Stopped at the end, but the emulation stopped long before: the process that hosted the
         // in-process engine (the first of the run to use a device) ended early, and the
         // controller ran on without devices.

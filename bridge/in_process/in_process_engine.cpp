@@ -37,6 +37,7 @@ InProcessEngine::InProcessEngine(const InProcessConfig& config) : config_(config
                     config.time, config.scenario, scenario.time_mode));
   emulator::EngineOptions o;
   o.bus_timing = scenario.bus_timing;
+  o.pace = config.pace;
   if (config.start_ns >= 0) {
     // steady_clock is CLOCK_MONOTONIC: hil run's start, in this process's clock.
     const auto now = std::chrono::steady_clock::now();

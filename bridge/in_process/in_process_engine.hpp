@@ -32,6 +32,8 @@ struct InProcessConfig {
   /// HIL_START_NS: CLOCK_MONOTONIC (ns) when the run started; wall time counts from there, not
   /// from this engine's creation at the controller's first bridge call. < 0: now.
   std::int64_t start_ns = -1;
+  /// HIL_PACE: virtual time at most this × real time (hil run --pace); 0: unpaced.
+  double pace = 0.0;
 };
 
 class InProcessEngine final : public Transport {

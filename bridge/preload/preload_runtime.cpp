@@ -67,6 +67,8 @@ PreloadRuntime::PreloadRuntime() {
   parent_fd_ = env("HIL_PARENT_FD").empty() ? -1 : std::atoi(env("HIL_PARENT_FD").c_str());
   fingerprint_ = env("HIL_SCENARIO_FINGERPRINT");
   start_ns_ = env("HIL_START_NS").empty() ? -1 : std::atoll(env("HIL_START_NS").c_str());
+  pace_ = env("HIL_PACE").empty() ? 0.0 : std::atof(env("HIL_PACE").c_str());
+  if (!(pace_ >= 0.0 && pace_ <= 1e6)) pace_ = 0.0;
   want_virtual_ = time_ == "virtual" && (!connect_.empty() || !scenario_.empty());
 }
 
@@ -102,7 +104,7 @@ bool PreloadRuntime::activate_locked() {
       }
       try {
         in_process_ = std::make_unique<InProcessEngine>(
-            InProcessConfig{scenario_, run_dir_, time_, fingerprint_, start_ns_});
+            InProcessConfig{scenario_, run_dir_, time_, fingerprint_, start_ns_, pace_});
       } catch (const std::exception& e) {
         say(fmt::format("cannot start the in-process engine: {}", e.what()));
         engine_error_ = e.what();
@@ -147,7 +149,10 @@ bool PreloadRuntime::activate_locked() {
   }
   activated_ = true;
   const bool engine_virtual = hello_->time.mode == wire::TimeConfig::kVirtual;
-  if (engine_virtual && !clock_) clock_.emplace(hello_->time);
+  if (engine_virtual && !clock_) {
+    clock_.emplace(hello_->time);
+    pace_real_ns_ = real::monotonic_ns();  // paced from here (TimeConfig::pace)
+  }
   want_virtual_ = engine_virtual;
   return true;
 }
@@ -458,6 +463,13 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
   if (auto* daq = std::get_if<wire::DaqRequest>(&request.body)) {
     daq->time_ns = t;
     daq->after_wait = waited;
+  }
+  // Paced (hil run --pace): a request at engine time t waits for real time to catch up.
+  if (const double pace = clock_->config().pace; pace > 0.0) {
+    const double ahead =
+        static_cast<double>(clock_->now() - static_cast<std::int64_t>(clock_->config().now_ns)) /
+        pace;
+    real::hold_until(pace_real_ns_ + static_cast<std::int64_t>(ahead), 0);
   }
   int rc = 0;
   {

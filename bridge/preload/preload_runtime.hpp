@@ -274,11 +274,13 @@ class PreloadRuntime final : public Runtime {
   mutable real::RecursiveMutex mutex_;
   std::string connect_, scenario_, run_dir_, time_, fingerprint_, report_path_;
   pid_t parent_pid_ = 0;
-  int parent_fd_ = -1;           // HIL_PARENT_FD: end of file when hil run is gone
-  std::int64_t start_ns_ = -1;   // HIL_START_NS: CLOCK_MONOTONIC when the run started (wall time)
-  bool foreign_engine_ = false;  // another process of the run hosts the in-process engine
-  bool foreign_noted_ = false;   // its first device call was refused and recorded
-  bool report_claimed_ = false;  // this process writes the run's bridge report (HIL_REPORT)
+  int parent_fd_ = -1;             // HIL_PARENT_FD: end of file when hil run is gone
+  double pace_ = 0.0;              // HIL_PACE (in-process engine; a served one says it in Hello)
+  std::int64_t pace_real_ns_ = 0;  // CLOCK_MONOTONIC when the virtual clock was made
+  std::int64_t start_ns_ = -1;     // HIL_START_NS: CLOCK_MONOTONIC when the run started (wall time)
+  bool foreign_engine_ = false;    // another process of the run hosts the in-process engine
+  bool foreign_noted_ = false;     // its first device call was refused and recorded
+  bool report_claimed_ = false;    // this process writes the run's bridge report (HIL_REPORT)
   std::uint64_t calls_ = 0;
   std::int64_t last_parent_check_ns_ = 0;
   std::vector<std::string> notes_;

@@ -435,6 +435,19 @@ void Server::run() {
   s.engine.flush();
 }
 
+void Server::serve_for(std::chrono::milliseconds most, const std::function<bool()>& done) {
+  Impl& s = *impl_;
+  const auto until = Clock::now() + most;
+  std::function<bool()> hook = std::move(s.tick_hook);
+  s.tick_hook = {};
+  while (!done() && Clock::now() < until) {
+    s.io.restart();
+    s.io.run_for(std::chrono::milliseconds(10));
+  }
+  s.tick_hook = std::move(hook);
+  s.engine.flush();
+}
+
 void Server::stop() {
   asio::post(impl_->io, [this] { impl_->io.stop(); });
 }

@@ -48,6 +48,10 @@ class Server final {
 
   /// Serves until SIGINT/SIGTERM or stop(). Flushes the engine's files before returning.
   void run();
+  /// After run() returned: serves on (the same connections, the tick) until `done()` is true,
+  /// checked every 10 ms, or `most` has passed; the tick hook is not called meanwhile. `hil run`
+  /// lets an interrupted controller's shutdown path reach its devices this way.
+  void serve_for(std::chrono::milliseconds most, const std::function<bool()>& done);
   /// Thread-safe.
   void stop();
   /// Called on the server thread every tick (20 ms) after the World is advanced (wall mode);

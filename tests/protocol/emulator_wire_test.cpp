@@ -35,7 +35,7 @@ TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
                  {},
                  {BoardInfo{"Dev1", "PCI-6221", 1}},
                  TimeConfig{TimeConfig::kVirtual, 5'000, 1'767'225'600'000'000'000, 100'000'000'000,
-                            1'600'000'000, TimeConfig::kFixedCost, 2'000, 2.5}});
+                            1'600'000'000, TimeConfig::kFixedCost, 2'000, 2.5, 0.5}});
   I2cTransfer t{1, {{0x68, 0, {0x3B}}, {0x68, msg_flags::kRead, std::vector<std::uint8_t>(14)}}};
   round_trip(t);
   t.time_ns = 123'456'789;
@@ -175,6 +175,11 @@ TEST(EmulatorWireTest, HelloReplyRejectsUnknownTimeModesAndBadScales) {
   EXPECT_EQ(rejection(encode(Frame{1, h})), "cpu_scale out of range");
   h.time.cpu_scale = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(rejection(encode(Frame{1, h})), "cpu_scale out of range");
+  h.time.cpu_scale = 1.0;
+  for (const double pace : {-1.0, 2e6, std::numeric_limits<double>::quiet_NaN()}) {
+    h.time.pace = pace;
+    EXPECT_EQ(rejection(encode(Frame{1, h})), "pace out of range") << pace;
+  }
 }
 
 TEST(EmulatorWireTest, MalformedFramesAreRejectedWithAReason) {
