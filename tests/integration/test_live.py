@@ -272,7 +272,9 @@ class LiveViewTest(unittest.TestCase):
         self.assertTrue(ws.response.startswith("HTTP/1.1 101"), ws.response)
         self.assertIn("Sec-WebSocket-Protocol: foxglove.websocket.v1", ws.response)
         self.assertEqual(ws.next_text("serverInfo")["capabilities"], ["time"])
-        channels = ws.next_text("advertise")["channels"]
+        # (a viewer this early may get the channels in later advertise messages: the spec allows
+        # several, and the run declares them after it has started listening)
+        ws.next_text("advertise")
         for bad, says in (("not json", "not JSON"),
                           ('{"op":"subscribe","subscriptions":[{"id":1,"channelId":999}]}',
                            "no channel 999"),
@@ -295,9 +297,10 @@ class LiveViewTest(unittest.TestCase):
         # Then a real viewer: the run starts, and ends as it would.
         seen = viewer(url, "--topics", "/plant/state")
         self.assertEqual(seen["close"]["code"], 1000)
-        self.assertEqual(len(seen["channels"]), len(channels))
         rc, stdout, stderr = finish(p, err)
         self.assertEqual(rc, 0, stderr)
+        self.assertEqual(sorted(c["topic"] for c in seen["channels"]),
+                         sorted(t for _, t, _ in mcap_messages(out)[0]["channels"].values()))
         with open(os.path.join(out, "summary.json")) as f:
             live = json.load(f)["live"]
         self.assertEqual(live["refused"], 2)
