@@ -21,8 +21,26 @@ cp fuzz/seeds/live/*.json "$BUILD/corpus/live/"
 for f in examples/experiments/*/campaign.toml; do
   if [[ -e "$f" ]]; then cp "$f" "$BUILD/corpus/campaign/$(basename "$(dirname "$f")").toml"; fi
 done
+# One fuzzer per core at a time (each is single-threaded); each one's log is printed when it is
+# done, and any fuzzer that fails fails the script.
+JOBS=$(nproc)
+for target in wire world daq engine scenario campaign pcap mcap live; do
+  while (($(jobs -rp | wc -l) >= JOBS)); do wait -n || true; done
+  (
+    set +e  # a failing fuzzer's status is recorded, not the subshell's end
+    "$BUILD/fuzz/${target}_fuzz" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
+      -max_len=4096 "$BUILD/corpus/$target" >"$BUILD/fuzz-$target.log" 2>&1
+    echo $? >"$BUILD/fuzz-$target.rc"
+  ) &
+done
+wait
+failed=0
 for target in wire world daq engine scenario campaign pcap mcap live; do
   echo "fuzz: ${target}_fuzz for ${SECONDS_PER_TARGET} s"
-  "$BUILD/fuzz/${target}_fuzz" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
-    -max_len=4096 "$BUILD/corpus/$target" 2>&1 | tail -n 12
+  tail -n 12 "$BUILD/fuzz-$target.log"
+  if [[ "$(cat "$BUILD/fuzz-$target.rc")" != 0 ]]; then
+    echo "fuzz: ${target}_fuzz FAILED (exit $(cat "$BUILD/fuzz-$target.rc"); log: $BUILD/fuzz-$target.log)"
+    failed=1
+  fi
 done
+exit "$failed"

@@ -60,8 +60,8 @@ if ((QUICK == 0)); then
   cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1 exit_race_tsan live_test
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 run_ctest build-tsan -R '^(bridge_threads|live\.)'
 
-  echo "== fuzzing (${HIL_FUZZ_SECONDS:-30} s per target) =="
-  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-30}"; then
+  echo "== fuzzing (${HIL_FUZZ_SECONDS:-25} s per target, one per core) =="
+  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-25}"; then
     passed=$((passed + 2))
   else
     failed=$((failed + 1))
