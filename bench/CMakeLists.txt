@@ -14,3 +14,9 @@ set_target_properties(daqmx_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_
 
 add_executable(register_read_bench register_read_bench.c)
 set_target_properties(register_read_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# What the machine charges for process starts, page faults and wake-ups (read beside
+# campaign_bench.py and live_bench.py).
+add_executable(machine_bench machine_bench.c)
+target_link_libraries(machine_bench PRIVATE Threads::Threads)
+set_target_properties(machine_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

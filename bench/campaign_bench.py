@@ -2,7 +2,9 @@
 # SPDX-License-Identifier: MIT
 """Campaign executor benchmark (docs/campaigns.md "Performance"): N runs of the 10 s robot
 scenario (balance_robot.toml, balance_pid, a new seed each) with `hil campaign run --jobs 1` and
-`--jobs 2`, measured side by side in this run, and their throughput ratio; the per-run fixed cost
+`--jobs 2`, measured side by side in this run, and their throughput ratio (beside what this
+machine charges for a process start and a page fault, alone and two at once: bench/
+machine_bench.c); the per-run fixed cost
 (the intercept at zero simulated time of the wall time per run of 2.5 s and 10 s runs: process
 starts, scenario load, the controller's start-up to its first transfer, teardown); the executor's
 peak memory for N/10 and N runs.
@@ -43,6 +45,11 @@ def campaign(tmp, name, n, jobs, duration_s=10.0):
 
 def main():
     print(f"campaign bench: {RUNS} runs of the 10 s robot scenario, {os.cpu_count()} CPUs")
+    # What this machine charges for the process starts and page faults a run is made of (its
+    # "two at once" ratios bound the --jobs 2 / --jobs 1 ratio below).
+    machine = os.path.join(BUILD, "bin", "machine_bench")
+    if os.path.exists(machine):
+        print(subprocess.run([machine], capture_output=True, text=True, timeout=600).stdout, end="")
     with tempfile.TemporaryDirectory(prefix="hil-campaign-bench-") as tmp:
         t1, rss1, p1 = campaign(tmp, "jobs1", RUNS, 1)
         t2, rss2, p2 = campaign(tmp, "jobs2", RUNS, 2)

@@ -333,7 +333,8 @@ struct Running {
 };
 
 /// Starts `hil run` for one run: output to the run's hil.log, dies with the executor.
-pid_t spawn_run(const fs::path& self, const std::vector<std::string>& args, const fs::path& log) {
+pid_t spawn_run(const fs::path& self, const std::vector<std::string>& args, const fs::path& log,
+                const std::function<int(int, char**)>& run_here) {
   std::vector<std::string> argv{self.string(), "--log-level", "warn"};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char*> cargv;
@@ -371,7 +372,8 @@ pid_t spawn_run(const fs::path& self, const std::vector<std::string>& args, cons
     // The run's `hil run` is this very program's: called here rather than exec'ed again, which
     // saves each run hil's own start (its libraries' relocations, a few ms; bench/). The
     // replay command runs the same function through a fresh exec.
-    const int rc = hil_main(static_cast<int>(argv.size()), cargv.data());
+    const int rc = run_here ? run_here(static_cast<int>(argv.size()), cargv.data())
+                            : hil_main(static_cast<int>(argv.size()), cargv.data());
     std::cout.flush();
     std::cerr.flush();
     std::fflush(nullptr);
@@ -613,7 +615,7 @@ int campaign_run(const CampaignOptions& o) {
         std::vector<std::string> args = replay_args(plan, r, run_dir);
         // The run directory holds the manifest (and maybe an interrupted run): replaced.
         args.insert(std::find(args.begin(), args.end(), "--out"), "--force");
-        const pid_t pid = spawn_run(o.self, args, run_dir / "hil.log");
+        const pid_t pid = spawn_run(o.self, args, run_dir / "hil.log", o.run_here);
         running.emplace(pid, Running{i, run_dir, lock});
       } catch (const std::exception& e) {
         std::cerr << fmt::format("\nhil campaign: run {}: {}\n", i, e.what());

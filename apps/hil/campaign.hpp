@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -30,6 +31,9 @@ struct CampaignOptions {
   std::string claim = "hil-campaign";
   std::filesystem::path mount;  ///< k8s: where the shared volume is mounted (default: out's parent)
   int parallelism = 0;          ///< k8s: pods at once (0: min(chunks, 16))
+  /// run: how a run's forked process runs its `hil run` arguments (main's CLI, built once in
+  /// the executor and inherited); unset: hil_main.
+  std::function<int(int, char**)> run_here;
 };
 
 /// The campaign directory: --out, or campaigns/<plan name>.

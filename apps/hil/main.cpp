@@ -488,140 +488,151 @@ int hil::app::hil_main(int argc, char** argv) {
 
   app.set_version_flag("--version", hil::app::version_line());
 
-  CLI11_PARSE(app, argc, argv);
+  std::function<int(int, char**)> dispatch;
+  // A campaign's runs are forks of its executor: each parses its `hil run` arguments with this
+  // very CLI, built once in the executor, instead of building it again (about 1.4 ms a run;
+  // bench/campaign_bench.py). It never returns into the executor's dispatch (it exits).
+  campaign_options.run_here = [&](int ac, char** av) {
+    app.clear();
+    return dispatch(ac, av);
+  };
+  dispatch = [&](int argc, char** argv) -> int {
+    CLI11_PARSE(app, argc, argv);
 
-  spdlog::drop("hil");  // a campaign's forked run calls this again in the executor's copy
-  auto logger = spdlog::stderr_color_mt("hil");
-  spdlog::set_default_logger(logger);
-  spdlog::set_level(spdlog::level::from_str(log_level));
-  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+    spdlog::drop("hil");  // a campaign's forked run calls this again in the executor's copy
+    auto logger = spdlog::stderr_color_mt("hil");
+    spdlog::set_default_logger(logger);
+    spdlog::set_level(spdlog::level::from_str(log_level));
+    spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 
-  try {
-    if (*exec) return exec_with_bridge(connect, command);
-    if (*run) {
-      run_options.command = run_command;
-      run_options.out = out_dir;
-      run_options.bus_timing = run_bus_timing;
-      run_options.preload = find_preload();
-      run_options.bin_dir = self_dir();
-      // The live view needs the engine in hil run's process (the in-process one lives inside the
-      // controller): --live chooses it unless --engine says otherwise (then run() refuses).
-      if (!run_options.live.empty() && run->count("--engine") == 0) run_options.engine = "served";
-      if (run->count("--live") > 0 && run_options.live.empty())
-        throw std::invalid_argument("run: --live needs [HOST:]PORT (e.g. --live 8765)");
-      if (run->count("--live-wait") > 0 && run_options.live.empty())
-        throw std::invalid_argument("run: --live-wait goes with --live");
-      if (!run_plots.empty() && !run_report)
-        throw std::invalid_argument("run: --plot goes with --report");
-      if (run_report) {
-        run_options.report_plots = hil::app::plot_columns(run_plots);
-        run_options.report = [&](const fs::path& dir, fs::path& written) -> std::string {
-          hil::app::ReportOptions r;
-          r.run_dir = dir;
-          r.plots = run_options.report_plots;
-          r.dir_locked = true;  // hil run holds it
-          try {
-            std::vector<std::string> notes;
-            written = hil::app::write_run_report(r, hil::app::built_in_report_assets(), notes);
-            for (const std::string& n : notes) std::cerr << "hil report: note: " << n << "\n";
-            return "";
-          } catch (const std::exception& e) {
-            std::cerr << "hil report: " << e.what() << "\n";
-            return e.what();
-          }
-        };
+    try {
+      if (*exec) return exec_with_bridge(connect, command);
+      if (*run) {
+        run_options.command = run_command;
+        run_options.out = out_dir;
+        run_options.bus_timing = run_bus_timing;
+        run_options.preload = find_preload();
+        run_options.bin_dir = self_dir();
+        // The live view needs the engine in hil run's process (the in-process one lives inside the
+        // controller): --live chooses it unless --engine says otherwise (then run() refuses).
+        if (!run_options.live.empty() && run->count("--engine") == 0) run_options.engine = "served";
+        if (run->count("--live") > 0 && run_options.live.empty())
+          throw std::invalid_argument("run: --live needs [HOST:]PORT (e.g. --live 8765)");
+        if (run->count("--live-wait") > 0 && run_options.live.empty())
+          throw std::invalid_argument("run: --live-wait goes with --live");
+        if (!run_plots.empty() && !run_report)
+          throw std::invalid_argument("run: --plot goes with --report");
+        if (run_report) {
+          run_options.report_plots = hil::app::plot_columns(run_plots);
+          run_options.report = [&](const fs::path& dir, fs::path& written) -> std::string {
+            hil::app::ReportOptions r;
+            r.run_dir = dir;
+            r.plots = run_options.report_plots;
+            r.dir_locked = true;  // hil run holds it
+            try {
+              std::vector<std::string> notes;
+              written = hil::app::write_run_report(r, hil::app::built_in_report_assets(), notes);
+              for (const std::string& n : notes) std::cerr << "hil report: note: " << n << "\n";
+              return "";
+            } catch (const std::exception& e) {
+              std::cerr << "hil report: " << e.what() << "\n";
+              return e.what();
+            }
+          };
+        }
+        return hil::app::run(run_options);
       }
-      return hil::app::run(run_options);
+      if (*report) {
+        report_options.plots = hil::app::plot_columns(report_plots);
+        return hil::app::report_command(report_options, hil::app::built_in_report_assets());
+      }
+      if (*margin_delay) {
+        margin_options.self = self_dir() / "hil";
+        return hil::app::margin_delay(margin_options);
+      }
+      if (*pcap_decode) return hil::app::pcap_decode(pcap_options);
+      if (*pcap_lua) {
+        pcap_options.lua_tables = true;
+        return hil::app::pcap_decode(pcap_options);
+      }
+      if (*linearize) {
+        hil::emulator::Options params = hil::emulator::options_from_assignments(plant_sets);
+        const auto model = hil::emulator::make_plant(plant_name, params);
+        const auto lin = hil::emulator::linearize_plant(*model, plant_name);
+        nlohmann::json j;
+        j["plant"] = plant_name;
+        j["states"] = lin.states;
+        j["inputs"] = lin.inputs;
+        j["outputs"] = lin.outputs;
+        j["x0"] = lin.x0;
+        j["u0"] = lin.u0;
+        j["A"] = lin.A;
+        j["B"] = lin.B;
+        j["C"] = lin.C;
+        j["D"] = lin.D;
+        nlohmann::json ev = nlohmann::json::array();
+        for (const auto& [re, im] : lin.eigenvalues) ev.push_back({re, im});
+        j["eigenvalues"] = ev;
+        std::cout << j.dump() << "\n";
+        return 0;
+      }
+      if (*check) {
+        const hil::emulator::World world(load_with_sets(check_path, check_sets));
+        std::cout << hil::app::describe_scenario(world);
+        return 0;
+      }
+      if (*signals) {
+        const hil::emulator::World world(load_with_sets(signals_path, signals_sets));
+        if (signals_as_json)
+          std::cout << hil::app::signals_json(world).dump(2) << "\n";
+        else
+          std::cout << hil::app::signals_text(world);
+        return 0;
+      }
+      if (*types) {
+        const nlohmann::json j = hil::app::types_json(types_only);
+        if (types_as_json)
+          std::cout << j.dump(2) << "\n";
+        else if (types_as_markdown)
+          std::cout << hil::app::types_markdown(j);
+        else
+          std::cout << hil::app::types_text(j);
+        return 0;
+      }
+      if (*campaign) {
+        campaign_options.self = self_dir() / "hil";
+        if (*index_option) campaign_options.index = c_index;
+        if (*count_option) campaign_options.count = c_count;
+        if (*chunk_option || *export_chunk) campaign_options.chunk = c_chunk;
+        if (*c_list) return hil::app::campaign_list(campaign_options);
+        if (*c_run) return hil::app::campaign_run(campaign_options);
+        if (*c_report)
+          return hil::app::campaign_report_command(report_dir, campaign_options.json, fail_below,
+                                                   campaign_html);
+        if (!*slurm_flag && !*k8s_flag && !*parallel_flag)
+          throw std::invalid_argument("campaign export: give --slurm, --k8s or --parallel");
+        campaign_options.engine = *slurm_flag ? "slurm" : *k8s_flag ? "k8s" : "parallel";
+        return hil::app::campaign_export(campaign_options);
+      }
+      if (*serve) {
+        if (*duration_option) serve_options.duration_s = serve_duration;
+        if (serve->count("--live") > 0 && serve_options.live.empty())
+          throw std::invalid_argument("serve: --live needs [HOST:]PORT (e.g. --live 8765)");
+        return hil::app::serve(serve_options);
+      }
+    } catch (const hil::emulator::ScenarioError& e) {
+      std::cerr << "hil: " << e.what() << "\n";
+      return 2;  // invalid input (docs/verdict.md exit codes)
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "hil: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "hil: " << e.what() << "\n";
+      return 3;
     }
-    if (*report) {
-      report_options.plots = hil::app::plot_columns(report_plots);
-      return hil::app::report_command(report_options, hil::app::built_in_report_assets());
-    }
-    if (*margin_delay) {
-      margin_options.self = self_dir() / "hil";
-      return hil::app::margin_delay(margin_options);
-    }
-    if (*pcap_decode) return hil::app::pcap_decode(pcap_options);
-    if (*pcap_lua) {
-      pcap_options.lua_tables = true;
-      return hil::app::pcap_decode(pcap_options);
-    }
-    if (*linearize) {
-      hil::emulator::Options params = hil::emulator::options_from_assignments(plant_sets);
-      const auto model = hil::emulator::make_plant(plant_name, params);
-      const auto lin = hil::emulator::linearize_plant(*model, plant_name);
-      nlohmann::json j;
-      j["plant"] = plant_name;
-      j["states"] = lin.states;
-      j["inputs"] = lin.inputs;
-      j["outputs"] = lin.outputs;
-      j["x0"] = lin.x0;
-      j["u0"] = lin.u0;
-      j["A"] = lin.A;
-      j["B"] = lin.B;
-      j["C"] = lin.C;
-      j["D"] = lin.D;
-      nlohmann::json ev = nlohmann::json::array();
-      for (const auto& [re, im] : lin.eigenvalues) ev.push_back({re, im});
-      j["eigenvalues"] = ev;
-      std::cout << j.dump() << "\n";
-      return 0;
-    }
-    if (*check) {
-      const hil::emulator::World world(load_with_sets(check_path, check_sets));
-      std::cout << hil::app::describe_scenario(world);
-      return 0;
-    }
-    if (*signals) {
-      const hil::emulator::World world(load_with_sets(signals_path, signals_sets));
-      if (signals_as_json)
-        std::cout << hil::app::signals_json(world).dump(2) << "\n";
-      else
-        std::cout << hil::app::signals_text(world);
-      return 0;
-    }
-    if (*types) {
-      const nlohmann::json j = hil::app::types_json(types_only);
-      if (types_as_json)
-        std::cout << j.dump(2) << "\n";
-      else if (types_as_markdown)
-        std::cout << hil::app::types_markdown(j);
-      else
-        std::cout << hil::app::types_text(j);
-      return 0;
-    }
-    if (*campaign) {
-      campaign_options.self = self_dir() / "hil";
-      if (*index_option) campaign_options.index = c_index;
-      if (*count_option) campaign_options.count = c_count;
-      if (*chunk_option || *export_chunk) campaign_options.chunk = c_chunk;
-      if (*c_list) return hil::app::campaign_list(campaign_options);
-      if (*c_run) return hil::app::campaign_run(campaign_options);
-      if (*c_report)
-        return hil::app::campaign_report_command(report_dir, campaign_options.json, fail_below,
-                                                 campaign_html);
-      if (!*slurm_flag && !*k8s_flag && !*parallel_flag)
-        throw std::invalid_argument("campaign export: give --slurm, --k8s or --parallel");
-      campaign_options.engine = *slurm_flag ? "slurm" : *k8s_flag ? "k8s" : "parallel";
-      return hil::app::campaign_export(campaign_options);
-    }
-    if (*serve) {
-      if (*duration_option) serve_options.duration_s = serve_duration;
-      if (serve->count("--live") > 0 && serve_options.live.empty())
-        throw std::invalid_argument("serve: --live needs [HOST:]PORT (e.g. --live 8765)");
-      return hil::app::serve(serve_options);
-    }
-  } catch (const hil::emulator::ScenarioError& e) {
-    std::cerr << "hil: " << e.what() << "\n";
-    return 2;  // invalid input (docs/verdict.md exit codes)
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "hil: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "hil: " << e.what() << "\n";
-    return 3;
-  }
-  return 0;
+    return 0;
+  };
+  return dispatch(argc, argv);
 }
 
 int main(int argc, char** argv) { return hil::app::hil_main(argc, argv); }

@@ -772,7 +772,14 @@ int run(const RunOptions& o) {
     int exec_error[2];
     if (::pipe2(exec_error, O_CLOEXEC) != 0) return kExitError;
     const pid_t parent = ::getpid();
-    stopper.pid = ::fork();
+    // vfork: the child borrows this process's memory until its exec, instead of a copy of hil's
+    // page tables (a fork costs about 1 ms here, a vfork a few µs: bench/campaign_bench.py). Until
+    // the exec it makes system calls only, with every signal blocked: no handler of hil's may
+    // run in it.
+    sigset_t all_signals, old_mask;
+    sigfillset(&all_signals);
+    ::pthread_sigmask(SIG_SETMASK, &all_signals, &old_mask);
+    stopper.pid = ::vfork();
     if (stopper.pid == 0) {
       // The controller must not outlive hil run: SIGTERM (its files are written) when hil run
       // dies; the guardian escalates if it ignores that. Its own process group: what it starts is
@@ -781,13 +788,17 @@ int run(const RunOptions& o) {
       if (::getppid() != parent) ::_exit(127);
       ::setpgid(0, 0);
       ::fcntl(alive[0], F_SETFD, 0);  // the liveness pipe's read end reaches the controller
-      ::signal(SIGPIPE, SIG_DFL);     // (hil ignores it; the controller gets the default)
+      // The controller gets the default dispositions of what hil handles or ignores (SIGPIPE),
+      // and hil's signal mask, from before the vfork.
+      for (const int sig : {SIGINT, SIGTERM, SIGPIPE}) ::signal(sig, SIG_DFL);
+      ::sigprocmask(SIG_SETMASK, &old_mask, nullptr);
       ::execve(program_path.c_str(), argv.data(), envp.data());
       const int e = errno;
       if (::write(exec_error[1], &e, sizeof e) < 0) {
       }
       ::_exit(127);
     }
+    ::pthread_sigmask(SIG_SETMASK, &old_mask, nullptr);
     ::close(exec_error[1]);
     int e = 0;
     const bool failed = stopper.pid < 0 || ::read(exec_error[0], &e, sizeof e) == sizeof e;
