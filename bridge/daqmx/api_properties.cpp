@@ -27,6 +27,26 @@ const char* describe(int32 code) {
              "call.";
     case DAQmxErrorInvalidAttributeValue:
       return "Requested value is not a supported value for this property.";
+    case DAQmxErrorAttributeInconsistentAcrossChannelsOnDevice:
+      return "Property has a different value on the channels of the device it was asked for.";
+    case DAQmxErrorAttrNotSupported:
+      return "Specified property is not supported by the device or is not applicable to the task.";
+    case DAQmxErrorBufferTooSmallForString:
+      return "Buffer is too small to fit the string.";
+    case DAQmxErrorReadBufferTooSmall:
+      return "Buffer is too small to fit read data.";
+    case DAQmxErrorAttrCannotBeSet:
+      return "Specified property cannot be set.";
+    case DAQmxErrorWriteBufferTooSmall:
+      return "Buffer is too small to fit the data.";
+    case DAQmxErrorAttrCannotBeReset:
+      return "Specified property cannot be reset.";
+    case DAQmxErrorCustomScaleDoesNotExist:
+      return "Custom scale specified does not exist.";
+    case DAQmxErrorGetPropertyNotOutputBufferedTask:
+      return "Property can be read only for a buffered output task.";
+    case DAQmxErrorActionNotSupportedTaskNotWatchdog:
+      return "Action is not supported: the task is not a watchdog timer task.";
     case DAQmxErrorMinNotLessThanMax:
       return "Minimum is not less than maximum.";
     case DAQmxErrorInvalidSyntaxForPhysicalChannelRange:

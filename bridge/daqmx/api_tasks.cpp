@@ -78,15 +78,19 @@ HIL_EXPORT int32 DAQmxTaskControl(TaskHandle h, int32 action) {
   });
 }
 
+bool hil::daqmx::is_done(Task& t) {
+  if (t.running && t.timed && t.mode == DAQmx_Val_FiniteSamps && !t.done) {
+    const double elapsed = static_cast<double>(mono_ns() - t.t0) * 1e-9;
+    if (elapsed * t.rate >= static_cast<double>(t.samples)) t.done = true;
+  }
+  return !t.running || t.done;
+}
+
 HIL_EXPORT int32 DAQmxIsTaskDone(TaskHandle h, bool32* isTaskDone) {
   return guarded("DAQmxIsTaskDone", [&] {
     Task& t = task_of(h);
     bool32& d = out(isTaskDone, "isTaskDone");
-    if (t.running && t.timed && t.mode == DAQmx_Val_FiniteSamps && !t.done) {
-      const double elapsed = static_cast<double>(mono_ns() - t.t0) * 1e-9;
-      if (elapsed * t.rate >= static_cast<double>(t.samples)) t.done = true;
-    }
-    d = (!t.running || t.done) ? 1 : 0;
+    d = is_done(t) ? 1 : 0;
     return 0;
   });
 }
@@ -320,9 +324,16 @@ HIL_EXPORT int32 DAQmxCreateCICountEdgesChan(TaskHandle h, const char counter[],
 }
 
 namespace {
-int32 create_digital(TaskHandle h, const char lines[], const char name[], ChanType type) {
+int32 create_digital(TaskHandle h, const char lines[], const char name[], ChanType type,
+                     int32 grouping) {
   Task& t = task_of(h);
   if (lines == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, "lines is NULL"};
+  if (grouping != DAQmx_Val_ChanPerLine && grouping != DAQmx_Val_ChanForAllLines)
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("Requested value is not a supported value for this property.\n"
+                              "Property: lineGrouping\nRequested Value: {}\nYou can select: "
+                              "DAQmx_Val_ChanPerLine (0), DAQmx_Val_ChanForAllLines (1)",
+                              grouping)};
   const std::string text = lines;
   // "Dev1/port0" (all 8 lines as one channel) or "Dev1/port0/line0:7".
   const auto slash = text.find('/');
@@ -345,28 +356,52 @@ int32 create_digital(TaskHandle h, const char lines[], const char name[], ChanTy
     c.line_lo = static_cast<std::uint8_t>(lo);
     c.line_count = static_cast<std::uint8_t>(hi - lo + 1);
   }
-  c.name = channel_name(name, c.physical, 0, 1);
-  add_channel(t, c);
+  if (grouping == DAQmx_Val_ChanForAllLines) {
+    c.name = channel_name(name, c.physical, 0, 1);
+    add_channel(t, c);
+    return 0;
+  }
+  // A channel per line: DevN/port0/lineK, named as NI names a list's channels.
+  const std::size_t n = c.line_count;
+  const std::uint8_t lo = c.line_lo;
+  for (std::size_t i = 0; i < n; ++i) {
+    Channel one = c;
+    one.line_lo = static_cast<std::uint8_t>(lo + i);
+    one.line_count = 1;
+    one.physical = fmt::format("{}/port0/line{}", device, lo + i);
+    one.name = channel_name(name, one.physical, i, n);
+    add_channel(t, one);
+  }
   return 0;
 }
 }  // namespace
 
 HIL_EXPORT int32 DAQmxCreateDIChan(TaskHandle h, const char lines[],
-                                   const char nameToAssignToLines[], int32) {
-  return guarded("DAQmxCreateDIChan",
-                 [&] { return create_digital(h, lines, nameToAssignToLines, ChanType::kDi); });
+                                   const char nameToAssignToLines[], int32 lineGrouping) {
+  return guarded("DAQmxCreateDIChan", [&] {
+    return create_digital(h, lines, nameToAssignToLines, ChanType::kDi, lineGrouping);
+  });
 }
 HIL_EXPORT int32 DAQmxCreateDOChan(TaskHandle h, const char lines[],
-                                   const char nameToAssignToLines[], int32) {
-  return guarded("DAQmxCreateDOChan",
-                 [&] { return create_digital(h, lines, nameToAssignToLines, ChanType::kDo); });
+                                   const char nameToAssignToLines[], int32 lineGrouping) {
+  return guarded("DAQmxCreateDOChan", [&] {
+    return create_digital(h, lines, nameToAssignToLines, ChanType::kDo, lineGrouping);
+  });
 }
 
 HIL_EXPORT int32 DAQmxCfgSampClkTiming(TaskHandle h, const char source[], float64 rate,
                                        int32 activeEdge, int32 sampleMode,
                                        uInt64 sampsPerChanToAcquire) {
   return guarded("DAQmxCfgSampClkTiming", [&] {
-    Task& t = task_of(h);
+    set_sample_clock(task_of(h), source == nullptr ? "" : source, rate, activeEdge, sampleMode,
+                     sampsPerChanToAcquire);
+    return 0;
+  });
+}
+
+void hil::daqmx::set_sample_clock(Task& t, const std::string& source, double rate, int32 activeEdge,
+                                  int32 sampleMode, uInt64 sampsPerChanToAcquire, bool whole) {
+  {
     if (t.running)
       throw Failure{DAQmxErrorCannotSetPropertyWhenTaskRunning,
                     fmt::format("Task \"{}\" is running.", t.name)};
@@ -382,23 +417,23 @@ HIL_EXPORT int32 DAQmxCfgSampClkTiming(TaskHandle h, const char source[], float6
     // From the slowest clock the board makes (its 100 kHz timebase divided by the 32-bit
     // counter's largest count, 2^32: 2.33e-5 S/s) to its 250 kS/s AI aggregate.
     constexpr double kMinRate = 100e3 / 4294967296.0;
-    if (!(rate >= kMinRate) || rate > 250'000)
+    if ((whole || rate != 0) && (!(rate >= kMinRate) || rate > 250'000))
       throw Failure{
           DAQmxErrorInvalidAttributeValue,
           fmt::format("Requested value is not a supported value for this property.\nProperty: "
                       "SampClk.Rate\nRequested Value: {}\nYou can select: {:.7g} to 250000 S/s "
                       "(PCI-6221: 100 kHz / 2^32 to the AI aggregate)\nTask Name: {}",
                       rate, kMinRate, t.name)};
-    if (sampleMode == DAQmx_Val_FiniteSamps && sampsPerChanToAcquire == 0)
+    if (whole && sampleMode == DAQmx_Val_FiniteSamps && sampsPerChanToAcquire == 0)
       throw Failure{DAQmxErrorInvalidAttributeValue,
                     "a finite acquisition needs sampsPerChanToAcquire > 0"};
     t.timed = true;
     t.mode = sampleMode;
     t.rate = rate;
-    t.source = source == nullptr ? "" : source;
+    t.edge = activeEdge;
+    t.source = source;
     t.samples = sampsPerChanToAcquire;
-    return 0;
-  });
+  }
 }
 
 HIL_EXPORT int32 DAQmxCfgImplicitTiming(TaskHandle h, int32 sampleMode,
@@ -490,18 +525,35 @@ HIL_EXPORT int32 DAQmxReadAnalogScalarF64(TaskHandle h, float64 timeout, float64
   });
 }
 
-HIL_EXPORT int32 DAQmxReadCounterF64(TaskHandle h, int32 numSampsPerChan, float64 timeout,
-                                     float64 readArray[], uInt32 arraySizeInSamps,
-                                     int32* sampsPerChanRead, bool32*) {
-  return guarded("DAQmxReadCounterF64", [&] {
+namespace {
+int32 read_counter_f64(const char* fn, TaskHandle h, int32 numSampsPerChan, float64 timeout,
+                       bool32 fillMode, float64 readArray[], uInt32 arraySizeInSamps,
+                       int32* sampsPerChanRead) {
+  return guarded(fn, [&] {
     Task& t = task_of(h);
-    require_type(t, ChanType::kCi, "DAQmxReadCounterF64");
+    require_type(t, ChanType::kCi, fn);
     if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
     std::size_t scans = 0;
     const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
-    deliver(t, raw, scans, true, readArray, arraySizeInSamps, sampsPerChanRead, scale_counter);
+    deliver(t, raw, scans, fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
+            sampsPerChanRead, scale_counter);
     return 0;
   });
+}
+}  // namespace
+
+HIL_EXPORT int32 DAQmxReadCounterF64(TaskHandle h, int32 numSampsPerChan, float64 timeout,
+                                     float64 readArray[], uInt32 arraySizeInSamps,
+                                     int32* sampsPerChanRead, bool32*) {
+  return read_counter_f64("DAQmxReadCounterF64", h, numSampsPerChan, timeout,
+                          DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps, sampsPerChanRead);
+}
+
+HIL_EXPORT int32 DAQmxReadCounterF64Ex(TaskHandle h, int32 numSampsPerChan, float64 timeout,
+                                       bool32 fillMode, float64 readArray[],
+                                       uInt32 arraySizeInSamps, int32* sampsPerChanRead, bool32*) {
+  return read_counter_f64("DAQmxReadCounterF64Ex", h, numSampsPerChan, timeout, fillMode, readArray,
+                          arraySizeInSamps, sampsPerChanRead);
 }
 
 HIL_EXPORT int32 DAQmxReadCounterScalarF64(TaskHandle h, float64 timeout, float64* value, bool32*) {
@@ -661,4 +713,67 @@ HIL_EXPORT int32 DAQmxWriteDigitalScalarU32(TaskHandle h, bool32 autoStart, floa
                                             uInt32 value, bool32* reserved) {
   return DAQmxWriteDigitalU32(h, 1, autoStart, timeout, DAQmx_Val_GroupByChannel, &value, nullptr,
                               reserved);
+}
+
+// The line forms: one byte per line (0 or 1), each channel's sample taking as many bytes as the
+// task's widest channel has lines (numBytesPerSamp); laid out by channel or by scan like the
+// U32 forms, which they call.
+namespace {
+/// The task's channel count and widest channel (lines), for a digital task; its status.
+int32 line_shape(TaskHandle h, const char* fn, std::size_t& width, std::size_t& lines) {
+  return guarded(fn, [&] {
+    const Task& t = task_of(h);
+    if (t.channels.empty() ||
+        (t.channels[0].type != ChanType::kDi && t.channels[0].type != ChanType::kDo))
+      throw Failure{DAQmxErrorInvalidPhysChanType,
+                    fmt::format("Task \"{}\" has no digital channels.", t.name)};
+    width = t.channels.size();
+    lines = 0;
+    for (const Channel& c : t.channels) lines = std::max<std::size_t>(lines, c.line_count);
+    return 0;
+  });
+}
+}  // namespace
+
+HIL_EXPORT int32 DAQmxReadDigitalLines(TaskHandle h, int32 numSampsPerChan, float64 timeout,
+                                       bool32 fillMode, uInt8 readArray[], uInt32 arraySizeInBytes,
+                                       int32* sampsPerChanRead, int32* numBytesPerSamp,
+                                       bool32* reserved) {
+  std::size_t width = 0, lines = 0;
+  if (const int32 st = line_shape(h, "DAQmxReadDigitalLines", width, lines); st < 0) return st;
+  {
+    if (numBytesPerSamp != nullptr) *numBytesPerSamp = static_cast<int32>(lines);
+    // As many samples as the byte array holds (the U32 read refuses more than that).
+    std::vector<uInt32> words(std::max<std::size_t>(1, arraySizeInBytes / lines));
+    int32 read = 0;
+    const int32 st = DAQmxReadDigitalU32(h, numSampsPerChan, timeout, fillMode, words.data(),
+                                         static_cast<uInt32>(words.size()), &read, reserved);
+    if (sampsPerChanRead != nullptr) *sampsPerChanRead = st < 0 ? 0 : read;
+    if (st < 0) return st;
+    if (readArray == nullptr && read > 0) return DAQmxErrorNULLPtrForC_Api;
+    const auto n = static_cast<std::size_t>(read);
+    for (std::size_t i = 0; i < n * width; ++i)
+      for (std::size_t l = 0; l < lines; ++l) readArray[i * lines + l] = (words[i] >> l) & 1u;
+    return st;
+  }
+}
+
+HIL_EXPORT int32 DAQmxWriteDigitalLines(TaskHandle h, int32 numSampsPerChan, bool32 autoStart,
+                                        float64 timeout, bool32 dataLayout,
+                                        const uInt8 writeArray[], int32* sampsPerChanWritten,
+                                        bool32* reserved) {
+  std::size_t width = 0, lines = 0;
+  if (const int32 st = line_shape(h, "DAQmxWriteDigitalLines", width, lines); st < 0) return st;
+  {
+    if (writeArray == nullptr || numSampsPerChan < 1)
+      return DAQmxWriteDigitalU32(h, numSampsPerChan, autoStart, timeout, dataLayout, nullptr,
+                                  sampsPerChanWritten, reserved);  // its errors
+    const std::size_t n = static_cast<std::size_t>(numSampsPerChan);
+    std::vector<uInt32> words(n * width, 0);
+    for (std::size_t i = 0; i < words.size(); ++i)
+      for (std::size_t l = 0; l < lines; ++l)
+        words[i] |= static_cast<uInt32>(writeArray[i * lines + l] != 0) << l;
+    return DAQmxWriteDigitalU32(h, numSampsPerChan, autoStart, timeout, dataLayout, words.data(),
+                                sampsPerChanWritten, reserved);
+  }
 }

@@ -244,6 +244,7 @@ void add_channel(Task& t, Channel c) {
     if (o.name == c.name)
       throw Failure{DAQmxErrorInvalidChannel,
                     fmt::format("channel name \"{}\" is already in task \"{}\"", c.name, t.name)};
+  t.created.push_back(c);
   t.channels.push_back(std::move(c));
 }
 
@@ -353,6 +354,17 @@ void start(Task& t, bool implicit) {
                   fmt::format("Task \"{}\" contains no channels.", t.name)};
   const Channel& first = t.channels.front();
   const bool counter = first.type == ChanType::kCi;
+  // Timing set one attribute at a time: what DAQmxCfgSampClkTiming would have refused.
+  if (t.timed && !(t.rate > 0))
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("The task has sample clock timing but no rate: set "
+                              "DAQmx_SampClk_Rate.\nTask Name: {}",
+                              t.name)};
+  if (t.timed && t.mode == DAQmx_Val_FiniteSamps && t.samples == 0)
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("A finite acquisition needs DAQmx_SampQuant_SampPerChan > 0.\nTask "
+                              "Name: {}",
+                              t.name)};
   if (t.timed && counter && t.source.empty())
     throw Failure{
         DAQmxErrorExtSampClkSrcNotSpecified,
@@ -427,6 +439,7 @@ void start(Task& t, bool implicit) {
   t.t0 = mono_ns();
   t.last_edge = 0;
   t.scans_read = 0;
+  t.unread.clear();
   t.running = true;
   t.implicit = implicit;
   t.done = false;
@@ -475,6 +488,11 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
             "Requested Value: {}\nYou can select: -1 (DAQmx_Val_Auto) or 0 and more\nTask Name: {}",
             n, t.name)};
   const std::optional<std::int64_t> wait = timeout_ns(timeout, "timeout");
+  if (!t.running && !t.read_auto_start)  // DAQmx_Read_AutoStart set false
+    throw Failure{DAQmxErrorCannotReadWhenAutoStartFalseAndTaskNotRunningOrCommitted,
+                  fmt::format("Cannot read when auto start is false and the task is not running "
+                              "or committed.\nTask Name: {}",
+                              t.name)};
   start(t, true);
   const std::size_t width = t.channels.size();
   if (!t.timed || t.mode == DAQmx_Val_HWTimedSinglePoint) {
@@ -487,29 +505,64 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
     scans = static_cast<std::size_t>(count);
     return out;
   }
-  std::uint64_t want = 0;
-  if (n >= 0)
-    want = static_cast<std::uint64_t>(n);
-  else if (t.mode == DAQmx_Val_FiniteSamps)
-    want = t.samples - t.scans_read;
-  const bool all_available = n < 0 && t.mode == DAQmx_Val_ContSamps;
-  if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read + want > t.samples)
-    throw Failure{DAQmxErrorSamplesWillNeverBeAvailable,
-                  fmt::format("Requested samples will never be available: the finite task \"{}\" "
-                              "acquires {} per channel "
-                              "and {} have been read.",
-                              t.name, t.samples, t.scans_read)};
   const std::int64_t deadline = wait ? mono_ns() + *wait : INT64_MAX;
+  // Scans fetched earlier (to find where a read starts) and not yet read come first.
   std::vector<std::uint32_t> out;
-  for (;;) {
+  out.swap(t.unread);
+  auto fetch = [&](std::uint64_t count) {
     wire::DaqRequest q;
     q.op = wire::DaqOp::kFetch;
     q.board = t.channels.front().device;
     q.id = t.acquisition;
-    q.count = all_available ? UINT32_MAX : want - out.size() / width;
+    q.count = count;
     const wire::DaqReply r = daq(q, fetch_timeout(deadline));
     out.insert(out.end(), r.values.begin(), r.values.end());
-    if (all_available || out.size() / width >= want) break;
+  };
+  // DAQmx_Read_RelativeTo / DAQmx_Read_Offset: the read starts `offset` scans from the first
+  // scan, the current read position or the most recent scan. The library keeps no scan it has
+  // returned: a start before the read position is no longer available (as after an overwrite).
+  std::uint64_t skip = 0;
+  if (t.read_relative_to != DAQmx_Val_CurrReadPos || t.read_offset != 0) {
+    fetch(UINT32_MAX);  // everything acquired so far
+    const auto total = static_cast<std::int64_t>(t.scans_read + out.size() / width);
+    const std::int64_t base = t.read_relative_to == DAQmx_Val_FirstSample      ? 0
+                              : t.read_relative_to == DAQmx_Val_MostRecentSamp ? total
+                                                                               : t.scans_read;
+    const std::int64_t from = base + t.read_offset;
+    if (from < static_cast<std::int64_t>(t.scans_read)) {
+      t.unread.swap(out);
+      throw Failure{
+          DAQmxErrorSamplesNoLongerAvailable,
+          fmt::format("Attempted to read samples that are no longer available: the read would "
+                      "start at scan {} (Read.RelativeTo {}, Read.Offset {}); scans before {} "
+                      "have been read.\nTask Name: {}",
+                      from, t.read_relative_to, t.read_offset, t.scans_read, t.name)};
+    }
+    skip = static_cast<std::uint64_t>(from) - t.scans_read;
+  }
+  std::uint64_t want = 0;
+  const bool all_available = n < 0 && (t.mode == DAQmx_Val_ContSamps || t.read_all_available);
+  if (n >= 0)
+    want = static_cast<std::uint64_t>(n);
+  else if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read + skip < t.samples)
+    want = t.samples - t.scans_read - skip;
+  if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read + skip + want > t.samples) {
+    t.unread.swap(out);
+    throw Failure{DAQmxErrorSamplesWillNeverBeAvailable,
+                  fmt::format("Requested samples will never be available: the finite task \"{}\" "
+                              "acquires {} per channel, {} have been read and the read starts "
+                              "{} further.",
+                              t.name, t.samples, t.scans_read, skip)};
+  }
+  for (;;) {
+    if (all_available) {
+      fetch(UINT32_MAX);
+      break;
+    }
+    const std::uint64_t have = out.size() / width;
+    if (have >= skip + want) break;
+    fetch(skip + want - have);
+    if (out.size() / width >= skip + want) break;
     const std::int64_t now = mono_ns();
     if (now >= deadline) {
       t.scans_read += out.size() / width;
@@ -521,10 +574,18 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
               timeout, want, out.size() / width, t.name)};
     }
     // Sleep until the missing scans are due, in steps of at most 10 ms.
-    const double due_ns = static_cast<double>(want - out.size() / width) * 1e9 / t.rate;
+    const std::uint64_t missing = skip + want - out.size() / width;  // whole scans
+    const double due_ns = static_cast<double>(missing) * 1e9 / t.rate;
     wait_until(
         std::min(deadline, now + std::clamp(static_cast<std::int64_t>(due_ns),
                                             std::int64_t{100'000}, std::int64_t{10'000'000})));
+  }
+  const std::uint64_t skipped = std::min<std::uint64_t>(skip, out.size() / width);
+  out.erase(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(skipped * width));
+  t.scans_read += skipped;
+  if (!all_available && out.size() / width > want) {  // fetched beyond this read: the next's
+    t.unread.assign(out.begin() + static_cast<std::ptrdiff_t>(want * width), out.end());
+    out.resize(want * width);
   }
   scans = out.size() / width;
   t.scans_read += scans;
@@ -533,6 +594,19 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
     if (t.implicit) stop(t);
   }
   return out;
+}
+
+std::uint64_t fetch_available(Task& t) {
+  if (!t.running || !t.timed || t.mode == DAQmx_Val_HWTimedSinglePoint || t.channels.empty())
+    return 0;
+  wire::DaqRequest q;
+  q.op = wire::DaqOp::kFetch;
+  q.board = t.channels.front().device;
+  q.id = t.acquisition;
+  q.count = UINT32_MAX;
+  const wire::DaqReply r = daq(q);
+  t.unread.insert(t.unread.end(), r.values.begin(), r.values.end());
+  return t.unread.size() / t.channels.size();
 }
 
 void require_type(const Task& t, ChanType type, const char* what) {

@@ -68,6 +68,7 @@ struct Channel {
   std::uint8_t pfi[3] = {8, 10, 9};
   // DI / DO: lines [line_lo, line_lo + line_count) of port 0, one value bit per line
   std::uint8_t line_lo = 0, line_count = 8;
+  std::string description;  ///< DAQmx_ChanDescr
 };
 
 struct Task {
@@ -83,6 +84,17 @@ struct Task {
   std::uint64_t scans_read = 0;
   std::int64_t t0 = 0;  ///< the run's CLOCK_MONOTONIC when the task started (ns)
   std::int64_t last_edge = 0;
+  int32 edge = DAQmx_Val_Rising;  ///< the sample clock's active edge
+  // Read properties (DAQmx_Read_*): where a read starts, and whether it starts the task.
+  int32 read_relative_to = DAQmx_Val_CurrReadPos;
+  int32 read_offset = 0;
+  bool read_auto_start = true, read_all_available = false;
+  int32 read_wait_mode = DAQmx_Val_WaitForInterrupt;
+  double read_sleep_time = 0.001;
+  /// Scans fetched from the board (to find where a read starts) and not yet read.
+  std::vector<std::uint32_t> unread;
+  /// The channels as created: what DAQmxResetChanAttribute goes back to.
+  std::vector<Channel> created;
 };
 
 struct Library {
@@ -136,10 +148,19 @@ double scale_counter(const Channel& c, std::uint32_t raw);
 std::uint32_t counts_of(const Channel& c, double value);
 double ai_volts(const Channel& c, std::uint32_t raw);
 void start(Task& t, bool implicit);
+/// DAQmxIsTaskDone: not running, or a finite acquisition whose last sample is due.
+bool is_done(Task& t);
+/// DAQmxCfgSampClkTiming's checks and effect; `whole` false: one timing attribute set on its
+/// own (a rate not yet set and a finite count of 0 are left to DAQmxStartTask to refuse).
+void set_sample_clock(Task& t, const std::string& source, double rate, int32 edge, int32 mode,
+                      uInt64 samples, bool whole = true);
 void stop(Task& t);
 /// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
 std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_t& scans);
 void require_type(const Task& t, ChanType type, const char* what);
+/// Fetches what the board has acquired for a clocked task into its unread scans; how many scans
+/// are unread (0 for a task without a buffer).
+std::uint64_t fetch_available(Task& t);
 /// NI string-property convention: size 0 → bytes needed; too small → truncated + warning.
 int32 put_string(const std::string& s, char* data, uInt32 size);
 

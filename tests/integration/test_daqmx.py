@@ -42,6 +42,18 @@ class DaqmxTest(unittest.TestCase):
         self.assertGreater(int(r.stdout.split(" checks")[0].split("\n")[-1]), 250)
         self.assertIn("hwtsp 20 periods in 0.1000 s, 0 late", r.stdout)
 
+    def test_python_client_of_the_generic_attribute_functions(self):
+        # tests/integration/daqmx_attributes_client.py calls DAQmxGet/Set/Reset…Attribute the way
+        # NI's Python package does (fixed parameters declared, the rest variadic): every group,
+        # the size queries, NI's error codes, and settings that take effect (a range that clips
+        # the 1.2345 V input, where a read starts). In virtual time and in wall-clock time.
+        client = os.path.join(SRC, "tests", "integration", "daqmx_attributes_client.py")
+        for mode in ("virtual", "wall"):
+            with self.subTest(time=mode), Emulator(DAQ_BENCH, extra=["--time", mode]) as emu:
+                r = emu.run(["/usr/bin/python3", client], timeout=120)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                self.assertRegex(r.stdout, r"(?m)^1[5-9]\d checks, 0 failed$")
+
     def test_python_ctypes_finds_the_library_and_lists_devices(self):
         with Emulator(DAQ_BENCH) as emu:
             r = emu.python(CTYPES_CLIENT)
