@@ -123,6 +123,8 @@ typedef void* TaskHandle;
 #define DAQmxErrorAttrCannotBeReset (-200236)
 #define DAQmxErrorCustomScaleDoesNotExist (-200378)
 #define DAQmxErrorGetPropertyNotOutputBufferedTask (-200454)
+#define DAQmxErrorPropertyNotSupportedNotOutputTask (-200456)
+#define DAQmxErrorPropertyNotSupportedNotInputTask (-200457)
 #define DAQmxErrorActionNotSupportedTaskNotWatchdog (-200635)
 #define DAQmxErrorMinNotLessThanMax (-200082)
 #define DAQmxErrorInvalidSyntaxForPhysicalChannelRange (-200086)
@@ -395,6 +397,9 @@ int32 __CFUNC DAQmxResetWatchdogAttribute(TaskHandle taskHandle, const char line
 #define DAQmx_Read_AvailSampPerChan 0x1223
 #define DAQmx_Read_TotalSampPerChanAcquired 0x192A
 #define DAQmx_Read_NumChans 0x217B
+#define DAQmx_Read_ChannelsToRead 0x1823
+#define DAQmx_Read_DigitalLines_NumBooleansPerChan 0x217C
+#define DAQmx_Write_DigitalLines_NumBooleansPerChan 0x217F
 #define DAQmx_Read_WaitMode 0x2232
 #define DAQmx_Read_SleepTime 0x22B0
 #define DAQmx_Read_RawDataWidth 0x217A

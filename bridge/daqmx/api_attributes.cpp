@@ -214,6 +214,20 @@ std::uint32_t raw_width(const Task& t) {  // bytes of one raw sample (DAQmx_Read
   }
 }
 
+/// The task's widest digital channel (lines): DAQmxRead/WriteDigitalLines' bytes per sample.
+std::int64_t widest(const Task& t) {
+  std::int64_t n = 0;
+  for (const Channel& c : t.channels)
+    if (c.type == ChanType::kDi || c.type == ChanType::kDo)
+      n = std::max<std::int64_t>(n, c.line_count);
+  if (n == 0)
+    throw Failure{
+        DAQmxErrorAttributeNotSupportedInTaskContext,
+        fmt::format("The property applies to digital line channels; task \"{}\" has none.",
+                    t.name)};
+  return n;
+}
+
 /// The device's terminals a task can name (the PFI lines and the internal signals the library
 /// accepts as a sample clock source).
 std::string terminals(const std::string& device) {
@@ -590,10 +604,16 @@ const Attribute kAttributes[] = {
    [](const Target& t) { return of_float(task(t).rate); },
    [](Target& t, const Value& v) {
      Task& k = task(t);
+     if (!(v.f > 0))
+       bad_value("SampClk.Rate", fmt::format("{}", v.f), "100 kHz / 2^32 to 250000 S/s");
      set_sample_clock(k, k.source, v.f, k.edge, k.mode, k.samples, false);
    }},
   {DAQmx_SampClk_MaxRate, "DAQmx_SampClk_MaxRate", Group::kTiming, Kind::kFloat64, {},
-   [](const Target&) { return of_float(250e3); }, nullptr},
+   [](const Target& t) {
+     const Task& k = task(t);
+     const bool ai = !k.channels.empty() && k.channels.front().type == ChanType::kAi;
+     return of_float(ai ? 250e3 / static_cast<double>(k.channels.size()) : 250e3);
+   }, nullptr},
   {DAQmx_SampClk_Src, "DAQmx_SampClk_Src", Group::kTiming, Kind::kString, {},
    [](const Target& t) { return of_string(task(t).source); },
    [](Target& t, const Value& v) {
@@ -645,6 +665,24 @@ const Attribute kAttributes[] = {
      const std::uint64_t held = available_scans(task(t));
      return of_int(static_cast<std::int64_t>(task(t).scans_read + held));
    }, nullptr},
+  // Every channel is read (a subset of the task's channels is not emulated).
+  {DAQmx_Read_ChannelsToRead, "DAQmx_Read_ChannelsToRead", Group::kRead, Kind::kString, {},
+   [](const Target& t) {
+     std::string s;
+     for (const Channel& c : task(t).channels) s += (s.empty() ? "" : ", ") + c.name;
+     return of_string(s);
+   },
+   [](Target& t, const Value& v) {
+     std::string all;
+     for (const Channel& c : task(t).channels) all += (all.empty() ? "" : ", ") + c.name;
+     if (!v.s.empty() && v.s != all)
+       throw Failure{DAQmxErrorAttributeNotSupportedInTaskContext,
+                     fmt::format("Reading a subset of the task's channels (\"{}\") is not emulated: "
+                                 "set \"\" or all of them (\"{}\").",
+                                 v.s, all)};
+   }},
+  {DAQmx_Read_DigitalLines_NumBooleansPerChan, "DAQmx_Read_DigitalLines_NumBooleansPerChan",
+   Group::kRead, Kind::kUInt32, {}, [](const Target& t) { return of_int(widest(task(t))); }, nullptr},
   {DAQmx_Read_NumChans, "DAQmx_Read_NumChans", Group::kRead, Kind::kUInt32, {},
    [](const Target& t) { return of_int(static_cast<std::int64_t>(task(t).channels.size())); }, nullptr},
   // How a waiting read spends the CPU: kept, no effect (the emulator's clock decides).
@@ -671,6 +709,8 @@ const Attribute kAttributes[] = {
   {DAQmx_Write_RegenMode, "DAQmx_Write_RegenMode", Group::kWrite, Kind::kInt32, {},
    [](const Target&) { return of_int(DAQmx_Val_AllowRegen); },
    [](Target&, const Value& v) { one_of("Write.RegenMode", v.i, {{DAQmx_Val_AllowRegen, "DAQmx_Val_AllowRegen"}}); }},
+  {DAQmx_Write_DigitalLines_NumBooleansPerChan, "DAQmx_Write_DigitalLines_NumBooleansPerChan",
+   Group::kWrite, Kind::kUInt32, {}, [](const Target& t) { return of_int(widest(task(t))); }, nullptr},
   {DAQmx_Write_RawDataWidth, "DAQmx_Write_RawDataWidth", Group::kWrite, Kind::kUInt32, {},
    [](const Target& t) { return of_int(raw_width(task(t))); }, nullptr},
   {DAQmx_Write_CurrWritePos, "DAQmx_Write_CurrWritePos", Group::kWrite, Kind::kUInt64, {}, unbuffered_output, nullptr},
@@ -709,11 +749,12 @@ const Attribute& lookup(int32 id, Group g) {
           ? fmt::format("Specified property is not supported by the device or is not applicable "
                         "to the task.\nProperty: {} (0x{:X}) is a {} attribute, asked for as a {} "
                         "one",
-                        a->name, id, group_name(a->group), group_name(g))
+                        a->name, static_cast<std::uint32_t>(id), group_name(a->group),
+                        group_name(g))
           : fmt::format("Specified property is not supported by the device or is not applicable "
                         "to the task.\nProperty: 0x{:X} ({} attribute) is not one the emulated "
                         "PCI-6221 has (bridge/daqmx/README.md lists those it has)",
-                        id, group_name(g))};
+                        static_cast<std::uint32_t>(id), group_name(g))};
 }
 
 template <typename T>
@@ -831,11 +872,81 @@ std::vector<Channel*> channels_named(Task& t, const char* names) {
                     fmt::format("Task \"{}\" contains no channels.", t.name)};
     return out;
   }
-  for (const std::string& n : split_list(names)) out.push_back(&channel_of(t, n.c_str()));
+  for (const std::string& n : split_list(names)) {
+    // A name NI's package builds for several channels: "Dev1/ai0:3", "volt0:1".
+    const auto colon = n.rfind(':');
+    const bool whole = std::any_of(t.channels.begin(), t.channels.end(), [&](const Channel& c) {
+      return c.name == n || c.physical == n;
+    });
+    if (!whole && colon != std::string::npos) {
+      std::size_t digits = colon;
+      while (digits > 0 && std::isdigit(static_cast<unsigned char>(n[digits - 1])) != 0) --digits;
+      const std::string prefix = n.substr(0, digits), first = n.substr(digits, colon - digits),
+                        last = n.substr(colon + 1);
+      const bool numeric = !first.empty() && !last.empty() && first.size() <= 6 &&
+                           last.size() <= 6 && std::all_of(last.begin(), last.end(), [](char ch) {
+                             return std::isdigit(static_cast<unsigned char>(ch)) != 0;
+                           });
+      if (numeric) {
+        const int a = std::stoi(first), b = std::stoi(last);
+        for (int i = a;; i += a <= b ? 1 : -1) {
+          out.push_back(&channel_of(t, fmt::format("{}{}", prefix, i).c_str()));
+          if (i == b) break;
+        }
+        continue;
+      }
+    }
+    out.push_back(&channel_of(t, n.c_str()));
+  }
+  if (out.empty())
+    throw Failure{DAQmxErrorInvalidChannel,
+                  fmt::format("Specified channel cannot be found in the task: \"{}\" names no "
+                              "channel (\"\" names them all).\nTask Name: {}",
+                              names, t.name)};
   return out;
 }
 
+/// A counter attribute's measurement: encoders (angular or linear), one kind, or edge counting.
+bool ci_applies(int32 id, CiKind k) {
+  switch (id) {
+    case DAQmx_CI_AngEncoder_Units:
+    case DAQmx_CI_AngEncoder_PulsesPerRev:
+    case DAQmx_CI_AngEncoder_InitialAngle:
+      return k == CiKind::kAngular;
+    case DAQmx_CI_LinEncoder_Units:
+    case DAQmx_CI_LinEncoder_DistPerPulse:
+    case DAQmx_CI_LinEncoder_InitialPos:
+      return k == CiKind::kLinear;
+    case DAQmx_CI_Encoder_DecodingType:
+    case DAQmx_CI_Encoder_AInputTerm:
+    case DAQmx_CI_Encoder_BInputTerm:
+    case DAQmx_CI_Encoder_ZInputTerm:
+    case DAQmx_CI_Encoder_ZIndexEnable:
+    case DAQmx_CI_Encoder_ZIndexVal:
+    case DAQmx_CI_Encoder_ZIndexPhase:
+      return k != CiKind::kEdges;
+    case DAQmx_CI_CountEdges_ActiveEdge:
+    case DAQmx_CI_CountEdges_Dir:
+    case DAQmx_CI_CountEdges_InitialCnt:
+      return k == CiKind::kEdges;
+    default:
+      return true;
+  }
+}
+
+const char* ci_kind_name(CiKind k) {
+  return k == CiKind::kAngular  ? "an angular encoder"
+         : k == CiKind::kLinear ? "a linear encoder"
+                                : "an edge-counting";
+}
+
 void check_applies(const Attribute& a, const Channel& c) {
+  if (c.type == ChanType::kCi && a.applies == ChanType::kCi && !ci_applies(a.id, c.ci))
+    throw Failure{DAQmxErrorAttributeNotSupportedInTaskContext,
+                  fmt::format("Specified property is not supported by the device or is not "
+                              "applicable to the task.\nProperty: {} does not apply to channel {} "
+                              "({} channel)",
+                              a.name, c.name, ci_kind_name(c.ci))};
   if (a.applies && c.type != *a.applies)
     throw Failure{DAQmxErrorAttributeNotSupportedInTaskContext,
                   fmt::format("Specified property is not supported by the device or is not "
@@ -1065,12 +1176,29 @@ HIL_EXPORT int32 DAQmxResetChanAttribute(TaskHandle h, const char channel[], int
 
 namespace {
 /// The task-level groups' entry points share one shape.
+/// Read attributes belong to input tasks, write attributes to output tasks.
+const Attribute& task_attribute(int32 attribute, Group g, const Task& t) {
+  const Attribute& a = lookup(attribute, g);
+  if (t.channels.empty() || (g != Group::kRead && g != Group::kWrite)) return a;
+  const ChanType type = t.channels.front().type;
+  const bool output = type == ChanType::kAo || type == ChanType::kDo;
+  if (g == Group::kRead && output)
+    throw Failure{
+        DAQmxErrorPropertyNotSupportedNotInputTask,
+        fmt::format("{} applies to input tasks; task \"{}\" is an output task.", a.name, t.name)};
+  if (g == Group::kWrite && !output)
+    throw Failure{
+        DAQmxErrorPropertyNotSupportedNotOutputTask,
+        fmt::format("{} applies to output tasks; task \"{}\" is an input task.", a.name, t.name)};
+  return a;
+}
+
 int32 get_task_level(const char* fn, Group g, TaskHandle h, const char* devices, int32 attribute,
                      void* value, va_list ap) {
   return guarded(fn, [&] {
     Task& t = task_of(h);
     check_timing_devices(t, devices);
-    const Attribute& a = lookup(attribute, g);
+    const Attribute& a = task_attribute(attribute, g, t);
     return put(a, get_on_task(a, t), value, ap);
   });
 }
@@ -1079,7 +1207,8 @@ int32 set_task_level(const char* fn, Group g, TaskHandle h, const char* devices,
   return guarded(fn, [&] {
     Task& t = task_of(h);
     check_timing_devices(t, devices);
-    set_on_task(lookup(attribute, g), t, take(lookup(attribute, g), ap));
+    const Attribute& a = task_attribute(attribute, g, t);
+    set_on_task(a, t, take(a, ap));
     return 0;
   });
 }
@@ -1088,7 +1217,7 @@ int32 reset_task_level(const char* fn, Group g, TaskHandle h, const char* device
   return guarded(fn, [&] {
     Task& t = task_of(h);
     check_timing_devices(t, devices);
-    reset_on_task(lookup(attribute, g), t);
+    reset_on_task(task_attribute(attribute, g, t), t);
     return 0;
   });
 }

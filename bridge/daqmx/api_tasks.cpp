@@ -67,9 +67,7 @@ HIL_EXPORT int32 DAQmxTaskControl(TaskHandle h, int32 action) {
       case DAQmx_Val_Task_Verify:
       case DAQmx_Val_Task_Commit:
       case DAQmx_Val_Task_Reserve:
-        if (t.channels.empty())
-          throw Failure{DAQmxErrorCanNotPerformOpWhenNoChansInTask,
-                        fmt::format("Task \"{}\" contains no channels.", t.name)};
+        verify(t);  // what DAQmxStartTask would refuse
         return 0;
       default:
         throw Failure{DAQmxErrorInvalidAttributeValue,
@@ -587,9 +585,9 @@ HIL_EXPORT int32 DAQmxReadCounterScalarU32(TaskHandle h, float64 timeout, uInt32
 }
 
 namespace {
-std::uint32_t digital_value(const Channel& c, std::uint32_t port) {
-  return (port >> c.line_lo) & ((1u << c.line_count) - 1u);
-}
+/// A channel's lines in their bit positions of the port (NI's integer format: line k is bit k).
+std::uint32_t line_mask(const Channel& c) { return ((1u << c.line_count) - 1u) << c.line_lo; }
+std::uint32_t digital_value(const Channel& c, std::uint32_t port) { return port & line_mask(c); }
 }  // namespace
 
 HIL_EXPORT int32 DAQmxReadDigitalU32(TaskHandle h, int32 numSampsPerChan, float64 timeout,
@@ -699,8 +697,7 @@ HIL_EXPORT int32 DAQmxWriteDigitalU32(TaskHandle h, int32 numSampsPerChan, bool3
       for (std::size_t c = 0; c < width; ++c) {
         const std::uint32_t v =
             writeArray[dataLayout == DAQmx_Val_GroupByChannel ? c * n + s : s * width + c];
-        const Channel& ch = t.channels[c];
-        port |= (v & ((1u << ch.line_count) - 1u)) << ch.line_lo;
+        port |= v & line_mask(t.channels[c]);
       }
       write_outputs(t, {{.kind = ChannelKind::kDio, .value = port}}, autoStart != 0);
       if (sampsPerChanWritten != nullptr) *sampsPerChanWritten = static_cast<int32>(s + 1);
@@ -719,8 +716,10 @@ HIL_EXPORT int32 DAQmxWriteDigitalScalarU32(TaskHandle h, bool32 autoStart, floa
 // task's widest channel has lines (numBytesPerSamp); laid out by channel or by scan like the
 // U32 forms, which they call.
 namespace {
-/// The task's channel count and widest channel (lines), for a digital task; its status.
-int32 line_shape(TaskHandle h, const char* fn, std::size_t& width, std::size_t& lines) {
+/// The task's channel count, widest channel (lines) and each channel's first line, for a
+/// digital task; its status.
+int32 line_shape(TaskHandle h, const char* fn, std::size_t& width, std::size_t& lines,
+                 std::vector<std::uint8_t>& first_line) {
   return guarded(fn, [&] {
     const Task& t = task_of(h);
     if (t.channels.empty() ||
@@ -729,7 +728,11 @@ int32 line_shape(TaskHandle h, const char* fn, std::size_t& width, std::size_t& 
                     fmt::format("Task \"{}\" has no digital channels.", t.name)};
     width = t.channels.size();
     lines = 0;
-    for (const Channel& c : t.channels) lines = std::max<std::size_t>(lines, c.line_count);
+    first_line.clear();
+    for (const Channel& c : t.channels) {
+      lines = std::max<std::size_t>(lines, c.line_count);
+      first_line.push_back(c.line_lo);
+    }
     return 0;
   });
 }
@@ -740,7 +743,8 @@ HIL_EXPORT int32 DAQmxReadDigitalLines(TaskHandle h, int32 numSampsPerChan, floa
                                        int32* sampsPerChanRead, int32* numBytesPerSamp,
                                        bool32* reserved) {
   std::size_t width = 0, lines = 0;
-  if (const int32 st = line_shape(h, "DAQmxReadDigitalLines", width, lines); st < 0) return st;
+  std::vector<std::uint8_t> lo;
+  if (const int32 st = line_shape(h, "DAQmxReadDigitalLines", width, lines, lo); st < 0) return st;
   {
     if (numBytesPerSamp != nullptr) *numBytesPerSamp = static_cast<int32>(lines);
     // As many samples as the byte array holds (the U32 read refuses more than that).
@@ -752,8 +756,11 @@ HIL_EXPORT int32 DAQmxReadDigitalLines(TaskHandle h, int32 numSampsPerChan, floa
     if (st < 0) return st;
     if (readArray == nullptr && read > 0) return DAQmxErrorNULLPtrForC_Api;
     const auto n = static_cast<std::size_t>(read);
-    for (std::size_t i = 0; i < n * width; ++i)
-      for (std::size_t l = 0; l < lines; ++l) readArray[i * lines + l] = (words[i] >> l) & 1u;
+    for (std::size_t i = 0; i < n * width; ++i) {
+      const std::size_t c = fillMode == DAQmx_Val_GroupByChannel ? i / n : i % width;
+      for (std::size_t l = 0; l < lines; ++l)
+        readArray[i * lines + l] = (words[i] >> (lo[c] + l)) & 1u;
+    }
     return st;
   }
 }
@@ -763,16 +770,22 @@ HIL_EXPORT int32 DAQmxWriteDigitalLines(TaskHandle h, int32 numSampsPerChan, boo
                                         const uInt8 writeArray[], int32* sampsPerChanWritten,
                                         bool32* reserved) {
   std::size_t width = 0, lines = 0;
-  if (const int32 st = line_shape(h, "DAQmxWriteDigitalLines", width, lines); st < 0) return st;
+  std::vector<std::uint8_t> lo;
+  if (const int32 st = line_shape(h, "DAQmxWriteDigitalLines", width, lines, lo); st < 0) return st;
   {
-    if (writeArray == nullptr || numSampsPerChan < 1)
-      return DAQmxWriteDigitalU32(h, numSampsPerChan, autoStart, timeout, dataLayout, nullptr,
-                                  sampsPerChanWritten, reserved);  // its errors
+    if (writeArray == nullptr || numSampsPerChan < 1) {  // DAQmxWriteDigitalU32's errors
+      const uInt32 none = 0;
+      return DAQmxWriteDigitalU32(h, numSampsPerChan, autoStart, timeout, dataLayout,
+                                  writeArray == nullptr ? nullptr : &none, sampsPerChanWritten,
+                                  reserved);
+    }
     const std::size_t n = static_cast<std::size_t>(numSampsPerChan);
     std::vector<uInt32> words(n * width, 0);
-    for (std::size_t i = 0; i < words.size(); ++i)
+    for (std::size_t i = 0; i < words.size(); ++i) {
+      const std::size_t c = dataLayout == DAQmx_Val_GroupByChannel ? i / n : i % width;
       for (std::size_t l = 0; l < lines; ++l)
-        words[i] |= static_cast<uInt32>(writeArray[i * lines + l] != 0) << l;
+        words[i] |= static_cast<uInt32>(writeArray[i * lines + l] != 0) << (lo[c] + l);
+    }
     return DAQmxWriteDigitalU32(h, numSampsPerChan, autoStart, timeout, dataLayout, words.data(),
                                 sampsPerChanWritten, reserved);
   }

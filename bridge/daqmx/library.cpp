@@ -253,6 +253,11 @@ std::string channel_name(const char* assigned, const std::string& physical, std:
   if (assigned == nullptr || *assigned == '\0') return physical;
   const auto names = split_list(assigned);
   if (names.size() == n) return names[i];
+  if (names.size() > 1)
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("{} names given (\"{}\") for {} channels: give one name per "
+                              "channel, or one name (numbered for each channel)",
+                              names.size(), assigned, n)};
   return n == 1 ? std::string(assigned) : fmt::format("{}{}", assigned, i);
 }
 
@@ -347,8 +352,7 @@ void stop(Task& t) {
   t.implicit = false;
 }
 
-void start(Task& t, bool implicit) {
-  if (t.running) return;
+void verify(const Task& t) {
   if (t.channels.empty())
     throw Failure{DAQmxErrorCanNotPerformOpWhenNoChansInTask,
                   fmt::format("Task \"{}\" contains no channels.", t.name)};
@@ -377,6 +381,13 @@ void start(Task& t, bool implicit) {
                   fmt::format("hil-bridge emulates AO as on-demand or hardware-timed single point "
                               "only.\nTask Name: {}",
                               t.name)};
+}
+
+void start(Task& t, bool implicit) {
+  if (t.running) return;
+  verify(t);
+  const Channel& first = t.channels.front();
+  const bool counter = first.type == ChanType::kCi;
   if (counter) {
     for (const Channel& c : t.channels)
       if (lib().counters_in_use.contains({c.device, c.index}))
@@ -440,6 +451,8 @@ void start(Task& t, bool implicit) {
   t.last_edge = 0;
   t.scans_read = 0;
   t.unread.clear();
+  t.returned.clear();
+  t.overrun.clear();
   t.running = true;
   t.implicit = implicit;
   t.done = false;
@@ -506,89 +519,108 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
     return out;
   }
   const std::int64_t deadline = wait ? mono_ns() + *wait : INT64_MAX;
-  // Scans fetched earlier (to find where a read starts) and not yet read come first.
-  std::vector<std::uint32_t> out;
-  out.swap(t.unread);
-  auto fetch = [&](std::uint64_t count) {
-    wire::DaqRequest q;
-    q.op = wire::DaqOp::kFetch;
-    q.board = t.channels.front().device;
-    q.id = t.acquisition;
-    q.count = count;
-    const wire::DaqReply r = daq(q, fetch_timeout(deadline));
-    out.insert(out.end(), r.values.begin(), r.values.end());
+  // The window a read takes its scans from: the last scans returned (kept, as NI's buffer
+  // keeps them, so that a read may start at one of them again) and those fetched and not yet
+  // read. win[0] is scan `win_start`.
+  const std::size_t kept = t.returned.size() / width;
+  const auto win_start = static_cast<std::int64_t>(t.scans_read - kept);
+  std::vector<std::uint32_t> win = t.returned;
+  win.insert(win.end(), t.unread.begin(), t.unread.end());
+  auto keep_unread = [&] {  // a read that fails consumes nothing
+    t.unread.assign(win.begin() + static_cast<std::ptrdiff_t>(kept * width), win.end());
   };
+  auto fetch = [&](std::uint64_t count) {
+    try {
+      const auto values = fetch_scans(t, count, fetch_timeout(deadline));
+      win.insert(win.end(), values.begin(), values.end());
+    } catch (const Failure&) {
+      keep_unread();
+      throw;
+    }
+  };
+  auto scans_in = [&] { return static_cast<std::int64_t>(win.size() / width); };
   // DAQmx_Read_RelativeTo / DAQmx_Read_Offset: the read starts `offset` scans from the first
-  // scan, the current read position or the most recent scan. The library keeps no scan it has
-  // returned: a start before the read position is no longer available (as after an overwrite).
-  std::uint64_t skip = 0;
+  // scan, the read position or the most recent scan (none yet: the read waits for the first).
+  std::int64_t from = static_cast<std::int64_t>(t.scans_read);
   if (t.read_relative_to != DAQmx_Val_CurrReadPos || t.read_offset != 0) {
     fetch(UINT32_MAX);  // everything acquired so far
-    const auto total = static_cast<std::int64_t>(t.scans_read + out.size() / width);
+    const std::int64_t total = win_start + scans_in();
     const std::int64_t base = t.read_relative_to == DAQmx_Val_FirstSample      ? 0
                               : t.read_relative_to == DAQmx_Val_MostRecentSamp ? total
-                                                                               : t.scans_read;
-    const std::int64_t from = base + t.read_offset;
-    if (from < static_cast<std::int64_t>(t.scans_read)) {
-      t.unread.swap(out);
+                                                                               : from;
+    from = base + t.read_offset;
+    if (t.read_relative_to == DAQmx_Val_MostRecentSamp) from = std::max<std::int64_t>(from, 0);
+    if (from < win_start) {
+      keep_unread();
       throw Failure{
           DAQmxErrorSamplesNoLongerAvailable,
           fmt::format("Attempted to read samples that are no longer available: the read would "
-                      "start at scan {} (Read.RelativeTo {}, Read.Offset {}); scans before {} "
-                      "have been read.\nTask Name: {}",
-                      from, t.read_relative_to, t.read_offset, t.scans_read, t.name)};
+                      "start at scan {} (Read.RelativeTo {}, Read.Offset {}); the buffer holds "
+                      "scans from {} on.\nTask Name: {}",
+                      from, t.read_relative_to, t.read_offset, win_start, t.name)};
     }
-    skip = static_cast<std::uint64_t>(from) - t.scans_read;
   }
-  std::uint64_t want = 0;
+  const auto skip = static_cast<std::uint64_t>(from - win_start);
   const bool all_available = n < 0 && (t.mode == DAQmx_Val_ContSamps || t.read_all_available);
+  std::uint64_t want = 0;
   if (n >= 0)
     want = static_cast<std::uint64_t>(n);
-  else if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read + skip < t.samples)
-    want = t.samples - t.scans_read - skip;
-  if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read + skip + want > t.samples) {
-    t.unread.swap(out);
+  else if (t.mode == DAQmx_Val_FiniteSamps && !all_available &&
+           static_cast<std::uint64_t>(from) < t.samples)
+    want = t.samples - static_cast<std::uint64_t>(from);
+  if (t.mode == DAQmx_Val_FiniteSamps && static_cast<std::uint64_t>(from) + want > t.samples) {
+    keep_unread();
     throw Failure{DAQmxErrorSamplesWillNeverBeAvailable,
                   fmt::format("Requested samples will never be available: the finite task \"{}\" "
-                              "acquires {} per channel, {} have been read and the read starts "
-                              "{} further.",
-                              t.name, t.samples, t.scans_read, skip)};
+                              "acquires {} per channel, and the read wants {} from scan {} on.",
+                              t.name, t.samples, want, from)};
   }
   for (;;) {
     if (all_available) {
       fetch(UINT32_MAX);
+      want = static_cast<std::uint64_t>(
+          std::max<std::int64_t>(0, scans_in() - static_cast<std::int64_t>(skip)));
+      if (t.mode == DAQmx_Val_FiniteSamps)
+        want = std::min<std::uint64_t>(want, t.samples - static_cast<std::uint64_t>(from));
       break;
     }
-    const std::uint64_t have = out.size() / width;
-    if (have >= skip + want) break;
-    fetch(skip + want - have);
-    if (out.size() / width >= skip + want) break;
+    if (static_cast<std::uint64_t>(scans_in()) >= skip + want) break;
+    fetch(skip + want - static_cast<std::uint64_t>(scans_in()));
+    if (static_cast<std::uint64_t>(scans_in()) >= skip + want) break;
     const std::int64_t now = mono_ns();
     if (now >= deadline) {
-      t.scans_read += out.size() / width;
+      const std::uint64_t have = std::min<std::uint64_t>(
+          want, static_cast<std::uint64_t>(scans_in()) - std::min<std::uint64_t>(skip, scans_in()));
+      keep_unread();  // still there for the next read
       throw Failure{
           DAQmxErrorSamplesNotYetAvailable,
           fmt::format(
               "Some or all of the samples requested have not yet been acquired (timeout {} s).\n"
-              "Samples requested per channel: {}, acquired and read: {}\nTask Name: {}",
-              timeout, want, out.size() / width, t.name)};
+              "Samples requested per channel: {}, acquired: {} (not read: they stay for the next "
+              "read)\nTask Name: {}",
+              timeout, want, have, t.name)};
     }
     // Sleep until the missing scans are due, in steps of at most 10 ms.
-    const std::uint64_t missing = skip + want - out.size() / width;  // whole scans
+    const std::uint64_t missing = skip + want - static_cast<std::uint64_t>(scans_in());
     const double due_ns = static_cast<double>(missing) * 1e9 / t.rate;
     wait_until(
         std::min(deadline, now + std::clamp(static_cast<std::int64_t>(due_ns),
                                             std::int64_t{100'000}, std::int64_t{10'000'000})));
   }
-  const std::uint64_t skipped = std::min<std::uint64_t>(skip, out.size() / width);
-  out.erase(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(skipped * width));
-  t.scans_read += skipped;
-  if (!all_available && out.size() / width > want) {  // fetched beyond this read: the next's
-    t.unread.assign(out.begin() + static_cast<std::ptrdiff_t>(want * width), out.end());
-    out.resize(want * width);
-  }
-  scans = out.size() / width;
-  t.scans_read += scans;
+  const std::size_t end = (skip + want) * width;
+  std::vector<std::uint32_t> out(win.begin() + static_cast<std::ptrdiff_t>(skip * width),
+                                 win.begin() + static_cast<std::ptrdiff_t>(end));
+  // What the buffer keeps behind the new read position: as many scans as the board's buffer
+  // holds (at most 65536).
+  const std::size_t keep_scans = std::min<std::size_t>(
+      {skip + want, 65536,
+       static_cast<std::size_t>(
+           t.mode == DAQmx_Val_FiniteSamps ? t.samples : std::max<uInt64>(t.samples, 1000))});
+  t.returned.assign(win.begin() + static_cast<std::ptrdiff_t>(end - keep_scans * width),
+                    win.begin() + static_cast<std::ptrdiff_t>(end));
+  t.unread.assign(win.begin() + static_cast<std::ptrdiff_t>(end), win.end());
+  scans = want;
+  t.scans_read = static_cast<std::uint64_t>(from) + want;
   if (t.mode == DAQmx_Val_FiniteSamps && t.scans_read >= t.samples) {
     t.done = true;
     if (t.implicit) stop(t);
@@ -596,16 +628,30 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
   return out;
 }
 
-std::uint64_t fetch_available(Task& t) {
-  if (!t.running || !t.timed || t.mode == DAQmx_Val_HWTimedSinglePoint || t.channels.empty())
-    return 0;
+std::vector<std::uint32_t> fetch_scans(Task& t, std::uint64_t count,
+                                       std::chrono::milliseconds timeout) {
+  // An overrun (the board's buffer overwrote scans not yet read) stays until the task is
+  // restarted: every read and buffer property after it reports it.
+  if (!t.overrun.empty()) throw Failure{DAQmxErrorSamplesNoLongerAvailable, t.overrun};
   wire::DaqRequest q;
   q.op = wire::DaqOp::kFetch;
   q.board = t.channels.front().device;
   q.id = t.acquisition;
-  q.count = UINT32_MAX;
-  const wire::DaqReply r = daq(q);
-  t.unread.insert(t.unread.end(), r.values.begin(), r.values.end());
+  q.count = count;
+  try {
+    return daq(q, timeout).values;
+  } catch (const Failure& f) {
+    if (f.code == DAQmxErrorSamplesNoLongerAvailable)
+      t.overrun = f.message + "\n(the task must be stopped and started again)";
+    throw;
+  }
+}
+
+std::uint64_t fetch_available(Task& t) {
+  if (!t.running || !t.timed || t.mode == DAQmx_Val_HWTimedSinglePoint || t.channels.empty())
+    return 0;
+  const auto values = fetch_scans(t, UINT32_MAX, kDaqCallTimeout);
+  t.unread.insert(t.unread.end(), values.begin(), values.end());
   return t.unread.size() / t.channels.size();
 }
 

@@ -91,8 +91,10 @@ struct Task {
   bool read_auto_start = true, read_all_available = false;
   int32 read_wait_mode = DAQmx_Val_WaitForInterrupt;
   double read_sleep_time = 0.001;
-  /// Scans fetched from the board (to find where a read starts) and not yet read.
-  std::vector<std::uint32_t> unread;
+  /// Scans fetched from the board (to find where a read starts) and not yet read, and the last
+  /// scans returned (a read may start at one of them again).
+  std::vector<std::uint32_t> unread, returned;
+  std::string overrun;  ///< the board overwrote unread scans: every read fails until a restart
   /// The channels as created: what DAQmxResetChanAttribute goes back to.
   std::vector<Channel> created;
 };
@@ -148,6 +150,8 @@ double scale_counter(const Channel& c, std::uint32_t raw);
 std::uint32_t counts_of(const Channel& c, double value);
 double ai_volts(const Channel& c, std::uint32_t raw);
 void start(Task& t, bool implicit);
+/// What DAQmxStartTask refuses, checked without starting (DAQmxTaskControl Verify, Commit).
+void verify(const Task& t);
 /// DAQmxIsTaskDone: not running, or a finite acquisition whose last sample is due.
 bool is_done(Task& t);
 /// DAQmxCfgSampClkTiming's checks and effect; `whole` false: one timing attribute set on its
@@ -161,6 +165,9 @@ void require_type(const Task& t, ChanType type, const char* what);
 /// Fetches what the board has acquired for a clocked task into its unread scans; how many scans
 /// are unread (0 for a task without a buffer).
 std::uint64_t fetch_available(Task& t);
+/// Up to `count` scans of the task's acquisition (an overrun is kept: see Task::overrun).
+std::vector<std::uint32_t> fetch_scans(Task& t, std::uint64_t count,
+                                       std::chrono::milliseconds timeout);
 /// NI string-property convention: size 0 → bytes needed; too small → truncated + warning.
 int32 put_string(const std::string& s, char* data, uInt32 size);
 
@@ -171,7 +178,7 @@ void deliver(Task& t, const std::vector<std::uint32_t>& raw, std::size_t scans,
   if (array == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, "readArray is NULL"};
   if (static_cast<std::size_t>(size) < scans * width)
     throw Failure{
-        DAQmxErrorInvalidAttributeValue,
+        DAQmxErrorReadBufferTooSmall,
         fmt::format(
             "Buffer is too small to fit read data: {} samples for {} scans of {} channel(s).", size,
             scans, width)};

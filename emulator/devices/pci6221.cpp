@@ -125,16 +125,20 @@ void Pci6221::on_quadrature_step(std::size_t index, std::int64_t before, std::in
     if (!c.armed) continue;
     const CounterConfig& k = c.config;
     const bool a_here = k.a_pfi == e.spec.a_pfi, b_here = k.b_pfi == e.spec.b_pfi;
+    // The encoder's A and B wired to the counter's B and A: the counter sees the rotation
+    // mirrored (B leads A), the quadrature state -q of the encoder's q.
+    const bool swapped = k.a_pfi == e.spec.b_pfi && k.b_pfi == e.spec.a_pfi;
     std::int64_t delta = 0;
     switch (k.mode) {
       case CounterMode::kX1:
       case CounterMode::kX2:
       case CounterMode::kX4:
         if (a_here && b_here) delta = decoded(k.mode, after) - decoded(k.mode, before);
+        if (swapped) delta = decoded(k.mode, -after) - decoded(k.mode, -before);
         break;
       case CounterMode::kTwoPulse:  // A rising counts up, B rising counts down
-        if (a_here && !a0 && a1) ++delta;
-        if (b_here && !b0 && b1) --delta;
+        if ((a_here && !a0 && a1) || (swapped && !b0 && b1)) ++delta;
+        if ((b_here && !b0 && b1) || (swapped && !a0 && a1)) --delta;
         break;
       case CounterMode::kCountEdges: {
         if (k.a_pfi != e.spec.a_pfi) break;  // the Source terminal carries this encoder's A
@@ -170,12 +174,13 @@ void Pci6221::arm_counter(int counter, const CounterConfig& config) {
   c.count = config.initial;
   if (protocol::daq::is_quadrature(config.mode)) {
     for (const Encoder& e : encoders_) {
-      if (e.spec.a_pfi != config.a_pfi || e.spec.b_pfi != config.b_pfi ||
-          !e.spec.zero_at_signal_zero)
-        continue;
+      if (!e.spec.zero_at_signal_zero) continue;
+      const bool straight = e.spec.a_pfi == config.a_pfi && e.spec.b_pfi == config.b_pfi;
+      const bool swapped = e.spec.a_pfi == config.b_pfi && e.spec.b_pfi == config.a_pfi;
+      if (!straight && !swapped) continue;
+      const std::int64_t q = swapped ? -e.quarter : e.quarter;
       c.count = static_cast<std::uint32_t>(
-          c.count +
-          static_cast<std::uint32_t>(decoded(config.mode, e.quarter) - decoded(config.mode, 0)));
+          c.count + static_cast<std::uint32_t>(decoded(config.mode, q) - decoded(config.mode, 0)));
     }
   }
 }

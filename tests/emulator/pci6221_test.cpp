@@ -173,6 +173,25 @@ TEST(Pci6221Test, EdgeCountingCountsRisingAEdgesInTheConfiguredDirection) {
   EXPECT_EQ(b.counter_value(0), 2u);
 }
 
+TEST(Pci6221Test, SwappedAAndBCountTheRotationBackwards) {
+  // The encoder's A on the counter's B input and B on its A input (DAQmx_CI_Encoder_AInputTerm
+  // and BInputTerm exchanged): B now leads A, so one turn forward counts -2000 in X1 and
+  // -8000 in X4, and back again to 0.
+  for (const auto& [mode, per_turn] :
+       {std::pair{CounterMode::kX1, 2000}, std::pair{CounterMode::kX4, 8000}}) {
+    Pci6221 b = board_with_joint_encoder();
+    b.set_encoder_position(0, 0.0);
+    CounterConfig c;
+    c.mode = mode;
+    std::swap(c.a_pfi, c.b_pfi);
+    b.arm_counter(0, c);
+    for (int i = 1; i <= 100; ++i) b.set_encoder_position(0, kTwoPi * i / 100.0 + 1e-9);
+    EXPECT_EQ(static_cast<std::int32_t>(b.counter_value(0)), -per_turn) << static_cast<int>(mode);
+    for (int i = 99; i >= 0; --i) b.set_encoder_position(0, kTwoPi * i / 100.0 + 1e-9);
+    EXPECT_EQ(static_cast<std::int32_t>(b.counter_value(0)), 0) << static_cast<int>(mode);
+  }
+}
+
 TEST(Pci6221Test, CounterOnOtherTerminalsSeesNothing) {
   Pci6221 b = board_with_joint_encoder(false);
   b.set_encoder_position(0, 0.0);

@@ -76,6 +76,7 @@ for name, fixed in [
     ("DAQmxResetReadAttribute", [TaskHandle, c_int32]),
     ("DAQmxCreateTask", [ctypes.c_char_p, ctypes.POINTER(TaskHandle)]),
     ("DAQmxStartTask", [TaskHandle]),
+    ("DAQmxTaskControl", [TaskHandle, c_int32]),
     ("DAQmxStopTask", [TaskHandle]),
     ("DAQmxClearTask", [TaskHandle]),
     ("DAQmxCreateAIVoltageChan", [TaskHandle, ctypes.c_char_p, ctypes.c_char_p, c_int32, c_double,
@@ -262,6 +263,14 @@ lib.DAQmxStopTask(t)
 # --- timing ---
 tget, tset = lib.DAQmxGetTimingAttribute, lib.DAQmxSetTimingAttribute
 check(scalar_of(tget, c_int32, t, SAMP_TIMING_TYPE) == (0, VAL_ON_DEMAND), "on demand at first")
+rateless = TaskHandle()
+lib.DAQmxCreateTask(b"rateless", ctypes.byref(rateless))
+lib.DAQmxCreateAIVoltageChan(rateless, b"Dev1/ai2", b"", VAL_RSE, -10.0, 10.0, VAL_VOLTS, None)
+check(tset(rateless, SAMP_MODE, c_int32(VAL_CONT)) == 0, "SampMode before any rate")
+expect_error(lib.DAQmxTaskControl(rateless, 2), E_INVALID_VALUE, "Verify of a clocked task with no rate",
+             "DAQmx_SampClk_Rate")
+expect_error(tset(rateless, SAMP_CLK_RATE, c_double(0.0)), E_INVALID_VALUE, "a rate of 0")
+lib.DAQmxClearTask(rateless)
 expect_error(tget(t, SAMP_MODE, ctypes.byref(c_int32())), E_NOT_SUPPORTED, "SampMode of on-demand")
 expect_error(tset(t, SAMP_CLK_RATE, c_double(1e6)), E_INVALID_VALUE, "1 MS/s", "250000")
 check(tset(t, SAMP_CLK_RATE, c_double(1000.0)) == 0, "SampClk.Rate 1000")
@@ -270,7 +279,7 @@ check(tset(t, SAMP_PER_CHAN, c_uint64(2000)) == 0, "SampQuant.SampPerChan 2000 (
 check(scalar_of(tget, c_int32, t, SAMP_TIMING_TYPE) == (0, VAL_SAMP_CLK), "now sample-clocked")
 check(scalar_of(tget, c_double, t, SAMP_CLK_RATE) == (0, 1000.0), "rate reads back")
 check(scalar_of(tget, c_uint64, t, SAMP_PER_CHAN) == (0, 2000), "samples per channel read back")
-check(scalar_of(tget, c_double, t, SAMP_CLK_MAX_RATE) == (0, 250e3), "SampClk.MaxRate")
+check(scalar_of(tget, c_double, t, SAMP_CLK_MAX_RATE) == (0, 125e3), "SampClk.MaxRate: 250 kS/s over 2 channels")
 check(scalar_of(lib.DAQmxGetTimingAttributeEx, c_int32, t, b"Dev1", SAMP_MODE) == (0, VAL_CONT), "Ex form")
 expect_error(lib.DAQmxGetTimingAttributeEx(t, b"Dev2", SAMP_MODE, ctypes.byref(c_int32())), E_DEVICE,
              "Ex form, another device", "Dev2")
@@ -294,6 +303,17 @@ lib.DAQmxCreateTask(b"loop", ctypes.byref(ao))
 lib.DAQmxCreateAOVoltageChan(ao, b"Dev1/ao0", b"", -10.0, 10.0, VAL_VOLTS, None)
 check(lib.DAQmxWriteAnalogScalarF64(ao, 1, 1.0, 2.0, None) == 0, "ao0 = 2 V")
 check(scalar_of(rget, c_uint32, t, READ_NUM_CHANS) == (0, 2), "Read.NumChans")
+check(string_of(rget, t, 0x1823) == (0, "Dev1/ai0, Dev1/ai1"), "Read.ChannelsToRead: all (NI's task.read() asks)")
+expect_error(rget(ao, READ_NUM_CHANS, ctypes.byref(c_uint32())), -200457, "a read attribute of an output task")
+check(scalar_of(get, c_double, t, b"Dev1/ai0:1", AI_MAX) == (0, 10.0), "a channel range as NI's package names it")
+check(set_(t, b"Dev1/ai0:1", CHAN_DESCR, b"both") == 0 and string_of(get, t, b"Dev1/ai1", CHAN_DESCR) == (0, "both"),
+      "a set on a channel range reaches every channel in it")
+expect_error(get(t, b",", AI_MAX, ctypes.byref(c_double())), -200087, "a list naming no channel")
+nameless = TaskHandle()
+lib.DAQmxCreateTask(b"names", ctypes.byref(nameless))
+expect_error(lib.DAQmxCreateAIVoltageChan(nameless, b"Dev1/ai0:1", b"a,b,c", VAL_RSE, -10.0, 10.0, VAL_VOLTS, None),
+             E_INVALID_VALUE, "3 names for 2 channels", "one name per channel")
+lib.DAQmxClearTask(nameless)
 check(scalar_of(rget, c_uint32, t, READ_RAW_WIDTH) == (0, 2), "Read.RawDataWidth 2 bytes")
 check(rset(t, READ_AUTO_START, c_uint32(0)) == 0, "Read.AutoStart false")
 buf, n = (c_double * 200)(), c_int32()
@@ -301,9 +321,13 @@ expect_error(lib.DAQmxReadAnalogF64(t, 10, 10.0, 1, buf, 200, ctypes.byref(n), N
              "a read of a stopped task without auto start")
 lib.DAQmxResetReadAttribute(t, READ_AUTO_START)
 check(lib.DAQmxStartTask(t) == 0, "start the clocked task")
+check(lib.DAQmxReadAnalogF64(t, 5, 10.0, 1, buf, 200, ctypes.byref(n), None) == 0, "5 scans")
+st = lib.DAQmxReadAnalogF64(t, 100, 0.02, 1, buf, 200, ctypes.byref(n), None)
+check(st == -200284, f"100 scans at 1 kS/s in 0.02 s: not yet acquired ({st})")
+check(scalar_of(rget, c_uint64, t, READ_CURR_POS) == (0, 5), "a read that timed out takes nothing")
+check(lib.DAQmxReadAnalogF64(t, 45, 10.0, 1, buf, 200, ctypes.byref(n), None) == 0, "45 scans more")
 check(scalar_of(tget, c_int32, t, SAMP_TIMING_TYPE)[0] == 0, "timing readable while running")
-check(lib.DAQmxReadAnalogF64(t, 50, 10.0, 1, buf, 200, ctypes.byref(n), None) == 0 and n.value == 50, "50 scans")
-check(all(abs(buf[2 * i + 1] - 2.0) < 1e-3 for i in range(50)), "ai1 reads 2 V")
+check(all(abs(buf[2 * i + 1] - 2.0) < 1e-3 for i in range(45)), "ai1 reads 2 V")
 check(scalar_of(rget, c_uint64, t, READ_CURR_POS) == (0, 50), "Read.CurrReadPos 50")
 check(rset(t, READ_OFFSET, c_int32(30)) == 0, "Read.Offset 30 from the current position")
 check(lib.DAQmxReadAnalogF64(t, 1, 10.0, 1, buf, 200, ctypes.byref(n), None) == 0, "read one, 30 on")
@@ -321,11 +345,19 @@ check(lib.DAQmxReadAnalogF64(t, 1, 10.0, 1, buf, 200, ctypes.byref(n), None) == 
 check(abs(buf[1] - 3.0) < 1e-3, f"the most recent scan has the new 3 V (not the 2 V at the old position): {buf[1]}")
 st, pos = scalar_of(rget, c_uint64, t, READ_CURR_POS)
 st2, total2 = scalar_of(rget, c_uint64, t, READ_TOTAL)
-check(pos == total2 and pos >= total, f"the position is now the newest: {pos} of {total2}")
+# (wall-clock time: scans may arrive between the two property reads)
+check(total <= pos <= total2, f"the position is now the newest: {pos}, acquired {total} .. {total2}")
+st, again = lib.DAQmxReadAnalogF64(t, 1, 10.0, 1, buf, 200, ctypes.byref(n), None), buf[1]
+check(st == 0 and abs(again - 3.0) < 1e-3, "the most recent scan can be read again (the buffer keeps it)")
 check(rset(t, READ_RELATIVE_TO, c_int32(VAL_FIRST_SAMPLE)) == 0 and rset(t, READ_OFFSET, c_int32(0)) == 0,
       "Read.RelativeTo FirstSample")
+check(lib.DAQmxReadAnalogF64(t, 1, 10.0, 1, buf, 200, ctypes.byref(n), None) == 0 and abs(buf[1] - 2.0) < 1e-3,
+      "the first scan is still in the 2000-scan buffer: 2 V")
+check(rset(t, READ_RELATIVE_TO, c_int32(VAL_CURR_READ_POS)) == 0 and rset(t, READ_OFFSET, c_int32(-5000)) == 0,
+      "5000 scans back")
 expect_error(lib.DAQmxReadAnalogF64(t, 1, 10.0, 1, buf, 200, ctypes.byref(n), None), E_NO_LONGER,
-             "the first scan, read long ago", "no longer available")
+             "a scan before the buffer", "no longer available")
+lib.DAQmxResetReadAttribute(t, READ_OFFSET)
 expect_error(rset(t, READ_OVERWRITE, c_int32(VAL_OVERWRITE)), E_INVALID_VALUE, "overwrite mode",
              "DoNotOverwrite")
 check(rset(t, READ_WAIT_MODE, c_int32(VAL_POLL)) == 0 and scalar_of(rget, c_int32, t, READ_WAIT_MODE) == (0, VAL_POLL),
@@ -358,10 +390,29 @@ check(scalar_of(get, c_int32, ci, b"", CI_DECODING) == (0, VAL_X4), "CI.Encoder.
 check(set_(ci, b"", CI_DECODING, c_int32(VAL_X2)) == 0 and scalar_of(get, c_int32, ci, b"", CI_DECODING) == (0, VAL_X2),
       "set X2")
 check(scalar_of(get, c_uint32, ci, b"", CI_PULSES_PER_REV) == (0, 2000), "CI.AngEncoder.PulsesPerRev")
+expect_error(get(ci, b"", 0x0911, ctypes.byref(c_double())), E_NOT_SUPPORTED,
+             "a linear encoder's attribute of an angular encoder", "angular encoder")
 check(string_of(get, ci, b"", CI_A_TERM) == (0, "/Dev1/PFI8"), "ctr0's A on PFI8")
 check(set_(ci, b"", CI_A_TERM, b"/Dev1/PFI3") == 0 and string_of(get, ci, b"", CI_A_TERM) == (0, "/Dev1/PFI3"),
       "move A to PFI3")
 check(reset(ci, b"", CI_A_TERM) == 0 and string_of(get, ci, b"", CI_A_TERM) == (0, "/Dev1/PFI8"), "reset A")
+# A and B exchanged (the encoder's A on PFI8, B on PFI10 wired the other way round): the
+# shaft, turning forward at 1 rad/s (ao0 = 1 V into its integrator), counts backwards.
+check(set_(ci, b"", CI_A_TERM, b"/Dev1/PFI10") == 0 and set_(ci, b"", 0x219E, b"/Dev1/PFI8") == 0,
+      "A and B exchanged")
+angle0, angle1 = c_double(), c_double()
+lib.DAQmxWriteAnalogScalarF64(ao, 1, 1.0, 1.0, None)
+check(lib.DAQmxReadCounterScalarF64(ci, 10.0, ctypes.byref(angle0), None) == 0, "read the swapped counter")
+t0 = time.monotonic()
+time.sleep(0.5)
+lib.DAQmxReadCounterScalarF64(ci, 10.0, ctypes.byref(angle1), None)
+dt = time.monotonic() - t0
+lib.DAQmxWriteAnalogScalarF64(ao, 1, 1.0, 0.0, None)
+check(abs((angle1.value - angle0.value) + dt * 180 / 3.141592653589793) < 3.0,
+      f"counts backwards: {angle1.value - angle0.value:.2f} deg in {dt:.3f} s (forward {dt * 57.2958:.2f})")
+lib.DAQmxStopTask(ci)
+lib.DAQmxResetChanAttribute(ci, b"", CI_A_TERM)
+lib.DAQmxResetChanAttribute(ci, b"", 0x219E)
 
 # --- the line forms of digital I/O, and the Ex form of a counter read ---
 do, di, dl = TaskHandle(), TaskHandle(), TaskHandle()
@@ -371,6 +422,19 @@ lib.DAQmxCreateTask(b"dl", ctypes.byref(dl))
 check(lib.DAQmxCreateDOChan(do, b"Dev1/port0/line0:3", b"", 1) == 0, "DO lines 0-3, one channel")
 check(lib.DAQmxCreateDIChan(di, b"Dev1/port0/line0:3", b"", 1) == 0, "DI lines 0-3, one channel")
 check(lib.DAQmxCreateDIChan(dl, b"Dev1/port0/line0:1", b"", 0) == 0, "DI lines 0-1, a channel each")
+hi = TaskHandle()
+lib.DAQmxCreateTask(b"hi", ctypes.byref(hi))
+check(lib.DAQmxCreateDOChan(hi, b"Dev1/port0/line4:7", b"", 1) == 0, "DO lines 4-7")
+check(lib.DAQmxWriteDigitalLines(hi, 1, 1, 10.0, 0, (ctypes.c_uint8 * 4)(1, 1, 0, 1), None, None) == 0,
+      "lines 4, 5, 7 high")
+port = TaskHandle()
+lib.DAQmxCreateTask(b"port", ctypes.byref(port))
+lib.DAQmxCreateDIChan(port, b"Dev1/port0", b"", 1)
+check(lib.DAQmxReadDigitalU32(port, 1, 10.0, 0, word := (c_uint32 * 1)(), 1, ctypes.byref(c_int32()), None) == 0
+      and word[0] & 0xF0 == 0xB0, f"they are bits 4, 5, 7 of the port: {word[0]:#x}")
+check(scalar_of(rget, c_uint32, port, 0x217C) == (0, 8), "Read.DigitalLines.NumBooleansPerChan")
+lib.DAQmxClearTask(hi)
+lib.DAQmxClearTask(port)
 lines, wrote = (ctypes.c_uint8 * 4)(1, 0, 1, 1), c_int32()
 check(lib.DAQmxWriteDigitalLines(do, 1, 1, 10.0, 0, lines, ctypes.byref(wrote), None) == 0 and wrote.value == 1,
       "DAQmxWriteDigitalLines 1, 0, 1, 1")

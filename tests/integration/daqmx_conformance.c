@@ -467,7 +467,8 @@ static void test_digital_and_reset(void) {
   OK(DAQmxCreateTask("di_line", &line));
   OK(DAQmxCreateDIChan(line, "Dev2/port0/line5", "", DAQmx_Val_ChanPerLine));
   OK(DAQmxReadDigitalScalarU32(line, 1.0, &levels, NULL));
-  EXPECT(levels == 1, "line 5 of 0xA5 is high (%u)", levels);
+  /* NI's integer format keeps a line in its bit of the port: line 5 reads as 0x20. */
+  EXPECT(levels == 0x20, "line 5 of 0xA5 is high, in bit 5 (0x%x)", levels);
   OK(DAQmxClearTask(line));
   OK(DAQmxClearTask(dout));
   OK(DAQmxClearTask(din));

@@ -52,7 +52,7 @@ class DaqmxTest(unittest.TestCase):
             with self.subTest(time=mode), Emulator(DAQ_BENCH, extra=["--time", mode]) as emu:
                 r = emu.run(["/usr/bin/python3", client], timeout=120)
                 self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-                self.assertRegex(r.stdout, r"(?m)^1[5-9]\d checks, 0 failed$")
+                self.assertRegex(r.stdout, r"(?m)^(1[89]\d|[2-9]\d\d) checks, 0 failed$")
 
     def test_python_ctypes_finds_the_library_and_lists_devices(self):
         with Emulator(DAQ_BENCH) as emu:
