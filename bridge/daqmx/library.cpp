@@ -519,15 +519,18 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
     return out;
   }
   const std::int64_t deadline = wait ? mono_ns() + *wait : INT64_MAX;
-  // The window a read takes its scans from: the last scans returned (kept, as NI's buffer
-  // keeps them, so that a read may start at one of them again) and those fetched and not yet
-  // read. win[0] is scan `win_start`.
-  const std::size_t kept = t.returned.size() / width;
-  const auto win_start = static_cast<std::int64_t>(t.scans_read - kept);
-  std::vector<std::uint32_t> win = t.returned;
-  win.insert(win.end(), t.unread.begin(), t.unread.end());
-  auto keep_unread = [&] {  // a read that fails consumes nothing
-    t.unread.assign(win.begin() + static_cast<std::ptrdiff_t>(kept * width), win.end());
+  // The window a read takes its scans from: those fetched and not yet read, win[0] being scan
+  // `win_start`; a read that starts before the read position first puts back the scans it
+  // needs of those returned (kept, as NI's buffer keeps them: t.returned ends at the read
+  // position).
+  std::vector<std::uint32_t> win;
+  win.swap(t.unread);
+  std::int64_t win_start = static_cast<std::int64_t>(t.scans_read);
+  const auto returned_start = static_cast<std::int64_t>(t.scans_read - t.returned.size() / width);
+  std::size_t prepended = 0;  // scans of t.returned put in front of the window
+  auto keep_unread = [&] {    // a read that fails consumes nothing
+    win.erase(win.begin(), win.begin() + static_cast<std::ptrdiff_t>(prepended * width));
+    t.unread.swap(win);
   };
   auto fetch = [&](std::uint64_t count) {
     try {
@@ -550,14 +553,20 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
                                                                                : from;
     from = base + t.read_offset;
     if (t.read_relative_to == DAQmx_Val_MostRecentSamp) from = std::max<std::int64_t>(from, 0);
-    if (from < win_start) {
+    if (from < returned_start) {
       keep_unread();
       throw Failure{
           DAQmxErrorSamplesNoLongerAvailable,
           fmt::format("Attempted to read samples that are no longer available: the read would "
                       "start at scan {} (Read.RelativeTo {}, Read.Offset {}); the buffer holds "
                       "scans from {} on.\nTask Name: {}",
-                      from, t.read_relative_to, t.read_offset, win_start, t.name)};
+                      from, t.read_relative_to, t.read_offset, returned_start, t.name)};
+    }
+    if (from < win_start) {  // back into the scans returned before
+      prepended = static_cast<std::size_t>(win_start - from);
+      win.insert(win.begin(), t.returned.end() - static_cast<std::ptrdiff_t>(prepended * width),
+                 t.returned.end());
+      win_start = from;
     }
   }
   const auto skip = static_cast<std::uint64_t>(from - win_start);
@@ -610,14 +619,17 @@ std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_
   const std::size_t end = (skip + want) * width;
   std::vector<std::uint32_t> out(win.begin() + static_cast<std::ptrdiff_t>(skip * width),
                                  win.begin() + static_cast<std::ptrdiff_t>(end));
-  // What the buffer keeps behind the new read position: as many scans as the board's buffer
-  // holds (at most 65536).
+  // What the buffer keeps behind the new read position: the scans up to it, as many as the
+  // board's buffer holds (at most 65536; trimmed when twice that, so a read costs what it
+  // returns).
+  t.returned.resize(t.returned.size() - prepended * width);
+  t.returned.insert(t.returned.end(), win.begin(), win.begin() + static_cast<std::ptrdiff_t>(end));
   const std::size_t keep_scans = std::min<std::size_t>(
-      {skip + want, 65536,
-       static_cast<std::size_t>(
-           t.mode == DAQmx_Val_FiniteSamps ? t.samples : std::max<uInt64>(t.samples, 1000))});
-  t.returned.assign(win.begin() + static_cast<std::ptrdiff_t>(end - keep_scans * width),
-                    win.begin() + static_cast<std::ptrdiff_t>(end));
+      65536, static_cast<std::size_t>(
+                 t.mode == DAQmx_Val_FiniteSamps ? t.samples : std::max<uInt64>(t.samples, 1000)));
+  if (t.returned.size() > 2 * keep_scans * width)
+    t.returned.erase(t.returned.begin(),
+                     t.returned.end() - static_cast<std::ptrdiff_t>(keep_scans * width));
   t.unread.assign(win.begin() + static_cast<std::ptrdiff_t>(end), win.end());
   scans = want;
   t.scans_read = static_cast<std::uint64_t>(from) + want;
