@@ -241,11 +241,16 @@ TEST(LiveServer, AtTheEndAViewerThatIsBehindIsToldWhatItMissedAndClosedNormally)
     if (j["message"] == "bye") bye = at;
   }
   // The end's statuses arrive if the connection could still take them (its buffers were not full
-  // of what the viewer had not read): then after all data, the warning before the reason.
+  // of what the viewer had not read): then the last warning, which counts every message the
+  // viewer missed, before the reason. (Whether a warning follows the last data depends on
+  // whether anything was still queued at the close: if the socket had taken it all, the last
+  // warning is one said during the run; a TSan run in CI saw that.)
   EXPECT_NE(missed.find("dropped"), std::string::npos) << missed;
   if (bye > 0) {
     EXPECT_GT(bye, last_warning);
-    EXPECT_GT(last_warning, last_data);
+    EXPECT_GT(bye, last_data);
+    EXPECT_NE(missed.find("(" + std::to_string(s.messages_dropped) + " in all)"), std::string::npos)
+        << missed << " / " << s.messages_dropped << " dropped";
   }
   // What it got is at most what was sent (a send cut by the close may lose its last part).
   EXPECT_LE(data, s.messages_sent);
