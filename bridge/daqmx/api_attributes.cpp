@@ -110,12 +110,6 @@ struct Attribute {
   void (*set)(Target&, const Value&);  ///< nullptr: read-only
 };
 
-std::string list_of(const std::string& device, const char* kind, int n) {
-  std::string s;
-  for (int i = 0; i < n; ++i) s += fmt::format("{}{}/{}{}", i ? ", " : "", device, kind, i);
-  return s;
-}
-
 Task& task(const Target& t) { return *t.task; }
 Channel& chan(const Target& t) { return *t.channel; }
 
@@ -265,10 +259,6 @@ void export_set(Target&, const Value& v) {
         fmt::format("Exporting signals to terminals is not emulated (requested: {}).", v.s)};
 }
 
-/// Scans acquired and not yet read (DAQmx_Read_AvailSampPerChan): what the board holds is
-/// fetched into the task's unread scans.
-std::uint64_t available_scans(Task& t) { return fetch_available(t); }
-
 [[noreturn]] Value unbuffered_output(const Target& t) {
   throw Failure{DAQmxErrorGetPropertyNotOutputBufferedTask,
                 fmt::format("The property applies to buffered output; task \"{}\" writes on demand "
@@ -293,11 +283,11 @@ const Attribute kAttributes[] = {
    [](const Target&) { return of_string(""); }, nullptr},  // saved tasks (MAX): none
   // The emulated driver reports itself as NI-DAQmx 25.5.0 (docs/references/devices.md §3.6).
   {DAQmx_Sys_NIDAQMajorVersion, "DAQmx_Sys_NIDAQMajorVersion", Group::kSystem, Kind::kUInt32, {},
-   [](const Target&) { return of_int(25); }, nullptr},
+   [](const Target&) { return of_int(kNidaqMajor); }, nullptr},
   {DAQmx_Sys_NIDAQMinorVersion, "DAQmx_Sys_NIDAQMinorVersion", Group::kSystem, Kind::kUInt32, {},
-   [](const Target&) { return of_int(5); }, nullptr},
+   [](const Target&) { return of_int(kNidaqMinor); }, nullptr},
   {DAQmx_Sys_NIDAQUpdateVersion, "DAQmx_Sys_NIDAQUpdateVersion", Group::kSystem, Kind::kUInt32, {},
-   [](const Target&) { return of_int(0); }, nullptr},
+   [](const Target&) { return of_int(kNidaqUpdate); }, nullptr},
 
   // --- device: the PCI-6221 (docs/references/devices.md §3.1) ---
   {DAQmx_Dev_IsSimulated, "DAQmx_Dev_IsSimulated", Group::kDevice, Kind::kBool32, {},
@@ -399,11 +389,7 @@ const Attribute kAttributes[] = {
   {DAQmx_Task_Name, "DAQmx_Task_Name", Group::kTask, Kind::kString, {},
    [](const Target& t) { return of_string(task(t).name); }, nullptr},
   {DAQmx_Task_Channels, "DAQmx_Task_Channels", Group::kTask, Kind::kString, {},
-   [](const Target& t) {
-     std::string s;
-     for (const Channel& c : task(t).channels) s += (s.empty() ? "" : ", ") + c.name;
-     return of_string(s);
-   }, nullptr},
+   [](const Target& t) { return of_string(channel_names(task(t))); }, nullptr},
   {DAQmx_Task_NumChans, "DAQmx_Task_NumChans", Group::kTask, Kind::kUInt32, {},
    [](const Target& t) { return of_int(static_cast<std::int64_t>(task(t).channels.size())); }, nullptr},
   {DAQmx_Task_Devices, "DAQmx_Task_Devices", Group::kTask, Kind::kString, {},
@@ -659,22 +645,17 @@ const Attribute kAttributes[] = {
   {DAQmx_Read_CurrReadPos, "DAQmx_Read_CurrReadPos", Group::kRead, Kind::kUInt64, {},
    [](const Target& t) { return of_int(static_cast<std::int64_t>(task(t).scans_read)); }, nullptr},
   {DAQmx_Read_AvailSampPerChan, "DAQmx_Read_AvailSampPerChan", Group::kRead, Kind::kUInt32, {},
-   [](const Target& t) { return of_int(static_cast<std::int64_t>(available_scans(task(t)))); }, nullptr},
+   [](const Target& t) { return of_int(static_cast<std::int64_t>(fetch_available(task(t)))); }, nullptr},
   {DAQmx_Read_TotalSampPerChanAcquired, "DAQmx_Read_TotalSampPerChanAcquired", Group::kRead, Kind::kUInt64, {},
    [](const Target& t) {
-     const std::uint64_t held = available_scans(task(t));
+     const std::uint64_t held = fetch_available(task(t));
      return of_int(static_cast<std::int64_t>(task(t).scans_read + held));
    }, nullptr},
   // Every channel is read (a subset of the task's channels is not emulated).
   {DAQmx_Read_ChannelsToRead, "DAQmx_Read_ChannelsToRead", Group::kRead, Kind::kString, {},
-   [](const Target& t) {
-     std::string s;
-     for (const Channel& c : task(t).channels) s += (s.empty() ? "" : ", ") + c.name;
-     return of_string(s);
-   },
+   [](const Target& t) { return of_string(channel_names(task(t))); },
    [](Target& t, const Value& v) {
-     std::string all;
-     for (const Channel& c : task(t).channels) all += (all.empty() ? "" : ", ") + c.name;
+     const std::string all = channel_names(task(t));
      if (!v.s.empty() && v.s != all)
        throw Failure{DAQmxErrorAttributeNotSupportedInTaskContext,
                      fmt::format("Reading a subset of the task's channels (\"{}\") is not emulated: "

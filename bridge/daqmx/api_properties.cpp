@@ -9,12 +9,6 @@ namespace pci6221 = hil::protocol::pci6221;
 
 namespace {
 
-std::string list_of(const std::string& device, const char* kind, int n) {
-  std::string s;
-  for (int i = 0; i < n; ++i) s += fmt::format("{}{}/{}{}", i ? ", " : "", device, kind, i);
-  return s;
-}
-
 const char* describe(int32 code) {
   switch (code) {
     case 0:
@@ -146,19 +140,19 @@ HIL_EXPORT int32 DAQmxGetSysDevNames(char* data, uInt32 bufferSize) {
 // §3.6 lists).
 HIL_EXPORT int32 DAQmxGetSysNIDAQMajorVersion(uInt32* data) {
   return guarded("DAQmxGetSysNIDAQMajorVersion", [&] {
-    out(data, "data") = 25;
+    out(data, "data") = kNidaqMajor;
     return 0;
   });
 }
 HIL_EXPORT int32 DAQmxGetSysNIDAQMinorVersion(uInt32* data) {
   return guarded("DAQmxGetSysNIDAQMinorVersion", [&] {
-    out(data, "data") = 5;
+    out(data, "data") = kNidaqMinor;
     return 0;
   });
 }
 HIL_EXPORT int32 DAQmxGetSysNIDAQUpdateVersion(uInt32* data) {
   return guarded("DAQmxGetSysNIDAQUpdateVersion", [&] {
-    out(data, "data") = 0;
+    out(data, "data") = kNidaqUpdate;
     return 0;
   });
 }
@@ -225,11 +219,8 @@ HIL_EXPORT int32 DAQmxGetTaskNumChans(TaskHandle h, uInt32* data) {
   });
 }
 HIL_EXPORT int32 DAQmxGetTaskChannels(TaskHandle h, char* data, uInt32 bufferSize) {
-  return guarded("DAQmxGetTaskChannels", [&] {
-    std::string s;
-    for (const Channel& c : task_of(h).channels) s += (s.empty() ? "" : ", ") + c.name;
-    return put_string(s, data, bufferSize);
-  });
+  return guarded("DAQmxGetTaskChannels",
+                 [&] { return put_string(channel_names(task_of(h)), data, bufferSize); });
 }
 HIL_EXPORT int32 DAQmxGetTaskNumDevices(TaskHandle h, uInt32* data) {
   return guarded("DAQmxGetTaskNumDevices", [&] {

@@ -681,6 +681,18 @@ double ai_volts(const Channel& c, std::uint32_t raw) {
          pci6221::lsb(pci6221::kAiRangesV[c.range]);
 }
 
+std::string list_of(const std::string& device, const char* kind, int n) {
+  std::string s;
+  for (int i = 0; i < n; ++i) s += fmt::format("{}{}/{}{}", i ? ", " : "", device, kind, i);
+  return s;
+}
+
+std::string channel_names(const Task& t) {
+  std::string s;
+  for (const Channel& c : t.channels) s += (s.empty() ? "" : ", ") + c.name;
+  return s;
+}
+
 /// NI string-property convention: size 0 → bytes needed; too small → truncated + warning.
 int32 put_string(const std::string& s, char* data, uInt32 size) {
   const auto needed = static_cast<int32>(s.size() + 1);

@@ -168,6 +168,12 @@ std::uint64_t fetch_available(Task& t);
 /// Up to `count` scans of the task's acquisition (an overrun is kept: see Task::overrun).
 std::vector<std::uint32_t> fetch_scans(Task& t, std::uint64_t count,
                                        std::chrono::milliseconds timeout);
+/// "Dev1/ai0, Dev1/ai1, …": a device's `n` physical channels of one kind (NI's list format).
+std::string list_of(const std::string& device, const char* kind, int n);
+/// The task's channel names as NI lists them ("a, b").
+std::string channel_names(const Task& t);
+/// The NI-DAQmx version the emulated driver reports (docs/references/devices.md §3.6).
+inline constexpr uInt32 kNidaqMajor = 25, kNidaqMinor = 5, kNidaqUpdate = 0;
 /// NI string-property convention: size 0 → bytes needed; too small → truncated + warning.
 int32 put_string(const std::string& s, char* data, uInt32 size);
 

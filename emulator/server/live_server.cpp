@@ -236,7 +236,7 @@ struct LiveServer::Impl : std::enable_shared_from_this<LiveServer::Impl> {
   std::size_t pending_bytes = 0;
   std::uint64_t overflow = 0;  ///< dropped before reaching the viewers' queues
   std::optional<std::uint64_t> latest_time;
-  bool time_dirty = false, drain_posted = false, run_over = false, closed = false;
+  bool time_dirty = false, drain_posted = false, closed = false;
   std::vector<std::uint32_t> subscribed = std::vector<std::uint32_t>(65536, 0);
   LiveStats totals;
   std::size_t open = 0;     ///< connections (viewers and handshakes) open now
@@ -871,7 +871,6 @@ void LiveServer::finished() {
   Impl& s = *impl_;
   std::lock_guard lock(s.mutex);
   if (s.closed) return;
-  s.run_over = true;
   s.time_dirty = s.latest_time.has_value();
   s.post_drain_locked(true);
 }
