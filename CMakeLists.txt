@@ -6,6 +6,26 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
+# An optimised build unless asked otherwise (a bare `cmake -S . -B build` is not a debug build).
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Debug, Release, RelWithDebInfo or MinSizeRel" FORCE)
+  message(STATUS "CMAKE_BUILD_TYPE was not set: Release")
+endif()
+
+# Where `cmake --install` and the .deb put things (docs/install.md). Libraries go to Debian's
+# multiarch folder (lib/x86_64-linux-gnu) for every prefix, so the package and a prefix install
+# have one layout; hil finds its files relative to its own executable.
+if(CMAKE_LIBRARY_ARCHITECTURE AND NOT DEFINED CACHE{CMAKE_INSTALL_LIBDIR})
+  set(CMAKE_INSTALL_LIBDIR lib/${CMAKE_LIBRARY_ARCHITECTURE} CACHE PATH "Object code libraries (lib/<multiarch>)")
+endif()
+include(GNUInstallDirs)
+# Private folders: the preload and the drop-in libnidaqmx.so.1 never shadow NI's real driver
+# system-wide; the reference controllers are not commands on PATH.
+set(HIL_INSTALL_PRIVATE_LIBDIR ${CMAKE_INSTALL_LIBDIR}/hil-bridge)
+set(HIL_INSTALL_CONTROLLERDIR ${CMAKE_INSTALL_LIBEXECDIR}/hil-bridge)
+set(HIL_INSTALL_SHAREDIR ${CMAKE_INSTALL_DATADIR}/hil-bridge)
+set(HIL_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/hil-bridge)
+
 option(HIL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (unit tests only)" OFF)
 option(HIL_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(HIL_BENCH "Build benchmarks" ON)
@@ -55,4 +75,8 @@ if(HIL_BENCH AND NOT HIL_SANITIZE AND NOT HIL_TSAN)
 endif()
 if(HIL_FUZZ)
   add_subdirectory(fuzz)
+endif()
+
+if(NOT HIL_FUZZ)
+  include(cmake/install.cmake)
 endif()

@@ -5,10 +5,12 @@ add_library(hil_emulator STATIC
   devices/pci6221_node.cpp devices/signal_chain.cpp plant_specs/bench.cpp plant_specs/balance_robot.cpp
   plant_specs/double_pendulum.cpp plant_specs/maglev.cpp plant_specs/linear_state_space.cpp daq_service.cpp)
 add_library(hil::emulator ALIAS hil_emulator)
-target_include_directories(hil_emulator PUBLIC ${HIL_EMULATOR_ROOT})
+target_include_directories(hil_emulator PUBLIC $<BUILD_INTERFACE:${HIL_EMULATOR_ROOT}>
+  $<INSTALL_INTERFACE:${HIL_INSTALL_INCLUDEDIR}>)
 target_link_libraries(hil_emulator PUBLIC hil::protocol hil::plants fmt::fmt
   nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus Boost::headers)
 
 add_subdirectory(server)
 # Also linked into libhil_preload.so (the in-process engine).
 set_target_properties(hil_emulator PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_features(hil_emulator PUBLIC cxx_std_20)

@@ -17,6 +17,13 @@ add_library(hil_campaign STATIC campaign_plan.cpp campaign_report.cpp provenance
 add_dependencies(hil_campaign hil_version_file)
 target_include_directories(hil_campaign PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(hil_campaign PUBLIC hil::emulator nlohmann_json::nlohmann_json PRIVATE fmt::fmt OpenSSL::Crypto)
+# Where an installed hil finds its own files, relative to its folder (cmake/install.cmake): a
+# build tree has them next to it instead (bin/, lib/).
+file(RELATIVE_PATH HIL_REL_PRIVATE_LIBDIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/hil-bridge)
+file(RELATIVE_PATH HIL_REL_CONTROLLERDIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBEXECDIR}/hil-bridge)
+file(RELATIVE_PATH HIL_REL_SHAREDIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/hil-bridge)
+target_compile_definitions(hil_campaign PUBLIC HIL_REL_PRIVATE_LIBDIR="${HIL_REL_PRIVATE_LIBDIR}"
+  HIL_REL_CONTROLLERDIR="${HIL_REL_CONTROLLERDIR}" HIL_REL_SHAREDIR="${HIL_REL_SHAREDIR}")
 
 # The run report (docs/see-a-run.md): a library so that what it reads from a run directory is
 # unit-tested (apps_test); the scripts and styles it inlines are built into hil alone.

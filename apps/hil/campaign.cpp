@@ -405,8 +405,9 @@ fs::path campaign_directory(const CampaignOptions& o, const std::string& plan_na
 
 int campaign_list(const CampaignOptions& o) {
   const Plan plan = load_plan(o.plan);
-  (void)check_plan_inputs(plan,
-                          o.self.parent_path());  // a key the scenario does not have: an error
+  (void)check_plan_inputs(
+      plan,
+      controller_dir(o.self.parent_path()));  // a key the scenario does not have: an error
   const std::size_t n = plan.size();
   if (!o.json) {
     std::string shape = fmt::format("{} case(s)", plan.cases.size());
@@ -444,7 +445,7 @@ int campaign_run(const CampaignOptions& o) {
     plan = load_plan(o.plan);
     shard = resolve_shard(o, plan.size());
     dir = fs::absolute(campaign_directory(o, plan.name)).lexically_normal();
-    open_campaign_dir(dir, plan, check_plan_inputs(plan, o.self.parent_path()));
+    open_campaign_dir(dir, plan, check_plan_inputs(plan, controller_dir(o.self.parent_path())));
   } catch (const emulator::ScenarioError& e) {
     std::cerr << "hil campaign: " << e.what() << "\n";
     return kCampaignInvalid;

@@ -50,16 +50,21 @@ fs::path self_dir() {
   return fs::path(buf).parent_path();
 }
 
-/// Where libhil_preload.so is: $HIL_PRELOAD, then ../lib and . next to this executable.
+/// Where libhil_preload.so is: $HIL_PRELOAD, then an installed hil's private library folder
+/// (docs/install.md), then ../lib and . next to this executable (a build tree).
 fs::path find_preload() {
   if (const char* p = std::getenv("HIL_PRELOAD"); p != nullptr && *p != '\0') return p;
   const fs::path dir = self_dir();
-  for (const fs::path& candidate : {dir / "../lib/libhil_preload.so", dir / "libhil_preload.so",
-                                    dir / "../../lib/libhil_preload.so"}) {
-    if (fs::exists(candidate)) return fs::canonical(candidate);
+  std::string looked;
+  for (const fs::path& candidate :
+       {dir / HIL_REL_PRIVATE_LIBDIR / "libhil_preload.so", dir / "../lib/libhil_preload.so",
+        dir / "libhil_preload.so", dir / "../../lib/libhil_preload.so"}) {
+    std::error_code ec;
+    if (fs::exists(candidate, ec)) return fs::canonical(candidate);
+    looked += (looked.empty() ? "" : ", ") + fs::weakly_canonical(candidate, ec).string();
   }
-  throw std::runtime_error(
-      "cannot find libhil_preload.so next to the hil executable; set HIL_PRELOAD");
+  throw std::runtime_error("cannot find the bridge library libhil_preload.so (looked for " +
+                           looked + "); reinstall hil-bridge or set HIL_PRELOAD");
 }
 
 volatile sig_atomic_t g_exec_child = 0;
@@ -199,6 +204,33 @@ void add_sets(CLI::App* command, std::vector<std::string>& sets) {
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
 }
 
+/// A scenario argument that is not a file but names one of an installed hil's scenarios (`hil run
+/// balance_robot` or `balance_robot.toml`): that file. Anything else is left as it is, for the
+/// loader to report.
+std::string installed_scenario(std::string& arg) {
+  std::error_code ec;
+  if (arg.empty() || arg.find('/') != std::string::npos || fs::exists(arg, ec)) return {};
+  if (const auto share = hil::app::installed_share_dir(self_dir())) {
+    for (const std::string& name : {arg, arg + ".toml"}) {
+      const fs::path candidate = *share / "scenarios" / name;
+      if (fs::is_regular_file(candidate, ec)) {
+        arg = candidate.string();
+        break;
+      }
+    }
+  }
+  return {};
+}
+
+/// The scenario argument of run, serve, check, signals and margin.
+template <typename Path>
+CLI::Option* add_scenario(CLI::App* command, Path& path) {
+  return command
+      ->add_option("scenario", path, "scenario TOML file (or an installed scenario's name)")
+      ->required()
+      ->transform(CLI::Validator(installed_scenario, "", ""));
+}
+
 hil::emulator::Scenario load_with_sets(const std::string& path,
                                        const std::vector<std::string>& sets) {
   hil::emulator::ScenarioOverrides overrides;
@@ -220,7 +252,7 @@ int hil::app::hil_main(int argc, char** argv) {
 
   hil::app::ServeOptions serve_options;
   auto* serve = app.add_subcommand("serve", "serve a scenario's emulated devices on a socket");
-  serve->add_option("scenario", serve_options.scenario, "scenario TOML file")->required();
+  add_scenario(serve, serve_options.scenario);
   serve->add_option("--listen", serve_options.listen, "unix:PATH or tcp:HOST:PORT")->required();
   serve->add_option("--pcap", serve_options.pcap,
                     "write every I2C message to this pcapng file (LINKTYPE_I2C_LINUX)");
@@ -291,7 +323,7 @@ int hil::app::hil_main(int argc, char** argv) {
   std::vector<std::string> run_command;
   auto* run =
       app.add_subcommand("run", "run a controller against a scenario and write a run directory");
-  run->add_option("scenario", run_options.scenario, "scenario TOML file")->required();
+  add_scenario(run, run_options.scenario);
   run->add_option("command", run_command,
                   "controller and arguments (after --); default: the scenario's [run] command");
   run->add_option("--out", out_dir,
@@ -342,14 +374,14 @@ int hil::app::hil_main(int argc, char** argv) {
   std::vector<std::string> check_sets, signals_sets;
   auto* check =
       app.add_subcommand("check", "load a scenario: its first error, or what it resolves to");
-  check->add_option("scenario", check_path, "scenario TOML file")->required();
+  add_scenario(check, check_path);
   add_sets(check, check_sets);
 
   std::string signals_path;
   bool signals_as_json = false;
   auto* signals = app.add_subcommand(
       "signals", "every signal (with unit) and event kind a scenario can produce");
-  signals->add_option("scenario", signals_path, "scenario TOML file")->required();
+  add_scenario(signals, signals_path);
   signals->add_flag("--json", signals_as_json, "as one JSON object");
   add_sets(signals, signals_sets);
 
@@ -379,7 +411,7 @@ int hil::app::hil_main(int argc, char** argv) {
   margin->require_subcommand(1);
   auto* margin_delay = margin->add_subcommand(
       "delay", "the delay margin: bisection on an injected transport delay, each probe a run");
-  margin_delay->add_option("scenario", margin_options.scenario, "scenario TOML file")->required();
+  add_scenario(margin_delay, margin_options.scenario);
   margin_delay->add_option("command", margin_options.command,
                            "controller and arguments (after --); default: the scenario's");
   margin_delay->add_option("--at", margin_options.at, "where the delay goes")
@@ -512,7 +544,7 @@ int hil::app::hil_main(int argc, char** argv) {
         run_options.out = out_dir;
         run_options.bus_timing = run_bus_timing;
         run_options.preload = find_preload();
-        run_options.bin_dir = self_dir();
+        run_options.bin_dir = hil::app::controller_dir(self_dir());
         // The live view needs the engine in hil run's process (the in-process one lives inside the
         // controller): --live chooses it unless --engine says otherwise (then run() refuses).
         if (!run_options.live.empty() && run->count("--engine") == 0) run_options.engine = "served";

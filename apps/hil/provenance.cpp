@@ -140,6 +140,20 @@ nlohmann::json host_json() {
   return *known;
 }
 
+fs::path controller_dir(const fs::path& hil_dir) {
+  std::error_code ec;
+  const fs::path installed = hil_dir / HIL_REL_CONTROLLERDIR;
+  if (fs::is_directory(installed, ec)) return fs::weakly_canonical(installed, ec);
+  return hil_dir;
+}
+
+std::optional<fs::path> installed_share_dir(const fs::path& hil_dir) {
+  std::error_code ec;
+  const fs::path installed = hil_dir / HIL_REL_SHAREDIR;
+  if (fs::is_directory(installed / "scenarios", ec)) return fs::weakly_canonical(installed, ec);
+  return std::nullopt;
+}
+
 std::optional<fs::path> find_controller(const std::string& name, const fs::path& bin_dir) {
   std::error_code ec;
   if (!name.empty() && name.find('/') == std::string::npos && fs::exists(bin_dir / name, ec))

@@ -36,8 +36,14 @@ nlohmann::json host_json();
 /// The program `name` would run as (execvp's PATH search); nullopt if there is none.
 std::optional<std::filesystem::path> find_program(const std::string& name);
 
-/// The controller `name` names as hil runs it: a bare name next to `bin_dir` (where hil and the
-/// reference controllers are built) first, then as find_program finds it.
+/// Where hil's reference controllers are, for hil in `hil_dir`: an installed hil's private
+/// libexec folder (docs/install.md) if there is one, else `hil_dir` itself (a build tree).
+std::filesystem::path controller_dir(const std::filesystem::path& hil_dir);
+/// An installed hil's data folder (scenarios/, examples/, wireshark/), or nullopt (a build tree).
+std::optional<std::filesystem::path> installed_share_dir(const std::filesystem::path& hil_dir);
+
+/// The controller `name` names as hil runs it: a bare name in `bin_dir` (controller_dir: where
+/// the reference controllers are) first, then as find_program finds it.
 std::optional<std::filesystem::path> find_controller(const std::string& name,
                                                      const std::filesystem::path& bin_dir);
 

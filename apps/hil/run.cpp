@@ -499,7 +499,12 @@ int run(const RunOptions& o) {
   }
 
   // --- the run directory ---------------------------------------------------------------------
-  const nlohmann::json prov = provenance(scenario, resolved, command, overrides);
+  nlohmann::json prov = provenance(scenario, resolved, command, overrides);
+  {
+    // The bridge library the controller ran with (an installed hil's or a build tree's).
+    std::error_code ec;
+    prov["preload"] = fs::weakly_canonical(o.preload, ec).string();
+  }
   nlohmann::json base{{"scenario", scenario.name},
                       {"engine", served ? "served" : "in-process"},
                       {"time_mode", scenario.time_mode},
