@@ -20,3 +20,8 @@ set_target_properties(register_read_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${
 add_executable(machine_bench machine_bench.c)
 target_link_libraries(machine_bench PRIVATE Threads::Threads)
 set_target_properties(machine_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+# The seccomp bridge against the preload (bench/run_seccomp_bench.sh): one source, two links.
+add_executable(seccomp_bench seccomp_bench.c)
+add_executable(seccomp_bench_static seccomp_bench.c)
+target_link_options(seccomp_bench_static PRIVATE -static)
+set_target_properties(seccomp_bench seccomp_bench_static PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

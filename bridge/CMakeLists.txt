@@ -9,6 +9,11 @@ add_library(hil_i2c_session STATIC preload/i2c_session.cpp preload/user_memory.c
 target_link_libraries(hil_i2c_session PUBLIC hil::bridge_transport)
 set_target_properties(hil_i2c_session PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# The seccomp bridge (bridge/seccomp/supervisor.hpp): /dev/i2c-N for static and raw-syscall
+# programs, served from hil itself with the preload's i2c-dev semantics.
+add_library(hil_seccomp STATIC seccomp/supervisor.cpp)
+target_link_libraries(hil_seccomp PUBLIC hil_i2c_session Threads::Threads ${CMAKE_DL_LIBS})
+
 add_library(hil_bridge_clock STATIC virtual_clock.cpp)
 target_include_directories(hil_bridge_clock PUBLIC ${HIL_BRIDGE_ROOT})
 target_link_libraries(hil_bridge_clock PUBLIC hil::protocol)

@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake pkg-config clang libclang-rt-14-dev clang-format-14 clang-tidy-14
   libeigen3-dev libboost-dev libspdlog-dev libfmt-dev libtomlplusplus-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libssl-dev zlib1g-dev i2c-tools libi2c-dev python3 python3-smbus python3-smbus2 tshark
+  libssl-dev zlib1g-dev i2c-tools libi2c-dev python3 python3-smbus python3-smbus2 tshark musl-tools
   slurmctld slurmd slurm-client munge parallel python3-yaml chromium
 )
 

@@ -71,7 +71,7 @@ add_custom_command(OUTPUT ${HIL_REPORT_ASSETS_CPP}
 
 add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp margin.cpp run_dir.cpp campaign.cpp campaign_export.cpp
   pcap_decode.cpp ${HIL_REPORT_ASSETS_CPP})
-target_link_libraries(hil PRIVATE hil_report hil_campaign hil_verdict hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
+target_link_libraries(hil PRIVATE hil_report hil_campaign hil_verdict hil_seccomp hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
   nlohmann_json::nlohmann_json OpenSSL::Crypto)
 target_include_directories(hil PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(hil PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

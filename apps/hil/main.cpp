@@ -4,6 +4,7 @@
 #include <limits.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -33,6 +34,7 @@
 #include "apps/hil/report.hpp"
 #include "apps/hil/run.hpp"
 #include "apps/hil/serve.hpp"
+#include "bridge/seccomp/supervisor.hpp"
 #include "bridge/socket_transport.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/server/server.hpp"
@@ -75,11 +77,25 @@ void forward_signal(int sig, siginfo_t* info, void*) {
   if (g_exec_child > 0 && info->si_code != SI_KERNEL) ::kill(g_exec_child, sig);
 }
 
-int exec_with_bridge(const std::string& connect, const std::vector<std::string>& command) {
+int exec_with_bridge(const std::string& connect, const std::vector<std::string>& command,
+                     const std::string& bridge) {
   if (command.empty()) {
     std::cerr
         << "hil exec: no command given (usage: hil exec --connect unix:PATH -- CMD ARGS...)\n";
     return 2;
+  }
+  // The seccomp bridge (docs/seccomp.md) for what the preload cannot reach.
+  const auto program = hil::app::find_program(command[0]);
+  const bool use_seccomp =
+      bridge == "seccomp" || (bridge == "auto" && program && hil::app::statically_linked(*program));
+  std::optional<hil::bridge::seccomp::Supervisor> supervisor;
+  int handover[2] = {-1, -1};
+  if (use_seccomp) {
+    supervisor.emplace(connect);
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, handover) != 0) {
+      std::cerr << fmt::format("hil exec: socketpair: {}\n", std::strerror(errno));
+      return 2;
+    }
   }
   const fs::path preload = find_preload();
   std::string ld = preload.string();
@@ -98,6 +114,15 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
         "HIL_TIME",
         watch.hello()->time.mode == hil::protocol::wire::TimeConfig::kVirtual ? "virtual" : "wall",
         1);
+  if (use_seccomp && watching &&
+      watch.hello()->time.mode == hil::protocol::wire::TimeConfig::kVirtual) {
+    std::cerr << fmt::format(
+        "hil exec: {} needs the seccomp bridge, which serves wall-clock time only (its clock "
+        "reads go through the vDSO, which no seccomp filter sees; docs/seccomp.md), and this "
+        "engine keeps virtual time: serve the scenario with --time wall\n",
+        command[0]);
+    return 2;
+  }
   // The drop-in libnidaqmx.so.1 is in the preload's folder: DAQmx programs find it first.
   std::string library_path = preload.parent_path().string();
   if (const char* old = std::getenv("LD_LIBRARY_PATH"); old != nullptr && *old != '\0')
@@ -122,13 +147,32 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
     return 2;
   }
   if (child == 0) {
-    ::setenv("LD_PRELOAD", ld.c_str(), 1);
+    if (!use_seccomp) ::setenv("LD_PRELOAD", ld.c_str(), 1);
     ::signal(SIGPIPE, SIG_DFL);  // (hil ignores it; the program gets the default)
+    if (supervisor) {
+      if (const int e = supervisor->install_in_child(handover[1]); e != 0) {
+        std::cerr << fmt::format("hil exec: cannot install the seccomp bridge's filter: {}\n",
+                                 std::strerror(e));
+        ::_exit(127);
+      }
+    }
     ::execvp(argv[0], argv.data());
     std::cerr << fmt::format("hil exec: cannot run {}: {}\n", command[0], std::strerror(errno));
     ::_exit(127);
   }
   g_exec_child = child;
+  if (supervisor) {
+    ::close(handover[1]);
+    std::string error;
+    const bool started = supervisor->start(handover[0], error);
+    ::close(handover[0]);
+    if (!started) {
+      ::kill(child, SIGKILL);
+      ::waitpid(child, nullptr, 0);
+      std::cerr << "hil exec: the seccomp bridge: " << error << "\n";
+      return 2;
+    }
+  }
   struct sigaction sa {};
   sa.sa_sigaction = forward_signal;
   sa.sa_flags = SA_SIGINFO | SA_RESTART;
@@ -168,6 +212,15 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
     if (r < 0 && errno != EINTR) break;
   }
   if (pidfd >= 0) ::close(pidfd);
+  if (supervisor) {
+    supervisor->stop();
+    if (const auto r = supervisor->report(); !r.error.empty()) {
+      // The program's device calls were not served as asked: not the program's result.
+      std::cerr << "hil exec: the seccomp bridge failed: " << r.error << "\n";
+      note("client_exit", {{"pid", child}, {"program", command[0]}, {"exit_code", 3}});
+      return 3;
+    }
+  }
   nlohmann::json end{{"pid", child}, {"program", command[0]}};
   if (WIFSIGNALED(status)) {
     const char* abbrev = ::sigabbrev_np(WTERMSIG(status));
@@ -317,6 +370,11 @@ int hil::app::hil_main(int argc, char** argv) {
       "exec", "run a program with /dev/i2c-N and NI-DAQmx served by an emulator");
   exec->add_option("--connect", connect, "unix:PATH or tcp:HOST:PORT of `hil serve`")->required();
   exec->add_option("command", command, "program and arguments (after --)")->required();
+  std::string exec_bridge = "auto";
+  exec->add_option("--bridge", exec_bridge,
+                   "preload (LD_PRELOAD), seccomp (static and raw-syscall programs, wall-clock "
+                   "time; docs/seccomp.md) or auto (seccomp for a statically linked program)")
+      ->check(CLI::IsMember({"auto", "preload", "seccomp"}));
 
   hil::app::RunOptions run_options;
   std::string out_dir, run_bus_timing = "scenario";
@@ -342,6 +400,11 @@ int hil::app::hil_main(int argc, char** argv) {
                   "in-process (the World inside the controller's process, no IPC) or served (a hil "
                   "serve socket)")
       ->check(CLI::IsMember({"in-process", "served"}));
+  run->add_option("--bridge", run_options.bridge,
+                  "how the controller reaches the devices: preload (LD_PRELOAD), seccomp (static "
+                  "and raw-syscall programs, wall-clock time; docs/seccomp.md) or auto (the "
+                  "preload; seccomp for a statically linked program)")
+      ->check(CLI::IsMember({"auto", "preload", "seccomp"}));
   add_sets(run, run_options.sets);
   bool run_report = false;
   std::vector<std::string> run_plots;
@@ -538,7 +601,7 @@ int hil::app::hil_main(int argc, char** argv) {
     spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 
     try {
-      if (*exec) return exec_with_bridge(connect, command);
+      if (*exec) return exec_with_bridge(connect, command, exec_bridge);
       if (*run) {
         run_options.command = run_command;
         run_options.out = out_dir;

@@ -230,6 +230,11 @@ std::optional<ElfFacts> elf_facts(const fs::path& p) {
 
 }  // namespace
 
+bool statically_linked(const fs::path& program) {
+  const auto elf = elf_facts(program);
+  return elf && !elf->dynamic;
+}
+
 std::optional<std::string> unreachable_reason(const fs::path& program, std::string& warning) {
   struct stat st {};
   if (::stat(program.c_str(), &st) != 0) return std::nullopt;  // exec reports it

@@ -47,6 +47,9 @@ std::optional<std::filesystem::path> installed_share_dir(const std::filesystem::
 std::optional<std::filesystem::path> find_controller(const std::string& name,
                                                      const std::filesystem::path& bin_dir);
 
+/// True if `program` is an ELF executable without an interpreter (statically linked).
+bool statically_linked(const std::filesystem::path& program);
+
 /// Why LD_PRELOAD cannot serve `program`, or nullopt if it can: a statically linked ELF (no
 /// PT_INTERP), a set-user-ID / set-group-ID program for another user, file capabilities (the
 /// dynamic loader ignores LD_PRELOAD in secure-execution mode). Scripts are judged by their

@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/statvfs.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
@@ -31,6 +32,7 @@
 #include "apps/hil/report.hpp"
 #include "apps/hil/run_dir.hpp"
 #include "apps/hil/verdict.hpp"
+#include "bridge/seccomp/supervisor.hpp"
 #include "emulator/engine.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/server/live_server.hpp"
@@ -135,6 +137,24 @@ nlohmann::json read_bridge_report(const fs::path& dir) {
         "run with --engine served",
         foreign[0]["program"].get<std::string>(), foreign[0]["pid"].get<long long>());
   return bridge;
+}
+
+/// The seccomp bridge's report, as summary.json's `bridge` (docs/seccomp.md).
+nlohmann::json seccomp_report_json(const bridge::seccomp::Report& r) {
+  nlohmann::json j{{"kind", "seccomp"},
+                   {"notifications", r.notifications},
+                   {"continued", r.continued},
+                   {"opens", r.opens},
+                   {"ioctls", r.ioctls},
+                   {"reads", r.reads},
+                   {"writes", r.writes},
+                   {"stats", r.stats},
+                   {"dups", r.dups},
+                   {"missing_bus", r.missing_bus},
+                   {"interrupted_calls", r.gone},
+                   {"killable_wait", r.killable_wait}};
+  if (!r.error.empty()) j["bridge_error"] = r.error;
+  return j;
 }
 
 }  // namespace
@@ -418,8 +438,8 @@ int run(const RunOptions& o) {
     }
   }
   const bool virtual_time = scenario.time_mode == "virtual";
-  const bool served = o.engine == "served";
-  if (!o.live.empty() && !served) {
+  const bool served_asked = o.engine == "served";
+  if (!o.live.empty() && !served_asked) {
     std::cerr << "hil run: --live needs the served engine (--engine served, the default with "
                  "--live): the in-process engine lives inside the controller\n";
     return kExitInvalid;
@@ -466,14 +486,41 @@ int run(const RunOptions& o) {
         command[0]);
     return kExitInvalid;
   }
+  // The preload, or the seccomp bridge (docs/seccomp.md) for what the preload cannot reach.
+  bool use_seccomp = o.bridge == "seccomp";
   {
     std::string warning;
-    if (const auto why = unreachable_reason(*program, warning)) {
-      std::cerr << "hil run: the bridge cannot reach this controller: " << *why << ".\n";
+    const auto why = unreachable_reason(*program, warning);
+    const bool is_static = statically_linked(*program);
+    if (why && is_static && o.bridge == "auto") {
+      use_seccomp = true;
+    } else if (why && !(use_seccomp && is_static)) {
+      std::cerr << "hil run: the bridge cannot reach this controller: " << *why
+                << (use_seccomp ? " (and no_new_privs, which the seccomp bridge needs, would "
+                                  "take its privileges)"
+                                : "")
+                << ".\n";
       return kExitInvalid;
     }
-    if (!warning.empty()) std::cerr << "hil run: warning: " << warning << "\n";
+    if (!warning.empty() && !use_seccomp) std::cerr << "hil run: warning: " << warning << "\n";
   }
+  if (use_seccomp) {
+    if (virtual_time) {
+      std::cerr << fmt::format(
+          "hil run: {} {}: the seccomp bridge serves its /dev/i2c-N in wall-clock time only (its "
+          "clock reads go through the vDSO, which no seccomp filter sees; docs/seccomp.md). Run "
+          "it with --time wall\n",
+          program->string(),
+          o.bridge == "seccomp" ? "runs under the seccomp bridge (--bridge seccomp)"
+                                : "is statically linked, so LD_PRELOAD cannot reach it");
+      return kExitInvalid;
+    }
+    overrides["engine"] = "served";  // the engine is in hil run's process, the bridge too
+    overrides["bridge"] = "seccomp";
+    spdlog::info("{}: the seccomp bridge serves it (wall-clock time, served engine)",
+                 program->string());
+  }
+  const bool served = served_asked || use_seccomp;
 
   // A log to replay: checked against the scenario now, and read before the run directory is
   // opened (it may be that directory's own faults.jsonl, which --force clears).
@@ -501,9 +548,12 @@ int run(const RunOptions& o) {
   // --- the run directory ---------------------------------------------------------------------
   nlohmann::json prov = provenance(scenario, resolved, command, overrides);
   {
-    // The bridge library the controller ran with (an installed hil's or a build tree's).
+    // How the controller reached the devices: the preload it ran with (an installed hil's or a
+    // build tree's), or the seccomp bridge (no preload).
     std::error_code ec;
-    prov["preload"] = fs::weakly_canonical(o.preload, ec).string();
+    prov["bridge"] = use_seccomp ? "seccomp" : "preload";
+    prov["preload"] = use_seccomp ? nlohmann::json(nullptr)
+                                  : nlohmann::json(fs::weakly_canonical(o.preload, ec).string());
   }
   nlohmann::json base{{"scenario", scenario.name},
                       {"engine", served ? "served" : "in-process"},
@@ -722,10 +772,11 @@ int run(const RunOptions& o) {
       drop = drop || kv.starts_with(k);
     if (!drop) env_strings.push_back(kv);
   }
-  std::string preload = o.preload.string();
+  // Under the seccomp bridge, not our preload: it would take the devices' calls before the filter.
+  std::string preload = use_seccomp ? std::string() : o.preload.string();
   if (const char* old = std::getenv("LD_PRELOAD"); old != nullptr && *old != '\0')
-    preload += std::string(":") + old;
-  env_strings.push_back("LD_PRELOAD=" + preload);
+    preload += (preload.empty() ? "" : ":") + std::string(old);
+  if (!preload.empty()) env_strings.push_back("LD_PRELOAD=" + preload);
   env_strings.push_back("HIL_TIME=" + scenario.time_mode);
   env_strings.push_back("HIL_REPORT=" + (dir / "bridge.json").string());
   env_strings.push_back(fmt::format("HIL_PARENT_PID={}", ::getpid()));
@@ -734,9 +785,10 @@ int run(const RunOptions& o) {
   int alive[2] = {-1, -1};
   if (::pipe2(alive, O_CLOEXEC) != 0) return kExitError;
   env_strings.push_back(fmt::format("HIL_PARENT_FD={}", alive[0]));
-  struct AliveClose {
+  // However run() returns, a pair of fds it made is closed (-1: already closed or handed on).
+  struct PairClose {
     int* fds;
-    ~AliveClose() {
+    ~PairClose() {
       for (int i = 0; i < 2; ++i)
         if (fds[i] >= 0) ::close(fds[i]);
     }
@@ -771,6 +823,16 @@ int run(const RunOptions& o) {
   argv.push_back(nullptr);
   const std::string program_path = program->string();
 
+  // The seccomp bridge: the controller installs its filter just before its exec and hands the
+  // listener over this socket pair; the supervisor serves it from a thread of hil run.
+  std::optional<bridge::seccomp::Supervisor> supervisor;
+  int handover[2] = {-1, -1};
+  PairClose handover_close{handover};
+  if (use_seccomp) {
+    supervisor.emplace(listen);
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, handover) != 0) return kExitError;
+  }
+
   Stopper stopper;
   const auto wall_start = Clock::now();
   {
@@ -797,6 +859,14 @@ int run(const RunOptions& o) {
       // and hil's signal mask, from before the vfork.
       for (const int sig : {SIGINT, SIGTERM, SIGPIPE}) ::signal(sig, SIG_DFL);
       ::sigprocmask(SIG_SETMASK, &old_mask, nullptr);
+      // Last before the exec: from here on the listed calls wait for the supervisor.
+      if (supervisor) {
+        if (const int e = -supervisor->install_in_child(handover[1]); e != 0) {
+          if (::write(exec_error[1], &e, sizeof e) < 0) {
+          }
+          ::_exit(127);
+        }
+      }
       ::execve(program_path.c_str(), argv.data(), envp.data());
       const int e = errno;
       if (::write(exec_error[1], &e, sizeof e) < 0) {
@@ -810,8 +880,14 @@ int run(const RunOptions& o) {
     ::close(exec_error[0]);
     if (failed) {
       if (stopper.pid > 0) ::waitpid(stopper.pid, nullptr, 0);
-      const std::string why = fmt::format("cannot start {}: {}", program_path,
-                                          std::strerror(stopper.pid < 0 ? errno : e));
+      const std::string why =
+          e < 0 ? fmt::format(
+                      "cannot start {} under the seccomp bridge: its filter: {} (seccomp "
+                      "user notification needs Linux 5.9 and no seccomp policy "
+                      "forbidding it)",
+                      program_path, std::strerror(-e))
+                : fmt::format("cannot start {}: {}", program_path,
+                              std::strerror(stopper.pid < 0 ? errno : e));
       std::cerr << "hil run: " << why << "\n";
       nlohmann::json summary = base;
       summary["passed"] = false;
@@ -830,6 +906,18 @@ int run(const RunOptions& o) {
   ::setpgid(stopper.pid, stopper.pid);  // (as the child does: whichever runs first)
   ::close(alive[0]);
   alive[0] = -1;
+  if (supervisor) {
+    ::close(handover[1]);
+    handover[1] = -1;
+    if (std::string error; !supervisor->start(handover[0], error)) {
+      // The controller waits in its first device call for an answer that cannot come.
+      ::kill(stopper.pid, SIGKILL);
+      ::waitpid(stopper.pid, nullptr, 0);
+      std::cerr << "hil run: the seccomp bridge: " << error << "\n";
+      if (!sock_dir.empty()) fs::remove_all(sock_dir);
+      return kExitError;
+    }
+  }
   tell_guardian(fmt::format("pid {}\n", stopper.pid));
   spdlog::info("controller {} started (pid {}) for {} s of {} time, {} engine", command[0],
                stopper.pid, scenario.duration_s, scenario.time_mode,
@@ -961,7 +1049,11 @@ int run(const RunOptions& o) {
   ::getrusage(RUSAGE_CHILDREN, &children);
 
   // --- what happened --------------------------------------------------------------------------
-  const nlohmann::json bridge = read_bridge_report(dir);
+  nlohmann::json bridge = read_bridge_report(dir);
+  if (supervisor) {
+    supervisor->stop();  // (what the controller left behind is gone by now)
+    bridge = seccomp_report_json(supervisor->report());
+  }
   ControllerEnd end;
   end.exited = WIFEXITED(status);
   end.exit_code = end.exited ? WEXITSTATUS(status) : -1;

@@ -28,6 +28,10 @@ struct RunOptions {
   std::string bus_timing = "scenario";
   std::string time = "scenario";      ///< "wall", "virtual" or the scenario's [time] mode
   std::string engine = "in-process";  ///< "in-process" (World inside the controller) or "served"
+  /// How the controller reaches the devices: "preload" (LD_PRELOAD), "seccomp" (the seccomp
+  /// bridge, docs/seccomp.md: static and raw-syscall programs, wall-clock time, served engine)
+  /// or "auto" (the preload, the seccomp bridge for a statically linked program).
+  std::string bridge = "auto";
   /// A run's faults.jsonl to replay instead of the faults' random streams ("": none).
   std::filesystem::path replay_faults;
   std::vector<std::string> sets;  ///< --set KEY=VALUE, in order (emulator/scenario_set.hpp)

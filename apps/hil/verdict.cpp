@@ -59,6 +59,12 @@ Verdict decide(const Inputs& in) {
       in.bridge["engine_error"].is_string())
     cause("error", "engine_failed",
           "the in-process engine could not start: " + in.bridge["engine_error"].get<std::string>());
+  // The seccomp bridge's supervisor failed (docs/seccomp.md): calls it should have served did not
+  // reach the engine, so the run did not test what was asked.
+  if (in.bridge.is_object() && in.bridge.contains("bridge_error") &&
+      in.bridge["bridge_error"].is_string())
+    cause("error", "bridge_failed",
+          "the seccomp bridge failed: " + in.bridge["bridge_error"].get<std::string>());
   // What the bridge refused to do: the run cannot be evaluated as asked.
   if (in.bridge.is_object() && in.bridge.contains("refused") && in.bridge["refused"].is_string())
     cause("invalid", "refused",

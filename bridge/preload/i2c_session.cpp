@@ -76,7 +76,7 @@ std::chrono::milliseconds I2cSession::timeout() const {
   return std::chrono::milliseconds(std::max<unsigned long>(timeout_10ms_, 1) * 10);
 }
 
-long I2cSession::ioctl(unsigned long request, unsigned long arg) {
+long I2cSession::ioctl(unsigned long request, unsigned long arg, user::Memory& memory) {
   std::lock_guard lock(mutex_);
   switch (request) {
     case I2C_SLAVE:
@@ -101,27 +101,27 @@ long I2cSession::ioctl(unsigned long request, unsigned long arg) {
       return 0;
     case I2C_FUNCS: {
       const unsigned long funcs = profile_.functionality();
-      return user::write(reinterpret_cast<void*>(arg), &funcs, sizeof(funcs)) ? 0 : -EFAULT;
+      return memory.write(reinterpret_cast<void*>(arg), &funcs, sizeof(funcs)) ? 0 : -EFAULT;
     }
     case I2C_RDWR:
-      return rdwr(arg);
+      return rdwr(arg, memory);
     case I2C_SMBUS:
-      return smbus(arg);
+      return smbus(arg, memory);
     default:
       return -ENOTTY;
   }
 }
 
-long I2cSession::rdwr(unsigned long arg) {
+long I2cSession::rdwr(unsigned long arg, user::Memory& memory) {
   // As i2cdev_ioctl_rdwr: the argument, the msgs array and every buffer are copied in first (an
   // unreadable one is EFAULT before any traffic); read data is copied out after the transfer
   // (an unwritable buffer is EFAULT then). The msgs array itself is never written back.
   i2c_rdwr_ioctl_data data{};
-  if (!user::read(&data, reinterpret_cast<const void*>(arg), sizeof(data))) return -EFAULT;
+  if (!memory.read(&data, reinterpret_cast<const void*>(arg), sizeof(data))) return -EFAULT;
   if (data.msgs == nullptr || data.nmsgs == 0) return -EINVAL;
   if (data.nmsgs > I2C_RDWR_IOCTL_MAX_MSGS) return -EINVAL;
   std::vector<i2c_msg> msgs(data.nmsgs);
-  if (!user::read(msgs.data(), data.msgs, data.nmsgs * sizeof(i2c_msg))) return -EFAULT;
+  if (!memory.read(msgs.data(), data.msgs, data.nmsgs * sizeof(i2c_msg))) return -EFAULT;
   std::vector<I2cMessage> messages(data.nmsgs);
   for (std::uint32_t i = 0; i < data.nmsgs; ++i) {
     const i2c_msg& m = msgs[i];
@@ -130,7 +130,7 @@ long I2cSession::rdwr(unsigned long arg) {
     out.address = m.addr;
     out.flags = m.flags;
     std::vector<std::uint8_t> buf(m.len);
-    if (m.len > 0 && !user::read(buf.data(), m.buf, m.len)) return -EFAULT;
+    if (m.len > 0 && !memory.read(buf.data(), m.buf, m.len)) return -EFAULT;
     if ((m.flags & I2C_M_RECV_LEN) != 0) {
       if ((m.flags & I2C_M_RD) == 0 || m.len == 0 || buf[0] < 1 ||
           m.len < buf[0] + protocol::kSmbusBlockMax) {
@@ -152,14 +152,14 @@ long I2cSession::rdwr(unsigned long arg) {
     const auto& d = messages[i].data;
     const std::size_t n =
         std::min<std::size_t>(d.size(), (m.flags & I2C_M_RECV_LEN) ? d.size() : m.len);
-    if (!user::write(m.buf, d.data(), n)) return -EFAULT;
+    if (!memory.write(m.buf, d.data(), n)) return -EFAULT;
   }
   return static_cast<long>(data.nmsgs);
 }
 
-long I2cSession::smbus(unsigned long arg) {
+long I2cSession::smbus(unsigned long arg, user::Memory& memory) {
   i2c_smbus_ioctl_data args{};
-  if (!user::read(&args, reinterpret_cast<const void*>(arg), sizeof(args))) return -EFAULT;
+  if (!memory.read(&args, reinterpret_cast<const void*>(arg), sizeof(args))) return -EFAULT;
   if (args.size > I2C_SMBUS_I2C_BLOCK_DATA) return -EINVAL;
   if (args.read_write != I2C_SMBUS_READ && args.read_write != I2C_SMBUS_WRITE) return -EINVAL;
   auto size = static_cast<protocol::SmbusSize>(args.size);
@@ -177,7 +177,7 @@ long I2cSession::smbus(unsigned long arg) {
   const bool copy_in =
       size == protocol::SmbusSize::kProcCall || size == protocol::SmbusSize::kBlockProcCall ||
       size == protocol::SmbusSize::kI2cBlockData || args.read_write == I2C_SMBUS_WRITE;
-  if (needs_data && copy_in && !user::read(data.data(), args.data, data_size)) return -EFAULT;
+  if (needs_data && copy_in && !memory.read(data.data(), args.data, data_size)) return -EFAULT;
   if (size == protocol::SmbusSize::kI2cBlockBroken) {
     size = protocol::SmbusSize::kI2cBlockData;
     if (args.read_write == I2C_SMBUS_READ) data[0] = protocol::kSmbusBlockMax;
@@ -199,11 +199,11 @@ long I2cSession::smbus(unsigned long arg) {
   const bool copy_out = size == protocol::SmbusSize::kProcCall ||
                         size == protocol::SmbusSize::kBlockProcCall ||
                         args.read_write == I2C_SMBUS_READ;
-  if (needs_data && copy_out && !user::write(args.data, data.data(), data_size)) return -EFAULT;
+  if (needs_data && copy_out && !memory.write(args.data, data.data(), data_size)) return -EFAULT;
   return 0;
 }
 
-long I2cSession::read(void* buf, std::size_t count) {
+long I2cSession::read(void* buf, std::size_t count, user::Memory& memory) {
   count = std::min(count, protocol::kMaxMessageLength);  // i2c-dev clips to 8192
   std::uint16_t address = 0;
   std::uint16_t flags = protocol::msg_flags::kRead;
@@ -216,11 +216,11 @@ long I2cSession::read(void* buf, std::size_t count) {
   const int rc = link_.transfer(bus_, profile_, messages, timeout());
   if (rc != 0) return -rc;
   // i2cdev_read copies out after the transfer: an unwritable buffer is EFAULT then.
-  if (!user::write(buf, messages[0].data.data(), count)) return -EFAULT;
+  if (!memory.write(buf, messages[0].data.data(), count)) return -EFAULT;
   return static_cast<long>(count);
 }
 
-long I2cSession::write(const void* buf, std::size_t count) {
+long I2cSession::write(const void* buf, std::size_t count, user::Memory& memory) {
   count = std::min(count, protocol::kMaxMessageLength);
   std::uint16_t address = 0;
   std::uint16_t flags = 0;
@@ -230,7 +230,7 @@ long I2cSession::write(const void* buf, std::size_t count) {
     if (tenbit_) flags |= protocol::msg_flags::kTenBit;
   }
   std::vector<std::uint8_t> bytes(count);
-  if (!user::read(bytes.data(), buf, count)) return -EFAULT;  // i2cdev_write: memdup_user first
+  if (!memory.read(bytes.data(), buf, count)) return -EFAULT;  // i2cdev_write: memdup_user first
   std::vector<I2cMessage> messages{{address, flags, std::move(bytes)}};
   const int rc = link_.transfer(bus_, profile_, messages, timeout());
   if (rc != 0) return -rc;

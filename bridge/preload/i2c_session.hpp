@@ -10,6 +10,7 @@
 #include <string>
 #include "bridge/preload/real_sync.hpp"
 
+#include "bridge/preload/user_memory.hpp"
 #include "bridge/transport.hpp"
 #include "protocol/adapter_profile.hpp"
 #include "protocol/i2c_message.hpp"
@@ -38,15 +39,18 @@ class I2cSession {
   I2cSession(Link& link, std::uint8_t bus, protocol::AdapterProfile profile)
       : link_(link), bus_(bus), profile_(profile) {}
 
-  /// ioctl(2) on the fd: >= 0 on success, -errno on failure. `arg` is the raw third argument.
-  long ioctl(unsigned long request, unsigned long arg);
+  /// ioctl(2) on the fd: >= 0 on success, -errno on failure. `arg` is the raw third argument;
+  /// it and every pointer it holds point into `memory`.
+  long ioctl(unsigned long request, unsigned long arg, user::Memory& memory = user::own());
   /// read(2)/write(2): plain master receive/send at the I2C_SLAVE address.
-  long read(void* buf, std::size_t count);
-  long write(const void* buf, std::size_t count);
+  long read(void* buf, std::size_t count, user::Memory& memory = user::own());
+  long write(const void* buf, std::size_t count, user::Memory& memory = user::own());
+  /// The bus this file is of.
+  [[nodiscard]] std::uint8_t bus() const { return bus_; }
 
  private:
-  long rdwr(unsigned long arg);
-  long smbus(unsigned long arg);
+  long rdwr(unsigned long arg, user::Memory& memory);
+  long smbus(unsigned long arg, user::Memory& memory);
   [[nodiscard]] std::chrono::milliseconds timeout() const;
 
   Link& link_;

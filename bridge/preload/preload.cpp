@@ -50,6 +50,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "bridge/preload/i2c_dev_stat.hpp"
 #include "bridge/preload/i2c_session.hpp"
 #include "bridge/preload/preload_runtime.hpp"
 #include "bridge/preload/real_sync.hpp"
@@ -71,7 +72,6 @@ using OpenFn = int (*)(const char*, int, ...);
 using OpenatFn = int (*)(int, const char*, int, ...);
 
 /// i2c-dev's character-device major number (Documentation/admin-guide/devices.txt).
-constexpr unsigned kI2cMajor = 89;
 
 /// The runtime's requests as a Transport, for the I2C sessions' Link.
 class RuntimeTransport final : public Transport {
@@ -384,32 +384,6 @@ mode_t mode_arg(int flags, va_list ap) {
              : 0;
 }
 
-/// What stat(2) says about /dev/i2c-N: a character device 89:N, mode crw------- root:root (as
-/// udev leaves it without a rule), on devtmpfs.
-template <typename Stat>
-void fill_stat(Stat* st, int bus) {
-  std::memset(st, 0, sizeof(*st));
-  st->st_dev = makedev(0, 5);
-  st->st_ino = 1000 + static_cast<unsigned>(bus);
-  st->st_mode = S_IFCHR | 0600;
-  st->st_nlink = 1;
-  st->st_rdev = makedev(kI2cMajor, static_cast<unsigned>(bus));
-  st->st_blksize = 4096;
-}
-
-void fill_statx(struct statx* st, int bus) {
-  std::memset(st, 0, sizeof(*st));
-  st->stx_mask = STATX_BASIC_STATS;
-  st->stx_blksize = 4096;
-  st->stx_nlink = 1;
-  st->stx_mode = S_IFCHR | 0600;
-  st->stx_ino = 1000 + static_cast<unsigned>(bus);
-  st->stx_rdev_major = kI2cMajor;
-  st->stx_rdev_minor = static_cast<unsigned>(bus);
-  st->stx_dev_major = 0;
-  st->stx_dev_minor = 5;
-}
-
 /// The bus `fd` is an emulated file of, or -1.
 int bus_of_fd(int fd) {
   const auto open = find(fd);
@@ -435,7 +409,7 @@ int bus_of_path(int dirfd, const char* path) {
 template <typename Stat>
 int stat_answer(Stat* st, int bus) {
   if (bus < 0) return errno = ENOENT, -1;
-  fill_stat(st, bus);
+  fill_i2c_stat(st, bus);
   return 0;
 }
 
@@ -610,7 +584,7 @@ HIL_EXPORT int fstatat64(int dirfd, const char* path, struct stat64* st, int fla
 HIL_EXPORT int statx(int dirfd, const char* path, int flags, unsigned mask, struct statx* st) {
   HIL_REAL(statx);
   const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
-  if (bus != kRealPath) return bus < 0 ? (errno = ENOENT, -1) : (fill_statx(st, bus), 0);
+  if (bus != kRealPath) return bus < 0 ? (errno = ENOENT, -1) : (fill_i2c_statx(st, bus), 0);
   return real_statx(dirfd, path, flags, mask, st);
 }
 // Binaries built against glibc before 2.33 call the versioned wrappers.

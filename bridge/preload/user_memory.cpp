@@ -137,4 +137,18 @@ void forget(const void* p, std::size_t n) {
   }
 }
 
+Memory& own() {
+  class Own final : public Memory {
+   public:
+    bool read(void* dst, const void* src, std::size_t n) override {
+      return user::read(dst, src, n);
+    }
+    bool write(void* dst, const void* src, std::size_t n) override {
+      return user::write(dst, src, n);
+    }
+  };
+  static Own memory;
+  return memory;
+}
+
 }  // namespace hil::bridge::user

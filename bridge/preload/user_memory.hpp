@@ -21,6 +21,21 @@ bool write(void* dst, const void* src, std::size_t n);
 bool usable(const void* p, std::size_t n, bool for_write);
 /// A mapping of [p, p + n) changed: checks made there no longer hold.
 void forget(const void* p, std::size_t n);
+/// Whose memory an I2C session's ioctl, read and write arguments point into: this process's (the
+/// preload, through the functions above) or another process's (the seccomp bridge: the target's,
+/// through process_vm_readv/writev). Same contract as read/write above.
+class Memory {
+ public:
+  Memory() = default;
+  Memory(const Memory&) = delete;
+  Memory& operator=(const Memory&) = delete;
+  virtual ~Memory() = default;
+  virtual bool read(void* dst, const void* src, std::size_t n) = 0;
+  virtual bool write(void* dst, const void* src, std::size_t n) = 0;
+};
+/// This process's memory (read and write above).
+Memory& own();
+
 /// The program's NUL-terminated string at `p` (at most `max` bytes are looked at); false if it is
 /// not readable up to its NUL (or longer than `max`).
 bool string(const char* p, std::string& out, std::size_t max = 4096);

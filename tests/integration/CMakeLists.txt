@@ -19,6 +19,52 @@ target_link_libraries(threads_cpp_probe PRIVATE pthread)
 # The same program linked statically: LD_PRELOAD cannot reach it (hil run must say so).
 add_executable(verdict_probe_static verdict_probe.c)
 target_link_options(verdict_probe_static PRIVATE -static)
+# The seccomp bridge (docs/seccomp.md): programs LD_PRELOAD cannot reach. The errno probe and the
+# robot's reference controller linked statically (glibc, and musl below), the reference
+# controller with raw system calls, and the bridge's file-semantics probe in each form.
+add_executable(i2c_errno_probe_static i2c_errno_probe.c)
+target_link_options(i2c_errno_probe_static PRIVATE -static)
+add_executable(balance_pid_static ${PROJECT_SOURCE_DIR}/examples/controllers/balance_pid/balance_pid.c)
+target_link_libraries(balance_pid_static PRIVATE m)
+target_link_options(balance_pid_static PRIVATE -static)
+add_executable(balance_pid_raw ${PROJECT_SOURCE_DIR}/examples/controllers/balance_pid/balance_pid.c)
+target_compile_options(balance_pid_raw PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/raw_syscalls.h)
+target_link_libraries(balance_pid_raw PRIVATE m)
+add_executable(seccomp_probe_static seccomp_probe.c)
+target_link_libraries(seccomp_probe_static PRIVATE pthread)
+target_link_options(seccomp_probe_static PRIVATE -static)
+add_executable(seccomp_probe_raw seccomp_probe.c)
+target_compile_definitions(seccomp_probe_raw PRIVATE RAW_SYSCALLS)
+target_link_libraries(seccomp_probe_raw PRIVATE pthread)
+foreach(probe seccomp_probe_static seccomp_probe_raw)
+  target_compile_options(${probe} PRIVATE -Wno-stringop-overflow)  # bad pointers on purpose
+endforeach()
+set_target_properties(i2c_errno_probe_static balance_pid_static balance_pid_raw seccomp_probe_static
+  seccomp_probe_raw PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+# musl (Debian's musl-tools): its own headers, plus the kernel's UAPI folders only.
+find_program(HIL_MUSL_GCC musl-gcc)
+if(HIL_MUSL_GCC)
+  set(musl_uapi ${CMAKE_CURRENT_BINARY_DIR}/musl-uapi)
+  file(MAKE_DIRECTORY ${musl_uapi})
+  foreach(folder linux asm-generic)
+    file(CREATE_LINK /usr/include/${folder} ${musl_uapi}/${folder} SYMBOLIC)
+  endforeach()
+  file(CREATE_LINK /usr/include/${CMAKE_LIBRARY_ARCHITECTURE}/asm ${musl_uapi}/asm SYMBOLIC)
+  foreach(pair "balance_pid_musl;${PROJECT_SOURCE_DIR}/examples/controllers/balance_pid/balance_pid.c"
+               "seccomp_probe_musl;${CMAKE_CURRENT_SOURCE_DIR}/seccomp_probe.c")
+    list(GET pair 0 name)
+    list(GET pair 1 source)
+    add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/bin/${name}
+      COMMAND ${HIL_MUSL_GCC} -O2 -static -Wno-stringop-overflow -isystem ${musl_uapi} -o
+              ${PROJECT_BINARY_DIR}/bin/${name} ${source} -lm -pthread
+      DEPENDS ${source} COMMENT "musl-gcc -static ${name}")
+    add_custom_target(${name} ALL DEPENDS ${PROJECT_BINARY_DIR}/bin/${name})
+  endforeach()
+else()
+  message(WARNING "musl-gcc not found: the musl-static seccomp tests fail (scripts/setup.sh "
+                  "installs musl-tools)")
+endif()
+
 set_target_properties(i2c_errno_probe i2c_loop_probe fault_probe vtime_probe cpu_burner verdict_probe verdict_probe_static threads_probe threads_cpp_probe preload_probe exit_race_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 if(NOT HIL_SANITIZE)
@@ -26,7 +72,7 @@ if(NOT HIL_SANITIZE)
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
                  test_docs test_abuse test_preload test_fault_injection test_loop_faults test_margin
                  test_campaign test_campaign_slurm test_experiments test_wireshark test_mcap test_report
-                 test_live test_install)
+                 test_live test_install test_seccomp)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 run_module.py ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
@@ -35,7 +81,8 @@ if(NOT HIL_SANITIZE)
       ENVIRONMENT "HIL_BIN_DIR=${PROJECT_BINARY_DIR}/bin;HIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
   endforeach()
   # Wall-clock control loops: keep other tests off the CPU while they run.
-  set_tests_properties(integration.test_balance_robot integration.test_double_pendulum PROPERTIES RUN_SERIAL TRUE)
+  set_tests_properties(integration.test_balance_robot integration.test_double_pendulum integration.test_seccomp
+    PROPERTIES RUN_SERIAL TRUE)
 endif()
 
 # NI-DAQmx conformance program: libc + our NIDAQmx.h, linked against the drop-in library.

@@ -1,0 +1,590 @@
+// SPDX-License-Identifier: MIT
+#include "bridge/seccomp/supervisor.hpp"
+
+#include <fcntl.h>
+#include <linux/audit.h>
+#include <linux/i2c-dev.h>
+#include <linux/openat2.h>
+#include <linux/seccomp.h>
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <sys/ioctl.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <sys/uio.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <climits>
+#include <cstddef>
+#include <cstring>
+#include <optional>
+#include <stdexcept>
+
+#include "bridge/preload/i2c_dev_stat.hpp"
+
+namespace hil::bridge::seccomp {
+
+namespace {
+
+/// Files of ours are put at this number and above; the filter traps fd-based calls there only.
+constexpr unsigned kFirstFd = 1000;
+constexpr unsigned kFdLimit = 1U << 20;  ///< (AT_FDCWD and -1 are above: never trapped)
+constexpr const char* kMemfdPrefix = "/memfd:hil-i2c-";
+
+#if defined(__x86_64__)
+constexpr std::uint32_t kArch = AUDIT_ARCH_X86_64;
+#elif defined(__aarch64__)
+constexpr std::uint32_t kArch = AUDIT_ARCH_AARCH64;
+#else
+#error "the seccomp bridge knows x86_64 and aarch64"
+#endif
+
+/// A BPF program with forward jumps to labels, resolved at the end.
+class Assembler {
+ public:
+  void stmt(std::uint16_t code, std::uint32_t k) { code_.push_back(BPF_STMT(code, k)); }
+  /// Jumps to `yes` if the accumulator `op` k holds, else to `no` ("" = the next instruction).
+  void jump(std::uint16_t op, std::uint32_t k, const std::string& yes, const std::string& no) {
+    fixups_.push_back({code_.size(), yes, no});
+    code_.push_back(BPF_JUMP(BPF_JMP | op | BPF_K, k, 0, 0));
+  }
+  void label(const std::string& name) { labels_[name] = code_.size(); }
+  std::vector<sock_filter> finish() {
+    for (const auto& f : fixups_) {
+      auto offset = [&](const std::string& name) -> std::uint8_t {
+        if (name.empty()) return 0;
+        const std::size_t to = labels_.at(name);
+        if (to <= f.at || to - f.at - 1 > 255) throw std::logic_error("BPF jump out of reach");
+        return static_cast<std::uint8_t>(to - f.at - 1);
+      };
+      code_[f.at].jt = offset(f.yes);
+      code_[f.at].jf = offset(f.no);
+    }
+    return code_;
+  }
+
+ private:
+  struct Fixup {
+    std::size_t at;
+    std::string yes, no;
+  };
+  std::vector<sock_filter> code_;
+  std::vector<Fixup> fixups_;
+  std::map<std::string, std::size_t> labels_;
+};
+
+std::vector<sock_filter> build_filter() {
+  constexpr std::uint32_t kNr = offsetof(seccomp_data, nr);
+  constexpr std::uint32_t kArchOff = offsetof(seccomp_data, arch);
+  // The low 32 bits of an argument (little-endian).
+  auto arg = [](int i) {
+    return static_cast<std::uint32_t>(offsetof(seccomp_data, args) + 8 * static_cast<unsigned>(i));
+  };
+  Assembler a;
+  a.stmt(BPF_LD | BPF_W | BPF_ABS, kArchOff);
+  a.jump(BPF_JEQ, kArch, "", "allow");
+  a.stmt(BPF_LD | BPF_W | BPF_ABS, kNr);
+#if defined(__x86_64__)
+  a.jump(BPF_JGE, 0x40000000U, "allow", "");  // the x32 ABI: not ours to serve
+#endif
+  std::vector<std::uint32_t> opens{SYS_openat, SYS_openat2};
+#ifdef SYS_open
+  opens.push_back(SYS_open);
+#endif
+  for (const std::uint32_t nr : opens) a.jump(BPF_JEQ, nr, "notify", "");
+  a.jump(BPF_JEQ, SYS_ioctl, "ioctl", "");
+  std::vector<std::uint32_t> on_fd{SYS_read, SYS_write, SYS_newfstatat, SYS_statx,
+                                   SYS_dup,  SYS_dup3,  SYS_fcntl};
+#ifdef SYS_fstat
+  on_fd.push_back(SYS_fstat);
+#endif
+#ifdef SYS_dup2
+  on_fd.push_back(SYS_dup2);
+#endif
+  for (const std::uint32_t nr : on_fd) a.jump(BPF_JEQ, nr, "fd", "");
+  a.stmt(BPF_RET | BPF_K, SECCOMP_RET_ALLOW);  // (BPF jumps go forward only)
+  // ioctl: every i2c-dev request, on any fd (a dup2 may have put our file below 1000).
+  a.label("ioctl");
+  a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(1));
+  a.jump(BPF_JEQ, I2C_SMBUS, "notify", "");
+  a.jump(BPF_JGE, I2C_RETRIES, "", "allow");
+  a.jump(BPF_JGT, I2C_PEC, "allow", "notify");
+  // read, write, stat, dup, fcntl: on fd [1000, 2^20) only.
+  a.label("fd");
+  a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(0));
+  a.jump(BPF_JGE, kFirstFd, "", "allow");
+  a.jump(BPF_JGE, kFdLimit, "allow", "notify");
+  a.label("allow");
+  a.stmt(BPF_RET | BPF_K, SECCOMP_RET_ALLOW);
+  a.label("notify");
+  a.stmt(BPF_RET | BPF_K, SECCOMP_RET_USER_NOTIF);
+  return a.finish();
+}
+
+/// The target's memory, through process_vm_readv/writev (or /proc/PID/mem where those are not
+/// allowed). A fault is EFAULT for the controller; any other failure is the supervisor's.
+class TargetMemory final : public user::Memory {
+ public:
+  explicit TargetMemory(pid_t pid) : pid_(pid) {}
+  ~TargetMemory() override {
+    if (mem_ >= 0) ::close(mem_);
+  }
+  TargetMemory(const TargetMemory&) = delete;
+  TargetMemory& operator=(const TargetMemory&) = delete;
+
+  bool read(void* dst, const void* src, std::size_t n) override {
+    if (n == 0) return true;
+    iovec local{dst, n};
+    iovec remote{const_cast<void*>(src), n};
+    const ssize_t got = ::process_vm_readv(pid_, &local, 1, &remote, 1, 0);
+    if (got == static_cast<ssize_t>(n)) return true;
+    if (got < 0 && (errno == ENOSYS || errno == EPERM)) return via_proc(dst, src, n, false);
+    if (got < 0 && errno != EFAULT) failure_ = errno;
+    return false;
+  }
+  bool write(void* dst, const void* src, std::size_t n) override {
+    if (n == 0) return true;
+    iovec local{const_cast<void*>(src), n};
+    iovec remote{dst, n};
+    const ssize_t put = ::process_vm_writev(pid_, &local, 1, &remote, 1, 0);
+    if (put == static_cast<ssize_t>(n)) return true;
+    if (put < 0 && (errno == ENOSYS || errno == EPERM))
+      return via_proc(dst, const_cast<void*>(src), n, true);
+    if (put < 0 && errno != EFAULT) failure_ = errno;
+    return false;
+  }
+  /// The target's NUL-terminated string at `p` (at most PATH_MAX bytes).
+  bool string(std::uint64_t p, std::string& out) {
+    out.clear();
+    char chunk[256];
+    while (out.size() < PATH_MAX) {
+      const std::size_t n = std::min<std::size_t>(sizeof chunk, 4096 - (p % 4096));
+      if (!read(chunk, reinterpret_cast<const void*>(p), n)) return false;
+      if (const void* nul = std::memchr(chunk, 0, n); nul != nullptr) {
+        out.append(chunk, static_cast<const char*>(nul) - chunk);
+        return true;
+      }
+      out.append(chunk, n);
+      p += n;
+    }
+    return false;
+  }
+  /// The errno of a failure that was not the controller's pointer (0 if none).
+  [[nodiscard]] int failure() const { return failure_; }
+
+ private:
+  bool via_proc(void* a, const void* b, std::size_t n, bool writing) {
+    if (mem_ < 0) {
+      const std::string path = "/proc/" + std::to_string(pid_) + "/mem";
+      mem_ = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+      if (mem_ < 0) {
+        failure_ = errno;
+        return false;
+      }
+    }
+    const ssize_t r =
+        writing ? ::pwrite(mem_, b, n, static_cast<off_t>(reinterpret_cast<std::uintptr_t>(a)))
+                : ::pread(mem_, a, n, static_cast<off_t>(reinterpret_cast<std::uintptr_t>(b)));
+    return r == static_cast<ssize_t>(n);  // EIO: an address not mapped, the kernel's EFAULT
+  }
+
+  pid_t pid_;
+  int mem_ = -1;
+  int failure_ = 0;
+};
+
+/// One byte with room for one fd (SCM_RIGHTS): how the listener goes from child to parent.
+struct FdMessage {
+  explicit FdMessage(char b) : byte(b) {
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof control;
+  }
+  FdMessage(const FdMessage&) = delete;
+  FdMessage& operator=(const FdMessage&) = delete;
+  char byte;
+  iovec iov{&byte, 1};
+  alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int))] = {};
+  msghdr msg{};
+};
+
+/// N of "/dev/i2c-N" (0..255, no leading zeros), or nullopt for any other path.
+std::optional<int> i2c_bus_of(const std::string& path) {
+  constexpr std::string_view prefix = "/dev/i2c-";
+  if (!path.starts_with(prefix)) return std::nullopt;
+  const std::string digits = path.substr(prefix.size());
+  if (digits.empty() || digits.size() > 3 || (digits.size() > 1 && digits[0] == '0'))
+    return std::nullopt;
+  int n = 0;
+  for (const char c : digits) {
+    if (c < '0' || c > '9') return std::nullopt;
+    n = n * 10 + (c - '0');
+  }
+  return n <= 255 ? std::optional<int>(n) : std::nullopt;
+}
+
+std::string fd_path(pid_t pid, std::uint64_t fd) {
+  return "/proc/" + std::to_string(pid) + "/fd/" + std::to_string(fd);
+}
+
+/// The lowest fd number >= `from` that the target does not use.
+unsigned free_fd(pid_t pid, unsigned from) {
+  unsigned fd = std::max(from, kFirstFd);
+  while (::access(fd_path(pid, fd).c_str(), F_OK) == 0) ++fd;
+  return fd;
+}
+
+}  // namespace
+
+Supervisor::Supervisor(std::string endpoint)
+    : endpoint_(std::move(endpoint)), transport_(endpoint_), code_(build_filter()) {
+  program_.len = static_cast<unsigned short>(code_.size());
+  program_.filter = code_.data();
+}
+
+Supervisor::~Supervisor() { stop(); }
+
+int Supervisor::install_in_child(int sock) const {
+  if (::prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0) return errno;
+  // WAIT_KILLABLE_RECV (Linux 5.19): once received, a call is not interrupted by a signal the
+  // program handles, so a transfer is never made twice (the call restarted after its answer).
+  long listener = ::syscall(
+      SYS_seccomp, SECCOMP_SET_MODE_FILTER,
+      SECCOMP_FILTER_FLAG_NEW_LISTENER | SECCOMP_FILTER_FLAG_WAIT_KILLABLE_RECV, &program_);
+  char byte = 'K';  // (the parent learns whether the killable wait took)
+  if (listener < 0 && errno == EINVAL) {
+    listener = ::syscall(SYS_seccomp, SECCOMP_SET_MODE_FILTER, SECCOMP_FILTER_FLAG_NEW_LISTENER,
+                         &program_);
+    byte = 'I';
+  }
+  if (listener < 0) return errno;
+  const int fd = static_cast<int>(listener);
+  FdMessage m(byte);
+  cmsghdr* c = CMSG_FIRSTHDR(&m.msg);
+  c->cmsg_level = SOL_SOCKET;
+  c->cmsg_type = SCM_RIGHTS;
+  c->cmsg_len = CMSG_LEN(sizeof(int));
+  std::memcpy(CMSG_DATA(c), &fd, sizeof fd);
+  const int rc = ::sendmsg(sock, &m.msg, MSG_NOSIGNAL) == 1 ? 0 : errno;
+  ::close(fd);
+  return rc;
+}
+
+bool Supervisor::start(int sock, std::string& error) {
+  FdMessage m(0);
+  if (::recvmsg(sock, &m.msg, MSG_CMSG_CLOEXEC) != 1) {
+    error =
+        std::string("the controller's seccomp listener did not arrive: ") + std::strerror(errno);
+    return false;
+  }
+  const cmsghdr* c = CMSG_FIRSTHDR(&m.msg);
+  if (c == nullptr || c->cmsg_type != SCM_RIGHTS) {
+    error = "the controller's seccomp listener did not arrive";
+    return false;
+  }
+  std::memcpy(&listener_, CMSG_DATA(c), sizeof listener_);
+  report_.killable_wait = m.byte == 'K';
+  stop_fd_ = ::eventfd(0, EFD_CLOEXEC);
+  if (stop_fd_ < 0) {
+    error = std::string("eventfd: ") + std::strerror(errno);
+    return false;
+  }
+  thread_ = std::thread([this] { serve(); });
+  return true;
+}
+
+void Supervisor::wait() {
+  if (thread_.joinable()) thread_.join();
+}
+
+void Supervisor::stop() {
+  if (thread_.joinable()) {
+    const std::uint64_t one = 1;
+    if (::write(stop_fd_, &one, sizeof one) < 0) {
+    }
+    thread_.join();
+  }
+  for (int* fd : {&listener_, &stop_fd_}) {
+    if (*fd >= 0) ::close(*fd);
+    *fd = -1;
+  }
+}
+
+Report Supervisor::report() const {
+  const std::lock_guard lock(mutex_);
+  return report_;
+}
+
+void Supervisor::serve() {
+  {
+    std::string error;
+    if (transport_.connect(error, std::chrono::seconds(10)) != 0) {
+      ::close(listener_);
+      listener_ = -1;
+      const std::lock_guard lock(mutex_);
+      report_.error = "cannot reach the engine at " + endpoint_ + ": " + error;
+      return;
+    }
+  }
+  buses_ = transport_.hello()->buses;
+  link_ = std::make_unique<Link>(transport_);
+  seccomp_notif_sizes sizes{};
+  if (::syscall(SYS_seccomp, SECCOMP_GET_NOTIF_SIZES, 0, &sizes) != 0) {
+    const std::lock_guard lock(mutex_);
+    report_.error = std::string("SECCOMP_GET_NOTIF_SIZES: ") + std::strerror(errno);
+    return;
+  }
+  std::vector<std::uint8_t> notification(
+      std::max<std::size_t>(sizes.seccomp_notif, sizeof(seccomp_notif)));
+  for (;;) {
+    pollfd p[2] = {{listener_, POLLIN, 0}, {stop_fd_, POLLIN, 0}};
+    if (::poll(p, 2, -1) < 0) {
+      if (errno == EINTR) continue;
+      const std::lock_guard lock(mutex_);
+      report_.error = std::string("poll on the seccomp listener: ") + std::strerror(errno);
+      return;
+    }
+    if (p[1].revents != 0) return;
+    if ((p[0].revents & POLLIN) != 0) {
+      std::fill(notification.begin(), notification.end(), 0);
+      if (::ioctl(listener_, SECCOMP_IOCTL_NOTIF_RECV, notification.data()) != 0) {
+        // ENOENT: the caller was interrupted before we took it (or, spuriously, after a freeze).
+        if (errno == EINTR || errno == ENOENT) continue;
+        const std::lock_guard lock(mutex_);
+        report_.error = std::string("SECCOMP_IOCTL_NOTIF_RECV: ") + std::strerror(errno);
+        return;
+      }
+      handle(notification.data());
+      continue;
+    }
+    if ((p[0].revents & (POLLHUP | POLLERR)) != 0) return;  // every task under the filter ended
+  }
+}
+
+void Supervisor::handle(const void* raw) {
+  const auto& n = *static_cast<const seccomp_notif*>(raw);
+  const pid_t pid = static_cast<pid_t>(n.pid);
+  const auto& args = n.data.args;
+  TargetMemory memory(pid);
+  Report counts;  // what this call adds
+  counts.notifications = 1;
+
+  auto answer = [&](long rc) {
+    seccomp_notif_resp r{};
+    r.id = n.id;
+    if (rc < 0)
+      r.error = static_cast<std::int32_t>(rc);
+    else
+      r.val = rc;
+    if (::ioctl(listener_, SECCOMP_IOCTL_NOTIF_SEND, &r) != 0) counts.gone = 1;
+  };
+  auto run_as_is = [&] {
+    seccomp_notif_resp r{};
+    r.id = n.id;
+    r.flags = SECCOMP_USER_NOTIF_FLAG_CONTINUE;
+    if (::ioctl(listener_, SECCOMP_IOCTL_NOTIF_SEND, &r) != 0) counts.gone = 1;
+    counts.continued = 1;
+  };
+  // Puts `src` (a file of this process) in the target at `target_fd` and answers with it.
+  auto install = [&](int src, unsigned target_fd, bool cloexec) {
+    seccomp_notif_addfd add{};
+    add.id = n.id;
+    add.flags = SECCOMP_ADDFD_FLAG_SETFD | SECCOMP_ADDFD_FLAG_SEND;
+    add.srcfd = static_cast<std::uint32_t>(src);
+    add.newfd = target_fd;
+    add.newfd_flags = cloexec ? O_CLOEXEC : 0;
+    if (::ioctl(listener_, SECCOMP_IOCTL_NOTIF_ADDFD, &add) < 0) {
+      if (errno == ENOENT)
+        counts.gone = 1;
+      else
+        answer(errno == EBADF ? -EMFILE : -errno);  // past the target's RLIMIT_NOFILE
+    }
+  };
+  // Our file at `fd` in the target: its session, or nullptr (not ours: it runs as it is).
+  auto session_of = [&](std::uint64_t fd) -> I2cSession* {
+    char link[128];
+    const ssize_t len = ::readlink(fd_path(pid, fd).c_str(), link, sizeof link - 1);
+    if (len <= 0) return nullptr;
+    link[len] = '\0';
+    const std::string target(link);
+    if (!target.starts_with(kMemfdPrefix)) return nullptr;
+    const auto dash = target.find('-', std::strlen(kMemfdPrefix));
+    if (dash == std::string::npos) return nullptr;
+    const auto it = files_.find(std::strtoull(target.c_str() + dash + 1, nullptr, 10));
+    return it == files_.end() ? nullptr : it->second.get();
+  };
+  // A new fd for the file at `old_fd` (a dup: the same file, so the same i2c-dev state).
+  auto duplicate = [&](std::uint64_t old_fd, unsigned target_fd, bool cloexec) {
+    const int src = ::open(fd_path(pid, old_fd).c_str(), O_RDWR | O_CLOEXEC);
+    if (src < 0) {
+      answer(-EBADF);
+      return;
+    }
+    install(src, target_fd, cloexec);
+    ::close(src);
+    counts.dups = 1;
+  };
+
+  const auto nr = static_cast<long>(n.data.nr);
+  bool is_open = nr == SYS_openat || nr == SYS_openat2;
+#ifdef SYS_open
+  is_open = is_open || nr == SYS_open;
+#endif
+  if (is_open) {
+#ifdef SYS_open
+    const bool plain = nr == SYS_open;
+#else
+    const bool plain = false;
+#endif
+    const std::uint64_t path_at = plain ? args[0] : args[1];
+    std::uint64_t flags = plain ? args[1] : args[2];
+    std::string path;
+    if (!memory.string(path_at, path)) {
+      run_as_is();  // the kernel reports the bad pointer (EFAULT) itself
+    } else if (const auto bus = i2c_bus_of(path); !bus) {
+      run_as_is();
+    } else if (nr == SYS_openat2 &&
+               !memory.read(&flags, reinterpret_cast<const void*>(args[2]), sizeof flags)) {
+      answer(-EFAULT);
+    } else if (::ioctl(listener_, SECCOMP_IOCTL_NOTIF_ID_VALID, &n.id) != 0) {
+      counts.gone = 1;  // read from a caller that is no longer waiting
+    } else {
+      const protocol::wire::BusInfo* info = nullptr;
+      for (const auto& b : buses_)
+        if (b.number == *bus) info = &b;
+      const int f = static_cast<int>(flags);
+      if (info == nullptr) {
+        // As the preload does: a bus the rig does not have does not exist, even if the machine
+        // has a real one.
+        const std::string line = "hil-bridge: " + path +
+                                 " is not a bus of this scenario (the seccomp bridge serves " +
+                                 std::to_string(buses_.size()) + " bus(es))\n";
+        if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
+        }
+        counts.missing_bus = 1;
+        answer(-ENOENT);
+      } else if ((f & O_CREAT) != 0 && (f & O_EXCL) != 0) {
+        answer(-EEXIST);
+      } else if ((f & O_DIRECTORY) != 0) {
+        answer(-ENOTDIR);
+      } else {
+        const std::uint64_t k = next_file_++;
+        const std::string name = "hil-i2c-" + std::to_string(*bus) + "-" + std::to_string(k);
+        const int memfd = ::memfd_create(name.c_str(), MFD_CLOEXEC);
+        if (memfd < 0) {
+          answer(-ENFILE);
+        } else {
+          files_[k] = std::make_unique<I2cSession>(*link_, info->number, info->profile);
+          install(memfd, free_fd(pid, kFirstFd), (f & O_CLOEXEC) != 0);
+          ::close(memfd);
+          counts.opens = 1;
+        }
+      }
+    }
+  } else if (nr == SYS_ioctl) {
+    if (I2cSession* s = session_of(args[0])) {
+      answer(s->ioctl(static_cast<unsigned long>(args[1] & 0xFFFFFFFFU),
+                      static_cast<unsigned long>(args[2]), memory));
+      counts.ioctls = 1;
+    } else {
+      run_as_is();
+    }
+  } else if (nr == SYS_read || nr == SYS_write) {
+    if (I2cSession* s = session_of(args[0])) {
+      void* buf = reinterpret_cast<void*>(args[1]);
+      const auto count = static_cast<std::size_t>(args[2]);
+      answer(nr == SYS_read ? s->read(buf, count, memory) : s->write(buf, count, memory));
+      (nr == SYS_read ? counts.reads : counts.writes) = 1;
+    } else {
+      run_as_is();
+    }
+  } else if (nr == SYS_newfstatat || nr == SYS_statx
+#ifdef SYS_fstat
+             || nr == SYS_fstat
+#endif
+  ) {
+    I2cSession* s = session_of(args[0]);
+    bool by_fd = false;
+#ifdef SYS_fstat
+    by_fd = nr == SYS_fstat;
+#endif
+    if (s != nullptr && !by_fd) {
+      // Only the fd itself (an empty path with AT_EMPTY_PATH) is this file.
+      std::string path;
+      const std::uint64_t at_flags = nr == SYS_statx ? args[2] : args[3];
+      if ((at_flags & AT_EMPTY_PATH) == 0 || !memory.string(args[1], path) || !path.empty())
+        s = nullptr;
+    }
+    if (s == nullptr) {
+      run_as_is();
+    } else if (nr == SYS_statx) {
+      struct statx st {};
+      fill_i2c_statx(&st, s->bus());
+      answer(memory.write(reinterpret_cast<void*>(args[4]), &st, sizeof st) ? 0 : -EFAULT);
+      counts.stats = 1;
+    } else {
+      struct stat st {};
+      fill_i2c_stat(&st, s->bus());
+      const std::uint64_t out = by_fd ? args[1] : args[2];
+      answer(memory.write(reinterpret_cast<void*>(out), &st, sizeof st) ? 0 : -EFAULT);
+      counts.stats = 1;
+    }
+  } else if (nr == SYS_dup || nr == SYS_dup3
+#ifdef SYS_dup2
+             || nr == SYS_dup2
+#endif
+  ) {
+    if (session_of(args[0]) == nullptr) {
+      run_as_is();
+    } else if (nr == SYS_dup) {
+      duplicate(args[0], free_fd(pid, kFirstFd), false);
+    } else {
+      const auto new_fd = static_cast<int>(args[1]);
+      const bool same = (args[0] & 0xFFFFFFFFU) == (args[1] & 0xFFFFFFFFU);
+      if (new_fd < 0)
+        answer(-EBADF);
+      else if (same)
+        answer(nr == SYS_dup3 ? -EINVAL : new_fd);  // dup2(fd, fd) is fd; dup3 refuses it
+      else if (nr == SYS_dup3 && (args[2] & ~static_cast<std::uint64_t>(O_CLOEXEC)) != 0)
+        answer(-EINVAL);
+      else
+        duplicate(args[0], static_cast<unsigned>(new_fd),
+                  nr == SYS_dup3 && (args[2] & O_CLOEXEC) != 0);
+    }
+  } else if (nr == SYS_fcntl) {
+    const auto cmd = static_cast<int>(args[1]);
+    if ((cmd == F_DUPFD || cmd == F_DUPFD_CLOEXEC) && session_of(args[0]) != nullptr) {
+      const auto from = static_cast<long>(args[2]);
+      if (from < 0 || from >= static_cast<long>(kFdLimit))
+        answer(-EINVAL);
+      else
+        duplicate(args[0], free_fd(pid, static_cast<unsigned>(from)), cmd == F_DUPFD_CLOEXEC);
+    } else {
+      run_as_is();
+    }
+  } else {
+    run_as_is();  // (not in the filter)
+  }
+
+  const std::lock_guard lock(mutex_);
+  report_.notifications += counts.notifications;
+  report_.continued += counts.continued;
+  report_.opens += counts.opens;
+  report_.ioctls += counts.ioctls;
+  report_.reads += counts.reads;
+  report_.writes += counts.writes;
+  report_.stats += counts.stats;
+  report_.dups += counts.dups;
+  report_.missing_bus += counts.missing_bus;
+  report_.gone += counts.gone;
+  if (memory.failure() != 0 && memory.failure() != ESRCH && report_.error.empty())
+    report_.error = "cannot reach the controller's memory (pid " + std::to_string(pid) +
+                    "): " + std::strerror(memory.failure());
+}
+
+}  // namespace hil::bridge::seccomp
