@@ -597,8 +597,8 @@ struct LiveServer::Impl : std::enable_shared_from_this<LiveServer::Impl> {
       return !c->ws || !c->viewer || c->ws->next_layer().buffered() == 0;
     });
     if (!sent && Clock::now() < until && !stopped) {
-      drain_timer.expires_after(std::chrono::milliseconds(10));
-      drain_timer.async_wait(
+      close_timer.expires_after(std::chrono::milliseconds(10));
+      close_timer.async_wait(
           [self = shared_from_this(), until, why](const boost::system::error_code& ec) {
             if (!ec) self->close_when_sent(until, why);
           });
@@ -620,14 +620,18 @@ struct LiveServer::Impl : std::enable_shared_from_this<LiveServer::Impl> {
   }
   static constexpr std::size_t kDrainAtBytes = 1u << 20;
   asio::steady_timer drain_timer{io};
+  /// close()'s wait for the viewers to take what is queued: a timer of its own, which the periodic
+  /// drain's (a completion of it may already be queued when close() begins) never re-arms.
+  asio::steady_timer close_timer{io};
   bool drain_timer_running = false;
   bool stopped = false;  ///< close(): no timer is armed again
+  bool closing = false;  ///< close() has begun (on the io thread): no periodic drain any more
   void drain_periodically() {
-    if (stopped) return;
+    if (stopped || closing) return;
     drain_timer_running = true;
     drain_timer.expires_after(options.update_interval);
     drain_timer.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
-      if (ec) return;
+      if (ec || self->closing) return;
       self->drain();
       self->drain_periodically();
     });
@@ -781,6 +785,7 @@ void LiveServer::close(std::string_view why, std::chrono::milliseconds wait) {
   asio::post(s.io, [impl = impl_, until, text = std::string(why)] {
     boost::system::error_code ignored;
     impl->acceptor.close(ignored);
+    impl->closing = true;
     impl->drain_timer.cancel();
     impl->drain();
     impl->close_when_sent(until, text);
@@ -796,6 +801,7 @@ void LiveServer::close(std::string_view why, std::chrono::milliseconds wait) {
   // so nothing holds the server after this.
   s.stopped = true;
   s.drain_timer.cancel();
+  s.close_timer.cancel();
   for (const auto& c : s.conns) c->abort();
   s.io.restart();
   s.io.run_for(std::chrono::milliseconds(100));

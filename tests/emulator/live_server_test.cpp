@@ -210,50 +210,51 @@ TEST(LiveServer, AtTheEndAViewerThatIsBehindIsToldWhatItMissedAndClosedNormally)
   constexpr std::uint64_t kMessages = 30000;  // 30 MB, not read until the end
   for (std::uint64_t i = 0; i < kMessages; ++i) live.message(0, 1 + i, payload);
   live.time(kMessages);
-  live.close("bye", std::chrono::milliseconds(200));  // the viewer reads nothing meanwhile
+  // The viewer read nothing while the run made them; it reads during the close, which gives it
+  // 200 ms to take what is queued. What it gets: data in order, then how much it missed, then
+  // the reason. (Drops are said as they happen too; a warning the viewer's full socket could
+  // not take then is in the queue behind the data.)
+  std::uint64_t data = 0, at = 0, last_data = 0, last_warning = 0, bye = 0;
+  std::string missed;
+  std::thread reader([&] {
+    beast::error_code ec;
+    for (;;) {
+      beast::flat_buffer b;
+      v.ws.read(b, ec);
+      if (ec) break;
+      ++at;
+      const std::string m = beast::buffers_to_string(b.data());
+      if (!v.ws.got_text()) {
+        if (m[0] == 0x01) {
+          ++data;
+          last_data = at;
+        }
+        continue;
+      }
+      const auto j = nlohmann::json::parse(m);
+      if (j["op"] != "status") continue;
+      if (j["level"] == 1) {
+        missed = j["message"];
+        last_warning = at;
+      }
+      if (j["message"] == "bye") bye = at;
+    }
+  });
+  live.close("bye", std::chrono::milliseconds(200));
+  reader.join();
   const LiveStats s = live.stats();
   EXPECT_EQ(s.messages_sent + s.messages_dropped, kMessages);
   EXPECT_GT(s.messages_dropped, 0u);
-  // What it gets when it reads at last: data in order, then how much it missed, then the reason.
-  // (drops during the run are said as they happen too; the last warning comes after all data)
-  std::uint64_t data = 0, at = 0, last_data = 0, last_warning = 0, bye = 0;
-  std::string missed;
-  beast::error_code ec;
-  for (;;) {
-    beast::flat_buffer b;
-    v.ws.read(b, ec);
-    if (ec) break;
-    ++at;
-    const std::string m = beast::buffers_to_string(b.data());
-    if (!v.ws.got_text()) {
-      if (m[0] == 0x01) {
-        ++data;
-        last_data = at;
-      }
-      continue;
-    }
-    const auto j = nlohmann::json::parse(m);
-    if (j["op"] != "status") continue;
-    if (j["level"] == 1) {
-      missed = j["message"];
-      last_warning = at;
-    }
-    if (j["message"] == "bye") bye = at;
-  }
-  // The end's statuses arrive if the connection could still take them (its buffers were not full
-  // of what the viewer had not read): then the last warning, which counts every message the
-  // viewer missed, before the reason. (Whether a warning follows the last data depends on
-  // whether anything was still queued at the close: if the socket had taken it all, the last
-  // warning is one said during the run; a TSan run in CI saw that.)
+  // The last warning counts every message the viewer missed, and the reason comes last. (Whether
+  // a warning follows the last data depends on whether anything was still queued at the close:
+  // if the socket had taken it all, the last warning is one said during the run.)
   EXPECT_NE(missed.find("dropped"), std::string::npos) << missed;
-  if (bye > 0) {
-    EXPECT_GT(bye, last_warning);
-    EXPECT_GT(bye, last_data);
-    EXPECT_NE(missed.find("(" + std::to_string(s.messages_dropped) + " in all)"), std::string::npos)
-        << missed << " / " << s.messages_dropped << " dropped";
-  }
-  // What it got is at most what was sent (a send cut by the close may lose its last part).
-  EXPECT_LE(data, s.messages_sent);
+  EXPECT_GT(bye, 0u) << "the viewer read during the close, so the reason reached it";
+  EXPECT_GT(bye, last_warning);
+  EXPECT_GT(bye, last_data);
+  EXPECT_NE(missed.find("(" + std::to_string(s.messages_dropped) + " in all)"), std::string::npos)
+      << missed << " / " << s.messages_dropped << " dropped";
+  EXPECT_EQ(data, s.messages_sent);
 }
 
 TEST(LiveServer, RefusesABadListenAddressByName) {
