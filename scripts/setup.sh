@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: MIT
 # Installs (only if missing) the Debian 12 packages hil-bridge builds and tests with.
 # Safe to run twice. Needs root (or sudo) only when something is missing.
+# Usage: scripts/setup.sh [--build]   (--build: only what building needs, e.g. docker/Dockerfile)
 set -euo pipefail
 
 PACKAGES=(
@@ -11,6 +12,13 @@ PACKAGES=(
   libssl-dev zlib1g-dev i2c-tools libi2c-dev python3 python3-smbus python3-smbus2 tshark musl-tools
   slurmctld slurmd slurm-client munge parallel python3-yaml chromium
 )
+if [[ ${1:-} == --build ]]; then
+  PACKAGES=(
+    build-essential cmake pkg-config libeigen3-dev libboost-dev libspdlog-dev libfmt-dev
+    libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libssl-dev
+    zlib1g-dev musl-tools
+  )
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -52,7 +52,7 @@ if(HIL_NPM)
     COMMAND ${CMAKE_COMMAND} -E touch ${HIL_UPLOT_JS} ${HIL_UPLOT_CSS}
     WORKING_DIRECTORY ${HIL_WEB_DIR}
     DEPENDS ${PROJECT_SOURCE_DIR}/web/package.json ${PROJECT_SOURCE_DIR}/web/package-lock.json
-    COMMENT "npm ci in ${HIL_WEB_DIR} (web/package-lock.json: uPlot; playwright-core, @foxglove/ws-protocol and ws for the tests)")
+    COMMENT "npm ci in ${HIL_WEB_DIR} (web/package-lock.json: uPlot; playwright-core, @foxglove/ws-protocol, ws and dockerfile-utils for the tests)")
 else()
   message(WARNING "npm not found: hil report will refuse to write reports (scripts/setup.sh "
                   "installs nodejs and npm)")

@@ -17,6 +17,7 @@
 #include <iostream>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
@@ -78,7 +79,7 @@ void forward_signal(int sig, siginfo_t* info, void*) {
 }
 
 int exec_with_bridge(const std::string& connect, const std::vector<std::string>& command,
-                     const std::string& bridge) {
+                     const std::string& bridge, double wait_s) {
   if (command.empty()) {
     std::cerr
         << "hil exec: no command given (usage: hil exec --connect unix:PATH -- CMD ARGS...)\n";
@@ -107,8 +108,21 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   // left). It also asks how the engine keeps time: a virtual-time engine serves the clocks too.
   hil::bridge::SocketTransport watch(connect);
   std::string error;
-  // Unreachable: the program runs anyway and its bridge reports it on first use.
-  const bool watching = watch.connect(error) == 0;
+  // Unreachable: the program runs anyway and its bridge reports it on first use. With --wait,
+  // connecting is retried until the engine listens or the time is up.
+  bool watching = watch.connect(error) == 0;
+  for (const auto give_up = std::chrono::steady_clock::now() +
+                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(wait_s));
+       !watching && std::chrono::steady_clock::now() < give_up;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    watching = watch.connect(error) == 0;
+  }
+  if (!watching && wait_s > 0) {
+    std::cerr << fmt::format("hil exec: the engine at {} did not answer in {} s (--wait): {}\n",
+                             connect, wait_s, error);
+    return 2;
+  }
   if (watching)
     ::setenv(
         "HIL_TIME",
@@ -371,6 +385,11 @@ int hil::app::hil_main(int argc, char** argv) {
   exec->add_option("--connect", connect, "unix:PATH or tcp:HOST:PORT of `hil serve`")->required();
   exec->add_option("command", command, "program and arguments (after --)")->required();
   std::string exec_bridge = "auto";
+  double exec_wait_s = 0.0;
+  exec->add_option("--wait", exec_wait_s,
+                   "wait up to this many seconds for the engine to accept a connection before "
+                   "starting the program (a container started before its emulator)")
+      ->check(CLI::Range(0.0, 3600.0));
   exec->add_option("--bridge", exec_bridge,
                    "preload (LD_PRELOAD), seccomp (static and raw-syscall programs, wall-clock "
                    "time; docs/seccomp.md) or auto (seccomp for a statically linked program)")
@@ -601,7 +620,7 @@ int hil::app::hil_main(int argc, char** argv) {
     spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 
     try {
-      if (*exec) return exec_with_bridge(connect, command, exec_bridge);
+      if (*exec) return exec_with_bridge(connect, command, exec_bridge, exec_wait_s);
       if (*run) {
         run_options.command = run_command;
         run_options.out = out_dir;
