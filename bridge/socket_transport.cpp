@@ -16,6 +16,8 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <optional>
@@ -115,13 +117,38 @@ int SocketTransport::connect(std::string& error, milliseconds timeout) {
     if (std::fgets(name, sizeof(name), f) != nullptr) name[std::strcspn(name, "\n")] = 0;
     std::fclose(f);
   }
+  // A TCP server's token (docs/serve.md): $HIL_TOKEN, or the first line of $HIL_TOKEN_FILE.
+  std::string token;
+  if (endpoint_.starts_with("tcp:")) {
+    if (const char* t = std::getenv("HIL_TOKEN"); t != nullptr && *t != '\0') {
+      token = t;
+    } else if (const char* path = std::getenv("HIL_TOKEN_FILE"); path != nullptr && *path != '\0') {
+      FILE* f = std::fopen(path, "r");
+      if (f == nullptr) {
+        const int e = errno;
+        error = std::string("cannot read HIL_TOKEN_FILE ") + path + ": " + std::strerror(e);
+        disconnect();
+        return e;
+      }
+      char line[512] = "";
+      if (std::fgets(line, sizeof line, f) != nullptr) line[std::strcspn(line, "\r\n")] = 0;
+      std::fclose(f);
+      token = line;
+    }
+  }
   wire::Frame reply;
-  const int rc = exchange(wire::Frame{0, wire::Hello{static_cast<std::uint32_t>(::getpid()), name}},
-                          reply, timeout, error);
+  const int rc =
+      exchange(wire::Frame{0, wire::Hello{static_cast<std::uint32_t>(::getpid()), name, token}},
+               reply, timeout, error);
   if (rc != 0) return rc;
   if (const auto* h = std::get_if<wire::HelloReply>(&reply.body)) {
     hello_ = *h;
     return 0;
+  }
+  if (const auto* e = std::get_if<wire::ErrorReply>(&reply.body)) {
+    error = "the emulator at " + endpoint_ + " refused: " + e->message;
+    disconnect();
+    return e->code != 0 ? e->code : EIO;
   }
   error = "the emulator at " + endpoint_ + " did not answer Hello";
   disconnect();
@@ -187,7 +214,9 @@ int SocketTransport::exchange(const wire::Frame& request, wire::Frame& reply, mi
     got += static_cast<std::size_t>(n);
     if (!header && got >= wire::kHeaderSize) {
       header = wire::decode_header(std::span(in_).first(wire::kHeaderSize), error);
-      if (!header || header->seq != seq) {
+      // (seq 0 Error: the server refused the connection itself — its limit, a waiting address)
+      if (!header || (header->seq != seq &&
+                      !(header->seq == 0 && header->type == wire::MessageType::kError))) {
         if (header) error = "reply out of sequence";
         error = "bad reply from " + endpoint_ + ": " + error;
         disconnect();

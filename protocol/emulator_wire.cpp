@@ -113,6 +113,7 @@ void encode_body(Writer& w, const Body& body) {
         if constexpr (std::is_same_v<T, Hello>) {
           w.u32(b.pid);
           w.str(b.client);
+          if (!b.token.empty()) w.str(b.token);
         } else if constexpr (std::is_same_v<T, HelloReply>) {
           w.str(b.server);
           w.u8(static_cast<std::uint8_t>(b.buses.size()));
@@ -277,6 +278,7 @@ std::optional<Body> decode_body(MessageType type, std::span<const std::uint8_t> 
       Hello h;
       h.pid = r.u32();
       h.client = r.str();
+      if (!r.at_end()) h.token = r.str();
       body = std::move(h);
       break;
     }

@@ -46,6 +46,9 @@ inline constexpr std::uint64_t kServerClock = ~std::uint64_t{0};
 struct Hello {
   std::uint32_t pid = 0;
   std::string client;  ///< Program name, for logs.
+  /// A TCP server's token (hil serve's token file; "" for none). Optional on the wire: a Hello
+  /// that ends after `client` has none.
+  std::string token;
   friend bool operator==(const Hello&, const Hello&) = default;
 };
 

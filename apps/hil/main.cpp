@@ -110,13 +110,19 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   std::string error;
   // Unreachable: the program runs anyway and its bridge reports it on first use. With --wait,
   // connecting is retried until the engine listens or the time is up.
-  bool watching = watch.connect(error) == 0;
+  // A refusal (EACCES: the server's token) is final: retrying would only count as attempts.
+  int connected = watch.connect(error);
   for (const auto give_up = std::chrono::steady_clock::now() +
                             std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                 std::chrono::duration<double>(wait_s));
-       !watching && std::chrono::steady_clock::now() < give_up;) {
+       connected != 0 && connected != EACCES && std::chrono::steady_clock::now() < give_up;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    watching = watch.connect(error) == 0;
+    connected = watch.connect(error);
+  }
+  const bool watching = connected == 0;
+  if (connected == EACCES) {
+    std::cerr << "hil exec: " << error << "\n";
+    return 2;
   }
   if (!watching && wait_s > 0) {
     std::cerr << fmt::format("hil exec: the engine at {} did not answer in {} s (--wait): {}\n",
@@ -321,6 +327,11 @@ int hil::app::hil_main(int argc, char** argv) {
   auto* serve = app.add_subcommand("serve", "serve a scenario's emulated devices on a socket");
   add_scenario(serve, serve_options.scenario);
   serve->add_option("--listen", serve_options.listen, "unix:PATH or tcp:HOST:PORT")->required();
+  serve->add_option("--token-file", serve_options.token_file,
+                    "TCP: the token clients must give (default ~/.config/hil-bridge/token, made "
+                    "if missing, mode 0600; docs/serve.md)");
+  serve->add_flag("--insecure", serve_options.insecure,
+                  "TCP on a loopback address without a token");
   serve->add_option("--pcap", serve_options.pcap,
                     "write every I2C message to this pcapng file (LINKTYPE_I2C_LINUX)");
   serve->add_option("--events", serve_options.events,

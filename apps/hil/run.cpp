@@ -753,7 +753,10 @@ int run(const RunOptions& o) {
     }
     try {
       engine.emplace(scenario, eo);
-      server.emplace(*engine, emulator::ServerOptions{listen, std::chrono::microseconds(50)});
+      emulator::ServerOptions so;
+      so.listen = listen;  // (a unix socket of its own: no token)
+      so.poll_after_reply = std::chrono::microseconds(50);
+      server.emplace(*engine, so);
     } catch (const std::exception& e) {
       std::cerr << "hil run: " << e.what() << "\n";
       fs::remove_all(sock_dir);

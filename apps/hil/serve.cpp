@@ -1,11 +1,17 @@
 // SPDX-License-Identifier: MIT
 #include "apps/hil/serve.hpp"
 
+#include <fcntl.h>
+#include <sys/random.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <iostream>
 #include <optional>
 
@@ -25,6 +31,67 @@
 namespace hil::app {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+/// The host of "tcp:HOST:PORT" is this machine's loopback.
+bool loopback(const std::string& listen) {
+  std::string host = listen.substr(4, listen.rfind(':') - 4);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  return host == "localhost" || host == "::1" || host.starts_with("127.");
+}
+
+}  // namespace
+
+std::string serve_token(fs::path file, fs::path& used) {
+  if (file.empty()) {
+    const char* config = std::getenv("XDG_CONFIG_HOME");
+    const char* home = std::getenv("HOME");
+    const fs::path base = config != nullptr && *config != '\0' ? fs::path(config)
+                          : home != nullptr && *home != '\0'   ? fs::path(home) / ".config"
+                                                               : fs::path("/tmp");
+    file = base / "hil-bridge" / "token";
+  }
+  used = file;
+  struct stat st {};
+  if (::stat(file.c_str(), &st) != 0) {
+    if (errno != ENOENT)
+      throw std::invalid_argument(
+          fmt::format("token file {}: {}", file.string(), std::strerror(errno)));
+    std::error_code ec;
+    fs::create_directories(file.parent_path(), ec);
+    unsigned char raw[32];
+    if (::getrandom(raw, sizeof raw, 0) != static_cast<ssize_t>(sizeof raw))
+      throw std::invalid_argument(std::string("getrandom: ") + std::strerror(errno));
+    std::string token;
+    for (const unsigned char b : raw) token += fmt::format("{:02x}", b);
+    const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd < 0 || ::write(fd, (token + "\n").data(), token.size() + 1) !=
+                      static_cast<ssize_t>(token.size() + 1)) {
+      const std::string why = std::strerror(errno);
+      if (fd >= 0) ::close(fd);
+      throw std::invalid_argument(
+          fmt::format("cannot write the token file {}: {}", file.string(), why));
+    }
+    ::close(fd);
+    return token;
+  }
+  if (!S_ISREG(st.st_mode))
+    throw std::invalid_argument(fmt::format("token file {}: not a regular file", file.string()));
+  if ((st.st_mode & 077) != 0)
+    throw std::invalid_argument(
+        fmt::format("token file {} can be read by others (mode {:04o}): chmod 600 it",
+                    file.string(), st.st_mode & 07777));
+  std::ifstream in(file);
+  std::string token;
+  std::getline(in, token);
+  while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
+  if (token.size() < 16)
+    throw std::invalid_argument(fmt::format(
+        "token file {}: its first line must be a token of at least 16 characters", file.string()));
+  return token;
+}
 
 int serve(const ServeOptions& o) {
   auto prepared =
@@ -95,6 +162,23 @@ int serve(const ServeOptions& o) {
       throw std::invalid_argument(fmt::format(
           "--socket-mode {}: expected an octal mode such as 0600 or 0660", o.socket_mode));
     so.socket_mode = static_cast<unsigned>(mode);
+    if (o.listen.starts_with("tcp:")) {
+      if (o.insecure) {
+        if (!loopback(o.listen))
+          throw std::invalid_argument(fmt::format(
+              "--insecure serves without a token on loopback addresses only, not {}", o.listen));
+        spdlog::warn("serving {} without a token (--insecure)", o.listen);
+      } else {
+        fs::path used;
+        so.token = serve_token(o.token_file, used);
+        std::cerr << fmt::format(
+            "hil serve: TCP clients must give the token in {}: HIL_TOKEN_FILE=<a copy of it> or "
+            "HIL_TOKEN=<its contents> in their environment\n",
+            used.string());
+      }
+    } else if (o.insecure || !o.token_file.empty()) {
+      throw std::invalid_argument("--insecure and --token-file are for --listen tcp:HOST:PORT");
+    }
     server.emplace(*engine, so);
   } catch (const std::invalid_argument& e) {
     std::cerr << "hil serve: " << e.what() << "\n";

@@ -28,7 +28,16 @@ struct ServeOptions {
   std::vector<std::string> sets;  ///< --set KEY=VALUE, in order
   std::string live;               ///< --live [HOST:]PORT ("" = none)
   double pace = 0.0;              ///< --pace: virtual time at most this × real time (0: unpaced)
+  /// TCP (docs/serve.md): the token file clients must match ("": $XDG_CONFIG_HOME or
+  /// ~/.config, hil-bridge/token, made if missing), or --insecure (loopback only: no token).
+  std::filesystem::path token_file;
+  bool insecure = false;
 };
+
+/// The token a TCP `listen` needs: read from `file` (or the default file), which must be the
+/// user's alone (no group or other permissions); made with 32 random bytes (hex) if it does not
+/// exist. Throws std::invalid_argument naming the file and what is wrong.
+std::string serve_token(std::filesystem::path file, std::filesystem::path& used);
 
 /// Serves until SIGINT/SIGTERM, or with a run directory until the last client leaves or the
 /// duration is reached. Returns the exit code (verdict.hpp).

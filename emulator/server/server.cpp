@@ -63,6 +63,50 @@ struct Server::Impl {
 
   Impl(Engine& e, ServerOptions o) : engine(e), options(std::move(o)) {}
 
+  // --- TCP clients' token (ServerOptions::token) --------------------------------------------
+  struct Failures {
+    std::uint64_t count = 0;
+    Clock::time_point until{};  ///< refused until then
+  };
+  std::map<std::string, Failures> failures;  ///< by client address
+  static bool same_token(std::string_view a, std::string_view b) {
+    // Every byte of the longer one is looked at, whatever differs where.
+    unsigned diff = a.size() != b.size() ? 1U : 0U;
+    const std::size_t n = std::max(a.size(), b.size());
+    for (std::size_t i = 0; i < n; ++i)
+      diff |= static_cast<unsigned char>(i < a.size() ? a[i] : 0) ^
+              static_cast<unsigned char>(i < b.size() ? b[i] : 0);
+    return diff == 0;
+  }
+  /// Seconds `address` is still refused for (0: it may try).
+  std::int64_t refused_for(const std::string& address) const {
+    const auto it = failures.find(address);
+    if (it == failures.end() || it->second.until <= Clock::now()) return 0;
+    return std::chrono::ceil<std::chrono::seconds>(it->second.until - Clock::now()).count();
+  }
+  /// A failed attempt: logged, counted, and after 3 in a row the address waits.
+  wire::Frame auth_failed(const std::string& address, const std::string& peer,
+                          const std::string& what) {
+    Failures& f = failures[address];
+    ++f.count;
+    std::string wait;
+    if (f.count >= 3) {
+      const auto seconds =
+          std::min<std::int64_t>(60, std::int64_t{1} << std::min<std::uint64_t>(f.count - 3, 6));
+      f.until = Clock::now() + std::chrono::seconds(seconds);
+      wait = fmt::format("; {} refused for {} s", address, seconds);
+    }
+    if (f.count <= 10 || f.count % 100 == 0)
+      spdlog::warn("client {} ({}): refused: {} ({} failed attempt(s) in a row{})", peer, address,
+                   what, f.count, wait);
+    return wire::Frame{
+        0,
+        wire::ErrorReply{EACCES, fmt::format("this emulator needs its token and got {}: give the "
+                                             "client HIL_TOKEN_FILE (a copy of the token file hil "
+                                             "serve named) or HIL_TOKEN (its contents)",
+                                             what)}};
+  }
+
   void tick() {
     ticker.expires_after(std::chrono::milliseconds(20));
     ticker.async_wait([this](const boost::system::error_code& ec) {
@@ -96,9 +140,18 @@ struct Server::Impl {
     std::uint64_t refused = 0;           // error replies, logged only in part
     asio::steady_timer stall;            // a frame left half-sent
     Clock::time_point last_bytes = Clock::now();
+    std::string address;        // a TCP client's address ("" for a unix socket)
+    bool authenticated = true;  // false: a TCP client that has not given the token yet
+    bool close_after_reply = false;
 
-    Session(Impl& s, Socket sock, std::string p, std::uint64_t i)
-        : server(s), socket(std::move(sock)), peer(std::move(p)), id(i), stall(s.io) {
+    Session(Impl& s, Socket sock, std::string p, std::uint64_t i, std::string a)
+        : server(s),
+          socket(std::move(sock)),
+          peer(std::move(p)),
+          id(i),
+          stall(s.io),
+          address(std::move(a)),
+          authenticated(address.empty() || s.options.token.empty()) {
       ++server.open;
     }
     ~Session() {
@@ -116,6 +169,21 @@ struct Server::Impl {
 
     /// Handles one decoded request; returns the reply frame, or nullopt to close the connection.
     std::optional<wire::Frame> handle(wire::Frame&& request) {
+      if (!authenticated) {
+        // The first frame of a TCP client is its Hello with the token; anything else is refused
+        // and the connection closed.
+        const auto* h = std::get_if<wire::Hello>(&request.body);
+        if (h != nullptr && Impl::same_token(h->token, server.options.token)) {
+          authenticated = true;
+          server.failures.erase(address);
+        } else {
+          close_after_reply = true;
+          return server.auth_failed(address, peer,
+                                    h == nullptr       ? "a request before its Hello"
+                                    : h->token.empty() ? "no token"
+                                                       : "a wrong token");
+        }
+      }
       if (const auto* h = std::get_if<wire::Hello>(&request.body))
         spdlog::info("client {} connected: pid {} ({})", peer, h->pid, printable(h->client, 200));
       const bool daq = std::holds_alternative<wire::DaqRequest>(request.body);
@@ -225,6 +293,7 @@ struct Server::Impl {
           return advance_slices(*target);
         }
         if (!answer(std::move(request))) return close_now();
+        if (close_after_reply) break;
       }
       consume(used);
       if (filled > 0) watch_stall();
@@ -260,6 +329,7 @@ struct Server::Impl {
                         [self](boost::system::error_code ec, std::size_t) {
                           self->out.clear();
                           if (ec) return self->closed(ec);
+                          if (self->close_after_reply) return self->close_now();
                           self->after_reply();
                         });
     }
@@ -319,7 +389,23 @@ struct Server::Impl {
       }
       if (accept_outage) spdlog::info("accepting connections again");
       accept_outage = false;
-      if (open >= options.max_connections) {
+      std::string address;
+      if constexpr (std::is_same_v<decltype(socket), asio::ip::tcp::socket>) {
+        boost::system::error_code e;
+        address = socket.remote_endpoint(e).address().to_string();
+      }
+      if (const std::int64_t wait = address.empty() ? 0 : refused_for(address); wait > 0) {
+        // An address that failed the token 3 times in a row waits before it may try again.
+        std::vector<std::uint8_t> bytes;
+        wire::encode(
+            wire::Frame{0, wire::ErrorReply{EACCES, fmt::format("too many failed attempts from "
+                                                                "{}: try again in {} s",
+                                                                address, wait)}},
+            bytes);
+        boost::system::error_code ignored;
+        asio::write(socket, asio::buffer(bytes), ignored);
+        socket.close(ignored);
+      } else if (open >= options.max_connections) {
         // Over the limit: one Error frame says why, then the connection closes.
         std::vector<std::uint8_t> bytes;
         wire::encode(
@@ -341,7 +427,7 @@ struct Server::Impl {
         const std::string peer = fmt::format("#{}", id);
         boost::system::error_code nb;
         socket.non_blocking(true, nb);
-        std::make_shared<Session<Socket>>(*this, std::move(socket), peer, id)->read_more();
+        std::make_shared<Session<Socket>>(*this, std::move(socket), peer, id, address)->read_more();
       }
       accept(acceptor);
     });

@@ -31,6 +31,10 @@ struct ServerOptions {
   std::chrono::milliseconds owner_timeout{30'000};
   /// Mode of a unix socket (0600: only its owner may connect, whatever the umask).
   unsigned socket_mode = 0600;
+  /// A TCP client's Hello must carry this token before anything else is served ("": none; unix
+  /// sockets are guarded by their mode). Compared in constant time; failures are logged, and an
+  /// address with 3 failures in a row is refused for 1 s, doubling to 60 s (docs/serve.md).
+  std::string token;
 };
 
 /// Logs one event at info level (EngineOptions::on_event of `hil serve` and `hil run`).

@@ -51,7 +51,7 @@ class HungServer {
 
 /// One call's result and how long it took, in ms.
 std::pair<int, double> timed_call(SocketTransport& t, milliseconds timeout) {
-  wire::Frame request{0, wire::Hello{1, "probe"}}, reply;
+  wire::Frame request{0, wire::Hello{1, "probe", {}}}, reply;
   std::string error;
   const auto start = Clock::now();
   const int rc = t.call(request, reply, timeout, error);

@@ -66,10 +66,10 @@ TEST(EngineTest, VirtualRequestsAreServedAtTheirOwnTimeNeverBackwards) {
 TEST(EngineTest, OneClientAtATimeOwnsTheVirtualClock) {
   Engine e(virtual_bench(), {});
   EXPECT_TRUE(std::holds_alternative<wire::HelloReply>(
-      e.handle(wire::Frame{1, wire::Hello{2, "other"}}, 2)->body));
+      e.handle(wire::Frame{1, wire::Hello{2, "other", {}}}, 2)->body));
   ASSERT_TRUE(e.handle(read_version(1'000), 1));
   // WIRE.md: a Hello while another client owns the clock is refused at once.
-  const auto hello = e.handle(wire::Frame{1, wire::Hello{3, "third"}}, 3);
+  const auto hello = e.handle(wire::Frame{1, wire::Hello{3, "third", {}}}, 3);
   ASSERT_TRUE(std::holds_alternative<wire::ErrorReply>(hello->body));
   EXPECT_EQ(std::get<wire::ErrorReply>(hello->body).code, EBUSY);
   const auto refused = e.handle(read_version(2'000), 2);

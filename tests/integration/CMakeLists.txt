@@ -72,7 +72,7 @@ if(NOT HIL_SANITIZE)
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
                  test_docs test_abuse test_preload test_fault_injection test_loop_faults test_margin
                  test_campaign test_campaign_slurm test_experiments test_wireshark test_mcap test_report
-                 test_live test_install test_seccomp test_docker)
+                 test_live test_install test_seccomp test_docker test_serve_token)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 run_module.py ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

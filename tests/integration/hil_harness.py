@@ -48,6 +48,15 @@ class Emulator:
         self.tmp = tempfile.TemporaryDirectory(prefix="hil-test-")
         self.socket = os.path.join(self.tmp.name, "hil.sock")
         self.endpoint = f"tcp:127.0.0.1:{free_tcp_port()}" if tcp else "unix:" + self.socket
+        # TCP needs hil serve's token (docs/serve.md): a file of the test's own, given to clients.
+        self.env = dict(os.environ)
+        if tcp:
+            self.token_file = os.path.join(self.tmp.name, "token")
+            fd = os.open(self.token_file, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            os.write(fd, os.urandom(24).hex().encode() + b"\n")
+            os.close(fd)
+            self.extra += ["--token-file", self.token_file]
+            self.env["HIL_TOKEN_FILE"] = self.token_file
         self.log = os.path.join(self.tmp.name, "serve.log")
         self.proc = None
 
@@ -88,7 +97,8 @@ class Emulator:
 
     def run(self, argv, timeout=60, check=False):
         """Runs argv through the bridge; returns CompletedProcess with text output."""
-        return subprocess.run(self.command(argv), capture_output=True, text=True, timeout=timeout, check=check)
+        return subprocess.run(self.command(argv), capture_output=True, text=True, timeout=timeout, check=check,
+                              env=self.env)
 
     def python(self, code, timeout=60):
         return self.run(["/usr/bin/python3", "-c", code], timeout=timeout)

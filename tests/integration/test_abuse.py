@@ -265,7 +265,8 @@ class SocketTest(unittest.TestCase):
 
     def test_a_port_out_of_range_is_refused(self):
         for port in ("99999", "0", "http"):
-            r = subprocess.run([HIL, "serve", PROBE, "--listen", f"tcp:127.0.0.1:{port}"], capture_output=True, text=True,
+            r = subprocess.run([HIL, "serve", PROBE, "--listen", f"tcp:127.0.0.1:{port}", "--insecure"],
+                               capture_output=True, text=True,
                                timeout=30)
             self.assertEqual(r.returncode, 2, r.stderr)
             self.assertIn("the port must be a number 1..65535", r.stderr)

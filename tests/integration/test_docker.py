@@ -155,8 +155,13 @@ class RuntimeStageTest(unittest.TestCase):
         controller = [a.replace("tcp:emulator:5025", f"tcp:127.0.0.1:{port}")
                       .replace("/usr/libexec", os.path.join(self.root, "usr/libexec")) for a in controller]
         # The controller first: hil exec --wait waits for the emulator to listen.
+        env = dict(self.env)
+        for k, v in compose["services"]["controller"].get("environment", {}).items():
+            env[k] = v.replace("/runs/", self.tmp.name + "/")
+        self.assertEqual(env["HIL_TOKEN_FILE"], os.path.join(self.tmp.name, "token"))
+        self.assertIn("runs:/runs", compose["services"]["controller"]["volumes"])
         ctl = subprocess.Popen([os.path.join(self.root, "usr/local/bin/hil-entrypoint"), *controller],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=self.env)
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
         try:
             emu = self.entry(*emulator, timeout=60)
             out, _ = ctl.communicate(timeout=60)

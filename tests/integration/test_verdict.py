@@ -570,7 +570,7 @@ class ServeRunTest(unittest.TestCase):
 
     def test_a_remote_controller_over_tcp_gets_a_verdict(self):
         endpoint = f"tcp:127.0.0.1:{free_tcp_port()}"
-        server = self.serve(endpoint)
+        server = self.serve(endpoint, "--insecure")  # (the token: test_serve_token.py)
         c = self.client(endpoint)
         self.assertEqual(c.returncode, 0, c.stderr)  # stopped by its bridge at the run's 5 s
         out, err = server.communicate(timeout=60)

@@ -24,7 +24,8 @@ std::string rejection(std::vector<std::uint8_t> bytes) {
 }
 
 TEST(EmulatorWireTest, EveryMessageTypeRoundTrips) {
-  round_trip(Hello{1234, "balance_pid"});
+  round_trip(Hello{1234, "balance_pid", {}});
+  round_trip(Hello{1234, "balance_pid", "0123456789abcdef0123456789abcdef"});
   round_trip(HelloReply{"md25_bench",
                         {BusInfo{1, {AdapterKind::kBcm2835, 100'000}, "bcm2835 (i2c@7e804000)"},
                          BusInfo{3, {AdapterKind::kGeneric, 400'000}, "other"}},
@@ -218,12 +219,26 @@ TEST(EmulatorWireTest, TransferCountsAndLengthsAreBounded) {
 }
 
 TEST(EmulatorWireTest, TruncatedAndTrailingPayloadsAreRejected) {
-  auto bytes = encode(Frame{1, Hello{7, "abc"}});
+  auto bytes = encode(Frame{1, ErrorReply{7, "abc"}});
   // Claim a shorter string than present: trailing bytes.
-  bytes[kHeaderSize + 4] = 2;
+  bytes[kHeaderSize + 2] = 2;
   EXPECT_EQ(rejection(bytes), "trailing bytes in payload");
-  bytes[kHeaderSize + 4] = 9;
+  bytes[kHeaderSize + 2] = 9;
   EXPECT_EQ(rejection(bytes), "truncated payload");
+  // A Hello's token is optional, but a token cut short is truncated.
+  auto hello = encode(Frame{1, Hello{7, "abc", "a-token-of-some-length"}});
+  hello[kHeaderSize + 4 + 2 + 3] = 200;  // the token's length (low byte of the u16)
+  EXPECT_EQ(rejection(hello), "truncated payload");
+}
+
+TEST(EmulatorWireTest, AHelloWithoutATokenDecodesAsBefore) {
+  // The bytes of a Hello from before tokens: u32 pid, str client, nothing after.
+  const auto with = encode(Frame{1, Hello{7, "abc", {}}});
+  std::string error;
+  const auto frame = decode_frame(with, error);
+  ASSERT_TRUE(frame) << error;
+  EXPECT_TRUE(std::get<Hello>(frame->body).token.empty());
+  EXPECT_EQ(with.size(), kHeaderSize + 4 + 2 + 3);
 }
 
 }  // namespace
