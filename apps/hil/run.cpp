@@ -154,6 +154,7 @@ nlohmann::json seccomp_report_json(const bridge::seccomp::Report& r) {
                    {"interrupted_calls", r.gone},
                    {"killable_wait", r.killable_wait}};
   if (!r.error.empty()) j["bridge_error"] = r.error;
+  if (!r.refused.empty()) j["refused"] = r.refused;  // INVALID: the verdict's `refused`
   return j;
 }
 

@@ -20,7 +20,9 @@
 #include <cerrno>
 #include <climits>
 #include <cstddef>
+#include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <optional>
 #include <stdexcept>
 
@@ -32,8 +34,8 @@ namespace {
 
 /// Files of ours are put at this number and above; the filter traps fd-based calls there only.
 constexpr unsigned kFirstFd = 1000;
-constexpr unsigned kFdLimit = 1U << 20;  ///< (AT_FDCWD and -1 are above: never trapped)
-constexpr const char* kMemfdPrefix = "/memfd:hil-i2c-";
+constexpr unsigned kFdLimit = 1U << 20;           ///< (AT_FDCWD and -1 are above: never trapped)
+constexpr const char* kFilePrefix = "/hil-i2c-";  ///< a file of ours: DIR/hil-i2c-BUS-K
 
 #if defined(__x86_64__)
 constexpr std::uint32_t kArch = AUDIT_ARCH_X86_64;
@@ -97,8 +99,11 @@ std::vector<sock_filter> build_filter() {
 #endif
   for (const std::uint32_t nr : opens) a.jump(BPF_JEQ, nr, "notify", "");
   a.jump(BPF_JEQ, SYS_ioctl, "ioctl", "");
-  std::vector<std::uint32_t> on_fd{SYS_read, SYS_write, SYS_newfstatat, SYS_statx,
-                                   SYS_dup,  SYS_dup3,  SYS_fcntl};
+  std::vector<std::uint32_t> on_fd{SYS_read,    SYS_write,     SYS_newfstatat, SYS_statx,
+                                   SYS_dup,     SYS_dup3,      SYS_fcntl,      SYS_readv,
+                                   SYS_writev,  SYS_pread64,   SYS_pwrite64,   SYS_preadv,
+                                   SYS_pwritev, SYS_preadv2,   SYS_pwritev2,   SYS_lseek,
+                                   SYS_fsync,   SYS_fdatasync, SYS_ftruncate};
 #ifdef SYS_fstat
   on_fd.push_back(SYS_fstat);
 #endif
@@ -213,6 +218,56 @@ struct FdMessage {
   msghdr msg{};
 };
 
+/// The path `path` names for the target, as the kernel's walk would find it: relative to `base`
+/// (its cwd or the dirfd's directory), `.`, `..` and repeated slashes resolved, and every
+/// symbolic link on the way followed in the target's root (at most 40), whether or not the last
+/// component exists. nullopt: too many links. `trailing_slash`: the path ended with '/'.
+std::optional<std::string> resolve_path(pid_t pid, const std::string& base, const std::string& path,
+                                        bool& trailing_slash) {
+  trailing_slash = !path.empty() && path.back() == '/';
+  std::deque<std::string> todo;
+  auto push_front = [&](const std::string& p) {
+    std::vector<std::string> parts;
+    std::size_t start = 0;
+    while (start <= p.size()) {
+      const std::size_t end = std::min(p.find('/', start), p.size());
+      if (end > start) parts.push_back(p.substr(start, end - start));
+      start = end + 1;
+    }
+    todo.insert(todo.begin(), parts.begin(), parts.end());
+  };
+  push_front(path);
+  if (path.empty() || path[0] != '/') push_front(base);
+  std::vector<std::string> done;
+  const std::string root = "/proc/" + std::to_string(pid) + "/root";
+  int links = 0;
+  while (!todo.empty()) {
+    std::string c = std::move(todo.front());
+    todo.pop_front();
+    if (c == ".") continue;
+    if (c == "..") {
+      if (!done.empty()) done.pop_back();
+      continue;
+    }
+    std::string here;
+    for (const auto& d : done) here += "/" + d;
+    here += "/" + c;
+    char target[PATH_MAX];
+    const ssize_t n = ::readlink((root + here).c_str(), target, sizeof target - 1);
+    if (n > 0) {
+      if (++links > 40) return std::nullopt;
+      target[n] = '\0';
+      if (target[0] == '/') done.clear();
+      push_front(target);
+      continue;
+    }
+    done.push_back(std::move(c));
+  }
+  std::string out;
+  for (const auto& d : done) out += "/" + d;
+  return out.empty() ? std::string("/") : out;
+}
+
 /// N of "/dev/i2c-N" (0..255, no leading zeros), or nullopt for any other path.
 std::optional<int> i2c_bus_of(const std::string& path) {
   constexpr std::string_view prefix = "/dev/i2c-";
@@ -288,6 +343,14 @@ bool Supervisor::start(int sock, std::string& error) {
     return false;
   }
   std::memcpy(&listener_, CMSG_DATA(c), sizeof listener_);
+  const char* tmp = std::getenv("TMPDIR");
+  std::string dir =
+      std::string(tmp != nullptr && *tmp == '/' ? tmp : "/tmp") + "/hil-seccomp-XXXXXX";
+  if (::mkdtemp(dir.data()) == nullptr) {
+    error = "cannot make a folder for the bridge's files: " + dir + ": " + std::strerror(errno);
+    return false;
+  }
+  files_dir_ = dir;
   report_.killable_wait = m.byte == 'K';
   stop_fd_ = ::eventfd(0, EFD_CLOEXEC);
   if (stop_fd_ < 0) {
@@ -313,6 +376,8 @@ void Supervisor::stop() {
     if (*fd >= 0) ::close(*fd);
     *fd = -1;
   }
+  if (!files_dir_.empty()) ::rmdir(files_dir_.c_str());
+  files_dir_.clear();
 }
 
 Report Supervisor::report() const {
@@ -412,15 +477,15 @@ void Supervisor::handle(const void* raw) {
     if (len <= 0) return nullptr;
     link[len] = '\0';
     const std::string target(link);
-    if (!target.starts_with(kMemfdPrefix)) return nullptr;
-    const auto dash = target.find('-', std::strlen(kMemfdPrefix));
+    if (!target.starts_with(files_dir_ + kFilePrefix)) return nullptr;
+    const auto dash = target.find('-', files_dir_.size() + std::strlen(kFilePrefix));
     if (dash == std::string::npos) return nullptr;
     const auto it = files_.find(std::strtoull(target.c_str() + dash + 1, nullptr, 10));
     return it == files_.end() ? nullptr : it->second.get();
   };
   // A new fd for the file at `old_fd` (a dup: the same file, so the same i2c-dev state).
   auto duplicate = [&](std::uint64_t old_fd, unsigned target_fd, bool cloexec) {
-    const int src = ::open(fd_path(pid, old_fd).c_str(), O_RDWR | O_CLOEXEC);
+    const int src = ::open(fd_path(pid, old_fd).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (src < 0) {
       answer(-EBADF);
       return;
@@ -443,11 +508,29 @@ void Supervisor::handle(const void* raw) {
 #endif
     const std::uint64_t path_at = plain ? args[0] : args[1];
     std::uint64_t flags = plain ? args[1] : args[2];
-    std::string path;
-    if (!memory.string(path_at, path)) {
+    std::string path, resolved;
+    bool trailing_slash = false;
+    const bool read = memory.string(path_at, path);
+    if (read) {
+      // Where the path is relative to: the cwd, or the dirfd's directory.
+      const auto dirfd = static_cast<int>(args[0]);
+      std::string base = "/";
+      char link[PATH_MAX];
+      const std::string at = plain || dirfd == AT_FDCWD
+                                 ? "/proc/" + std::to_string(pid) + "/cwd"
+                                 : fd_path(pid, static_cast<std::uint64_t>(dirfd) & 0xFFFFFFFFU);
+      if (const ssize_t len = ::readlink(at.c_str(), link, sizeof link - 1); len > 0)
+        base.assign(link, static_cast<std::size_t>(len));
+      resolved = resolve_path(pid, base, path, trailing_slash).value_or(path);
+    }
+    if (!read && memory.failure() != 0) {
+      answer(-EIO);  // fail closed: never let a call through unread
+    } else if (!read) {
       run_as_is();  // the kernel reports the bad pointer (EFAULT) itself
-    } else if (const auto bus = i2c_bus_of(path); !bus) {
+    } else if (const auto bus = i2c_bus_of(resolved); !bus) {
       run_as_is();
+    } else if (trailing_slash) {
+      answer(-ENOTDIR);  // a device is not a directory
     } else if (nr == SYS_openat2 &&
                !memory.read(&flags, reinterpret_cast<const void*>(args[2]), sizeof flags)) {
       answer(-EFAULT);
@@ -462,6 +545,7 @@ void Supervisor::handle(const void* raw) {
         // As the preload does: a bus the rig does not have does not exist, even if the machine
         // has a real one.
         const std::string line = "hil-bridge: " + path +
+                                 (resolved != path ? " (" + resolved + ")" : std::string()) +
                                  " is not a bus of this scenario (the seccomp bridge serves " +
                                  std::to_string(buses_.size()) + " bus(es))\n";
         if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
@@ -473,15 +557,22 @@ void Supervisor::handle(const void* raw) {
       } else if ((f & O_DIRECTORY) != 0) {
         answer(-ENOTDIR);
       } else {
+        // The file the target holds is an empty directory of ours, removed at once: what the
+        // filter does not trap fails loudly on it (read: EISDIR, write: EBADF), never succeeds
+        // in silence; its name says which file of ours it is.
         const std::uint64_t k = next_file_++;
-        const std::string name = "hil-i2c-" + std::to_string(*bus) + "-" + std::to_string(k);
-        const int memfd = ::memfd_create(name.c_str(), MFD_CLOEXEC);
-        if (memfd < 0) {
+        const std::string dir =
+            files_dir_ + kFilePrefix + std::to_string(*bus) + "-" + std::to_string(k);
+        const int held = ::mkdir(dir.c_str(), 0500) == 0
+                             ? ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC)
+                             : -1;
+        ::rmdir(dir.c_str());
+        if (held < 0) {
           answer(-ENFILE);
         } else {
           files_[k] = std::make_unique<I2cSession>(*link_, info->number, info->profile);
-          install(memfd, free_fd(pid, kFirstFd), (f & O_CLOEXEC) != 0);
-          ::close(memfd);
+          install(held, free_fd(pid, kFirstFd), (f & O_CLOEXEC) != 0);
+          ::close(held);
           counts.opens = 1;
         }
       }
@@ -503,6 +594,48 @@ void Supervisor::handle(const void* raw) {
     } else {
       run_as_is();
     }
+  } else if (nr == SYS_readv || nr == SYS_writev) {
+    // i2c-dev has read and write but no read_iter: the kernel makes one read or write per iovec
+    // and stops at the first that fails or comes back short.
+    if (I2cSession* s = session_of(args[0])) {
+      const auto n_iov = static_cast<std::size_t>(args[2]);
+      if (n_iov > 1024) {
+        answer(-EINVAL);
+      } else {
+        std::vector<iovec> iov(n_iov);
+        if (!memory.read(iov.data(), reinterpret_cast<const void*>(args[1]),
+                         iov.size() * sizeof(iovec))) {
+          answer(-EFAULT);
+        } else {
+          long total = 0;
+          long rc = 0;
+          for (const iovec& v : iov) {
+            if (v.iov_len == 0) continue;
+            rc = nr == SYS_readv ? s->read(v.iov_base, v.iov_len, memory)
+                                 : s->write(v.iov_base, v.iov_len, memory);
+            if (rc < 0) break;
+            total += rc;
+            if (static_cast<std::size_t>(rc) < v.iov_len) break;
+          }
+          answer(total > 0 || rc >= 0 ? total : rc);
+          (nr == SYS_readv ? counts.reads : counts.writes) = 1;
+        }
+      }
+    } else {
+      run_as_is();
+    }
+  } else if (nr == SYS_pread64 || nr == SYS_pwrite64 || nr == SYS_preadv || nr == SYS_pwritev ||
+             nr == SYS_preadv2 || nr == SYS_pwritev2 || nr == SYS_lseek) {
+    // Not seekable (no_llseek), as the preload answers.
+    if (session_of(args[0]) != nullptr)
+      answer(-ESPIPE);
+    else
+      run_as_is();
+  } else if (nr == SYS_fsync || nr == SYS_fdatasync || nr == SYS_ftruncate) {
+    if (session_of(args[0]) != nullptr)
+      answer(-EINVAL);  // a character device: no fsync, not a regular file
+    else
+      run_as_is();
   } else if (nr == SYS_newfstatat || nr == SYS_statx
 #ifdef SYS_fstat
              || nr == SYS_fstat
@@ -582,9 +715,11 @@ void Supervisor::handle(const void* raw) {
   report_.dups += counts.dups;
   report_.missing_bus += counts.missing_bus;
   report_.gone += counts.gone;
-  if (memory.failure() != 0 && memory.failure() != ESRCH && report_.error.empty())
-    report_.error = "cannot reach the controller's memory (pid " + std::to_string(pid) +
-                    "): " + std::strerror(memory.failure());
+  if (memory.failure() != 0 && memory.failure() != ESRCH && report_.refused.empty())
+    report_.refused = "the seccomp bridge cannot read the controller's memory (pid " +
+                      std::to_string(pid) + "): " + std::strerror(memory.failure()) +
+                      " (a program that made itself undumpable, prctl(PR_SET_DUMPABLE, 0), or "
+                      "one of another user); its device calls failed with EIO";
 }
 
 }  // namespace hil::bridge::seccomp

@@ -2,8 +2,10 @@
 // The seccomp bridge: /dev/i2c-N for programs LD_PRELOAD cannot reach (statically linked, raw
 // system calls). The controller runs under a seccomp filter whose listed system calls are
 // reported to this supervisor (SECCOMP_RET_USER_NOTIF, seccomp_unotify(2)) instead of running:
-//   open, openat, openat2             → /dev/i2c-N of an emulated bus: a file of ours (a memfd
-//                                        installed at fd >= 1000 with SECCOMP_IOCTL_NOTIF_ADDFD);
+//   open, openat, openat2             → /dev/i2c-N of an emulated bus, the path resolved as the
+//                                        kernel would (cwd, dirfd, ., .., //, symlinks): a file of
+//                                        ours (an empty directory, removed, installed at fd >= 1000
+//                                        with SECCOMP_IOCTL_NOTIF_ADDFD);
 //                                        a bus the rig does not have: ENOENT; anything else runs
 //   ioctl with an i2c-dev request      → served on our file with drivers/i2c/i2c-dev.c's semantics
 //     (I2C_RETRIES … I2C_PEC, I2C_SMBUS) (the preload's I2cSession; the target's memory through
@@ -13,7 +15,7 @@
 // Everything else runs natively, at native speed: the filter tests the fd number, and only this
 // supervisor puts files at 1000 and above. poll/select/epoll on our file behave as on the real
 // device (a regular file, like a file without a poll method: always ready; epoll refuses it).
-// close is not trapped: a file is known by its name (/proc/PID/fd/N → memfd:hil-i2c-BUS-K).
+// close is not trapped: a file is known by its name (/proc/PID/fd/N → DIR/hil-i2c-BUS-K).
 // Each transfer goes to the engine over the same wire protocol as the preload's.
 //
 // Wall-clock time only: the vDSO's clock_gettime never reaches a seccomp filter.
@@ -49,6 +51,9 @@ struct Report {
   bool killable_wait = false;
   /// What went wrong on the supervisor's side (not the controller's): the run cannot be judged.
   std::string error;
+  /// What the controller does that the bridge cannot serve (it cannot read the controller's
+  /// memory): the run is INVALID, as for a program the preload cannot reach.
+  std::string refused;
 };
 
 class Supervisor {
@@ -91,6 +96,7 @@ class Supervisor {
   std::thread thread_;
   /// Every file of ours, by the K of its name memfd:hil-i2c-BUS-K (a dup is the same file).
   std::map<std::uint64_t, std::unique_ptr<I2cSession>> files_;
+  std::string files_dir_;  ///< a private folder (mkdtemp) where the files are made
   std::uint64_t next_file_ = 1;
   mutable std::mutex mutex_;  ///< report_
   Report report_;

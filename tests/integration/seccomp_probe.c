@@ -19,6 +19,7 @@
 #include <sys/syscall.h>
 #include <sys/sysmacros.h>
 #include <sys/time.h>
+#include <sys/uio.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -162,6 +163,70 @@ int main(int argc, char** argv) {
   errno = 0;
   check(OPEN("/dev/i2c-1", O_RDWR | O_CREAT | O_EXCL) < 0 && errno == EEXIST,
         "O_CREAT | O_EXCL: EEXIST", strerror(errno));
+  // Every spelling of the device that the kernel would resolve to it is the device (never the
+  // real machine's /dev/i2c-1): ., .., //, relative to a dirfd or the cwd, through a symlink.
+  char link_path[64];
+  snprintf(link_path, sizeof link_path, "/tmp/hil-seccomp-probe-link-%d", (int)getpid());
+  unlink(link_path);
+  const int linked = symlink("/dev/i2c-1", link_path) == 0;
+  const char* spellings[] = {"/dev/./i2c-1", "//dev/i2c-1", "/dev//i2c-1", "/dev/../dev/i2c-1",
+                             link_path};
+  for (int i = 0; i < 5; i++) {
+    const int s_fd = OPEN(spellings[i], O_RDWR);
+    struct stat sst;
+    const int ok =
+        s_fd >= 0 && revision_rdwr(s_fd) == 1 && fstat(s_fd, &sst) == 0 && S_ISCHR(sst.st_mode);
+    snprintf(detail, sizeof detail, "%s: fd=%d %s", spellings[i], s_fd, strerror(errno));
+    check(ok && (i < 4 || linked), "another spelling of /dev/i2c-1 is the device", detail);
+    if (s_fd >= 0) close(s_fd);
+  }
+  unlink(link_path);
+  const int dev = open("/dev", O_RDONLY | O_DIRECTORY);
+  const int rel = (int)syscall(SYS_openat, dev, "i2c-1", O_RDWR, 0);
+  check(rel >= 0 && revision_rdwr(rel) == 1, "openat(fd of /dev, \"i2c-1\") is the device",
+        strerror(errno));
+  close(rel);
+  close(dev);
+  char cwd[512];
+  if (getcwd(cwd, sizeof cwd) != NULL && chdir("/dev") == 0) {
+    const int c_fd = OPEN("i2c-1", O_RDWR);
+    check(c_fd >= 0 && revision_rdwr(c_fd) == 1, "i2c-1 relative to the cwd /dev is the device",
+          strerror(errno));
+    close(c_fd);
+    if (chdir(cwd) != 0) return 1;
+  }
+  errno = 0;
+  check(OPEN("/dev/i2c-1/", O_RDWR) < 0 && errno == ENOTDIR,
+        "/dev/i2c-1/ (a trailing slash): ENOTDIR", strerror(errno));
+  errno = 0;
+  check(OPEN("/dev/./i2c-7", O_RDWR) < 0 && errno == ENOENT,
+        "/dev/./i2c-7, a bus the rig does not have: ENOENT", strerror(errno));
+
+  // What the bridge does not serve fails loudly, never succeeds in silence.
+  unsigned char reg13 = 13, got = 0;
+  struct iovec wv = {.iov_base = &reg13, .iov_len = 1}, rv = {.iov_base = &got, .iov_len = 1};
+  check(writev(d, &wv, 1) == 1 && readv(d, &rv, 1) == 1 && got == 1,
+        "writev + readv: one write/read per iovec", strerror(errno));
+  errno = 0;
+  check(pread(d, &got, 1, 0) < 0 && errno == ESPIPE, "pread: ESPIPE", strerror(errno));
+  errno = 0;
+  check(lseek(d, 0, SEEK_SET) < 0 && errno == ESPIPE, "lseek: ESPIPE", strerror(errno));
+  errno = 0;
+  check(fsync(d) < 0 && errno == EINVAL, "fsync: EINVAL", strerror(errno));
+  const int low3 = dup2(d, 3);
+  errno = 0;
+  check(low3 == 3 && WRITE(3, &reg13, 1) < 0 && errno == EBADF,
+        "write on a dup2 below 1000 fails (EBADF)", strerror(errno));
+  close(3);
+  char self_fd[64];
+  snprintf(self_fd, sizeof self_fd, "/proc/self/fd/%d", d);
+  const int reopened = open(self_fd, O_RDWR);
+  const int reopened_ro = reopened >= 0 ? reopened : open(self_fd, O_RDONLY);
+  errno = 0;
+  check(reopened < 0 || (WRITE(reopened_ro, &reg13, 1) < 0),
+        "a /proc/self/fd reopen cannot write in silence", strerror(errno));
+  if (reopened_ro >= 0) close(reopened_ro);
+
   const int other = open("/proc/self/status", O_RDONLY);
   check(other >= 0 && other < 1000, "other files open natively", "");
   close(other);

@@ -98,13 +98,21 @@ class SeccompRunTest(unittest.TestCase):
                               "dup2 to fd 50: ioctl still served", "poll: ready for reading and writing",
                               "a bus the rig does not have: ENOENT", "3 threads x 200 transfers",
                               "a forked child's transfers", "an exec'd child's transfers",
+                              "another spelling of /dev/i2c-1 is the device",
+                              'openat(fd of /dev, "i2c-1") is the device',
+                              "i2c-1 relative to the cwd /dev is the device",
+                              "/dev/i2c-1/ (a trailing slash): ENOTDIR",
+                              "/dev/./i2c-7, a bus the rig does not have: ENOENT",
+                              "writev + readv: one write/read per iovec", "pread: ESPIPE", "lseek: ESPIPE",
+                              "write on a dup2 below 1000 fails (EBADF)",
+                              "a /proc/self/fd reopen cannot write in silence",
                               "1000 transfers under SIGALRM every 200 us (SA_RESTART)",
                               "1000 transfers under SIGALRM every 200 us (no SA_RESTART)"):
                     self.assertIn("ok " + check, r.stdout)
                 self.assert_seccomp_pass(r, s)
                 self.assertGreater(s["bridge"]["dups"], 0)
                 self.assertGreater(s["bridge"]["stats"], 0)
-                self.assertEqual(s["bridge"]["missing_bus"], 1)
+                self.assertEqual(s["bridge"]["missing_bus"], 2)  # /dev/i2c-7 and /dev/./i2c-7
 
     # --- how runs end -----------------------------------------------------------------------------
 
