@@ -5,7 +5,8 @@
 # tests again under ASan+UBSan (clang), the bridge runtime's threaded tests under TSan (clang),
 # and each libFuzzer target for a bounded time.
 # Usage: scripts/test.sh [--quick]   (--quick: skip the sanitizer build and fuzzing)
-# Environment: HIL_FUZZ_SECONDS (default 40 per target: 8 targets keep CI under 30 min).
+# Environment: HIL_FUZZ_SECONDS (default 20 per target: 9 targets, two at a time, keep the
+# whole CI run under 30 min on the 2-core machine; measured 29 min 58 s with 25 on 2026-12-24).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -60,8 +61,8 @@ if ((QUICK == 0)); then
   cmake --build build-tsan -j"$(nproc)" --target bridge_threads_test_0 bridge_threads_test_1 exit_race_tsan live_test
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 run_ctest build-tsan -R '^(bridge_threads|live\.)'
 
-  echo "== fuzzing (${HIL_FUZZ_SECONDS:-25} s per target, one per core) =="
-  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-25}"; then
+  echo "== fuzzing (${HIL_FUZZ_SECONDS:-20} s per target, one per core) =="
+  if scripts/fuzz.sh "${HIL_FUZZ_SECONDS:-20}"; then
     passed=$((passed + 2))
   else
     failed=$((failed + 1))
