@@ -472,7 +472,7 @@ void Supervisor::handle(const void* raw) {
   };
   // Our file at `fd` in the target: its session, or nullptr (not ours: it runs as it is).
   auto session_of = [&](std::uint64_t fd) -> I2cSession* {
-    char link[128];
+    char link[PATH_MAX];  // (the folder is under $TMPDIR, which may be long)
     const ssize_t len = ::readlink(fd_path(pid, fd).c_str(), link, sizeof link - 1);
     if (len <= 0) return nullptr;
     link[len] = '\0';
