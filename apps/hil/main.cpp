@@ -151,15 +151,17 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   std::vector<char*> argv;
   for (const auto& a : command) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  // false: the engine was there at the start and is not now.
   auto note = [&](const char* kind, nlohmann::json detail) {
-    if (!watching) return;
+    if (!watching) return true;
     hil::protocol::wire::Frame request{
         1, hil::protocol::wire::Note{hil::protocol::wire::kServerClock, kind, detail.dump()}};
     hil::protocol::wire::Frame reply;
     std::string e;
-    if (watch.call(request, reply, std::chrono::milliseconds(5000), e) != 0)
-      std::cerr << fmt::format("hil exec: could not tell the engine how {} ended: {}\n", command[0],
-                               e);
+    if (watch.call(request, reply, std::chrono::milliseconds(5000), e) == 0) return true;
+    std::cerr << fmt::format("hil exec: could not tell the engine how {} ended: {}\n", command[0],
+                             e);
+    return false;
   };
   const pid_t child = ::fork();
   if (child < 0) {
@@ -249,7 +251,16 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   } else {
     end["exit_code"] = WEXITSTATUS(status);
   }
-  note("client_exit", end);
+  const bool told = note("client_exit", end);
+  if (!told && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+    // The engine went away while the program ran: its calls after that failed, so its success
+    // says nothing about the rig (docs/serve.md).
+    std::cerr << fmt::format(
+        "hil exec: the engine at {} was lost while {} ran: its exit status 0 does not say the "
+        "rig was served; exiting 3\n",
+        connect, command[0]);
+    return 3;
+  }
   if (WIFSIGNALED(status)) {
     // End as the program did, so a caller (a shell, a campaign) sees the same.
     const int sig = WTERMSIG(status);

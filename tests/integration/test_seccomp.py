@@ -160,6 +160,24 @@ class SeccompExecTest(unittest.TestCase):
             self.assertIn("wall-clock time only", r.stderr)
             self.assertNotIn("ok ", r.stdout)
 
+    def test_an_engine_lost_mid_run_is_not_a_success(self):
+        # The program reads the MD25 once, then the engine is killed, then the program exits 0:
+        # hil exec must not pass that 0 on as if the rig had been served.
+        emu = Emulator()
+        emu.start()
+        try:
+            p = subprocess.Popen(emu.command(["sh", "-c", "i2cget -y 1 0x58 13; read x; exit 0"]),
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            self.assertEqual(p.stdout.readline().strip(), "0x01")
+            emu.proc.kill()
+            emu.proc.wait(timeout=30)
+            out, err = p.communicate("\n", timeout=60)
+        finally:
+            emu.stop()
+            emu.tmp.cleanup()
+        self.assertEqual(p.returncode, 3, out + err)
+        self.assertIn("was lost while sh ran: its exit status 0 does not say the rig was served", err)
+
     def test_an_unreachable_engine_fails_the_program_and_says_so(self):
         with tempfile.TemporaryDirectory() as d:
             r = subprocess.run([HIL, "exec", "--connect", "unix:" + os.path.join(d, "none.sock"), "--",
