@@ -47,6 +47,15 @@ elseif(HIL_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The controller side only (docs/client-only.md): the preload and the drop-in libnidaqmx.so.1 with
+# the socket transport, for a controller on a Raspberry Pi against `hil serve` elsewhere. No
+# emulator, no Eigen, Boost, spdlog or zlib; cross-compiles with cmake/aarch64-linux-gnu.cmake.
+option(HIL_CLIENT_ONLY "Build only the controller-side libraries (no emulator, no hil)" OFF)
+if(HIL_CLIENT_ONLY)
+  include(cmake/client_only.cmake)
+  return()
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED)
 find_package(fmt REQUIRED)

@@ -9,21 +9,30 @@ add_library(hil_i2c_session STATIC preload/i2c_session.cpp preload/user_memory.c
 target_link_libraries(hil_i2c_session PUBLIC hil::bridge_transport)
 set_target_properties(hil_i2c_session PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# The seccomp bridge (bridge/seccomp/supervisor.hpp): /dev/i2c-N for static and raw-syscall
-# programs, served from hil itself with the preload's i2c-dev semantics.
-add_library(hil_seccomp STATIC seccomp/supervisor.cpp)
-target_link_libraries(hil_seccomp PUBLIC hil_i2c_session Threads::Threads ${CMAKE_DL_LIBS})
+if(NOT HIL_CLIENT_ONLY)
+  # The seccomp bridge (bridge/seccomp/supervisor.hpp): /dev/i2c-N for static and raw-syscall
+  # programs, served from hil itself with the preload's i2c-dev semantics.
+  add_library(hil_seccomp STATIC seccomp/supervisor.cpp)
+  target_link_libraries(hil_seccomp PUBLIC hil_i2c_session Threads::Threads ${CMAKE_DL_LIBS})
+endif()
 
 add_library(hil_bridge_clock STATIC virtual_clock.cpp)
 target_include_directories(hil_bridge_clock PUBLIC ${HIL_BRIDGE_ROOT})
 target_link_libraries(hil_bridge_clock PUBLIC hil::protocol)
 set_target_properties(hil_bridge_clock PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# The one place a front end meets an engine in the same process (docs/architecture.md).
-add_library(hil_in_process STATIC in_process/in_process_engine.cpp)
-target_include_directories(hil_in_process PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(hil_in_process PUBLIC hil::emulator fmt::fmt)
-set_target_properties(hil_in_process PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(HIL_CLIENT_ONLY)
+  # No engine in the controller's process: the preload reaches `hil serve` over HIL_CONNECT only.
+  add_library(hil_in_process INTERFACE)
+  target_compile_definitions(hil_in_process INTERFACE HIL_CLIENT_ONLY=1)
+  target_link_libraries(hil_in_process INTERFACE fmt::fmt)
+else()
+  # The one place a front end meets an engine in the same process (docs/architecture.md).
+  add_library(hil_in_process STATIC in_process/in_process_engine.cpp)
+  target_include_directories(hil_in_process PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(hil_in_process PUBLIC hil::emulator fmt::fmt)
+  set_target_properties(hil_in_process PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()
 
 add_library(hil_preload SHARED preload/preload.cpp preload/process.cpp preload/preload_runtime.cpp preload/scheduler.cpp
   preload/threads.cpp preload/virtual_time.cpp)

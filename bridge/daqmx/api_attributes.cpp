@@ -318,7 +318,10 @@ const Attribute kAttributes[] = {
   {DAQmx_Dev_AI_VoltageRngs, "DAQmx_Dev_AI_VoltageRngs", Group::kDevice, Kind::kFloat64Array, {},
    [](const Target&) {
      Value v;
-     for (const double r : pci6221::kAiRangesV) v.fa.insert(v.fa.end(), {-r, r});
+     for (const double r : pci6221::kAiRangesV) {
+       v.fa.push_back(-r);
+       v.fa.push_back(r);
+     }
      return v;
    }, nullptr},
   {DAQmx_Dev_AO_PhysicalChans, "DAQmx_Dev_AO_PhysicalChans", Group::kDevice, Kind::kString, {},

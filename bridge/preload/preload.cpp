@@ -677,7 +677,9 @@ HIL_EXPORT long syscall(long number, ...) {
         if ((a[2] & CLOSE_RANGE_CLOEXEC) == 0)
           forget_range(static_cast<unsigned>(a[0]), static_cast<unsigned>(a[1]));
         break;
+#ifdef SYS_dup2  // not on arm64 (dup3 only)
       case SYS_dup2:
+#endif
       case SYS_dup3:
         share(static_cast<int>(a[0]), static_cast<int>(r));
         break;

@@ -18,7 +18,9 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#if !HIL_CLIENT_ONLY
 #include "bridge/in_process/in_process_engine.hpp"
+#endif
 #include "bridge/real_libc.hpp"
 #include "bridge/socket_transport.hpp"
 
@@ -74,7 +76,9 @@ PreloadRuntime::PreloadRuntime() {
 
 std::string PreloadRuntime::describe() {
   std::lock_guard lock(mutex_);
+#if !HIL_CLIENT_ONLY
   if (in_process_) return in_process_->describe();
+#endif
   return connect_.empty() ? std::string("no engine (HIL_CONNECT and HIL_SCENARIO unset)")
                           : connect_;
 }
@@ -86,51 +90,20 @@ bool PreloadRuntime::activate() {
 
 bool PreloadRuntime::activate_locked() {
   if (foreign_) return false;
-  if (activated_ && base_ != nullptr && (in_process_ || socket_->hello())) return true;
+  if (activated_ && base_ != nullptr && (hosts_in_process() || socket_->hello())) return true;
   if (activation_failed_) return false;
   InRuntime guard;
   if (connect_.empty() && !scenario_.empty()) {
-    if (!in_process_) {
-      // One in-process engine per run: the first process of the run to make a bridge call hosts
-      // it; another (a program started before that call, or by a wrapper) would write the same
-      // run directory.
-      if (!claim_report()) {
-        // Its clocks and sleeps fall back to libc; only a device call it makes (hello(), call())
-        // is refused, and recorded for the verdict (a helper such as `sleep` is not).
-        foreign_engine_ = true;
-        activation_failed_ = true;
-        want_virtual_ = false;
-        return false;
-      }
-      try {
-        in_process_ = std::make_unique<InProcessEngine>(
-            InProcessConfig{scenario_, run_dir_, time_, fingerprint_, start_ns_, pace_});
-      } catch (const std::exception& e) {
-        say(fmt::format("cannot start the in-process engine: {}", e.what()));
-        engine_error_ = e.what();
-        write_report();  // now: the controller may fail at once, and die before its exit
-        activation_failed_ = true;
-        want_virtual_ = false;
-        return false;
-      }
-      // This process hosts the run; programs it starts must not start another one (under hil
-      // run the claim refuses them, with a message; without it they find no scenario).
-      if (report_path_.empty()) {
-        ::unsetenv("HIL_SCENARIO");
-        ::unsetenv("HIL_RUN_DIR");
-        ::unsetenv("HIL_SCENARIO_FINGERPRINT");
-      }
-      owner_pid_ = ::getpid();
-      base_ = in_process_.get();
-      hello_ = in_process_->hello();
-      install_fatal_handlers();
-    }
+    if (!hosts_in_process() && !start_in_process()) return false;
   } else if (!connect_.empty()) {
     if (!socket_) socket_ = std::make_unique<SocketTransport>(connect_);
     if (!socket_->hello()) {
       std::string error;
-      if (socket_->connect(error) != 0) {
-        if (!reported_unreachable_) say(error + " (is `hil serve` running?)");
+      if (const int rc = socket_->connect(error); rc != 0) {
+        // A server that answered and refused (a token, a limit) said why; one that is not
+        // there may not have been started.
+        const bool absent = rc == ECONNREFUSED || rc == ENOENT || rc == EHOSTUNREACH;
+        if (!reported_unreachable_) say(absent ? error + " (is `hil serve` running?)" : error);
         reported_unreachable_ = true;
         if (want_virtual_) {
           // A virtual clock with no engine behind it would leave the controller in wall time.
@@ -155,6 +128,62 @@ bool PreloadRuntime::activate_locked() {
   }
   want_virtual_ = engine_virtual;
   return true;
+}
+
+bool PreloadRuntime::hosts_in_process() const {
+#if HIL_CLIENT_ONLY
+  return false;
+#else
+  return in_process_ != nullptr;
+#endif
+}
+
+bool PreloadRuntime::start_in_process() {
+#if HIL_CLIENT_ONLY
+  engine_error_ =
+      "this is a client-only build of the preload (HIL_CLIENT_ONLY): it has no engine of its own; "
+      "set HIL_CONNECT to the address of a `hil serve`";
+  say(engine_error_);
+  write_report();
+  activation_failed_ = true;
+  want_virtual_ = false;
+  return false;
+#else
+  // One in-process engine per run: the first process of the run to make a bridge call hosts
+  // it; another (a program started before that call, or by a wrapper) would write the same
+  // run directory.
+  if (!claim_report()) {
+    // Its clocks and sleeps fall back to libc; only a device call it makes (hello(), call())
+    // is refused, and recorded for the verdict (a helper such as `sleep` is not).
+    foreign_engine_ = true;
+    activation_failed_ = true;
+    want_virtual_ = false;
+    return false;
+  }
+  try {
+    in_process_ = std::make_unique<InProcessEngine>(
+        InProcessConfig{scenario_, run_dir_, time_, fingerprint_, start_ns_, pace_});
+  } catch (const std::exception& e) {
+    say(fmt::format("cannot start the in-process engine: {}", e.what()));
+    engine_error_ = e.what();
+    write_report();  // now: the controller may fail at once, and die before its exit
+    activation_failed_ = true;
+    want_virtual_ = false;
+    return false;
+  }
+  // This process hosts the run; programs it starts must not start another one (under hil
+  // run the claim refuses them, with a message; without it they find no scenario).
+  if (report_path_.empty()) {
+    ::unsetenv("HIL_SCENARIO");
+    ::unsetenv("HIL_RUN_DIR");
+    ::unsetenv("HIL_SCENARIO_FINGERPRINT");
+  }
+  owner_pid_ = ::getpid();
+  base_ = in_process_.get();
+  hello_ = in_process_->hello();
+  install_fatal_handlers();
+  return true;
+#endif
 }
 
 const wire::HelloReply* PreloadRuntime::hello(std::string& error) {
@@ -708,9 +737,14 @@ void PreloadRuntime::finalize() {
   if (finalized_ || foreign_ || owner_pid_ != ::getpid() || base_ == nullptr) return;
   finalized_ = true;
   InRuntime guard;
+#if !HIL_CLIENT_ONLY
   if (in_process_) {
     in_process_->finish(clock_ ? std::optional<std::int64_t>(clock_->now()) : std::nullopt);
-  } else if (socket_ && clock_ && socket_->hello()) {
+    write_report();
+    return;
+  }
+#endif
+  if (socket_ && clock_ && socket_->hello()) {
     wire::Frame request{0, wire::Sync{static_cast<std::uint64_t>(clock_->now())}};
     wire::Frame reply;
     std::string error;
@@ -768,7 +802,7 @@ void PreloadRuntime::before_exec(const char* call, const char* path) {
   bool hosts = false;
   {
     std::lock_guard lock(mutex_);
-    hosts = in_process_ && !foreign_ && !finalized_ && owner_pid_ == ::getpid();
+    hosts = hosts_in_process() && !foreign_ && !finalized_ && owner_pid_ == ::getpid();
     if (!hosts && report_claimed_ && !report_path_.empty() && !foreign_) {
       // Served: the next image is the same controller. This image's report stands until that
       // one claims the report afresh and writes its own at its end.
@@ -826,7 +860,7 @@ void PreloadRuntime::after_fork_child() {
   // The child must not share the parent's connection (replies would interleave), and it must not
   // drive the parent's in-process engine (the run directory is the parent's).
   if (socket_) socket_->abandon();
-  if (in_process_) foreign_ = true;
+  if (hosts_in_process()) foreign_ = true;
   // Only the forking thread lives on: it is the child's main thread and holds the baton.
   VThread* me = self();
   threads_.erase(std::remove_if(threads_.begin(), threads_.end(),

@@ -301,7 +301,12 @@ class PreloadRuntime final : public Runtime {
   bool reported_unreachable_ = false;
   pid_t owner_pid_ = 0;
   std::unique_ptr<SocketTransport> socket_;
-  std::unique_ptr<InProcessEngine> in_process_;
+#if !HIL_CLIENT_ONLY
+  std::unique_ptr<InProcessEngine> in_process_;  // none in a client-only build
+#endif
+  /// Starts this run's engine in the process (HIL_SCENARIO without HIL_CONNECT); mutex held.
+  bool start_in_process();
+  [[nodiscard]] bool hosts_in_process() const;
   Transport* base_ = nullptr;
   std::optional<protocol::wire::HelloReply> hello_;
   std::optional<VirtualClock> clock_;

@@ -72,7 +72,7 @@ if(NOT HIL_SANITIZE)
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
                  test_docs test_abuse test_preload test_fault_injection test_loop_faults test_margin
                  test_campaign test_campaign_slurm test_experiments test_wireshark test_mcap test_report
-                 test_live test_install test_seccomp test_docker test_serve_token)
+                 test_live test_install test_seccomp test_docker test_serve_token test_client_only)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 run_module.py ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
@@ -84,6 +84,8 @@ if(NOT HIL_SANITIZE)
   set_tests_properties(integration.test_balance_robot integration.test_double_pendulum integration.test_seccomp
     integration.test_docker
     PROPERTIES RUN_SERIAL TRUE)
+  # Builds the arm64 client-only tree (build/client-arm64) on its first run.
+  set_tests_properties(integration.test_client_only PROPERTIES TIMEOUT 900)
 endif()
 
 # NI-DAQmx conformance program: libc + our NIDAQmx.h, linked against the drop-in library.
