@@ -1,20 +1,30 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# The price of the seccomp bridge: the same register-read loop served by the preload
-# (seccomp_bench, dynamic) and by the seccomp bridge (seccomp_bench_static), against one
-# `hil serve` with bus timing off, each with its own in-process baseline; then the ratio of the
-# two transfer times. Usage: bench/run_seccomp_bench.sh [BUILD_DIR] [N]
+# The price of the seccomp bridge (docs/seccomp.md "Cost"): the same register-read loop served by
+# the preload (seccomp_bench, dynamic) and by the seccomp bridge (seccomp_bench_static), against
+# one `hil serve` with bus timing off, beside a socketpair round trip measured in the same run;
+# and the filter's overhead on system calls it does not trap (getpid, a pipe write+read), with
+# the filter (under hil exec) against without (the same static program run bare).
+# Usage: bench/run_seccomp_bench.sh [BUILD_DIR] [N]
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${1:-$HERE/build}
 N=${2:-20000}
 TMP=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$TMP"' EXIT
-"$BUILD/bin/hil" --log-level warn serve "$HERE/scenarios/md25_bench.toml" --listen "unix:$TMP/s.sock" --bus-timing off &
+"$BUILD/bin/hil" --log-level warn serve "$HERE/scenarios/md25_bench.toml" --listen "unix:$TMP/s.sock" --bus-timing off --time wall &
 for _ in $(seq 500); do [[ -S $TMP/s.sock ]] && break; sleep 0.01; done
+bare=$("$BUILD/bin/seccomp_bench_static" "$N" --no-device)
 preload=$("$BUILD/bin/hil" exec --bridge preload --connect "unix:$TMP/s.sock" -- "$BUILD/bin/seccomp_bench" "$N")
 seccomp=$("$BUILD/bin/hil" exec --connect "unix:$TMP/s.sock" -- "$BUILD/bin/seccomp_bench_static" "$N")
-echo "preload: $preload"
-echo "seccomp: $seccomp"
-us() { sed -E 's/.* transfers, ([0-9.]+) us each.*/\1/' <<<"$1"; }
-awk -v a="$(us "$preload")" -v b="$(us "$seccomp")" 'BEGIN { printf "seccomp / preload per transfer: %.2f\n", b / a }'
+echo "bare (no filter):      $bare"
+echo "preload:               $preload"
+echo "seccomp (under filter): $seccomp"
+get() { sed -E "s/.*$1=([-0-9.]+).*/\\1/" <<<"$2"; }
+awk -v s="$(get transfer "$seccomp")" -v p="$(get transfer "$preload")" -v sp="$(get socketpair "$seccomp")" \
+    -v g1="$(get getpid "$seccomp")" -v g0="$(get getpid "$bare")" \
+    -v q1="$(get pipe "$seccomp")" -v q0="$(get pipe "$bare")" 'BEGIN {
+  printf "register read: seccomp %.1f us, preload %.1f us, socketpair round trip %.1f us\n", s, p, sp
+  printf "seccomp / preload per transfer: %.2f; seccomp / socketpair: %.1f\n", s / p, s / sp
+  printf "untrapped calls with / without the filter: getpid %.2f, pipe write+read %.2f\n", g1 / g0, q1 / q0
+}'

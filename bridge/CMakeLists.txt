@@ -12,8 +12,9 @@ set_target_properties(hil_i2c_session PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(NOT HIL_CLIENT_ONLY)
   # The seccomp bridge (bridge/seccomp/supervisor.hpp): /dev/i2c-N for static and raw-syscall
   # programs, served from hil itself with the preload's i2c-dev semantics.
-  add_library(hil_seccomp STATIC seccomp/supervisor.cpp)
-  target_link_libraries(hil_seccomp PUBLIC hil_i2c_session Threads::Threads ${CMAKE_DL_LIBS})
+  add_library(hil_seccomp STATIC seccomp/supervisor.cpp seccomp/target_clock.cpp)
+  target_link_libraries(hil_seccomp PUBLIC hil_i2c_session hil_bridge_clock Threads::Threads
+                                           ${CMAKE_DL_LIBS})
 endif()
 
 add_library(hil_bridge_clock STATIC virtual_clock.cpp)

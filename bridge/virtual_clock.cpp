@@ -2,6 +2,7 @@
 #include "bridge/virtual_clock.hpp"
 
 #include <cmath>
+#include <variant>
 
 namespace hil::bridge {
 
@@ -68,6 +69,17 @@ void VirtualClock::charge_cpu(std::int64_t cpu_ns) {
 
 void VirtualClock::charge_call() {
   advance_by(std::llround(static_cast<double>(config_.call_cost_ns) * config_.cpu_scale));
+}
+
+void stamp(protocol::wire::Frame& request, std::uint64_t time_ns, std::uint8_t after_wait) {
+  if (auto* i2c = std::get_if<protocol::wire::I2cTransfer>(&request.body)) {
+    i2c->time_ns = time_ns;
+    i2c->after_wait = after_wait;
+  }
+  if (auto* daq = std::get_if<protocol::wire::DaqRequest>(&request.body)) {
+    daq->time_ns = time_ns;
+    daq->after_wait = after_wait;
+  }
 }
 
 std::int64_t VirtualClock::next_stop() const {

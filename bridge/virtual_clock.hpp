@@ -30,6 +30,10 @@ timespec to_timespec(std::int64_t ns);
 /// A timespec a sleep or timer may take: 0 <= tv_nsec < 1e9 and tv_sec >= 0.
 bool valid_interval(const timespec& t);
 
+/// Stamps a device request (I2C transfer or DAQ call) with the controller's time and whether it
+/// is its first since a wait (WIRE.md `time_ns`, `after_wait`); other requests are left alone.
+void stamp(protocol::wire::Frame& request, std::uint64_t time_ns, std::uint8_t after_wait);
+
 class VirtualClock {
  public:
   explicit VirtualClock(const protocol::wire::TimeConfig& config)

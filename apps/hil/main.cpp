@@ -92,7 +92,6 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   std::optional<hil::bridge::seccomp::Supervisor> supervisor;
   int handover[2] = {-1, -1};
   if (use_seccomp) {
-    supervisor.emplace(connect);
     if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, handover) != 0) {
       std::cerr << fmt::format("hil exec: socketpair: {}\n", std::strerror(errno));
       return 2;
@@ -134,15 +133,10 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
         "HIL_TIME",
         watch.hello()->time.mode == hil::protocol::wire::TimeConfig::kVirtual ? "virtual" : "wall",
         1);
-  if (use_seccomp && watching &&
-      watch.hello()->time.mode == hil::protocol::wire::TimeConfig::kVirtual) {
-    std::cerr << fmt::format(
-        "hil exec: {} needs the seccomp bridge, which serves wall-clock time only (its clock "
-        "reads go through the vDSO, which no seccomp filter sees; docs/seccomp.md), and this "
-        "engine keeps virtual time: serve the scenario with --time wall\n",
-        command[0]);
-    return 2;
-  }
+  // The seccomp bridge keeps the engine's time: a virtual-time engine's clock is served too.
+  if (use_seccomp)
+    supervisor.emplace(
+        connect, watching && watch.hello()->time.mode == hil::protocol::wire::TimeConfig::kVirtual);
   // The drop-in libnidaqmx.so.1 is in the preload's folder: DAQmx programs find it first.
   std::string library_path = preload.parent_path().string();
   if (const char* old = std::getenv("LD_LIBRARY_PATH"); old != nullptr && *old != '\0')
@@ -151,6 +145,10 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   std::vector<char*> argv;
   for (const auto& a : command) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  // Under the seccomp bridge the program is exec'd by its path (execvp tries names of its own
+  // making), with these very arguments: the one exec the filter lets through in virtual time.
+  const std::string program_path = program ? program->string() : command[0];
+  if (supervisor) supervisor->allow_first_exec(program_path.c_str(), argv.data(), environ);
   // false: the engine was there at the start and is not now.
   auto note = [&](const char* kind, nlohmann::json detail) {
     if (!watching) return true;
@@ -178,7 +176,10 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
         ::_exit(127);
       }
     }
-    ::execvp(argv[0], argv.data());
+    if (supervisor)
+      ::execve(program_path.c_str(), argv.data(), environ);
+    else
+      ::execvp(argv[0], argv.data());
     std::cerr << fmt::format("hil exec: cannot run {}: {}\n", command[0], std::strerror(errno));
     ::_exit(127);
   }
@@ -186,7 +187,8 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
   if (supervisor) {
     ::close(handover[1]);
     std::string error;
-    const bool started = supervisor->start(handover[0], error);
+    const bool started =
+        supervisor->after_exec(child, error) && supervisor->start(handover[0], error);
     ::close(handover[0]);
     if (!started) {
       ::kill(child, SIGKILL);

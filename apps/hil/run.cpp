@@ -152,7 +152,19 @@ nlohmann::json seccomp_report_json(const bridge::seccomp::Report& r) {
                    {"dups", r.dups},
                    {"missing_bus", r.missing_bus},
                    {"interrupted_calls", r.gone},
-                   {"killable_wait", r.killable_wait}};
+                   {"killable_wait", r.killable_wait},
+                   {"sync_wakeup", r.sync_wakeup},
+                   {"virtual_time", r.virtual_time}};
+  if (r.virtual_time) {
+    j["clock_reads"] = r.clock_reads;
+    j["sleeps"] = r.sleeps;
+    // As the preload's report: the run's end in virtual time is the bridge's to signal.
+    nlohmann::json stops = nlohmann::json::array();
+    for (const auto& [sig, t] : r.stop_signals)
+      stops.push_back(
+          {{"signal", signal_name(sig)}, {"number", sig}, {"t_s", static_cast<double>(t) * 1e-9}});
+    j["stop_signals"] = stops;
+  }
   if (!r.error.empty()) j["bridge_error"] = r.error;
   if (!r.refused.empty()) j["refused"] = r.refused;  // INVALID: the verdict's `refused`
   return j;
@@ -506,20 +518,10 @@ int run(const RunOptions& o) {
     if (!warning.empty() && !use_seccomp) std::cerr << "hil run: warning: " << warning << "\n";
   }
   if (use_seccomp) {
-    if (virtual_time) {
-      std::cerr << fmt::format(
-          "hil run: {} {}: the seccomp bridge serves its /dev/i2c-N in wall-clock time only (its "
-          "clock reads go through the vDSO, which no seccomp filter sees; docs/seccomp.md). Run "
-          "it with --time wall\n",
-          program->string(),
-          o.bridge == "seccomp" ? "runs under the seccomp bridge (--bridge seccomp)"
-                                : "is statically linked, so LD_PRELOAD cannot reach it");
-      return kExitInvalid;
-    }
     overrides["engine"] = "served";  // the engine is in hil run's process, the bridge too
     overrides["bridge"] = "seccomp";
-    spdlog::info("{}: the seccomp bridge serves it (wall-clock time, served engine)",
-                 program->string());
+    spdlog::info("{}: the seccomp bridge serves it ({} time, served engine)", program->string(),
+                 virtual_time ? "virtual" : "wall-clock");
   }
   const bool served = served_asked || use_seccomp;
 
@@ -833,7 +835,8 @@ int run(const RunOptions& o) {
   int handover[2] = {-1, -1};
   PairClose handover_close{handover};
   if (use_seccomp) {
-    supervisor.emplace(listen);
+    supervisor.emplace(listen, virtual_time);
+    supervisor->allow_first_exec(program_path.c_str(), argv.data(), envp.data());
     if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, handover) != 0) return kExitError;
   }
 
@@ -913,7 +916,8 @@ int run(const RunOptions& o) {
   if (supervisor) {
     ::close(handover[1]);
     handover[1] = -1;
-    if (std::string error; !supervisor->start(handover[0], error)) {
+    if (std::string error;
+        !supervisor->after_exec(stopper.pid, error) || !supervisor->start(handover[0], error)) {
       // The controller waits in its first device call for an answer that cannot come.
       ::kill(stopper.pid, SIGKILL);
       ::waitpid(stopper.pid, nullptr, 0);

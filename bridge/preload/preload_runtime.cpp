@@ -485,14 +485,7 @@ int PreloadRuntime::call(wire::Frame& request, wire::Frame& reply,
   const bool clock_waited = clock_->take_waited();
   const std::uint8_t waited =
       (me != nullptr ? std::exchange(me->waited, false) : clock_waited) ? 1 : 0;
-  if (auto* i2c = std::get_if<wire::I2cTransfer>(&request.body)) {
-    i2c->time_ns = t;
-    i2c->after_wait = waited;
-  }
-  if (auto* daq = std::get_if<wire::DaqRequest>(&request.body)) {
-    daq->time_ns = t;
-    daq->after_wait = waited;
-  }
+  stamp(request, t, waited);
   // Paced (hil run --pace): a request at engine time t waits for real time to catch up.
   if (const double pace = clock_->config().pace; pace > 0.0) {
     const double ahead =

@@ -11,12 +11,17 @@
 #include <sys/ioctl.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
+#include <sys/ptrace.h>
+#include <sys/select.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/syscall.h>
+#include <sys/time.h>
 #include <sys/uio.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <climits>
 #include <cstddef>
@@ -27,6 +32,15 @@
 #include <stdexcept>
 
 #include "bridge/preload/i2c_dev_stat.hpp"
+
+// Linux 6.6 (Debian 12's headers are 6.1's): the listener's wake-ups run the supervisor on the
+// target's CPU, as a synchronous call would (include/uapi/linux/seccomp.h).
+#ifndef SECCOMP_IOCTL_NOTIF_SET_FLAGS
+#define SECCOMP_IOCTL_NOTIF_SET_FLAGS SECCOMP_IOW(4, __u64)
+#endif
+#ifndef SECCOMP_USER_NOTIF_FD_SYNC_WAKE_UP
+#define SECCOMP_USER_NOTIF_FD_SYNC_WAKE_UP (1UL << 0)
+#endif
 
 namespace hil::bridge::seccomp {
 
@@ -79,7 +93,40 @@ class Assembler {
   std::map<std::string, std::size_t> labels_;
 };
 
-std::vector<sock_filter> build_filter() {
+/// The system calls that read the clocks, wait, or start what one clock cannot serve: trapped in
+/// virtual time only (target_clock.hpp).
+std::vector<std::uint32_t> time_calls() {
+  std::vector<std::uint32_t> v{
+      SYS_clock_gettime, SYS_gettimeofday,   SYS_clock_nanosleep, SYS_nanosleep, SYS_pselect6,
+      SYS_ppoll,         SYS_epoll_pwait,    SYS_epoll_pwait2,    SYS_clone,     SYS_clone3,
+      SYS_execveat,      SYS_timerfd_create, SYS_timer_create,    SYS_setitimer};
+#ifdef SYS_time
+  v.push_back(SYS_time);
+#endif
+#ifdef SYS_select
+  v.push_back(SYS_select);
+#endif
+#ifdef SYS_poll
+  v.push_back(SYS_poll);
+#endif
+#ifdef SYS_epoll_wait
+  v.push_back(SYS_epoll_wait);
+#endif
+#ifdef SYS_fork
+  v.push_back(SYS_fork);
+  v.push_back(SYS_vfork);
+#endif
+#ifdef SYS_alarm
+  v.push_back(SYS_alarm);
+#endif
+  return v;
+}
+
+/// `first_exec`: in virtual time, the (path, argv, envp) pointers of the one execve that starts
+/// the program (hil's own, in the memory the vforked child shares): let through; any other
+/// execve is trapped (its new image would read the clocks through its vDSO).
+std::vector<sock_filter> build_filter(bool virtual_time,
+                                      const std::array<std::uint64_t, 3>& first_exec) {
   constexpr std::uint32_t kNr = offsetof(seccomp_data, nr);
   constexpr std::uint32_t kArchOff = offsetof(seccomp_data, arch);
   // The low 32 bits of an argument (little-endian).
@@ -98,6 +145,11 @@ std::vector<sock_filter> build_filter() {
   opens.push_back(SYS_open);
 #endif
   for (const std::uint32_t nr : opens) a.jump(BPF_JEQ, nr, "notify", "");
+  if (virtual_time) {
+    for (const std::uint32_t nr : time_calls()) a.jump(BPF_JEQ, nr, "notify", "");
+    a.jump(BPF_JEQ, SYS_execve, "execve", "");
+    a.jump(BPF_JEQ, SYS_exit_group, "notify", "");  // the engine's last request, then the exit
+  }
   a.jump(BPF_JEQ, SYS_ioctl, "ioctl", "");
   std::vector<std::uint32_t> on_fd{SYS_read,    SYS_write,     SYS_newfstatat, SYS_statx,
                                    SYS_dup,     SYS_dup3,      SYS_fcntl,      SYS_readv,
@@ -123,6 +175,17 @@ std::vector<sock_filter> build_filter() {
   a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(0));
   a.jump(BPF_JGE, kFirstFd, "", "allow");
   a.jump(BPF_JGE, kFdLimit, "allow", "notify");
+  if (virtual_time) {
+    a.label("execve");
+    for (int i = 0; i < 3; ++i) {
+      const auto value = first_exec[static_cast<std::size_t>(i)];
+      a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(i));
+      a.jump(BPF_JEQ, static_cast<std::uint32_t>(value), "", "notify");
+      a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(i) + 4);
+      a.jump(BPF_JEQ, static_cast<std::uint32_t>(value >> 32), "", "notify");
+    }
+    a.stmt(BPF_RET | BPF_K, SECCOMP_RET_ALLOW);
+  }
   a.label("allow");
   a.stmt(BPF_RET | BPF_K, SECCOMP_RET_ALLOW);
   a.label("notify");
@@ -296,8 +359,11 @@ unsigned free_fd(pid_t pid, unsigned from) {
 
 }  // namespace
 
-Supervisor::Supervisor(std::string endpoint)
-    : endpoint_(std::move(endpoint)), transport_(endpoint_), code_(build_filter()) {
+Supervisor::Supervisor(std::string endpoint, bool virtual_time)
+    : endpoint_(std::move(endpoint)),
+      virtual_time_(virtual_time),
+      transport_(endpoint_),
+      code_(build_filter(virtual_time, {})) {
   program_.len = static_cast<unsigned short>(code_.size());
   program_.filter = code_.data();
 }
@@ -305,6 +371,8 @@ Supervisor::Supervisor(std::string endpoint)
 Supervisor::~Supervisor() { stop(); }
 
 int Supervisor::install_in_child(int sock) const {
+  // Virtual time: stopped after the exec, for after_exec() to hide the vDSO.
+  if (virtual_time_ && ::ptrace(PTRACE_TRACEME, 0, nullptr, nullptr) != 0) return errno;
   if (::prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0) return errno;
   // WAIT_KILLABLE_RECV (Linux 5.19): once received, a call is not interrupted by a signal the
   // program handles, so a transfer is never made twice (the call restarted after its answer).
@@ -352,12 +420,52 @@ bool Supervisor::start(int sock, std::string& error) {
   }
   files_dir_ = dir;
   report_.killable_wait = m.byte == 'K';
+  // Where the kernel has it, a trapped call and its answer hand the CPU over directly (the
+  // target waits for us in any case); elsewhere the wake-ups are ordinary ones.
+  report_.sync_wakeup =
+      ::ioctl(listener_, SECCOMP_IOCTL_NOTIF_SET_FLAGS, SECCOMP_USER_NOTIF_FD_SYNC_WAKE_UP) == 0;
   stop_fd_ = ::eventfd(0, EFD_CLOEXEC);
   if (stop_fd_ < 0) {
     error = std::string("eventfd: ") + std::strerror(errno);
     return false;
   }
   thread_ = std::thread([this] { serve(); });
+  return true;
+}
+
+void Supervisor::allow_first_exec(const void* path, const void* argv, const void* envp) {
+  code_ = build_filter(virtual_time_, {reinterpret_cast<std::uintptr_t>(path),
+                                       reinterpret_cast<std::uintptr_t>(argv),
+                                       reinterpret_cast<std::uintptr_t>(envp)});
+  program_.len = static_cast<unsigned short>(code_.size());
+  program_.filter = code_.data();
+}
+
+bool Supervisor::after_exec(pid_t pid, std::string& error) {
+  target_ = pid;
+  if (!virtual_time_) return true;
+  int status = 0;
+  pid_t got = -1;
+  do {
+    got = ::waitpid(pid, &status, __WALL);
+  } while (got < 0 && errno == EINTR);
+  if (got == pid && WIFEXITED(status)) {
+    error = "the program did not start (its exec failed: status " +
+            std::to_string(WEXITSTATUS(status)) + ")";
+    return false;
+  }
+  if (got != pid || !WIFSTOPPED(status) || WSTOPSIG(status) != SIGTRAP) {
+    error = "the program did not stop at its exec for the seccomp bridge's virtual time (ptrace)";
+    return false;
+  }
+  if (hide_vdso(pid, error) != 0) {
+    error = "cannot hide the vDSO from the program (virtual time): " + error;
+    return false;
+  }
+  if (::ptrace(PTRACE_DETACH, pid, nullptr, nullptr) != 0) {
+    error = std::string("PTRACE_DETACH: ") + std::strerror(errno);
+    return false;
+  }
   return true;
 }
 
@@ -397,7 +505,25 @@ void Supervisor::serve() {
     }
   }
   buses_ = transport_.hello()->buses;
-  link_ = std::make_unique<Link>(transport_);
+  {
+    const auto& time = transport_.hello()->time;
+    const bool engine_virtual = time.mode == protocol::wire::TimeConfig::kVirtual;
+    if (engine_virtual != virtual_time_) {
+      ::close(listener_);
+      listener_ = -1;
+      const std::lock_guard lock(mutex_);
+      report_.error = std::string("the engine at ") + endpoint_ + " keeps " +
+                      (engine_virtual ? "virtual" : "wall-clock") +
+                      " time, the seccomp bridge was started for the other";
+      return;
+    }
+    if (virtual_time_) clock_ = std::make_unique<TargetClock>(transport_, time, target_);
+  }
+  link_ = clock_ ? std::make_unique<Link>(*clock_) : std::make_unique<Link>(transport_);
+  {
+    const std::lock_guard lock(mutex_);
+    report_.virtual_time = virtual_time_;
+  }
   seccomp_notif_sizes sizes{};
   if (::syscall(SYS_seccomp, SECCOMP_GET_NOTIF_SIZES, 0, &sizes) != 0) {
     const std::lock_guard lock(mutex_);
@@ -427,8 +553,196 @@ void Supervisor::serve() {
       handle(notification.data());
       continue;
     }
-    if ((p[0].revents & (POLLHUP | POLLERR)) != 0) return;  // every task under the filter ended
+    if ((p[0].revents & (POLLHUP | POLLERR)) != 0) {  // every task under the filter ended
+      // A program killed by a signal made no exit_group: its last request now, if the engine
+      // still serves (hil run may have ended the run already, as for a preload's such program).
+      if (std::string error; clock_ && !finished_) clock_->finish(error);
+      return;
+    }
   }
+}
+
+bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report& counts,
+                            const std::function<void(long)>& answer,
+                            const std::function<void()>& run_as_is) {
+  const auto nr = static_cast<long>(n.data.nr);
+  const auto& args = n.data.args;
+  TargetClock& clock = *clock_;
+  auto put = [&](std::uint64_t at, const auto& value) {
+    return memory.write(reinterpret_cast<void*>(at), &value, sizeof value);
+  };
+  // A sleep of the program to engine time `deadline`: 0, or EINTR (a stop signal it catches)
+  // with the time left written to `rem` (0: none).
+  auto sleep = [&](std::int64_t deadline, std::uint64_t rem) {
+    counts.sleeps = 1;
+    if (clock.sleep_until(deadline)) return answer(0);
+    if (rem != 0) put(rem, to_timespec(std::max<std::int64_t>(0, deadline - clock.now())));
+    answer(-EINTR);
+  };
+  // What virtual time does not cover here: it runs, and the run is INVALID (never a verdict
+  // on a clock that was not the run's).
+  auto refuse = [&](const std::string& what) {
+    counts.refused = "under the seccomp bridge in virtual time, the program " + what +
+                     ", which virtual time does not serve for a program LD_PRELOAD cannot reach "
+                     "(docs/seccomp.md); run it with --time wall";
+    run_as_is();
+  };
+  auto read_timespec = [&](std::uint64_t at, timespec& t) {
+    return memory.read(&t, reinterpret_cast<const void*>(at), sizeof t);
+  };
+  if (nr == SYS_clock_gettime) {
+    const ClockKind kind = classify(static_cast<clockid_t>(args[0]));
+    if (kind == ClockKind::kReal) {
+      run_as_is();  // a CPU-time clock stays real (as under the preload)
+    } else {
+      clock.enter();
+      counts.clock_reads = 1;
+      answer(put(args[1], to_timespec(clock.reading(kind))) ? 0 : -EFAULT);
+    }
+  } else if (nr == SYS_gettimeofday) {
+    clock.enter();
+    counts.clock_reads = 1;
+    const std::int64_t ns = clock.reading(ClockKind::kRealtime);
+    const timeval tv{static_cast<time_t>(ns / 1'000'000'000),
+                     static_cast<suseconds_t>((ns % 1'000'000'000) / 1000)};
+    const struct timezone tz {};  // UTC, no DST
+    const bool ok = (args[0] == 0 || put(args[0], tv)) && (args[1] == 0 || put(args[1], tz));
+    answer(ok ? 0 : -EFAULT);
+#ifdef SYS_time
+  } else if (nr == SYS_time) {
+    clock.enter();
+    counts.clock_reads = 1;
+    const auto t = static_cast<time_t>(clock.reading(ClockKind::kRealtime) / 1'000'000'000);
+    answer(args[0] == 0 || put(args[0], t) ? t : -EFAULT);
+#endif
+  } else if (nr == SYS_clock_nanosleep || nr == SYS_nanosleep) {
+    const bool plain = nr == SYS_nanosleep;
+    const ClockKind kind =
+        plain ? ClockKind::kMonotonic : classify(static_cast<clockid_t>(args[0]));
+    const bool absolute = !plain && (args[1] & TIMER_ABSTIME) != 0;
+    timespec req{};
+    if (kind == ClockKind::kReal) {
+      refuse("sleeps on a CPU-time clock (clock_nanosleep)");
+    } else if (!read_timespec(plain ? args[0] : args[2], req)) {
+      answer(-EFAULT);
+    } else if (!valid_interval(req)) {
+      answer(-EINVAL);
+    } else {
+      clock.enter();
+      const std::int64_t deadline =
+          absolute ? clock.engine_time(kind, to_ns(req)) : clock.now() + to_ns(req);
+      sleep(deadline, absolute ? 0 : (plain ? args[1] : args[3]));
+    }
+  } else if (
+#ifdef SYS_select
+      nr == SYS_select ||
+#endif
+      nr == SYS_pselect6) {
+    // select(0, NULL, NULL, NULL, &t) is a sleep; a wait on files with a timeout is not served.
+    const bool is_pselect = nr == SYS_pselect6;
+    timespec t{};
+    bool have = args[4] != 0;
+    if (have && !is_pselect) {
+      timeval tv{};
+      have = memory.read(&tv, reinterpret_cast<const void*>(args[4]), sizeof tv);
+      t = {tv.tv_sec, tv.tv_usec * 1000};
+      if (have && (tv.tv_usec < 0 || tv.tv_usec >= 1'000'000)) t.tv_nsec = -1;
+    } else if (have) {
+      have = read_timespec(args[4], t);
+    }
+    if (args[4] != 0 && !have) {
+      answer(-EFAULT);
+    } else if (have && t.tv_sec == 0 && t.tv_nsec == 0) {
+      run_as_is();  // a poll of the files: no time passes
+    } else if (static_cast<int>(args[0]) == 0 && have) {
+      if (!valid_interval(t)) {
+        answer(-EINVAL);
+      } else {
+        clock.enter();
+        const std::int64_t deadline = clock.now() + to_ns(t);
+        counts.sleeps = 1;
+        if (clock.sleep_until(deadline)) {
+          // select and pselect6 write back the time left
+          const bool ok = is_pselect ? put(args[4], timespec{}) : put(args[4], timeval{});
+          answer(ok ? 0 : -EFAULT);
+        } else {
+          answer(-EINTR);
+        }
+      }
+    } else {
+      refuse(have ? "waits on files with a timeout (select)" : "waits on files for ever (select)");
+    }
+  } else if (
+#ifdef SYS_poll
+      nr == SYS_poll ||
+#endif
+      nr == SYS_ppoll) {
+    std::int64_t ns = -1;  // for ever
+    bool ok = true;
+    if (nr == SYS_ppoll) {
+      timespec t{};
+      if (args[2] != 0) {
+        ok = read_timespec(args[2], t);
+        ns = ok && valid_interval(t) ? to_ns(t) : -2;
+      }
+    } else {
+      ns = static_cast<int>(args[2]) < 0 ? -1 : std::int64_t{static_cast<int>(args[2])} * 1'000'000;
+    }
+    if (!ok) {
+      answer(-EFAULT);
+    } else if (ns == -2) {
+      answer(-EINVAL);
+    } else if (ns == 0) {
+      run_as_is();
+    } else if (args[1] == 0 && ns > 0) {
+      clock.enter();
+      counts.sleeps = 1;
+      answer(clock.sleep_until(clock.now() + ns) ? 0 : -EINTR);
+    } else {
+      refuse(ns > 0 ? "waits on files with a timeout (poll)" : "waits on files for ever (poll)");
+    }
+  } else if (
+#ifdef SYS_epoll_wait
+      nr == SYS_epoll_wait ||
+#endif
+      nr == SYS_epoll_pwait || nr == SYS_epoll_pwait2) {
+    bool zero = false;
+    if (nr == SYS_epoll_pwait2) {
+      timespec t{};
+      zero = args[3] != 0 && read_timespec(args[3], t) && t.tv_sec == 0 && t.tv_nsec == 0;
+    } else {
+      zero = static_cast<int>(args[3]) == 0;
+    }
+    if (zero)
+      run_as_is();
+    else
+      refuse("waits on files with epoll");
+  } else if (nr == SYS_clone || nr == SYS_clone3
+#ifdef SYS_fork
+             || nr == SYS_fork || nr == SYS_vfork
+#endif
+  ) {
+    refuse("starts a thread or a process (one clock serves one thread)");
+  } else if (nr == SYS_exit_group) {
+    // The preload's finalize: the World runs to the program's final time before it exits.
+    if (!finished_ && static_cast<pid_t>(n.pid) == target_) {  // (not a child it left behind)
+      finished_ = true;
+      if (std::string error; clock.finish(error) != 0)
+        counts.error = "the engine's last request at the program's exit: " + error;
+    }
+    run_as_is();
+  } else if (nr == SYS_execve || nr == SYS_execveat) {  // (not the one that started it)
+    refuse("execs a new program (which would read the clocks through its vDSO)");
+  } else if (nr == SYS_timerfd_create || nr == SYS_timer_create || nr == SYS_setitimer
+#ifdef SYS_alarm
+             || nr == SYS_alarm
+#endif
+  ) {
+    refuse("arms a timer");
+  } else {
+    return false;
+  }
+  return true;
 }
 
 void Supervisor::handle(const void* raw) {
@@ -700,6 +1014,8 @@ void Supervisor::handle(const void* raw) {
     } else {
       run_as_is();
     }
+  } else if (clock_ && serve_time(n, memory, counts, answer, run_as_is)) {
+    // (a clock read, a sleep, or what one clock cannot serve: target_clock.hpp)
   } else {
     run_as_is();  // (not in the filter)
   }
@@ -715,6 +1031,12 @@ void Supervisor::handle(const void* raw) {
   report_.dups += counts.dups;
   report_.missing_bus += counts.missing_bus;
   report_.gone += counts.gone;
+  report_.clock_reads += counts.clock_reads;
+  report_.sleeps += counts.sleeps;
+  if (clock_ && clock_->stops().size() != report_.stop_signals.size())
+    report_.stop_signals = clock_->stops();
+  if (!counts.refused.empty() && report_.refused.empty()) report_.refused = counts.refused;
+  if (!counts.error.empty() && report_.error.empty()) report_.error = counts.error;
   if (memory.failure() != 0 && memory.failure() != ESRCH && report_.refused.empty())
     report_.refused = "the seccomp bridge cannot read the controller's memory (pid " +
                       std::to_string(pid) + "): " + std::strerror(memory.failure()) +

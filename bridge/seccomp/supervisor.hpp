@@ -12,28 +12,36 @@
 //                                        process_vm_readv/writev, a bad pointer is EFAULT)
 //   read, write, fstat, newfstatat,    → on fd >= 1000: served if it is ours, else run
 //   statx, dup, dup2, dup3, fcntl
+//   (virtual time) clock reads, sleeps, → the run's clock (target_clock.hpp); threads, processes,
+//   exit_group, exec, timers, waits       execs, timers and waits on files: INVALID
 // Everything else runs natively, at native speed: the filter tests the fd number, and only this
 // supervisor puts files at 1000 and above. poll/select/epoll on our file behave as on the real
 // device (a regular file, like a file without a poll method: always ready; epoll refuses it).
 // close is not trapped: a file is known by its name (/proc/PID/fd/N → DIR/hil-i2c-BUS-K).
 // Each transfer goes to the engine over the same wire protocol as the preload's.
 //
-// Wall-clock time only: the vDSO's clock_gettime never reaches a seccomp filter.
+// Wall-clock time, or virtual time for a program of one thread (target_clock.hpp): the filter
+// then traps the clock reads and sleeps too, and the vDSO (whose clock_gettime never reaches a
+// seccomp filter) is hidden from the program at its exec.
 #pragma once
 
 #include <linux/filter.h>
+#include <linux/seccomp.h>
 #include <sys/types.h>
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "bridge/preload/i2c_session.hpp"
+#include "bridge/seccomp/target_clock.hpp"
 #include "bridge/socket_transport.hpp"
 
 namespace hil::bridge::seccomp {
@@ -46,28 +54,47 @@ struct Report {
   std::uint64_t ioctls = 0, reads = 0, writes = 0, stats = 0, dups = 0;
   std::uint64_t missing_bus = 0;  ///< opens of a /dev/i2c-N the rig does not have (ENOENT)
   std::uint64_t gone = 0;         ///< answers the target was no longer waiting for (a signal)
+  /// Virtual time: clock reads and sleeps served, and the run's stop signals sent (signal,
+  /// engine time in ns).
+  bool virtual_time = false;
+  std::uint64_t clock_reads = 0, sleeps = 0;
+  std::vector<std::pair<int, std::int64_t>> stop_signals;
   /// SECCOMP_FILTER_FLAG_WAIT_KILLABLE_RECV took (Linux >= 5.19): a call the supervisor has taken
   /// is not interrupted by a handled signal (else it may be made twice, docs/seccomp.md).
   bool killable_wait = false;
+  /// SECCOMP_USER_NOTIF_FD_SYNC_WAKE_UP took (Linux >= 6.6): the supervisor runs on the trapped
+  /// call's CPU.
+  bool sync_wakeup = false;
   /// What went wrong on the supervisor's side (not the controller's): the run cannot be judged.
   std::string error;
   /// What the controller does that the bridge cannot serve (it cannot read the controller's
-  /// memory): the run is INVALID, as for a program the preload cannot reach.
+  /// memory, or, in virtual time, a wait or a thread it does not serve): the run is INVALID, as
+  /// for a program the preload cannot reach.
   std::string refused;
 };
 
 class Supervisor {
  public:
-  /// `endpoint`: the engine (hil serve's or hil run's served engine socket).
-  explicit Supervisor(std::string endpoint);
+  /// `endpoint`: the engine (hil serve's or hil run's served engine socket). `virtual_time`: the
+  /// engine keeps virtual time, and the program's clock is served (target_clock.hpp).
+  explicit Supervisor(std::string endpoint, bool virtual_time = false);
   ~Supervisor();
   Supervisor(const Supervisor&) = delete;
   Supervisor& operator=(const Supervisor&) = delete;
 
   /// In the forked or vforked child, just before its exec: no_new_privs, the filter with a new
   /// listener, the listener sent to the parent over `sock` (a unix socket). System calls only
-  /// (safe after vfork). Returns 0 or the errno of what failed.
+  /// (safe after vfork). In virtual time it first asks to be traced (PTRACE_TRACEME), so that
+  /// after_exec() can hide the vDSO. Returns 0 or the errno of what failed.
   [[nodiscard]] int install_in_child(int sock) const;
+  /// Before the vfork: the arguments of the child's execve of the program, the one exec the
+  /// filter lets through in virtual time (a later one is the run's INVALID: its image would read
+  /// the clocks through its vDSO).
+  void allow_first_exec(const void* path, const void* argv, const void* envp);
+  /// In the parent, once the child's exec has succeeded: in virtual time, waits for the exec's
+  /// ptrace stop, hides the vDSO (hide_vdso) and detaches. Returns false with `error` set if
+  /// that failed (the child is then still stopped: the caller kills it).
+  bool after_exec(pid_t pid, std::string& error);
 
   /// In the parent once the child has exec'd: takes the listener from `sock` and serves it on a
   /// thread of its own, which first connects to the engine (and learns its buses), until every
@@ -84,9 +111,16 @@ class Supervisor {
  private:
   void serve();
   void handle(const void* notification);
+  /// Virtual time: serves `n` if it is a clock read, a sleep, or a call virtual time refuses.
+  bool serve_time(const seccomp_notif& n, user::Memory& memory, Report& counts,
+                  const std::function<void(long)>& answer, const std::function<void()>& run_as_is);
 
   std::string endpoint_;
+  bool virtual_time_;
+  pid_t target_ = 0;
   SocketTransport transport_;
+  std::unique_ptr<TargetClock> clock_;  ///< virtual time only
+  bool finished_ = false;               ///< the engine's last request made (exit_group)
   std::unique_ptr<Link> link_;
   std::vector<protocol::wire::BusInfo> buses_;
   std::vector<sock_filter> code_;

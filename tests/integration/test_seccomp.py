@@ -4,6 +4,7 @@ with glibc or musl, or making raw system calls — run unchanged under hil run a
 hold the robot; the i2c-dev errno probe answers the same through both bridges; the file's
 semantics (fstat, dup, fcntl, poll, bad pointers, threads, children, signals) hold; virtual time
 and a lost engine are refused or reported, never passed."""
+import hashlib
 import json
 import os
 import re
@@ -13,6 +14,7 @@ import unittest
 
 from hil_harness import BENCH, BIN, HIL, SRC, Emulator
 from test_verdict import wait_gone
+from test_virtual_time import digests
 
 ROBOT = os.path.join(SRC, "scenarios", "balance_robot.toml")
 PROBE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenarios", "probe.toml")
@@ -133,16 +135,59 @@ class SeccompRunTest(unittest.TestCase):
         self.assertIn("left_behind", s["controller"])
         self.assertTrue(wait_gone(int(m.group(1)), 5.0), "a process it left behind outlived the run")
 
-    def test_virtual_time_is_refused_with_the_reason(self):
-        r, s = self.hil_run(ROBOT, "balance_pid_static", name="virtual")
-        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
-        self.assertIn("statically linked", r.stderr)
-        self.assertIn("wall-clock time only", r.stderr)
-        self.assertIn("--time wall", r.stderr)
-        self.assertIsNone(s)
-        r, _ = self.hil_run(ROBOT, "balance_pid_raw", "--bridge", "seccomp", name="virtual-raw")
-        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
-        self.assertIn("--bridge seccomp", r.stderr)
+    # --- virtual time (docs/seccomp.md "Virtual time") --------------------------------------------
+
+    def test_virtual_time_runs_are_byte_identical_and_the_same_as_through_the_preload(self):
+        runs = {}
+        for name, program, extra in (("static-a", "balance_pid_static", ()),
+                                     ("static-b", "balance_pid_static", ()),
+                                     ("musl", "balance_pid_musl", ()),
+                                     ("raw", "balance_pid_raw", ("--bridge", "seccomp")),
+                                     ("preload", "balance_pid", ())):
+            r, s = self.hil_run(ROBOT, program, *extra, name=name)
+            self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+            self.assertEqual(s["verdict"]["result"], "PASS", s["verdict"])
+            self.assertAlmostEqual(s["engine_time_s"], 10.0, delta=1e-6)
+            self.assertIn("stopped by the bridge at the end of the run (SIGINT at 10 s of virtual time)",
+                          s["controller"]["how"])
+            if name != "preload":
+                self.assert_seccomp_pass(r, s)
+                b = s["bridge"]
+                self.assertTrue(b["virtual_time"])
+                self.assertEqual(b["stop_signals"], [{"signal": "SIGINT", "number": 2, "t_s": 10.0}])
+                self.assertGreater(b["sleeps"], 400)  # 50 Hz for 10 s, every one of them served
+                self.assertNotIn("refused", b)
+            digest = digests(os.path.join(self.tmp.name, name))
+            with open(os.path.join(self.tmp.name, name, "run.mcap"), "rb") as f:
+                digest["run.mcap"] = hashlib.sha256(f.read()).hexdigest()
+            runs[name] = digest
+        for name in ("static-b", "musl", "raw", "preload"):
+            self.assertEqual(runs[name], runs["static-a"], f"{name} differs from the first static run")
+
+    def test_virtual_time_stops_a_static_program_at_the_run_end_and_judges_one_that_ignores_it(self):
+        r, s = self.hil_run(PROBE, ["verdict_probe_static", "--then", "run"], name="stops")
+        self.assert_seccomp_pass(r, s)
+        self.assertEqual([x["signal"] for x in s["bridge"]["stop_signals"]], ["SIGINT"])
+        # SIGINT and SIGTERM ignored: its sleeps go on to the SIGKILL at 5 + 3 s of virtual time.
+        r, s = self.hil_run(PROBE, ["verdict_probe_static", "--until", "0", "--then", "ignore"], name="ignores")
+        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
+        self.assertEqual(s["verdict"]["how"], "did_not_stop", s["verdict"])
+        self.assertEqual([(x["signal"], x["t_s"]) for x in s["bridge"]["stop_signals"]],
+                         [("SIGINT", 5.0), ("SIGTERM", 7.0), ("SIGKILL", 8.0)])
+
+    def test_virtual_time_refuses_what_one_clock_cannot_serve(self):
+        # A thread or a process, an exec (its new image would read the vDSO), a timer: INVALID,
+        # never a verdict on a clock that was not the run's.
+        for args, what in ((["verdict_probe_static", "--until", "0.3", "--then", "spawn"], "starts a thread or a process"),
+                           (["verdict_probe_static", "--until", "0.3", "--then", "exec"], "execs a new program"),
+                           (["seccomp_probe_static"], "")):
+            with self.subTest(args=args):
+                r, s = self.hil_run(PROBE, args, *ONE_SHOT, name="refused-" + args[-1])
+                self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+                self.assertEqual(s["verdict"]["result"], "INVALID", s["verdict"])
+                self.assertIn(what, s["bridge"]["refused"])
+                self.assertIn("--time wall", s["bridge"]["refused"])
+                self.assertIn("refused", json.dumps(s["verdict"]))
 
 
 class SeccompExecTest(unittest.TestCase):
@@ -153,12 +198,15 @@ class SeccompExecTest(unittest.TestCase):
             self.assertEqual(lines(r.stdout, "^FAIL"), [], r.stdout)
             self.assertIn("ok I2C_RDWR: MD25 software revision 1", r.stdout)
 
-    def test_hil_exec_refuses_a_static_program_against_virtual_time(self):
+    def test_hil_exec_serves_a_static_program_against_virtual_time(self):
         with Emulator(extra=["--time", "virtual"]) as emu:
-            r = emu.run([os.path.join(BIN, "seccomp_probe_static")])
-            self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
-            self.assertIn("wall-clock time only", r.stderr)
-            self.assertNotIn("ok ", r.stdout)
+            r = emu.run([os.path.join(BIN, "i2c_errno_probe_static")], timeout=120)
+            self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+            self.assertIn("0 failure(s)", r.stdout)
+            # What one clock cannot serve (this probe's threads and timers) fails hil exec (3).
+            r = emu.run([os.path.join(BIN, "seccomp_probe_static")], timeout=120)
+            self.assertEqual(r.returncode, 3, r.stdout + r.stderr)
+            self.assertIn("virtual time does not serve", r.stderr)
 
     def test_an_engine_lost_mid_run_is_not_a_success(self):
         # The program reads the MD25 once, then the engine is killed, then the program exits 0:

@@ -289,7 +289,9 @@ class VerdictTest(unittest.TestCase):
     # --- what the bridge cannot do -------------------------------------------------------------
 
     def test_a_static_binary_is_named_before_it_starts(self):
-        r = hil("run", PROBE, "--out", self.out, "--", os.path.join(BIN, "verdict_probe_static"))
+        # (by itself it runs under the seccomp bridge: test_seccomp.py)
+        r = hil("run", PROBE, "--out", self.out, "--bridge", "preload", "--",
+                os.path.join(BIN, "verdict_probe_static"))
         self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
         self.assertIn("statically linked", r.stderr)
         self.assertIn("LD_PRELOAD cannot reach it", r.stderr)
