@@ -12,7 +12,7 @@ BUILD=${1:-$HERE/build}
 N=${2:-20000}
 TMP=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$TMP"' EXIT
-"$BUILD/bin/hil" --log-level warn serve "$HERE/scenarios/md25_bench.toml" --listen "unix:$TMP/s.sock" --bus-timing off --time wall &
+"$BUILD/bin/hil" --log-level warn serve "$HERE/scenarios/md25_bench.toml" --listen "unix:$TMP/s.sock" --bus-timing off --time wall ${HIL_SERVE_EXTRA:-} &
 for _ in $(seq 500); do [[ -S $TMP/s.sock ]] && break; sleep 0.01; done
 bare=$("$BUILD/bin/seccomp_bench_static" "$N" --no-device)
 preload=$("$BUILD/bin/hil" exec --bridge preload --connect "unix:$TMP/s.sock" -- "$BUILD/bin/seccomp_bench" "$N")

@@ -240,8 +240,8 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
     supervisor->stop();
     if (const auto r = supervisor->report(); !r.error.empty() || !r.refused.empty()) {
       // The program's device calls were not served as asked: not the program's result.
-      std::cerr << "hil exec: the seccomp bridge failed: "
-                << (r.error.empty() ? r.refused : r.error) << "\n";
+      std::cerr << "hil exec: the seccomp bridge "
+                << (r.error.empty() ? "refused: " + r.refused : "failed: " + r.error) << "\n";
       note("client_exit", {{"pid", child}, {"program", command[0]}, {"exit_code", 3}});
       return 3;
     }

@@ -164,6 +164,7 @@ nlohmann::json seccomp_report_json(const bridge::seccomp::Report& r) {
       stops.push_back(
           {{"signal", signal_name(sig)}, {"number", sig}, {"t_s", static_cast<double>(t) * 1e-9}});
     j["stop_signals"] = stops;
+    j["notes"] = r.notes;
   }
   if (!r.error.empty()) j["bridge_error"] = r.error;
   if (!r.refused.empty()) j["refused"] = r.refused;  // INVALID: the verdict's `refused`

@@ -3,6 +3,7 @@
 
 #include <fcntl.h>
 #include <linux/audit.h>
+#include <linux/futex.h>
 #include <linux/i2c-dev.h>
 #include <linux/openat2.h>
 #include <linux/seccomp.h>
@@ -16,7 +17,10 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/syscall.h>
+#include <sys/sysinfo.h>
 #include <sys/time.h>
+#include <sys/times.h>
+#include <sys/timex.h>
 #include <sys/uio.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -28,7 +32,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <deque>
+#include <fstream>
+#include <iterator>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 
 #include "bridge/preload/i2c_dev_stat.hpp"
@@ -97,9 +104,15 @@ class Assembler {
 /// virtual time only (target_clock.hpp).
 std::vector<std::uint32_t> time_calls() {
   std::vector<std::uint32_t> v{
-      SYS_clock_gettime, SYS_gettimeofday,   SYS_clock_nanosleep, SYS_nanosleep, SYS_pselect6,
-      SYS_ppoll,         SYS_epoll_pwait,    SYS_epoll_pwait2,    SYS_clone,     SYS_clone3,
-      SYS_execveat,      SYS_timerfd_create, SYS_timer_create,    SYS_setitimer};
+      SYS_clock_gettime, SYS_gettimeofday,  SYS_clock_nanosleep, SYS_nanosleep,
+      SYS_pselect6,      SYS_ppoll,         SYS_epoll_pwait,     SYS_epoll_pwait2,
+      SYS_clone,         SYS_clone3,        SYS_execveat,        SYS_timerfd_create,
+      SYS_timer_create,  SYS_setitimer,     SYS_rt_sigtimedwait, SYS_rt_sigsuspend,
+      SYS_adjtimex,      SYS_clock_adjtime, SYS_clock_settime,   SYS_settimeofday,
+      SYS_times,         SYS_sysinfo};
+#ifdef SYS_pause
+  v.push_back(SYS_pause);
+#endif
 #ifdef SYS_time
   v.push_back(SYS_time);
 #endif
@@ -134,12 +147,21 @@ std::vector<sock_filter> build_filter(bool virtual_time,
     return static_cast<std::uint32_t>(offsetof(seccomp_data, args) + 8 * static_cast<unsigned>(i));
   };
   Assembler a;
+  // Another ABI (i386's int 0x80, x32) is not ours to serve: in wall-clock time it runs (its
+  // device calls reach the real machine and fail there); in virtual time its clock reads would
+  // not be the run's, so every such call is reported, and the run refused.
+  const char* foreign = virtual_time ? "notify" : "allow";
   a.stmt(BPF_LD | BPF_W | BPF_ABS, kArchOff);
-  a.jump(BPF_JEQ, kArch, "", "allow");
+  a.jump(BPF_JEQ, kArch, "", foreign);
   a.stmt(BPF_LD | BPF_W | BPF_ABS, kNr);
 #if defined(__x86_64__)
-  a.jump(BPF_JGE, 0x40000000U, "allow", "");  // the x32 ABI: not ours to serve
+  a.jump(BPF_JGE, 0x40000000U, foreign, "");
 #endif
+  // read and write first: the most frequent calls whose answer depends on their fd (the kernel's
+  // cache lets through without the filter only the calls whose answer never depends on their
+  // arguments, such as getpid).
+  a.jump(BPF_JEQ, SYS_read, "fd", "");
+  a.jump(BPF_JEQ, SYS_write, "fd", "");
   std::vector<std::uint32_t> opens{SYS_openat, SYS_openat2};
 #ifdef SYS_open
   opens.push_back(SYS_open);
@@ -147,6 +169,7 @@ std::vector<sock_filter> build_filter(bool virtual_time,
   for (const std::uint32_t nr : opens) a.jump(BPF_JEQ, nr, "notify", "");
   if (virtual_time) {
     for (const std::uint32_t nr : time_calls()) a.jump(BPF_JEQ, nr, "notify", "");
+    a.jump(BPF_JEQ, SYS_futex, "futex", "");
     a.jump(BPF_JEQ, SYS_execve, "execve", "");
     a.jump(BPF_JEQ, SYS_exit_group, "notify", "");  // the engine's last request, then the exit
   }
@@ -176,6 +199,17 @@ std::vector<sock_filter> build_filter(bool virtual_time,
   a.jump(BPF_JGE, kFirstFd, "", "allow");
   a.jump(BPF_JGE, kFdLimit, "allow", "notify");
   if (virtual_time) {
+    // futex: a wait with a timeout only (FUTEX_WAIT, FUTEX_WAIT_BITSET; arg 3 not NULL).
+    a.label("futex");
+    a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(1));
+    a.stmt(BPF_ALU | BPF_AND | BPF_K, FUTEX_CMD_MASK);
+    a.jump(BPF_JEQ, FUTEX_WAIT, "futex_timeout", "");
+    a.jump(BPF_JEQ, FUTEX_WAIT_BITSET, "futex_timeout", "allow");
+    a.label("futex_timeout");
+    a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(3));
+    a.jump(BPF_JEQ, 0, "", "notify");
+    a.stmt(BPF_LD | BPF_W | BPF_ABS, arg(3) + 4);
+    a.jump(BPF_JEQ, 0, "allow", "notify");
     a.label("execve");
     for (int i = 0; i < 3; ++i) {
       const auto value = first_exec[static_cast<std::size_t>(i)];
@@ -206,6 +240,32 @@ class TargetMemory final : public user::Memory {
 
   bool read(void* dst, const void* src, std::size_t n) override {
     if (n == 0) return true;
+    // One call's structures (i2c_rdwr_ioctl_data, its i2c_msg array, the bytes to write) are
+    // usually on one page of the program's stack: the first read takes up to 1 KiB of that page
+    // around it, and the next ones come from there (the program waits for this call, so its
+    // memory holds still, but for its other threads, whose writes race the kernel's reads too).
+    // Never past the page: a page is readable as a whole or not at all.
+    const auto at = reinterpret_cast<std::uintptr_t>(src);
+    if (at >= window_at_ && at - window_at_ + n <= window_.size() && n <= window_.size()) {
+      std::memcpy(dst, window_.data() + (at - window_at_), n);
+      return true;
+    }
+    if (n <= kWindow / 2) {
+      const std::uintptr_t page = at & ~std::uintptr_t{4095};
+      const std::uintptr_t from = std::max(page, at >= kWindow / 2 ? at - kWindow / 2 : 0);
+      const std::uintptr_t to = std::min(page + 4096, from + kWindow);
+      if (at + n <= to) {
+        std::array<std::uint8_t, kWindow> chunk{};
+        iovec local{chunk.data(), to - from};
+        iovec remote{reinterpret_cast<void*>(from), to - from};
+        if (::process_vm_readv(pid_, &local, 1, &remote, 1, 0) == static_cast<ssize_t>(to - from)) {
+          window_.assign(chunk.begin(), chunk.begin() + static_cast<std::ptrdiff_t>(to - from));
+          window_at_ = from;
+          std::memcpy(dst, window_.data() + (at - from), n);
+          return true;
+        }
+      }
+    }
     iovec local{dst, n};
     iovec remote{const_cast<void*>(src), n};
     const ssize_t got = ::process_vm_readv(pid_, &local, 1, &remote, 1, 0);
@@ -216,6 +276,7 @@ class TargetMemory final : public user::Memory {
   }
   bool write(void* dst, const void* src, std::size_t n) override {
     if (n == 0) return true;
+    window_.clear();  // (what it held may be what is written now)
     iovec local{const_cast<void*>(src), n};
     iovec remote{dst, n};
     const ssize_t put = ::process_vm_writev(pid_, &local, 1, &remote, 1, 0);
@@ -260,9 +321,12 @@ class TargetMemory final : public user::Memory {
     return r == static_cast<ssize_t>(n);  // EIO: an address not mapped, the kernel's EFAULT
   }
 
+  static constexpr std::size_t kWindow = 1024;
   pid_t pid_;
   int mem_ = -1;
   int failure_ = 0;
+  std::vector<std::uint8_t> window_;  ///< the program's memory at window_at_, read once
+  std::uintptr_t window_at_ = 0;
 };
 
 /// One byte with room for one fd (SCM_RIGHTS): how the listener goes from child to parent.
@@ -346,6 +410,30 @@ std::optional<int> i2c_bus_of(const std::string& path) {
   return n <= 255 ? std::optional<int>(n) : std::nullopt;
 }
 
+/// The signals `pid` blocks (SigBlk of /proc/PID/status).
+std::uint64_t blocked_signals(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.starts_with("SigBlk:")) return std::strtoull(line.c_str() + 7, nullptr, 16);
+  return 0;
+}
+
+/// times(2)'s CPU times of `pid` (utime, stime, cutime, cstime of /proc/PID/stat, in ticks).
+bool cpu_times(pid_t pid, tms& out) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');  // (the command name may hold spaces and parentheses)
+  if (close == std::string::npos) return false;
+  std::istringstream fields(text.substr(close + 2));
+  std::string skip;
+  for (int i = 3; i < 14; ++i) fields >> skip;  // state .. cmajflt
+  long long u = 0, s = 0, cu = 0, cs = 0;
+  if (!(fields >> u >> s >> cu >> cs)) return false;
+  out = {static_cast<clock_t>(u), static_cast<clock_t>(s), static_cast<clock_t>(cu),
+         static_cast<clock_t>(cs)};
+  return true;
+}
+
 std::string fd_path(pid_t pid, std::uint64_t fd) {
   return "/proc/" + std::to_string(pid) + "/fd/" + std::to_string(fd);
 }
@@ -373,6 +461,10 @@ Supervisor::~Supervisor() { stop(); }
 int Supervisor::install_in_child(int sock) const {
   // Virtual time: stopped after the exec, for after_exec() to hide the vDSO.
   if (virtual_time_ && ::ptrace(PTRACE_TRACEME, 0, nullptr, nullptr) != 0) return errno;
+#if defined(__x86_64__)
+  // rdtsc reads time no filter sees: in virtual time it faults (SIGSEGV) instead of answering.
+  if (virtual_time_) ::prctl(PR_SET_TSC, PR_TSC_SIGSEGV, 0, 0, 0);
+#endif
   if (::prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0) return errno;
   // WAIT_KILLABLE_RECV (Linux 5.19): once received, a call is not interrupted by a signal the
   // program handles, so a transfer is never made twice (the call restarted after its answer).
@@ -576,7 +668,8 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
   auto sleep = [&](std::int64_t deadline, std::uint64_t rem) {
     counts.sleeps = 1;
     if (clock.sleep_until(deadline)) return answer(0);
-    if (rem != 0) put(rem, to_timespec(std::max<std::int64_t>(0, deadline - clock.now())));
+    if (rem != 0 && !put(rem, to_timespec(std::max<std::int64_t>(0, deadline - clock.now()))))
+      return answer(-EFAULT);
     answer(-EINTR);
   };
   // What virtual time does not cover here: it runs, and the run is INVALID (never a verdict
@@ -590,10 +683,31 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
   auto read_timespec = [&](std::uint64_t at, timespec& t) {
     return memory.read(&t, reinterpret_cast<const void*>(at), sizeof t);
   };
+  // A wait for a signal with `mask` blocked: the next one is the run's stop. It is sent (then
+  // pending), and the real call runs and takes it under its own mask.
+  auto wait_for_signal = [&](std::uint64_t mask) {
+    clock.enter();
+    counts.sleeps = 1;
+    clock.wait_for_signal(mask);
+    run_as_is();
+  };
+  if (static_cast<pid_t>(n.pid) != target_) {
+    // A thread or process it started (refused when it began): its calls run as they are, off
+    // the run's clock.
+    if (nr == SYS_exit_group)
+      run_as_is();
+    else
+      refuse("makes a clock or wait call from a second thread or process");
+    return true;
+  }
   if (nr == SYS_clock_gettime) {
     const ClockKind kind = classify(static_cast<clockid_t>(args[0]));
     if (kind == ClockKind::kReal) {
-      run_as_is();  // a CPU-time clock stays real (as under the preload)
+      // A CPU-time clock stays real (as under the preload), and the report says so.
+      counts.notes.emplace_back(
+          "virtual time: the program reads a CPU-time clock, which stays real: what it does with "
+          "it depends on this host");
+      run_as_is();
     } else {
       clock.enter();
       counts.clock_reads = 1;
@@ -621,8 +735,13 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
         plain ? ClockKind::kMonotonic : classify(static_cast<clockid_t>(args[0]));
     const bool absolute = !plain && (args[1] & TIMER_ABSTIME) != 0;
     timespec req{};
-    if (kind == ClockKind::kReal) {
+    const auto id = static_cast<clockid_t>(args[0]);
+    const bool cpu_clock =
+        id == CLOCK_PROCESS_CPUTIME_ID || id == CLOCK_THREAD_CPUTIME_ID || id < 0;
+    if (kind == ClockKind::kReal && cpu_clock) {
       refuse("sleeps on a CPU-time clock (clock_nanosleep)");
+    } else if (kind == ClockKind::kReal) {
+      run_as_is();  // not a clock (the kernel says EINVAL)
     } else if (!read_timespec(plain ? args[0] : args[2], req)) {
       answer(-EFAULT);
     } else if (!valid_interval(req)) {
@@ -640,6 +759,8 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
       nr == SYS_pselect6) {
     // select(0, NULL, NULL, NULL, &t) is a sleep; a wait on files with a timeout is not served.
     const bool is_pselect = nr == SYS_pselect6;
+    const bool no_files =
+        static_cast<int>(args[0]) == 0 || (args[1] == 0 && args[2] == 0 && args[3] == 0);
     timespec t{};
     bool have = args[4] != 0;
     if (have && !is_pselect) {
@@ -654,7 +775,9 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
       answer(-EFAULT);
     } else if (have && t.tv_sec == 0 && t.tv_nsec == 0) {
       run_as_is();  // a poll of the files: no time passes
-    } else if (static_cast<int>(args[0]) == 0 && have) {
+    } else if (no_files && !have) {
+      wait_for_signal(blocked_signals(target_));  // select(0, NULL, NULL, NULL, NULL): pause()
+    } else if (no_files) {
       if (!valid_interval(t)) {
         answer(-EINVAL);
       } else {
@@ -694,6 +817,8 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
       answer(-EINVAL);
     } else if (ns == 0) {
       run_as_is();
+    } else if (args[1] == 0 && ns < 0) {
+      wait_for_signal(blocked_signals(target_));  // poll(NULL, 0, -1): pause()
     } else if (args[1] == 0 && ns > 0) {
       clock.enter();
       counts.sleeps = 1;
@@ -731,6 +856,99 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
         counts.error = "the engine's last request at the program's exit: " + error;
     }
     run_as_is();
+  } else if (nr == SYS_futex) {
+    // (only a wait with a timeout reaches here) One thread: nothing else can wake it, so it is a
+    // sleep to its timeout, unless the word has changed (EAGAIN).
+    const auto op = static_cast<int>(args[1]);
+    std::uint32_t word = 0;
+    timespec t{};
+    if (!memory.read(&word, reinterpret_cast<const void*>(args[0]), sizeof word) ||
+        !read_timespec(args[3], t)) {
+      answer(-EFAULT);
+    } else if (word != static_cast<std::uint32_t>(args[2])) {
+      answer(-EAGAIN);
+    } else if (!valid_interval(t)) {
+      answer(-EINVAL);
+    } else {
+      clock.enter();
+      const bool absolute = (op & FUTEX_CMD_MASK) == FUTEX_WAIT_BITSET;
+      const ClockKind kind =
+          (op & FUTEX_CLOCK_REALTIME) != 0 ? ClockKind::kRealtime : ClockKind::kMonotonic;
+      const std::int64_t deadline =
+          absolute ? clock.engine_time(kind, to_ns(t)) : clock.now() + to_ns(t);
+      counts.sleeps = 1;
+      answer(clock.sleep_until(deadline) ? -ETIMEDOUT : -EINTR);
+    }
+  } else if (nr == SYS_rt_sigsuspend
+#ifdef SYS_pause
+             || nr == SYS_pause
+#endif
+  ) {
+    std::uint64_t mask = 0;
+    bool ok = true;
+    if (nr == SYS_rt_sigsuspend)
+      ok = memory.read(&mask, reinterpret_cast<const void*>(args[0]), sizeof mask);
+    else
+      mask = blocked_signals(target_);
+    if (!ok)
+      answer(-EFAULT);
+    else
+      wait_for_signal(mask);
+  } else if (nr == SYS_rt_sigtimedwait) {
+    refuse("waits for signals (sigwaitinfo, sigtimedwait)");
+  } else if (nr == SYS_adjtimex || nr == SYS_clock_adjtime) {
+    // Reading the kernel's clock state (ntp_gettime): served, with the run's time in it.
+    // Changing it: refused, and not made.
+    const bool by_id = nr == SYS_clock_adjtime;
+    const std::uint64_t at = by_id ? args[1] : args[0];
+    timex tx{};
+    if (by_id && static_cast<clockid_t>(args[0]) != CLOCK_REALTIME) {
+      refuse("reads or adjusts a clock other than CLOCK_REALTIME (clock_adjtime)");
+    } else if (!memory.read(&tx, reinterpret_cast<const void*>(at), sizeof tx)) {
+      answer(-EFAULT);
+    } else if (tx.modes != 0) {
+      counts.refused =
+          "under the seccomp bridge in virtual time, the program adjusts the clock "
+          "(adjtimex); it was answered EPERM; run it with --time wall";
+      answer(-EPERM);
+    } else {
+      timex now{};
+      const int state = ::adjtimex(&now);
+      clock.enter();
+      counts.clock_reads = 1;
+      const std::int64_t ns = clock.reading(ClockKind::kRealtime);
+      now.time.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+      now.time.tv_usec = static_cast<suseconds_t>(
+          (now.status & STA_NANO) != 0 ? ns % 1'000'000'000 : (ns % 1'000'000'000) / 1000);
+      answer(state < 0 ? -errno : (put(at, now) ? state : -EFAULT));
+    }
+  } else if (nr == SYS_clock_settime || nr == SYS_settimeofday) {
+    counts.refused =
+        "under the seccomp bridge in virtual time, the program sets the clock; it "
+        "was answered EPERM; run it with --time wall";
+    answer(-EPERM);
+  } else if (nr == SYS_times) {
+    // Its value is the ticks since boot (the run's monotonic clock); the CPU times stay real.
+    clock.enter();
+    counts.clock_reads = 1;
+    const long hz = ::sysconf(_SC_CLK_TCK);
+    const auto ticks =
+        static_cast<clock_t>(clock.reading(ClockKind::kMonotonic) / (1'000'000'000 / hz));
+    tms t{};
+    if (args[0] == 0 || (cpu_times(target_, t) && put(args[0], t)))
+      answer(ticks);
+    else
+      answer(-EFAULT);
+  } else if (nr == SYS_sysinfo) {
+    struct sysinfo si {};
+    if (::sysinfo(&si) != 0) {
+      answer(-errno);
+    } else {
+      clock.enter();
+      counts.clock_reads = 1;
+      si.uptime = static_cast<long>(clock.reading(ClockKind::kMonotonic) / 1'000'000'000);
+      answer(put(args[0], si) ? 0 : -EFAULT);
+    }
   } else if (nr == SYS_execve || nr == SYS_execveat) {  // (not the one that started it)
     refuse("execs a new program (which would read the clocks through its vDSO)");
   } else if (nr == SYS_timerfd_create || nr == SYS_timer_create || nr == SYS_setitimer
@@ -814,7 +1032,18 @@ void Supervisor::handle(const void* raw) {
 #ifdef SYS_open
   is_open = is_open || nr == SYS_open;
 #endif
-  if (is_open) {
+  bool foreign = n.data.arch != kArch;
+#if defined(__x86_64__)
+  foreign = foreign || nr >= 0x40000000;
+#endif
+  if (foreign) {
+    // (virtual time only: the filter lets them run in wall-clock time)
+    counts.refused =
+        "under the seccomp bridge in virtual time, the program made a system call of another ABI "
+        "(i386's int 0x80, or x32), whose clock reads and waits are not the run's; run it with "
+        "--time wall";
+    run_as_is();
+  } else if (is_open) {
 #ifdef SYS_open
     const bool plain = nr == SYS_open;
 #else
@@ -1020,6 +1249,11 @@ void Supervisor::handle(const void* raw) {
     run_as_is();  // (not in the filter)
   }
 
+  if (memory.failure() != 0 && memory.failure() != ESRCH && counts.refused.empty())
+    counts.refused = "the seccomp bridge cannot read the controller's memory (pid " +
+                     std::to_string(pid) + "): " + std::strerror(memory.failure()) +
+                     " (a program that made itself undumpable, prctl(PR_SET_DUMPABLE, 0), or "
+                     "one of another user); its device calls failed with EIO";
   const std::lock_guard lock(mutex_);
   report_.notifications += counts.notifications;
   report_.continued += counts.continued;
@@ -1035,13 +1269,19 @@ void Supervisor::handle(const void* raw) {
   report_.sleeps += counts.sleeps;
   if (clock_ && clock_->stops().size() != report_.stop_signals.size())
     report_.stop_signals = clock_->stops();
-  if (!counts.refused.empty() && report_.refused.empty()) report_.refused = counts.refused;
+  for (auto& note : counts.notes)
+    if (std::find(report_.notes.begin(), report_.notes.end(), note) == report_.notes.end())
+      report_.notes.push_back(std::move(note));
+  if (!counts.refused.empty() && report_.refused.empty()) {
+    report_.refused = counts.refused;
+    // The engine records it too, as the preload's refusal: a served run's verdict is INVALID.
+    protocol::wire::Frame request{
+        0, protocol::wire::Note{protocol::wire::kServerClock, "refused", report_.refused}};
+    protocol::wire::Frame reply;
+    std::string error;
+    transport_.call(request, reply, std::chrono::milliseconds(2000), error);
+  }
   if (!counts.error.empty() && report_.error.empty()) report_.error = counts.error;
-  if (memory.failure() != 0 && memory.failure() != ESRCH && report_.refused.empty())
-    report_.refused = "the seccomp bridge cannot read the controller's memory (pid " +
-                      std::to_string(pid) + "): " + std::strerror(memory.failure()) +
-                      " (a program that made itself undumpable, prctl(PR_SET_DUMPABLE, 0), or "
-                      "one of another user); its device calls failed with EIO";
 }
 
 }  // namespace hil::bridge::seccomp

@@ -59,6 +59,8 @@ struct Report {
   bool virtual_time = false;
   std::uint64_t clock_reads = 0, sleeps = 0;
   std::vector<std::pair<int, std::int64_t>> stop_signals;
+  /// What makes the run depend on this host without failing it (a CPU-time clock read).
+  std::vector<std::string> notes;
   /// SECCOMP_FILTER_FLAG_WAIT_KILLABLE_RECV took (Linux >= 5.19): a call the supervisor has taken
   /// is not interrupted by a handled signal (else it may be made twice, docs/seccomp.md).
   bool killable_wait = false;

@@ -4,14 +4,17 @@
 #include <elf.h>
 #include <signal.h>
 #include <sys/ptrace.h>
+#include <sys/syscall.h>
 #include <sys/uio.h>
 #include <sys/user.h>
+#include <sys/wait.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <vector>
 
 namespace hil::bridge::seccomp {
 
@@ -36,6 +39,80 @@ std::int64_t real_monotonic_ns() {
   ::clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
+
+#if defined(__x86_64__)
+/// The vDSO's and its data's mappings in `pid` ([vdso], [vvar], [vvar_vclock]).
+std::vector<std::pair<std::uint64_t, std::uint64_t>> special_mappings(pid_t pid) {
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> out;
+  std::ifstream maps("/proc/" + std::to_string(pid) + "/maps");
+  for (std::string line; std::getline(maps, line);) {
+    if (!line.ends_with("[vdso]") && !line.ends_with("[vvar]") && !line.ends_with("[vvar_vclock]"))
+      continue;
+    char* end = nullptr;
+    const std::uint64_t from = std::strtoull(line.c_str(), &end, 16);
+    const std::uint64_t to = std::strtoull(end + 1, nullptr, 16);
+    out.emplace_back(from, to);
+  }
+  return out;
+}
+
+/// Makes the stopped `pid` unmap the vDSO and its data: a `syscall` instruction put at its
+/// instruction pointer for one step per mapping, then its code and registers as they were. The
+/// C libraries' signal returns do not use the vDSO on x86_64 (they give SA_RESTORER).
+int unmap_vdso(pid_t pid, const user_regs_struct& at_exec, std::string& error) {
+  const auto maps = special_mappings(pid);
+  if (maps.empty()) return 0;
+  const std::uint64_t ip = at_exec.rip;
+  errno = 0;
+  const long code = ::ptrace(PTRACE_PEEKTEXT, pid, reinterpret_cast<void*>(ip), nullptr);
+  if (errno != 0) {
+    error = std::string("PTRACE_PEEKTEXT: ") + std::strerror(errno);
+    return errno;
+  }
+  constexpr long kSyscall = 0x050f;  // 0f 05
+  const long patched = static_cast<long>((static_cast<unsigned long>(code) & ~0xFFFFUL) | kSyscall);
+  int rc = 0;
+  if (::ptrace(PTRACE_POKETEXT, pid, reinterpret_cast<void*>(ip),
+               reinterpret_cast<void*>(patched)) != 0) {
+    error = std::string("PTRACE_POKETEXT: ") + std::strerror(errno);
+    return errno;
+  }
+  for (const auto& [from, to] : maps) {
+    user_regs_struct r = at_exec;
+    r.orig_rax = static_cast<std::uint64_t>(-1);
+    r.rax = SYS_munmap;
+    r.rdi = from;
+    r.rsi = to - from;
+    r.rip = ip;
+    iovec io{&r, sizeof r};
+    int status = 0;
+    if (::ptrace(PTRACE_SETREGSET, pid, reinterpret_cast<void*>(NT_PRSTATUS), &io) != 0 ||
+        ::ptrace(PTRACE_SINGLESTEP, pid, nullptr, nullptr) != 0 ||
+        ::waitpid(pid, &status, __WALL) != pid || !WIFSTOPPED(status) ||
+        ::ptrace(PTRACE_GETREGSET, pid, reinterpret_cast<void*>(NT_PRSTATUS), &io) != 0) {
+      error = std::string("the vDSO's munmap in the program: ") + std::strerror(errno);
+      rc = errno != 0 ? errno : EIO;
+      break;
+    }
+    if (r.rax != 0) {
+      error = std::string("the vDSO's munmap in the program: ") +
+              std::strerror(static_cast<int>(-static_cast<long>(r.rax)));
+      rc = EIO;
+      break;
+    }
+  }
+  // As it was: its code, and its registers at the exec.
+  user_regs_struct r = at_exec;
+  iovec io{&r, sizeof r};
+  if (::ptrace(PTRACE_POKETEXT, pid, reinterpret_cast<void*>(ip), reinterpret_cast<void*>(code)) !=
+          0 ||
+      ::ptrace(PTRACE_SETREGSET, pid, reinterpret_cast<void*>(NT_PRSTATUS), &io) != 0) {
+    error = std::string("restoring the program after the vDSO's munmap: ") + std::strerror(errno);
+    return errno;
+  }
+  return rc;
+}
+#endif
 
 }  // namespace
 
@@ -66,24 +143,31 @@ int hide_vdso(pid_t pid, std::string& error) {
       return EIO;
     }
   }
-  for (int i = 0; i < 256; ++i, at += 16) {
+  bool ended = false;
+  for (int i = 0; i < 256 && !ended; ++i, at += 16) {
     std::uint64_t type = 0;
     if (!peek(pid, at, type)) break;
-    if (type == AT_NULL) return 0;  // no vDSO (a kernel booted with vdso=0): nothing to hide
-    if (type == AT_SYSINFO_EHDR) {
-      if (!poke(pid, at, AT_IGNORE)) {
-        const int e = errno;
-        error = std::string("cannot write the program's auxiliary vector: ") + std::strerror(e);
-        return e;
-      }
-      return 0;
+    ended = type == AT_NULL;  // (no AT_SYSINFO_EHDR: a kernel booted with vdso=0)
+    if (type == AT_SYSINFO_EHDR && !poke(pid, at, AT_IGNORE)) {
+      const int e = errno;
+      error = std::string("cannot write the program's auxiliary vector: ") + std::strerror(e);
+      return e;
     }
   }
-  error = "the program's auxiliary vector has no end";
-  return EIO;
+  if (!ended) {
+    error = "the program's auxiliary vector has no end";
+    return EIO;
+  }
+#if defined(__x86_64__)
+  // Gone, not only unnamed: a program that looks for it in /proc/self/maps (or takes its address
+  // from /proc/self/auxv, which keeps the kernel's copy) finds nothing to call.
+  return unmap_vdso(pid, regs, error);
+#else
+  return 0;  // (aarch64's signal return goes through the vDSO: it stays, unnamed)
+#endif
 }
 
-Disposition disposition(pid_t pid, int sig) {
+Disposition disposition(pid_t pid, int sig, const std::uint64_t* blocked_instead) {
   std::ifstream status("/proc/" + std::to_string(pid) + "/status");
   std::string line;
   std::uint64_t blocked = 0, ignored = 0, caught = 0;
@@ -95,6 +179,7 @@ Disposition disposition(pid_t pid, int sig) {
     mask("SigIgn:", ignored);
     mask("SigCgt:", caught);
   }
+  if (blocked_instead != nullptr) blocked = *blocked_instead;
   const std::uint64_t bit = std::uint64_t{1} << (sig - 1);
   if ((blocked & bit) != 0) return Disposition::kBlocked;
   if ((ignored & bit) != 0) return Disposition::kIgnored;
@@ -130,21 +215,22 @@ void TargetClock::send_due() {
   }
 }
 
-bool TargetClock::sleep_until(std::int64_t deadline) {
+bool TargetClock::wait(std::int64_t deadline, const std::uint64_t* blocked) {
   for (;;) {
     const std::int64_t stop = clock_.next_stop();
     if (deadline < stop) {
       clock_.advance_to(deadline);
       return true;
     }
+    if (stop == kNever) return false;  // (the SIGKILL has been sent)
     clock_.advance_to(stop);
     const int sig = clock_.take_due_signal();
     if (sig == 0) continue;
     stops_.emplace_back(sig, clock_.now());
     ::kill(pid_, sig);
-    // A handler runs when the sleep returns: EINTR (nanosleep is never restarted). A default
-    // action ends the program. An ignored or blocked signal lets it sleep on, to the next stop.
-    const Disposition d = disposition(pid_, sig);
+    // A handler runs when the wait returns: EINTR (a sleep is never restarted). A default
+    // action ends the program. An ignored or blocked signal lets it wait on, to the next stop.
+    const Disposition d = disposition(pid_, sig, blocked);
     if (sig == SIGKILL || d == Disposition::kCaught || d == Disposition::kDefault) return false;
   }
 }

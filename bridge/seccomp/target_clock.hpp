@@ -27,9 +27,10 @@ namespace hil::bridge::seccomp {
 /// errno, with `error` saying what failed. The caller detaches.
 int hide_vdso(pid_t pid, std::string& error);
 
-/// What a signal sent to `pid` would do now (from /proc/PID/status).
+/// What a signal sent to `pid` would do now (from /proc/PID/status), or with `blocked_instead`
+/// as its mask of blocked signals (a sigsuspend's).
 enum class Disposition { kDefault, kIgnored, kCaught, kBlocked };
-Disposition disposition(pid_t pid, int sig);
+Disposition disposition(pid_t pid, int sig, const std::uint64_t* blocked_instead = nullptr);
 
 /// The program's clock: a Transport that stamps its device requests (as the preload's runtime
 /// does) over the engine connection `base`, and the clock reads and sleeps the supervisor serves.
@@ -53,7 +54,11 @@ class TargetClock final : public Transport {
   [[nodiscard]] std::int64_t now() const { return clock_.now(); }
   /// A sleep until engine time `deadline`: time moves there, unless a stop signal the program
   /// catches comes first (then false: the sleep is interrupted, EINTR, at that time).
-  bool sleep_until(std::int64_t deadline);
+  bool sleep_until(std::int64_t deadline) { return wait(deadline, nullptr); }
+  /// A wait for a signal (pause, sigsuspend with `blocked` as its mask): time moves to the run's
+  /// stop signals, each sent, until one the program would take (catch, or die of) under that
+  /// mask (SIGKILL at the latest).
+  void wait_for_signal(std::uint64_t blocked) { wait(kNever, &blocked); }
   /// The run's stop signals sent so far: (signal, engine time).
   [[nodiscard]] const std::vector<std::pair<int, std::int64_t>>& stops() const { return stops_; }
   /// The last engine request at the program's end (the preload's finalize: the World runs to
@@ -62,6 +67,9 @@ class TargetClock final : public Transport {
 
  private:
   void send_due();
+  /// Time moves to `deadline` (true), or to the first stop signal the program takes, with
+  /// `blocked` (nullptr: its own mask) as its blocked signals (false).
+  bool wait(std::int64_t deadline, const std::uint64_t* blocked);
 
   Transport& base_;
   VirtualClock clock_;

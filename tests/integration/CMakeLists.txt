@@ -30,6 +30,8 @@ target_link_options(balance_pid_static PRIVATE -static)
 add_executable(balance_pid_raw ${PROJECT_SOURCE_DIR}/examples/controllers/balance_pid/balance_pid.c)
 target_compile_options(balance_pid_raw PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/raw_syscalls.h)
 target_link_libraries(balance_pid_raw PRIVATE m)
+add_executable(seccomp_vtime_probe_static seccomp_vtime_probe.c)
+target_link_options(seccomp_vtime_probe_static PRIVATE -static)
 add_executable(seccomp_probe_static seccomp_probe.c)
 target_link_libraries(seccomp_probe_static PRIVATE pthread)
 target_link_options(seccomp_probe_static PRIVATE -static)
@@ -40,6 +42,7 @@ foreach(probe seccomp_probe_static seccomp_probe_raw)
   target_compile_options(${probe} PRIVATE -Wno-stringop-overflow)  # bad pointers on purpose
 endforeach()
 set_target_properties(i2c_errno_probe_static balance_pid_static balance_pid_raw seccomp_probe_static
+  seccomp_vtime_probe_static
   seccomp_probe_raw PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 # musl (Debian's musl-tools): its own headers, plus the kernel's UAPI folders only.
 find_program(HIL_MUSL_GCC musl-gcc)

@@ -15,6 +15,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/ioctl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <sys/syscall.h>
 #include <sys/sysmacros.h>
@@ -138,6 +139,39 @@ int main(int argc, char** argv) {
   errno = 0;
   check(READ(fd, (void*)8, 1) < 0 && errno == EFAULT, "read into a bad pointer: EFAULT",
         strerror(errno));
+
+  // At a page's edge (the bridge reads the program's memory a page at a time): the call's
+  // structures in the last bytes of a page are read; an i2c_msg array running into an unmapped
+  // page is EFAULT, as the kernel's copy_from_user says.
+  {
+    char* two = mmap(NULL, 8192, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    munmap(two + 4096, 4096);
+    unsigned char* reg = (unsigned char*)two + 4096 - 2 * sizeof(struct i2c_msg) -
+                         sizeof(struct i2c_rdwr_ioctl_data) - 1;
+    unsigned char* value = (unsigned char*)two;
+    *reg = 13;
+    *value = 0;
+    struct i2c_msg* msgs = (struct i2c_msg*)(two + 4096 - 2 * sizeof(struct i2c_msg));
+    msgs[0] = (struct i2c_msg){.addr = 0x58, .flags = 0, .len = 1, .buf = reg};
+    msgs[1] = (struct i2c_msg){.addr = 0x58, .flags = I2C_M_RD, .len = 1, .buf = value};
+    struct i2c_rdwr_ioctl_data* data =
+        (struct i2c_rdwr_ioctl_data*)(two + 4096 - 2 * sizeof(struct i2c_msg) - sizeof *data);
+    data->msgs = msgs;
+    data->nmsgs = 2;
+    const int ok = IOCTL(fd, I2C_RDWR, data);
+    snprintf(detail, sizeof detail, "rc=%d value=%u errno=%s", ok, *value, strerror(errno));
+    check(ok == 2 && *value == 1, "I2C_RDWR with everything in a page's last bytes", detail);
+    msgs = (struct i2c_msg*)(two + 4096 - sizeof(struct i2c_msg));  // the second one is unmapped
+    msgs[0] = (struct i2c_msg){.addr = 0x58, .flags = 0, .len = 1, .buf = reg};
+    data = (struct i2c_rdwr_ioctl_data*)(two + 64);
+    data->msgs = msgs;
+    data->nmsgs = 2;
+    errno = 0;
+    const int cut = IOCTL(fd, I2C_RDWR, data);
+    check(cut < 0 && errno == EFAULT, "I2C_RDWR with its msgs running off the page: EFAULT",
+          strerror(errno));
+    munmap(two, 4096);
+  }
 
   // dup shares the file, so its I2C_SLAVE address too.
   const int d = DUP(fd);

@@ -12,7 +12,7 @@ import subprocess
 import tempfile
 import unittest
 
-from hil_harness import BENCH, BIN, HIL, SRC, Emulator
+from hil_harness import BENCH, BIN, HIL, SRC, Emulator, wait_connectable
 from test_verdict import wait_gone
 from test_virtual_time import digests
 
@@ -174,6 +174,55 @@ class SeccompRunTest(unittest.TestCase):
         self.assertEqual(s["verdict"]["how"], "did_not_stop", s["verdict"])
         self.assertEqual([(x["signal"], x["t_s"]) for x in s["bridge"]["stop_signals"]],
                          [("SIGINT", 5.0), ("SIGTERM", 7.0), ("SIGKILL", 8.0)])
+
+    def test_virtual_time_serves_every_clock_a_static_program_reads_to_the_nanosecond(self):
+        probe = ["seccomp_vtime_probe_static", "--cost-ns", "2000"]  # probe.toml: 2 us per call
+        r, s = self.hil_run(PROBE, probe, name="clocks")
+        self.assert_seccomp_pass(r, s)
+        self.assertEqual(lines(r.stdout, "^not ok"), [], r.stdout)
+        self.assertIn("0 failure(s)", r.stdout)
+        for name in ("no vDSO", "nanosleep(1 ms)", "futex wait, 1 ms timeout", "select(1, no sets, 1 ms)",
+                     "ntp_gettime", "times()", "sysinfo", "clock_nanosleep on clock 99"):
+            self.assertIn("ok " + name, r.stdout)
+        self.assertEqual(s["bridge"]["notes"], ["virtual time: the program reads a CPU-time clock, which stays "
+                                                "real: what it does with it depends on this host"])
+        # Changing the clock (even to what it is) is answered EPERM and makes the run INVALID.
+        r, s = self.hil_run(PROBE, probe + ["--then", "adjust"], name="adjust")
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        self.assertIn("adjtimex(ADJ_STATUS): -1 Operation not permitted", r.stdout)
+        self.assertIn("adjusts the clock (adjtimex)", s["bridge"]["refused"])
+        self.assertEqual(s["verdict"]["result"], "INVALID")
+
+    def test_virtual_time_a_program_that_waits_for_its_stop_signal_gets_it_at_the_run_end(self):
+        for how in ("pause", "sigsuspend"):
+            with self.subTest(how=how):
+                r, s = self.hil_run(PROBE, ["seccomp_vtime_probe_static", "--cost-ns", "2000", "--then", how],
+                                    name=how)
+                self.assert_seccomp_pass(r, s)
+                self.assertEqual([(x["signal"], x["t_s"]) for x in s["bridge"]["stop_signals"]], [("SIGINT", 5.0)])
+                self.assertIn("stopped at ", r.stdout)  # (it returned from its wait, and exited 0)
+
+    def test_a_refusal_under_hil_exec_makes_the_served_run_invalid(self):
+        out = os.path.join(self.tmp.name, "served")
+        sock = os.path.join(self.tmp.name, "s.sock")
+        server = subprocess.Popen([HIL, "--log-level", "warn", "serve", PROBE, "--listen", "unix:" + sock,
+                                   "--run-dir", out], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            wait_connectable("unix:" + sock)
+            c = subprocess.run([HIL, "exec", "--connect", "unix:" + sock, "--",
+                                os.path.join(BIN, "seccomp_vtime_probe_static"), "--cost-ns", "2000", "--then",
+                                "adjust"], capture_output=True, text=True, timeout=120)
+            self.assertEqual(c.returncode, 3, c.stdout + c.stderr)
+            self.assertIn("hil exec: the seccomp bridge refused: ", c.stderr)
+            stdout, stderr = server.communicate(timeout=60)
+        finally:
+            if server.poll() is None:
+                server.kill()
+        self.assertEqual(server.returncode, 2, stdout + stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            verdict = json.load(f)["verdict"]
+        self.assertEqual((verdict["result"], verdict["how"]), ("INVALID", "refused"), verdict)
+        self.assertIn("adjusts the clock (adjtimex)", verdict["why"])
 
     def test_virtual_time_refuses_what_one_clock_cannot_serve(self):
         # A thread or a process, an exec (its new image would read the vDSO), a timer: INVALID,
