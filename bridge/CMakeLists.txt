@@ -5,7 +5,7 @@ target_include_directories(hil_bridge_transport PUBLIC ${HIL_BRIDGE_ROOT})
 target_link_libraries(hil_bridge_transport PUBLIC hil::protocol)
 set_target_properties(hil_bridge_transport PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(hil_i2c_session STATIC preload/i2c_session.cpp preload/user_memory.cpp)
+add_library(hil_i2c_session STATIC preload/i2c_session.cpp preload/user_memory.cpp preload/i2c_path.cpp)
 target_link_libraries(hil_i2c_session PUBLIC hil::bridge_transport)
 set_target_properties(hil_i2c_session PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -51,6 +51,7 @@
 #include <vector>
 
 #include "bridge/preload/i2c_dev_stat.hpp"
+#include "bridge/preload/i2c_path.hpp"
 #include "bridge/preload/i2c_session.hpp"
 #include "bridge/preload/preload_runtime.hpp"
 #include "bridge/preload/real_sync.hpp"
@@ -132,54 +133,52 @@ bool empty_path(int flags, const char* path) {
   return (flags & AT_EMPTY_PATH) != 0 && user::string(path, text, 1) && text.empty();
 }
 
-/// The absolute, lexically normal form of `path` opened relative to `dirfd`.
-std::string absolute_path(int dirfd, const char* path) {
-  std::filesystem::path p(path);
-  if (p.is_relative()) {
-    std::error_code ec;
-    std::filesystem::path base;
-    if (dirfd == AT_FDCWD) {
-      base = std::filesystem::current_path(ec);
-    } else {
-      base = std::filesystem::read_symlink("/proc/self/fd/" + std::to_string(dirfd), ec);
-    }
-    if (ec) return path;
-    p = base / p;
-  }
-  return p.lexically_normal().string();
-}
-
 /// N if `path` (relative to `dirfd`) names /dev/i2c-N, as the kernel's path walk would:
-/// "/dev//i2c-1" and "i2c-1" in /dev do, "/dev/i2c-01" does not.
-std::optional<int> i2c_bus_number(int dirfd, const char* path) {
+/// "/dev//i2c-1", "//dev/i2c-1", "i2c-1" in /dev, an alias in /dev (a udev rule's /dev/imu ->
+/// i2c-1) and a symbolic link anywhere that ends there do; "/dev/i2c-01" does not.
+/// `follow_last`: false for lstat, which looks at a last-component link itself.
+std::optional<int> i2c_bus_number(int dirfd, const char* path, bool follow_last) {
   // The program's pointer may be bad (the real call then says EFAULT): read it as the kernel would.
   std::string text;
-  if (!user::string(launder(path), text, PATH_MAX)) return std::nullopt;
-  // The cheap test first: every call of open() comes here.
-  if (text[0] == '/' && text.rfind("/dev/", 0) != 0) return std::nullopt;
-  if (text[0] != '/' && text.find("i2c-") == std::string::npos) return std::nullopt;
-  std::string full = absolute_path(dirfd, text.c_str());
-  // An alias in /dev (a udev rule's /dev/imu -> i2c-1) is the bus it points to.
-  for (int hop = 0; hop < 8 && full.rfind("/dev/i2c-", 0) != 0 && full.rfind("/dev/", 0) == 0;
-       ++hop) {
-    // (the system call itself: std::filesystem would lstat, which is ours)
-    char buf[PATH_MAX];
-    const long n = ::syscall(SYS_readlinkat, AT_FDCWD, full.c_str(), buf, sizeof buf);
-    if (n <= 0 || n >= static_cast<long>(sizeof buf)) break;
-    const std::filesystem::path target(std::string(buf, static_cast<std::size_t>(n)));
-    full = (target.is_absolute() ? target : std::filesystem::path(full).parent_path() / target)
-               .lexically_normal()
-               .string();
+  if (!user::string(launder(path), text, PATH_MAX) || text.empty()) return std::nullopt;
+  struct KeepErrno {  // (the looks below are ours, not the program's call)
+    int saved = errno;
+    ~KeepErrno() { errno = saved; }
+  } keep;
+  // The cheap test first: every call of open() comes here. A path that does not spell /dev or
+  // i2c- can still reach the bus through a symbolic link; then its target is a character device
+  // of major 89 (a machine with the real bus) or missing (one without): only such a path is
+  // walked (one stat more for the other opens of a program that are not under /dev).
+  const bool spelled =
+      text[0] == '/' ? text.rfind("/dev/", 0) == 0 : text.find("i2c-") != std::string::npos;
+  if (!spelled) {
+    struct stat st {};
+    const long r =
+        ::syscall(SYS_newfstatat, dirfd, text.c_str(), &st, follow_last ? 0 : AT_SYMLINK_NOFOLLOW);
+    const bool maybe = r != 0 ? errno == ENOENT : S_ISCHR(st.st_mode) && major(st.st_rdev) == 89;
+    if (!maybe) return std::nullopt;
   }
-  if (full.rfind("/dev/i2c-", 0) != 0) return std::nullopt;
-  const char* p = full.c_str() + 9;
-  if (*p == '\0' || (p[0] == '0' && p[1] != '\0')) return std::nullopt;
-  int n = 0;
-  for (; *p != '\0'; ++p) {
-    if (*p < '0' || *p > '9' || n > 1000) return std::nullopt;
-    n = n * 10 + (*p - '0');
+  std::string base = "/";
+  if (text[0] != '/') {
+    base = read_link(dirfd == AT_FDCWD ? std::string("/proc/self/cwd")
+                                       : "/proc/self/fd/" + std::to_string(dirfd));
+    if (base.empty() || base[0] != '/') return std::nullopt;
   }
-  return n;
+  bool trailing_slash = false;
+  std::string full;
+  if (follow_last) {
+    full = resolve_path("", base, text, trailing_slash).value_or(text);
+  } else {
+    // lstat: the directories on the way resolved, the last component as it is.
+    const auto slash = text.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : text.substr(0, slash + 1);
+    const auto parent = resolve_path("", base, dir, trailing_slash);
+    if (!parent) return std::nullopt;
+    full = (*parent == "/" ? "" : *parent) + "/" +
+           text.substr(slash == std::string::npos ? 0 : slash + 1);
+  }
+  if (trailing_slash) return std::nullopt;  // (the real call says ENOTDIR)
+  return i2c_bus_of(full);
 }
 
 enum : int { kNotOurs = -2 };
@@ -210,7 +209,7 @@ int open_declared_bus(State& s, int n, int flags);
 
 /// Opens an emulated bus: fd >= 0, -1 with errno set, or kNotOurs.
 int open_bus(int dirfd, const char* path, int flags) {
-  const auto n = i2c_bus_number(dirfd, path);
+  const auto n = i2c_bus_number(dirfd, path, (flags & O_NOFOLLOW) == 0);
   if (!n || !configured()) return kNotOurs;
   {
     State& s = state();
@@ -394,9 +393,9 @@ enum : int { kRealPath = -1, kNoSuchBus = -3 };
 
 /// The bus `path` (relative to `dirfd`) is; kNoSuchBus for a /dev/i2c-N the rig does not
 /// declare; kRealPath if not a bus path at all (then the real call answers).
-int bus_of_path(int dirfd, const char* path) {
+int bus_of_path(int dirfd, const char* path, bool follow_last = true) {
   if (t_in_runtime) return kRealPath;
-  const auto n = i2c_bus_number(dirfd, path);
+  const auto n = i2c_bus_number(dirfd, path, follow_last);
   if (!n || !configured()) return kRealPath;
   const auto* hello = engine_hello();
   if (hello == nullptr) return kRealPath;
@@ -551,12 +550,14 @@ HIL_EXPORT int stat64(const char* path, struct stat64* st) {
 }
 HIL_EXPORT int lstat(const char* path, struct stat* st) {
   HIL_REAL(lstat);
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
+  if (const int bus = bus_of_path(AT_FDCWD, path, false); bus != kRealPath)
+    return stat_answer(st, bus);
   return real_lstat(path, st);
 }
 HIL_EXPORT int lstat64(const char* path, struct stat64* st) {
   HIL_REAL(lstat64);
-  if (const int bus = bus_of_path(AT_FDCWD, path); bus != kRealPath) return stat_answer(st, bus);
+  if (const int bus = bus_of_path(AT_FDCWD, path, false); bus != kRealPath)
+    return stat_answer(st, bus);
   return real_lstat64(path, st);
 }
 HIL_EXPORT int fstat(int fd, struct stat* st) {
@@ -571,19 +572,25 @@ HIL_EXPORT int fstat64(int fd, struct stat64* st) {
 }
 HIL_EXPORT int fstatat(int dirfd, const char* path, struct stat* st, int flags) {
   HIL_REAL(fstatat);
-  const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
+  const int bus = empty_path(flags, path)
+                      ? bus_of_fd(dirfd)
+                      : bus_of_path(dirfd, path, (flags & AT_SYMLINK_NOFOLLOW) == 0);
   if (bus != kRealPath) return stat_answer(st, bus);
   return real_fstatat(dirfd, path, st, flags);
 }
 HIL_EXPORT int fstatat64(int dirfd, const char* path, struct stat64* st, int flags) {
   HIL_REAL(fstatat64);
-  const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
+  const int bus = empty_path(flags, path)
+                      ? bus_of_fd(dirfd)
+                      : bus_of_path(dirfd, path, (flags & AT_SYMLINK_NOFOLLOW) == 0);
   if (bus != kRealPath) return stat_answer(st, bus);
   return real_fstatat64(dirfd, path, st, flags);
 }
 HIL_EXPORT int statx(int dirfd, const char* path, int flags, unsigned mask, struct statx* st) {
   HIL_REAL(statx);
-  const int bus = empty_path(flags, path) ? bus_of_fd(dirfd) : bus_of_path(dirfd, path);
+  const int bus = empty_path(flags, path)
+                      ? bus_of_fd(dirfd)
+                      : bus_of_path(dirfd, path, (flags & AT_SYMLINK_NOFOLLOW) == 0);
   if (bus != kRealPath) return bus < 0 ? (errno = ENOENT, -1) : (fill_i2c_statx(st, bus), 0);
   return real_statx(dirfd, path, flags, mask, st);
 }
@@ -595,10 +602,10 @@ HIL_EXPORT int statx(int dirfd, const char* path, int flags, unsigned mask, stru
     return real(ver, what, st);                                             \
   }
 HIL_VERSIONED_STAT(__xstat, struct stat, const char*, path, bus_of_path(AT_FDCWD, path))
-HIL_VERSIONED_STAT(__lxstat, struct stat, const char*, path, bus_of_path(AT_FDCWD, path))
+HIL_VERSIONED_STAT(__lxstat, struct stat, const char*, path, bus_of_path(AT_FDCWD, path, false))
 HIL_VERSIONED_STAT(__fxstat, struct stat, int, fd, bus_of_fd(fd))
 HIL_VERSIONED_STAT(__xstat64, struct stat64, const char*, path, bus_of_path(AT_FDCWD, path))
-HIL_VERSIONED_STAT(__lxstat64, struct stat64, const char*, path, bus_of_path(AT_FDCWD, path))
+HIL_VERSIONED_STAT(__lxstat64, struct stat64, const char*, path, bus_of_path(AT_FDCWD, path, false))
 HIL_VERSIONED_STAT(__fxstat64, struct stat64, int, fd, bus_of_fd(fd))
 #undef HIL_VERSIONED_STAT
 
@@ -610,7 +617,9 @@ HIL_EXPORT int access(const char* path, int mode) {
 }
 HIL_EXPORT int faccessat(int dirfd, const char* path, int mode, int flags) {
   HIL_REAL(faccessat);
-  if (const int bus = bus_of_path(dirfd, path); bus != kRealPath) return access_answer(bus, mode);
+  if (const int bus = bus_of_path(dirfd, path, (flags & AT_SYMLINK_NOFOLLOW) == 0);
+      bus != kRealPath)
+    return access_answer(bus, mode);
   return real_faccessat(dirfd, path, mode, flags);
 }
 HIL_EXPORT int euidaccess(const char* path, int mode) {

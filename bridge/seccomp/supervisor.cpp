@@ -39,6 +39,7 @@
 #include <stdexcept>
 
 #include "bridge/preload/i2c_dev_stat.hpp"
+#include "bridge/preload/i2c_path.hpp"
 
 // Linux 6.6 (Debian 12's headers are 6.1's): the listener's wake-ups run the supervisor on the
 // target's CPU, as a synchronous call would (include/uapi/linux/seccomp.h).
@@ -344,71 +345,6 @@ struct FdMessage {
   alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int))] = {};
   msghdr msg{};
 };
-
-/// The path `path` names for the target, as the kernel's walk would find it: relative to `base`
-/// (its cwd or the dirfd's directory), `.`, `..` and repeated slashes resolved, and every
-/// symbolic link on the way followed in the target's root (at most 40), whether or not the last
-/// component exists. nullopt: too many links. `trailing_slash`: the path ended with '/'.
-std::optional<std::string> resolve_path(pid_t pid, const std::string& base, const std::string& path,
-                                        bool& trailing_slash) {
-  trailing_slash = !path.empty() && path.back() == '/';
-  std::deque<std::string> todo;
-  auto push_front = [&](const std::string& p) {
-    std::vector<std::string> parts;
-    std::size_t start = 0;
-    while (start <= p.size()) {
-      const std::size_t end = std::min(p.find('/', start), p.size());
-      if (end > start) parts.push_back(p.substr(start, end - start));
-      start = end + 1;
-    }
-    todo.insert(todo.begin(), parts.begin(), parts.end());
-  };
-  push_front(path);
-  if (path.empty() || path[0] != '/') push_front(base);
-  std::vector<std::string> done;
-  const std::string root = "/proc/" + std::to_string(pid) + "/root";
-  int links = 0;
-  while (!todo.empty()) {
-    std::string c = std::move(todo.front());
-    todo.pop_front();
-    if (c == ".") continue;
-    if (c == "..") {
-      if (!done.empty()) done.pop_back();
-      continue;
-    }
-    std::string here;
-    for (const auto& d : done) here += "/" + d;
-    here += "/" + c;
-    char target[PATH_MAX];
-    const ssize_t n = ::readlink((root + here).c_str(), target, sizeof target - 1);
-    if (n > 0) {
-      if (++links > 40) return std::nullopt;
-      target[n] = '\0';
-      if (target[0] == '/') done.clear();
-      push_front(target);
-      continue;
-    }
-    done.push_back(std::move(c));
-  }
-  std::string out;
-  for (const auto& d : done) out += "/" + d;
-  return out.empty() ? std::string("/") : out;
-}
-
-/// N of "/dev/i2c-N" (0..255, no leading zeros), or nullopt for any other path.
-std::optional<int> i2c_bus_of(const std::string& path) {
-  constexpr std::string_view prefix = "/dev/i2c-";
-  if (!path.starts_with(prefix)) return std::nullopt;
-  const std::string digits = path.substr(prefix.size());
-  if (digits.empty() || digits.size() > 3 || (digits.size() > 1 && digits[0] == '0'))
-    return std::nullopt;
-  int n = 0;
-  for (const char c : digits) {
-    if (c < '0' || c > '9') return std::nullopt;
-    n = n * 10 + (c - '0');
-  }
-  return n <= 255 ? std::optional<int>(n) : std::nullopt;
-}
 
 /// The signals `pid` blocks (SigBlk of /proc/PID/status).
 std::uint64_t blocked_signals(pid_t pid) {
@@ -1064,7 +1000,8 @@ void Supervisor::handle(const void* raw) {
                                  : fd_path(pid, static_cast<std::uint64_t>(dirfd) & 0xFFFFFFFFU);
       if (const ssize_t len = ::readlink(at.c_str(), link, sizeof link - 1); len > 0)
         base.assign(link, static_cast<std::size_t>(len));
-      resolved = resolve_path(pid, base, path, trailing_slash).value_or(path);
+      resolved = resolve_path("/proc/" + std::to_string(pid) + "/root", base, path, trailing_slash)
+                     .value_or(path);
     }
     if (!read && memory.failure() != 0) {
       answer(-EIO);  // fail closed: never let a call through unread

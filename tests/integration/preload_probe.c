@@ -179,6 +179,37 @@ static void file_semantics(void) {
          slashes >= 0 && fstat(slashes, &st) == 0 && major(st.st_rdev) == 89,
          "/dev//./i2c-1 is not the bus");
   close(slashes);
+  // Spellings outside /dev that reach the bus: a leading //, a symbolic link anywhere; lstat and
+  // O_NOFOLLOW look at the link itself. An ordinary file stays what it is.
+  const int dbl = open("//dev/i2c-1", O_RDWR);
+  expect("open_double_leading_slash", dbl >= 0 && fstat(dbl, &st) == 0 && major(st.st_rdev) == 89,
+         "//dev/i2c-1 is not the bus");
+  if (dbl >= 0) close(dbl);
+  char link[64];
+  snprintf(link, sizeof link, "/tmp/hil-probe-link-%d", (int)getpid());
+  unlink(link);
+  const int linked = symlink("/dev/i2c-1", link) == 0;
+  expect("symlink_made", linked, strerror(errno));
+  const int via = open(link, O_RDWR);
+  expect("open_symlink_outside_dev",
+         via >= 0 && fstat(via, &st) == 0 && major(st.st_rdev) == 89 && minor(st.st_rdev) == 1,
+         "a link to /dev/i2c-1 in /tmp is not the bus");
+  if (via >= 0) close(via);
+  expect("stat_symlink_outside_dev",
+         stat(link, &st) == 0 && S_ISCHR(st.st_mode) && major(st.st_rdev) == 89,
+         "stat of the link is not the bus");
+  expect("lstat_symlink_is_the_link", lstat(link, &st) == 0 && S_ISLNK(st.st_mode),
+         "lstat of the link is not a link");
+  expect_errno("open_symlink_nofollow", open(link, O_RDWR | O_NOFOLLOW), ELOOP);
+  expect("access_symlink_outside_dev", access(link, R_OK | W_OK) == 0, "access of the link failed");
+  FILE* lf = fopen(link, "r+");
+  expect("fopen_symlink_outside_dev", lf != NULL, "fopen of the link failed");
+  if (lf != NULL) fclose(lf);
+  unlink(link);
+  const int other = open("/proc/self/status", O_RDONLY);
+  expect("open_an_ordinary_file", other >= 0 && fstat(other, &st) == 0 && S_ISREG(st.st_mode),
+         "/proc/self/status is not a regular file");
+  if (other >= 0) close(other);
   const int dev = open("/dev", O_RDONLY | O_DIRECTORY);
   const int rel = openat(dev, "i2c-1", O_RDWR);
   expect("openat_relative_to_dev", rel >= 0 && fstat(rel, &st) == 0 && major(st.st_rdev) == 89,

@@ -42,7 +42,10 @@ class PreloadSemanticsTest(unittest.TestCase):
             if aliased:
                 os.unlink(alias)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        self.assertIn(f"{49 + aliased} check(s), 0 failure(s)", r.stdout)
+        self.assertIn(f"{58 + aliased} check(s), 0 failure(s)", r.stdout)
+        for name in ("open_double_leading_slash", "open_symlink_outside_dev", "stat_symlink_outside_dev",
+                     "lstat_symlink_is_the_link", "open_symlink_nofollow", "fopen_symlink_outside_dev"):
+            self.assertIn("ok " + name, r.stdout)
         self.assertIn("ok reuse_after_exec", r.stdout)
         if aliased:
             self.assertIn("ok open_alias_in_dev", r.stdout)
