@@ -247,7 +247,7 @@ class TargetMemory final : public user::Memory {
     // memory holds still, but for its other threads, whose writes race the kernel's reads too).
     // Never past the page: a page is readable as a whole or not at all.
     const auto at = reinterpret_cast<std::uintptr_t>(src);
-    if (at >= window_at_ && at - window_at_ + n <= window_.size() && n <= window_.size()) {
+    if (at >= window_at_ && n <= window_len_ && at - window_at_ <= window_len_ - n) {
       std::memcpy(dst, window_.data() + (at - window_at_), n);
       return true;
     }
@@ -256,11 +256,11 @@ class TargetMemory final : public user::Memory {
       const std::uintptr_t from = std::max(page, at >= kWindow / 2 ? at - kWindow / 2 : 0);
       const std::uintptr_t to = std::min(page + 4096, from + kWindow);
       if (at + n <= to) {
-        std::array<std::uint8_t, kWindow> chunk{};
-        iovec local{chunk.data(), to - from};
+        iovec local{window_.data(), to - from};
         iovec remote{reinterpret_cast<void*>(from), to - from};
+        window_len_ = 0;
         if (::process_vm_readv(pid_, &local, 1, &remote, 1, 0) == static_cast<ssize_t>(to - from)) {
-          window_.assign(chunk.begin(), chunk.begin() + static_cast<std::ptrdiff_t>(to - from));
+          window_len_ = to - from;
           window_at_ = from;
           std::memcpy(dst, window_.data() + (at - from), n);
           return true;
@@ -277,7 +277,7 @@ class TargetMemory final : public user::Memory {
   }
   bool write(void* dst, const void* src, std::size_t n) override {
     if (n == 0) return true;
-    window_.clear();  // (what it held may be what is written now)
+    window_len_ = 0;  // (what it held may be what is written now)
     iovec local{const_cast<void*>(src), n};
     iovec remote{dst, n};
     const ssize_t put = ::process_vm_writev(pid_, &local, 1, &remote, 1, 0);
@@ -326,7 +326,8 @@ class TargetMemory final : public user::Memory {
   pid_t pid_;
   int mem_ = -1;
   int failure_ = 0;
-  std::vector<std::uint8_t> window_;  ///< the program's memory at window_at_, read once
+  std::array<std::uint8_t, kWindow> window_{};  ///< the program's memory at window_at_, read once
+  std::size_t window_len_ = 0;
   std::uintptr_t window_at_ = 0;
 };
 
@@ -345,14 +346,6 @@ struct FdMessage {
   alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int))] = {};
   msghdr msg{};
 };
-
-/// The signals `pid` blocks (SigBlk of /proc/PID/status).
-std::uint64_t blocked_signals(pid_t pid) {
-  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-  for (std::string line; std::getline(status, line);)
-    if (line.starts_with("SigBlk:")) return std::strtoull(line.c_str() + 7, nullptr, 16);
-  return 0;
-}
 
 /// times(2)'s CPU times of `pid` (utime, stime, cutime, cstime of /proc/PID/stat, in ticks).
 bool cpu_times(pid_t pid, tms& out) {
@@ -621,7 +614,7 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
   };
   // A wait for a signal with `mask` blocked: the next one is the run's stop. It is sent (then
   // pending), and the real call runs and takes it under its own mask.
-  auto wait_for_signal = [&](std::uint64_t mask) {
+  auto wait_for_signal = [&](const std::uint64_t* mask) {  // (nullptr: the program's own)
     clock.enter();
     counts.sleeps = 1;
     clock.wait_for_signal(mask);
@@ -712,7 +705,7 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
     } else if (have && t.tv_sec == 0 && t.tv_nsec == 0) {
       run_as_is();  // a poll of the files: no time passes
     } else if (no_files && !have) {
-      wait_for_signal(blocked_signals(target_));  // select(0, NULL, NULL, NULL, NULL): pause()
+      wait_for_signal(nullptr);  // select(0, NULL, NULL, NULL, NULL): pause()
     } else if (no_files) {
       if (!valid_interval(t)) {
         answer(-EINVAL);
@@ -754,7 +747,7 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
     } else if (ns == 0) {
       run_as_is();
     } else if (args[1] == 0 && ns < 0) {
-      wait_for_signal(blocked_signals(target_));  // poll(NULL, 0, -1): pause()
+      wait_for_signal(nullptr);  // poll(NULL, 0, -1): pause()
     } else if (args[1] == 0 && ns > 0) {
       clock.enter();
       counts.sleeps = 1;
@@ -821,15 +814,12 @@ bool Supervisor::serve_time(const seccomp_notif& n, user::Memory& memory, Report
 #endif
   ) {
     std::uint64_t mask = 0;
-    bool ok = true;
-    if (nr == SYS_rt_sigsuspend)
-      ok = memory.read(&mask, reinterpret_cast<const void*>(args[0]), sizeof mask);
-    else
-      mask = blocked_signals(target_);
-    if (!ok)
+    if (nr != SYS_rt_sigsuspend)
+      wait_for_signal(nullptr);  // pause: the program's own mask
+    else if (!memory.read(&mask, reinterpret_cast<const void*>(args[0]), sizeof mask))
       answer(-EFAULT);
     else
-      wait_for_signal(mask);
+      wait_for_signal(&mask);
   } else if (nr == SYS_rt_sigtimedwait) {
     refuse("waits for signals (sigwaitinfo, sigtimedwait)");
   } else if (nr == SYS_adjtimex || nr == SYS_clock_adjtime) {

@@ -55,10 +55,10 @@ class TargetClock final : public Transport {
   /// A sleep until engine time `deadline`: time moves there, unless a stop signal the program
   /// catches comes first (then false: the sleep is interrupted, EINTR, at that time).
   bool sleep_until(std::int64_t deadline) { return wait(deadline, nullptr); }
-  /// A wait for a signal (pause, sigsuspend with `blocked` as its mask): time moves to the run's
-  /// stop signals, each sent, until one the program would take (catch, or die of) under that
-  /// mask (SIGKILL at the latest).
-  void wait_for_signal(std::uint64_t blocked) { wait(kNever, &blocked); }
+  /// A wait for a signal (pause with `blocked` nullptr: the program's own mask; sigsuspend with
+  /// its mask): time moves to the run's stop signals, each sent, until one the program would take
+  /// (catch, or die of) under that mask (SIGKILL at the latest).
+  void wait_for_signal(const std::uint64_t* blocked) { wait(kNever, blocked); }
   /// The run's stop signals sent so far: (signal, engine time).
   [[nodiscard]] const std::vector<std::pair<int, std::int64_t>>& stops() const { return stops_; }
   /// The last engine request at the program's end (the preload's finalize: the World runs to
