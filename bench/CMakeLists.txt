@@ -14,6 +14,12 @@ set_target_properties(daqmx_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_
 
 add_executable(register_read_bench register_read_bench.c)
 set_target_properties(register_read_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+find_library(HIL_COMEDILIB_BENCH comedi)
+if(HIL_COMEDILIB_BENCH)
+  add_executable(comedi_read_bench comedi_read_bench.c)
+  target_link_libraries(comedi_read_bench PRIVATE ${HIL_COMEDILIB_BENCH})
+  set_target_properties(comedi_read_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+endif()
 
 # What the machine charges for process starts, page faults and wake-ups (read beside
 # campaign_bench.py and live_bench.py).

@@ -40,10 +40,10 @@ def rtf(name, scenario, engine, target):
           f"{1000.0 / med:.2f} ms wall per simulated s)  target >= {target}x: {'met' if med >= target else 'NOT met'}")
 
 
-def register_read(label, scenario, *extra):
-    _, r = run(scenario, "--bus-timing", "off", *extra, "--", os.path.join(BUILD, "bin", "register_read_bench"))
+def register_read(label, scenario, *extra, program="register_read_bench", first="register read"):
+    _, r = run(scenario, "--bus-timing", "off", *extra, "--", os.path.join(BUILD, "bin", program))
     line = [l for l in r.stdout.splitlines() if l.startswith("ratio")]
-    reg = [l for l in r.stdout.splitlines() if l.startswith("register read")]
+    reg = [l for l in r.stdout.splitlines() if l.startswith(first)]
     sysc = [l for l in r.stdout.splitlines() if l.startswith("ioctl")]
     print(f"{label:46s} {reg[0].split(':')[-1].split(' median')[0].strip():>8s}  ioctl {sysc[0].split()[-2]} ns  "
           f"{line[0].split(':')[1].strip()}x")
@@ -69,6 +69,16 @@ def main():
         register_read("in-process, virtual, fixed cost per call", fixed, "--engine", "in-process")
         register_read("in-process, virtual, measured CPU (2 clock reads)", measured, "--engine", "in-process")
         register_read("served (unix socket), wall clock", scen("md25_bench.toml"), "--engine", "served")
+    print("\n== one comedi_data_read of the emulated PCI-6221 vs one ioctl(/dev/null), same run "
+          "(target <= 1.0x in-process)")
+    comedi = dict(program="comedi_read_bench", first="comedi_data_read")
+    with tempfile.TemporaryDirectory() as tmp:
+        fixed = os.path.join(tmp, "fixed.toml")
+        open(fixed, "w").write(open(scen("daq_bench.toml")).read().replace(
+            'mode = "wall"', 'mode = "virtual"\ncpu_time = "fixed"', 1))
+        register_read("in-process, wall clock", scen("daq_bench.toml"), "--engine", "in-process", **comedi)
+        register_read("in-process, virtual, fixed cost per call", fixed, "--engine", "in-process", **comedi)
+        register_read("served (unix socket), wall clock", scen("daq_bench.toml"), "--engine", "served", **comedi)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,15 @@ target_include_directories(hil_bridge_transport PUBLIC ${HIL_BRIDGE_ROOT})
 target_link_libraries(hil_bridge_transport PUBLIC hil::protocol)
 set_target_properties(hil_bridge_transport PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(hil_i2c_session STATIC preload/i2c_session.cpp preload/user_memory.cpp preload/i2c_path.cpp)
+# /dev/comediN (bridge/comedi) is served with the comedi UAPI's own header, <comedi.h>.
+include(CheckIncludeFileCXX)
+check_include_file_cxx(comedi.h HIL_HAVE_COMEDI_H)
+if(NOT HIL_HAVE_COMEDI_H)
+  message(FATAL_ERROR "<comedi.h> not found by ${CMAKE_CXX_COMPILER} (install Debian's "
+                      "libcomedi-dev; scripts/setup.sh does)")
+endif()
+add_library(hil_i2c_session STATIC preload/i2c_session.cpp preload/user_memory.cpp preload/i2c_path.cpp
+  comedi/comedi_file.cpp)
 target_link_libraries(hil_i2c_session PUBLIC hil::bridge_transport)
 set_target_properties(hil_i2c_session PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

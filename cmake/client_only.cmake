@@ -31,6 +31,9 @@ install(TARGETS hil_preload LIBRARY DESTINATION ${HIL_INSTALL_PRIVATE_LIBDIR})
 install(TARGETS hil_nidaqmx LIBRARY DESTINATION ${HIL_INSTALL_PRIVATE_LIBDIR})
 install(TARGETS bench_demo balance_pid imu_driver double_pendulum_lqr maglev_posicast
         RUNTIME DESTINATION ${HIL_INSTALL_CONTROLLERDIR})
+if(TARGET double_pendulum_lqr_comedi)
+  install(TARGETS double_pendulum_lqr_comedi RUNTIME DESTINATION ${HIL_INSTALL_CONTROLLERDIR})
+endif()
 install(FILES ${PROJECT_SOURCE_DIR}/bridge/daqmx/NIDAQmx.h DESTINATION ${HIL_INSTALL_INCLUDEDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hil-bridge
         RENAME copyright)

@@ -16,6 +16,9 @@ install(TARGETS hil_preload LIBRARY DESTINATION ${HIL_INSTALL_PRIVATE_LIBDIR})
 install(TARGETS hil_nidaqmx LIBRARY DESTINATION ${HIL_INSTALL_PRIVATE_LIBDIR} NAMELINK_COMPONENT dev)
 install(TARGETS bench_demo balance_pid imu_driver double_pendulum_lqr maglev_posicast
         RUNTIME DESTINATION ${HIL_INSTALL_CONTROLLERDIR})
+if(TARGET double_pendulum_lqr_comedi)
+  install(TARGETS double_pendulum_lqr_comedi RUNTIME DESTINATION ${HIL_INSTALL_CONTROLLERDIR})
+endif()
 install(FILES ${PROJECT_SOURCE_DIR}/bridge/daqmx/NIDAQmx.h DESTINATION ${HIL_INSTALL_INCLUDEDIR}
         COMPONENT dev)
 

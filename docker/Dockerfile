@@ -20,7 +20,7 @@ RUN scripts/setup.sh --build \
 FROM debian:12-slim AS runtime
 ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends libfmt9 libspdlog1.10 libssl3 libtomlplusplus3 zlib1g \
+    && apt-get install -y --no-install-recommends libfmt9 libspdlog1.10 libssl3 libtomlplusplus3 zlib1g libcomedi0 \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /stage/ /
 RUN useradd --system --create-home --uid 10001 --shell /usr/sbin/nologin hil \

@@ -36,9 +36,11 @@ inline constexpr std::array<std::string_view, 2> kBusEventKinds{"i2c_nack", "i2c
 /// NI-DAQmx error the library returned, a call virtual time refused.
 /// client_start, client_exit: `hil exec` reports the program it runs and how it ended (detail: a
 /// JSON object with pid, program, and for the end exit_code or signal). no_such_bus: the program
-/// opened a /dev/i2c-N the rig does not declare.
-inline constexpr std::array<std::string_view, 5> kBridgeEventKinds{
-    "daqmx_error", "refused", "client_start", "client_exit", "no_such_bus"};
+/// opened a /dev/i2c-N the rig does not declare; no_such_board: a /dev/comediN; comedi_unsupported:
+/// a comedi feature the emulation refused (EOPNOTSUPP; docs/comedi.md).
+inline constexpr std::array<std::string_view, 7> kBridgeEventKinds{
+    "daqmx_error", "refused",       "client_start",      "client_exit",
+    "no_such_bus", "no_such_board", "comedi_unsupported"};
 /// Event kinds of the engine itself (source "engine"): a virtual-clock owner that went silent.
 inline constexpr std::array<std::string_view, 1> kEngineEventKinds{"clock_released"};
 

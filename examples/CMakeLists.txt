@@ -18,6 +18,20 @@ target_link_libraries(double_pendulum_lqr PRIVATE hil_nidaqmx m)
 set_target_properties(double_pendulum_lqr PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
   SKIP_BUILD_RPATH ON)
 
+# The comedi controller: comedilib (Debian's libcomedi-dev) only, as on a Linux real-time rig.
+# Built where comedilib is found for the target (a cross build without arm64's libcomedi skips it).
+find_library(HIL_COMEDILIB comedi)
+if(HIL_COMEDILIB)
+  add_executable(double_pendulum_lqr_comedi
+                 controllers/double_pendulum_lqr_comedi/double_pendulum_lqr_comedi.c)
+  target_link_libraries(double_pendulum_lqr_comedi PRIVATE ${HIL_COMEDILIB} m)
+  set_target_properties(double_pendulum_lqr_comedi PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+else()
+  message(STATUS "comedilib not found for ${CMAKE_SYSTEM_PROCESSOR}: double_pendulum_lqr_comedi "
+                 "is not built (Debian: libcomedi-dev)")
+endif()
+
 add_executable(maglev_posicast controllers/maglev_posicast/maglev_posicast.c)
 target_include_directories(maglev_posicast PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
 target_link_libraries(maglev_posicast PRIVATE hil_nidaqmx m)

@@ -1,5 +1,6 @@
 # libFuzzer targets (configure with clang and -DHIL_FUZZ=ON; see scripts/fuzz.sh).
-foreach(target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz campaign_fuzz pcap_fuzz mcap_fuzz live_fuzz)
+foreach(target wire_fuzz world_fuzz daq_fuzz engine_fuzz scenario_fuzz campaign_fuzz pcap_fuzz mcap_fuzz live_fuzz
+               comedi_fuzz)
   add_executable(${target} ${target}.cpp)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
@@ -7,6 +8,7 @@ endforeach()
 target_link_libraries(wire_fuzz PRIVATE hil::protocol)
 target_link_libraries(world_fuzz PRIVATE hil::emulator)
 target_link_libraries(daq_fuzz PRIVATE hil::emulator)
+target_link_libraries(comedi_fuzz PRIVATE hil::emulator hil_i2c_session)
 target_link_libraries(engine_fuzz PRIVATE hil::emulator)
 target_link_libraries(scenario_fuzz PRIVATE hil::emulator)
 target_link_libraries(campaign_fuzz PRIVATE hil_campaign)

@@ -10,6 +10,7 @@ PACKAGES=(
   libeigen3-dev libboost-dev libspdlog-dev libfmt-dev libtomlplusplus-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libssl-dev zlib1g-dev i2c-tools libi2c-dev python3 python3-smbus python3-smbus2 tshark musl-tools
+  libcomedi-dev python3-comedilib
   crossbuild-essential-arm64 qemu-user-static
   slurmctld slurmd slurm-client munge parallel python3-yaml chromium
 )
@@ -17,7 +18,7 @@ if [[ ${1:-} == --build ]]; then
   PACKAGES=(
     build-essential cmake pkg-config libeigen3-dev libboost-dev libspdlog-dev libfmt-dev
     libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libssl-dev
-    zlib1g-dev musl-tools
+    zlib1g-dev musl-tools libcomedi-dev
   )
 fi
 

@@ -12,6 +12,9 @@
 namespace hil::bridge {
 
 inline constexpr unsigned kI2cMajor = 89;
+/// The preload's device numbers: a bus N is N; /dev/comediN is kComediBase + N (major 98).
+inline constexpr int kComediBase = 1 << 16;
+inline constexpr unsigned kComediMajor = 98;
 
 template <typename Stat>
 void fill_i2c_stat(Stat* st, int bus) {
@@ -20,7 +23,8 @@ void fill_i2c_stat(Stat* st, int bus) {
   st->st_ino = 1000 + static_cast<unsigned>(bus);
   st->st_mode = S_IFCHR | 0600;
   st->st_nlink = 1;
-  st->st_rdev = makedev(kI2cMajor, static_cast<unsigned>(bus));
+  st->st_rdev = bus >= kComediBase ? makedev(kComediMajor, static_cast<unsigned>(bus - kComediBase))
+                                   : makedev(kI2cMajor, static_cast<unsigned>(bus));
   st->st_blksize = 4096;
 }
 
@@ -31,8 +35,8 @@ inline void fill_i2c_statx(struct statx* st, int bus) {
   st->stx_nlink = 1;
   st->stx_mode = S_IFCHR | 0600;
   st->stx_ino = 1000 + static_cast<unsigned>(bus);
-  st->stx_rdev_major = kI2cMajor;
-  st->stx_rdev_minor = static_cast<unsigned>(bus);
+  st->stx_rdev_major = bus >= kComediBase ? kComediMajor : kI2cMajor;
+  st->stx_rdev_minor = static_cast<unsigned>(bus >= kComediBase ? bus - kComediBase : bus);
   st->stx_dev_major = 0;
   st->stx_dev_minor = 5;
 }

@@ -61,8 +61,9 @@ std::optional<std::string> resolve_path(const std::string& root, const std::stri
   return out.empty() ? std::string("/") : out;
 }
 
-std::optional<int> i2c_bus_of(const std::string& path) {
-  constexpr std::string_view prefix = "/dev/i2c-";
+namespace {
+/// N of `prefix`N (no leading zeros, at most `max`).
+std::optional<int> number_after(const std::string& path, std::string_view prefix, int max) {
   if (!path.starts_with(prefix)) return std::nullopt;
   const std::string digits = path.substr(prefix.size());
   if (digits.empty() || digits.size() > 3 || (digits.size() > 1 && digits[0] == '0'))
@@ -72,7 +73,16 @@ std::optional<int> i2c_bus_of(const std::string& path) {
     if (c < '0' || c > '9') return std::nullopt;
     n = n * 10 + (c - '0');
   }
-  return n <= 255 ? std::optional<int>(n) : std::nullopt;
+  return n <= max ? std::optional<int>(n) : std::nullopt;
+}
+}  // namespace
+
+std::optional<int> i2c_bus_of(const std::string& path) {
+  return number_after(path, "/dev/i2c-", 255);
+}
+
+std::optional<int> comedi_minor_of(const std::string& path) {
+  return number_after(path, "/dev/comedi", 47);  // COMEDI_NUM_BOARD_MINORS
 }
 
 }  // namespace hil::bridge

@@ -18,6 +18,8 @@ std::optional<std::string> resolve_path(const std::string& root, const std::stri
 
 /// N of "/dev/i2c-N" (0..255, no leading zeros), or nullopt for any other path.
 std::optional<int> i2c_bus_of(const std::string& path);
+/// N of "/dev/comediN" (0..47, the board minors; no leading zeros), or nullopt.
+std::optional<int> comedi_minor_of(const std::string& path);
 
 /// The target of the symbolic link `link` (a /proc magic link such as /proc/self/cwd), or "".
 std::string read_link(const std::string& link);

@@ -50,6 +50,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "bridge/comedi/comedi_file.hpp"
 #include "bridge/preload/i2c_dev_stat.hpp"
 #include "bridge/preload/i2c_path.hpp"
 #include "bridge/preload/i2c_session.hpp"
@@ -86,7 +87,8 @@ class RuntimeTransport final : public Transport {
 /// One open emulated i2c-dev file (shared by the descriptors dup'ed from it, as one open file
 /// description is in the kernel).
 struct OpenBus {
-  std::shared_ptr<I2cSession> session;
+  std::shared_ptr<I2cSession> session;   ///< /dev/i2c-N, or
+  std::shared_ptr<comedi::File> comedi;  ///< /dev/comediN (bus = kComediBase + N)
   int bus = 0;
   int flags = O_RDWR;  ///< the open flags (access mode and status flags)
 };
@@ -149,13 +151,16 @@ std::optional<int> i2c_bus_number(int dirfd, const char* path, bool follow_last)
   // i2c- can still reach the bus through a symbolic link; then its target is a character device
   // of major 89 (a machine with the real bus) or missing (one without): only such a path is
   // walked (one stat more for the other opens of a program that are not under /dev).
-  const bool spelled =
-      text[0] == '/' ? text.rfind("/dev/", 0) == 0 : text.find("i2c-") != std::string::npos;
+  const bool spelled = text[0] == '/' ? text.rfind("/dev/", 0) == 0
+                                      : text.find("i2c-") != std::string::npos ||
+                                            text.find("comedi") != std::string::npos;
   if (!spelled) {
     struct stat st {};
     const long r =
         ::syscall(SYS_newfstatat, dirfd, text.c_str(), &st, follow_last ? 0 : AT_SYMLINK_NOFOLLOW);
-    const bool maybe = r != 0 ? errno == ENOENT : S_ISCHR(st.st_mode) && major(st.st_rdev) == 89;
+    const bool maybe = r != 0 ? errno == ENOENT
+                              : S_ISCHR(st.st_mode) && (major(st.st_rdev) == kI2cMajor ||
+                                                        major(st.st_rdev) == kComediMajor);
     if (!maybe) return std::nullopt;
   }
   std::string base = "/";
@@ -178,6 +183,7 @@ std::optional<int> i2c_bus_number(int dirfd, const char* path, bool follow_last)
            text.substr(slash == std::string::npos ? 0 : slash + 1);
   }
   if (trailing_slash) return std::nullopt;  // (the real call says ENOTDIR)
+  if (const auto minor = comedi_minor_of(full)) return kComediBase + *minor;
   return i2c_bus_of(full);
 }
 
@@ -186,16 +192,29 @@ enum : int { kNotOurs = -2 };
 /// A bus the run's rig does not declare: under the bridge the rig is the whole machine, so
 /// /dev/i2c-N does not exist (ENOENT), even where a real one does; said once per bus.
 int no_such_bus(int n) {
-  static std::atomic<std::uint64_t> said{0};
-  if (n >= 0 && n < 64 && (said.fetch_or(1ull << n) & (1ull << n)) == 0) {
+  static std::atomic<std::uint64_t> said{0}, said_comedi{0};
+  const bool comedi = n >= kComediBase;
+  const int k = comedi ? n - kComediBase : n;
+  auto& mask = comedi ? said_comedi : said;
+  if (k >= 0 && k < 64 && (mask.fetch_or(1ull << k) & (1ull << k)) == 0) {
     std::string declared;
-    if (const auto* h = engine_hello())
-      for (const auto& b : h->buses)
-        declared += (declared.empty() ? "/dev/i2c-" : ", /dev/i2c-") + std::to_string(b.number);
-    const std::string detail = "/dev/i2c-" + std::to_string(n) +
-                               " is not a bus of the rig (ENOENT); the rig declares " +
-                               (declared.empty() ? std::string("none") : declared);
-    PreloadRuntime::get().record("no_such_bus", static_cast<std::uint64_t>(n), detail);
+    if (const auto* h = engine_hello()) {
+      if (comedi) {
+        for (std::size_t i = 0; i < h->boards.size(); ++i)
+          declared += (declared.empty() ? "/dev/comedi" : ", /dev/comedi") + std::to_string(i) +
+                      " (" + h->boards[i].name + ")";
+      } else {
+        for (const auto& b : h->buses)
+          declared += (declared.empty() ? "/dev/i2c-" : ", /dev/i2c-") + std::to_string(b.number);
+      }
+    }
+    const std::string detail =
+        (comedi ? "/dev/comedi" : "/dev/i2c-") + std::to_string(k) +
+        (comedi ? " is not a DAQ board of the rig (ENOENT); the rig declares "
+                : " is not a bus of the rig (ENOENT); the rig declares ") +
+        (declared.empty() ? std::string("none") : declared);
+    PreloadRuntime::get().record(comedi ? "no_such_board" : "no_such_bus",
+                                 static_cast<std::uint64_t>(k), detail);
     const std::string line = "hil-bridge: " + detail + "\n";
     if (::write(STDERR_FILENO, line.data(), line.size()) < 0) {
       // (nothing to do: the event is in the run's events)
@@ -227,32 +246,38 @@ int open_declared_bus(State& s, int n, int flags) {
     errno = ENODEV;
     return -1;
   }
-  for (const auto& bus : hello->buses) {
-    if (bus.number != n) continue;
-    // What the kernel says about an existing character device.
-    if ((flags & O_CREAT) != 0 && (flags & O_EXCL) != 0) {
-      errno = EEXIST;
-      return -1;
-    }
-    if ((flags & O_DIRECTORY) != 0) {
-      errno = ENOTDIR;
-      return -1;
-    }
-    int efd_flags = 0;
-    if ((flags & O_CLOEXEC) != 0) efd_flags |= EFD_CLOEXEC;
-    if ((flags & O_NONBLOCK) != 0) efd_flags |= EFD_NONBLOCK;
-    // Counter 1: poll() reports the fd readable and writable, as i2c-dev's default poll does.
-    const int fd = ::eventfd(1, efd_flags);
-    if (fd < 0) return -1;
-    auto open = std::make_shared<OpenBus>();
-    open->session = std::make_shared<I2cSession>(s.link, bus.number, bus.profile);
-    open->bus = bus.number;
-    open->flags = flags & ~(O_CREAT | O_EXCL | O_NOCTTY | O_TRUNC | O_CLOEXEC);
-    s.fds[fd] = std::move(open);
-    s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
-    return fd;
+  auto open = std::make_shared<OpenBus>();
+  open->bus = n;
+  if (n >= kComediBase) {
+    const auto minor = static_cast<std::size_t>(n - kComediBase);
+    if (minor >= hello->boards.size()) return kNotOurs;
+    open->comedi = std::make_shared<comedi::File>(
+        comedi::device(PreloadRuntime::get(), hello->boards[minor].name, static_cast<int>(minor)));
+  } else {
+    for (const auto& bus : hello->buses)
+      if (bus.number == n)
+        open->session = std::make_shared<I2cSession>(s.link, bus.number, bus.profile);
+    if (!open->session) return kNotOurs;
   }
-  return kNotOurs;
+  // What the kernel says about an existing character device.
+  if ((flags & O_CREAT) != 0 && (flags & O_EXCL) != 0) {
+    errno = EEXIST;
+    return -1;
+  }
+  if ((flags & O_DIRECTORY) != 0) {
+    errno = ENOTDIR;
+    return -1;
+  }
+  int efd_flags = 0;
+  if ((flags & O_CLOEXEC) != 0) efd_flags |= EFD_CLOEXEC;
+  if ((flags & O_NONBLOCK) != 0) efd_flags |= EFD_NONBLOCK;
+  // Counter 1: poll() reports the fd readable and writable, as i2c-dev's default poll does.
+  const int fd = ::eventfd(1, efd_flags);
+  if (fd < 0) return -1;
+  open->flags = flags & ~(O_CREAT | O_EXCL | O_NOCTTY | O_TRUNC | O_CLOEXEC);
+  s.fds[fd] = std::move(open);
+  s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
+  return fd;
 }
 
 std::shared_ptr<OpenBus> find(int fd) {
@@ -265,21 +290,30 @@ std::shared_ptr<OpenBus> find(int fd) {
 
 // Under the runtime's lock (t_in_runtime) the fd table is never touched: that would take the
 // State lock after the runtime's, against the lock order (the runtime's own files are not buses).
+// A file's last descriptor gone is its release (a comedi command cancelled at the engine): done
+// after the table's lock is let go, as any call of the engine is.
 void forget(int fd) {
   State& s = state();
   if (s.fd_count.load(std::memory_order_acquire) == 0 || t_in_runtime) return;
+  std::shared_ptr<OpenBus> gone;
   std::lock_guard lock(s.mutex);
-  s.fds.erase(fd);
+  if (const auto it = s.fds.find(fd); it != s.fds.end()) {
+    gone = std::move(it->second);
+    s.fds.erase(it);
+  }
   s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
 }
 
 void forget_range(unsigned first, unsigned last) {
   State& s = state();
   if (s.fd_count.load(std::memory_order_acquire) == 0 || t_in_runtime) return;
+  std::vector<std::shared_ptr<OpenBus>> gone;
   std::lock_guard lock(s.mutex);
-  std::erase_if(s.fds, [&](const auto& e) {
-    return e.first >= 0 && static_cast<unsigned>(e.first) >= first &&
-           static_cast<unsigned>(e.first) <= last;
+  std::erase_if(s.fds, [&](auto& e) {
+    const bool in = e.first >= 0 && static_cast<unsigned>(e.first) >= first &&
+                    static_cast<unsigned>(e.first) <= last;
+    if (in) gone.push_back(std::move(e.second));
+    return in;
   });
   s.fd_count.store(static_cast<int>(s.fds.size()), std::memory_order_release);
 }
@@ -294,8 +328,10 @@ int fresh(int fd) {
 void share(int from, int to) {
   if (to < 0 || t_in_runtime) return;
   State& s = state();
+  std::shared_ptr<OpenBus> replaced;  // (released after the lock, as in forget())
   std::lock_guard lock(s.mutex);
   const auto it = s.fds.find(from);
+  if (const auto old = s.fds.find(to); old != s.fds.end()) replaced = old->second;
   if (it == s.fds.end()) {
     s.fds.erase(to);
   } else {
@@ -399,6 +435,8 @@ int bus_of_path(int dirfd, const char* path, bool follow_last = true) {
   if (!n || !configured()) return kRealPath;
   const auto* hello = engine_hello();
   if (hello == nullptr) return kRealPath;
+  if (*n >= kComediBase)
+    return static_cast<std::size_t>(*n - kComediBase) < hello->boards.size() ? *n : kNoSuchBus;
   for (const auto& bus : hello->buses)
     if (bus.number == *n) return bus.number;
   return kNoSuchBus;
@@ -715,7 +753,7 @@ HIL_EXPORT int ioctl(int fd, unsigned long request, ...) noexcept {
     return real(fd, request, arg);
   long r = -EIO;
   try {
-    r = open->session->ioctl(request, arg);
+    r = open->comedi ? open->comedi->ioctl(request, arg) : open->session->ioctl(request, arg);
   } catch (...) {
     r = -EIO;  // an exception must never unwind into the caller's C code
   }
@@ -738,7 +776,12 @@ HIL_EXPORT ssize_t read(int fd, void* buf, size_t count) {
     r = -EBADF;  // the VFS: not open for reading
   } else {
     try {
-      r = open->session->read(buf, count);
+      if (open->comedi) {
+        const long fl = ::syscall(SYS_fcntl, fd, F_GETFL);  // O_NONBLOCK however it was set
+        r = open->comedi->read(buf, count, fl >= 0 && (fl & O_NONBLOCK) != 0);
+      } else {
+        r = open->session->read(buf, count);
+      }
     } catch (...) {
       r = -EIO;
     }
@@ -762,7 +805,7 @@ HIL_EXPORT ssize_t write(int fd, const void* buf, size_t count) {
     r = -EBADF;  // the VFS: not open for writing
   } else {
     try {
-      r = open->session->write(buf, count);
+      r = open->comedi ? open->comedi->write(count) : open->session->write(buf, count);
     } catch (...) {
       r = -EIO;
     }
@@ -843,6 +886,45 @@ HIL_EXPORT int fcntl64(int fd, int cmd, ...) {
 
 // --- memory maps: what user::read/write checked there may have changed
 // -----------------------------
+
+namespace {
+/// mmap of an emulated file: a comedi buffer; i2c-dev has no mmap (ENODEV, as the VFS says).
+void* map_device(const OpenBus& open, void* addr, size_t len, int prot, int flags, int fd,
+                 off_t off) {
+  long r = -ENODEV;
+  if (open.comedi) {
+    try {
+      r = open.comedi->mmap(addr, len, prot, flags, fd, off);
+    } catch (...) {
+      r = -EIO;
+    }
+  }
+  if (r < 0 && r > -4096) {
+    errno = static_cast<int>(-r);
+    return MAP_FAILED;
+  }
+  user::forget(reinterpret_cast<void*>(r), len);
+  return reinterpret_cast<void*>(r);
+}
+}  // namespace
+
+HIL_EXPORT void* mmap(void* addr, size_t len, int prot, int flags, int fd, off_t off) {
+  HIL_REAL(mmap);
+  if (fd >= 0 && (flags & MAP_ANONYMOUS) == 0)
+    if (const auto open = find(fd)) return map_device(*open, addr, len, prot, flags, fd, off);
+  void* p = real_mmap(addr, len, prot, flags, fd, off);
+  if (p != MAP_FAILED && (flags & MAP_FIXED) != 0) user::forget(p, len);
+  return p;
+}
+HIL_EXPORT void* mmap64(void* addr, size_t len, int prot, int flags, int fd, off64_t off) {
+  HIL_REAL(mmap64);
+  if (fd >= 0 && (flags & MAP_ANONYMOUS) == 0)
+    if (const auto open = find(fd))
+      return map_device(*open, addr, len, prot, flags, fd, static_cast<off_t>(off));
+  void* p = real_mmap64(addr, len, prot, flags, fd, off);
+  if (p != MAP_FAILED && (flags & MAP_FIXED) != 0) user::forget(p, len);
+  return p;
+}
 
 HIL_EXPORT int munmap(void* addr, size_t len) {
   HIL_REAL(munmap);

@@ -75,7 +75,8 @@ if(NOT HIL_SANITIZE)
                  test_daqmx test_double_pendulum test_virtual_time test_maglev test_verdict test_threads
                  test_docs test_abuse test_preload test_fault_injection test_loop_faults test_margin
                  test_campaign test_campaign_slurm test_experiments test_wireshark test_mcap test_report
-                 test_live test_install test_seccomp test_docker test_serve_token test_client_only)
+                 test_live test_install test_seccomp test_docker test_serve_token test_client_only
+                 test_comedi)
     add_test(NAME integration.${module}
       COMMAND /usr/bin/python3 run_module.py ${module}
       WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
@@ -104,3 +105,11 @@ add_executable(daqmx_error_probe daqmx_error_probe.c)
 target_include_directories(daqmx_error_probe PRIVATE ${PROJECT_SOURCE_DIR}/bridge/daqmx)
 target_link_libraries(daqmx_error_probe PRIVATE hil_nidaqmx)
 set_target_properties(daqmx_error_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin SKIP_BUILD_RPATH ON)
+
+# comedi conformance: comedilib (Debian's libcomedi-dev) and libc only, served /dev/comedi0.
+find_library(HIL_COMEDILIB_TEST comedi)
+if(HIL_COMEDILIB_TEST)
+  add_executable(comedi_conformance comedi_conformance.c)
+  target_link_libraries(comedi_conformance PRIVATE ${HIL_COMEDILIB_TEST} m)
+  set_target_properties(comedi_conformance PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+endif()
