@@ -202,6 +202,15 @@ int32 __CFUNC DAQmxReadAnalogF64(TaskHandle taskHandle, int32 numSampsPerChan, f
                                  int32* sampsPerChanRead, bool32* reserved);
 int32 __CFUNC DAQmxReadAnalogScalarF64(TaskHandle taskHandle, float64 timeout, float64* value,
                                        bool32* reserved);
+int32 __CFUNC DAQmxReadBinaryI16(TaskHandle taskHandle, int32 numSampsPerChan, float64 timeout,
+                                 bool32 fillMode, int16 readArray[], uInt32 arraySizeInSamps,
+                                 int32* sampsPerChanRead, bool32* reserved);
+int32 __CFUNC DAQmxReadBinaryI32(TaskHandle taskHandle, int32 numSampsPerChan, float64 timeout,
+                                 bool32 fillMode, int32 readArray[], uInt32 arraySizeInSamps,
+                                 int32* sampsPerChanRead, bool32* reserved);
+int32 __CFUNC DAQmxReadRaw(TaskHandle taskHandle, int32 numSampsPerChan, float64 timeout,
+                           void* readArray, uInt32 arraySizeInBytes, int32* sampsRead,
+                           int32* numBytesPerSamp, bool32* reserved);
 int32 __CFUNC DAQmxReadCounterF64(TaskHandle taskHandle, int32 numSampsPerChan, float64 timeout,
                                   float64 readArray[], uInt32 arraySizeInSamps,
                                   int32* sampsPerChanRead, bool32* reserved);

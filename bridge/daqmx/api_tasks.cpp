@@ -500,6 +500,74 @@ HIL_EXPORT int32 DAQmxReadAnalogF64(TaskHandle h, int32 numSampsPerChan, float64
   });
 }
 
+// The unscaled forms: the converter's codes as the board delivers them (16-bit two's complement
+// on the PCI-6221's AI; the raw form interleaves scans, 2 bytes an AI sample, 4 a counter's).
+HIL_EXPORT int32 DAQmxReadBinaryI16(TaskHandle h, int32 numSampsPerChan, float64 timeout,
+                                    bool32 fillMode, int16 readArray[], uInt32 arraySizeInSamps,
+                                    int32* sampsPerChanRead, bool32*) {
+  return guarded("DAQmxReadBinaryI16", [&] {
+    Task& t = task_of(h);
+    require_type(t, ChanType::kAi, "DAQmxReadBinaryI16");
+    if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
+    std::size_t scans = 0;
+    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
+    deliver(t, raw, scans, fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
+            sampsPerChanRead,
+            [](const Channel&, std::uint32_t v) { return static_cast<int16>(v); });
+    return 0;
+  });
+}
+
+HIL_EXPORT int32 DAQmxReadBinaryI32(TaskHandle h, int32 numSampsPerChan, float64 timeout,
+                                    bool32 fillMode, int32 readArray[], uInt32 arraySizeInSamps,
+                                    int32* sampsPerChanRead, bool32*) {
+  return guarded("DAQmxReadBinaryI32", [&] {
+    Task& t = task_of(h);
+    require_type(t, ChanType::kAi, "DAQmxReadBinaryI32");
+    if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
+    std::size_t scans = 0;
+    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
+    deliver(t, raw, scans, fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
+            sampsPerChanRead,
+            [](const Channel&, std::uint32_t v) { return static_cast<int32>(v); });
+    return 0;
+  });
+}
+
+HIL_EXPORT int32 DAQmxReadRaw(TaskHandle h, int32 numSampsPerChan, float64 timeout, void* readArray,
+                              uInt32 arraySizeInBytes, int32* sampsRead, int32* numBytesPerSamp,
+                              bool32*) {
+  return guarded("DAQmxReadRaw", [&] {
+    Task& t = task_of(h);
+    if (t.channels.empty() ||
+        (t.channels.front().type != ChanType::kAi && t.channels.front().type != ChanType::kCi))
+      require_type(t, ChanType::kAi, "DAQmxReadRaw");
+    const bool ai = t.channels.front().type == ChanType::kAi;
+    const uInt32 width = ai ? 2 : 4;
+    if (sampsRead != nullptr) *sampsRead = 0;
+    if (numBytesPerSamp != nullptr) *numBytesPerSamp = static_cast<int32>(width);
+    std::size_t scans = 0;
+    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
+    if (readArray == nullptr) throw Failure{DAQmxErrorNULLPtrForC_Api, "readArray is NULL"};
+    if (static_cast<std::size_t>(arraySizeInBytes) < raw.size() * width)
+      throw Failure{DAQmxErrorReadBufferTooSmall,
+                    fmt::format("Buffer is too small to fit read data: {} bytes for {} scans of "
+                                "{} channel(s) of {} bytes.",
+                                arraySizeInBytes, scans, t.channels.size(), width)};
+    auto* out_bytes = static_cast<std::uint8_t*>(readArray);
+    for (std::size_t i = 0; i < raw.size(); ++i) {
+      if (ai) {
+        const auto v = static_cast<int16>(raw[i]);
+        std::memcpy(out_bytes + i * width, &v, width);
+      } else {
+        std::memcpy(out_bytes + i * width, &raw[i], width);
+      }
+    }
+    if (sampsRead != nullptr) *sampsRead = static_cast<int32>(scans);
+    return 0;
+  });
+}
+
 namespace {
 /// One value from a single-channel task of `type` (the scalar reads), converted to channel units.
 template <typename T, typename Convert>

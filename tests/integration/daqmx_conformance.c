@@ -484,6 +484,44 @@ static void test_digital_and_reset(void) {
   OK(DAQmxClearTask(ao));
 }
 
+/* The unscaled reads: the converter's codes (1.2345 V on ±10 V is code 4045, 0.2345 V 768). */
+static void test_unscaled_reads(void) {
+  TaskHandle t = 0;
+  OK(DAQmxCreateTask("raw", &t));
+  OK(DAQmxCreateAIVoltageChan(t, "Dev1/ai0, Dev1/ai8", "", DAQmx_Val_RSE, -10, 10, DAQmx_Val_Volts,
+                              NULL));
+  OK(DAQmxCfgSampClkTiming(t, NULL, 1000.0, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 30));
+  int16 codes[60];
+  int32 read = 0;
+  OK(DAQmxReadBinaryI16(t, 10, 2.0, DAQmx_Val_GroupByChannel, codes, 60, &read, NULL));
+  int right = read == 10;
+  for (int i = 0; i < 10; ++i) right &= codes[i] == 4045 && codes[10 + i] == 768;
+  EXPECT(right, "ReadBinaryI16: %d scans, %d %d", (int)read, codes[0], codes[10]);
+  int32 wide[20];
+  OK(DAQmxReadBinaryI32(t, 10, 2.0, DAQmx_Val_GroupByScanNumber, wide, 20, &read, NULL));
+  EXPECT(read == 10 && wide[0] == 4045 && wide[1] == 768, "ReadBinaryI32 %d %d", (int)wide[0],
+         (int)wide[1]);
+  unsigned char bytes[40];
+  int32 per = 0;
+  EXPECT(DAQmxReadRaw(t, 10, 2.0, bytes, 39, &read, &per, NULL) == DAQmxErrorReadBufferTooSmall,
+         "ReadRaw into 39 bytes: %s", extended());
+  OK(DAQmxReadRaw(t, 10, 2.0, bytes, sizeof bytes, &read, &per, NULL));
+  int16 first = 0, second = 0;
+  memcpy(&first, bytes, 2);
+  memcpy(&second, bytes + 2, 2);
+  EXPECT(read == 10 && per == 2 && first == 4045 && second == 768, "ReadRaw %d %d %d %d", (int)read,
+         (int)per, first, second);
+  OK(DAQmxClearTask(t));
+  OK(DAQmxCreateTask("rawao", &t));
+  OK(DAQmxCreateAOVoltageChan(t, "Dev1/ao1", "", -10, 10, DAQmx_Val_Volts, NULL));
+  EXPECT(DAQmxReadBinaryI16(t, 1, 1.0, 0, codes, 60, &read, NULL) == DAQmxErrorInvalidPhysChanType,
+         "ReadBinaryI16 of an AO task: %s", extended());
+  EXPECT(DAQmxReadRaw(t, 1, 1.0, bytes, sizeof bytes, &read, &per, NULL) ==
+             DAQmxErrorInvalidPhysChanType,
+         "ReadRaw of an AO task");
+  OK(DAQmxClearTask(t));
+}
+
 int main(void) {
   test_system_and_devices();
   test_error_strings();
@@ -494,6 +532,7 @@ int main(void) {
   test_hw_timed_single_point();
   test_counters();
   test_digital_and_reset();
+  test_unscaled_reads();
   printf("%d checks, %d failed\n", g_checks, g_failed);
   return g_failed == 0 ? 0 : 1;
 }
