@@ -55,7 +55,7 @@ target_compile_options(hil_preload PRIVATE -fno-sanitize=all)
 target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl,--exclude-libs,ALL)
 
 # The drop-in NI-DAQmx library: SONAME libnidaqmx.so.1 and a libnidaqmx.so link in build/lib.
-add_library(hil_nidaqmx SHARED daqmx/library.cpp daqmx/api_tasks.cpp daqmx/api_properties.cpp
+add_library(hil_nidaqmx SHARED daqmx/library.cpp daqmx/api_tasks.cpp daqmx/api_properties.cpp daqmx/api_events.cpp
                              daqmx/api_attributes.cpp)
 target_include_directories(hil_nidaqmx PRIVATE ${HIL_BRIDGE_ROOT})
 target_link_libraries(hil_nidaqmx PRIVATE hil::protocol fmt::fmt ${CMAKE_DL_LIBS})

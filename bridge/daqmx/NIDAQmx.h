@@ -152,6 +152,20 @@ typedef void* TaskHandle;
 #define DAQmxErrorMultiChanTypesInTask (-200559)
 #define DAQmxErrorDevCannotBeAccessed (-201003)
 #define DAQmxErrorPALResourceReserved (-50103)
+#define DAQmxErrorCannotRegisterDAQmxSoftwareEventWhileTaskIsRunning (-200960)
+#define DAQmxErrorEveryNSamplesAcqIntoBufferEventNotSupportedByDevice (-200981)
+#define DAQmxErrorEveryNSampsTransferredFromBufferEventNotSupportedByDevice (-200980)
+#define DAQmxErrorBufferSizeNotMultipleOfEveryNSampsEventIntervalWhenDMA (-200877)
+
+/* Software events: every N samples, done */
+#define DAQmx_Val_Acquired_Into_Buffer 1
+#define DAQmx_Val_Transferred_From_Buffer 2
+#define DAQmx_Val_SynchronousEventCallbacks 1
+typedef int32(__CFUNC* DAQmxEveryNSamplesEventCallbackPtr)(TaskHandle taskHandle,
+                                                           int32 everyNsamplesEventType,
+                                                           uInt32 nSamples, void* callbackData);
+typedef int32(__CFUNC* DAQmxDoneEventCallbackPtr)(TaskHandle taskHandle, int32 status,
+                                                  void* callbackData);
 
 /* Task life cycle */
 int32 __CFUNC DAQmxCreateTask(const char taskName[], TaskHandle* taskHandle);
@@ -195,6 +209,14 @@ int32 __CFUNC DAQmxCfgSampClkTiming(TaskHandle taskHandle, const char source[], 
 int32 __CFUNC DAQmxCfgImplicitTiming(TaskHandle taskHandle, int32 sampleMode,
                                      uInt64 sampsPerChanToAcquire);
 int32 __CFUNC DAQmxWaitForNextSampleClock(TaskHandle taskHandle, float64 timeout, bool32* isLate);
+
+int32 __CFUNC DAQmxRegisterEveryNSamplesEvent(TaskHandle task, int32 everyNsamplesEventType,
+                                              uInt32 nSamples, uInt32 options,
+                                              DAQmxEveryNSamplesEventCallbackPtr callbackFunction,
+                                              void* callbackData);
+int32 __CFUNC DAQmxRegisterDoneEvent(TaskHandle task, uInt32 options,
+                                     DAQmxDoneEventCallbackPtr callbackFunction,
+                                     void* callbackData);
 
 /* Read and write */
 int32 __CFUNC DAQmxReadAnalogF64(TaskHandle taskHandle, int32 numSampsPerChan, float64 timeout,

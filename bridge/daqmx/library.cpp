@@ -336,6 +336,8 @@ void release_counters(Task& t) {
 
 void stop(Task& t) {
   if (!t.running) return;
+  // A finite task that completed keeps its done event (a stop that ends it early does not).
+  if (!t.done) ++t.events.generation;
   if (t.acquisition != 0) {
     try {
       wire::DaqRequest q;
@@ -386,6 +388,7 @@ void verify(const Task& t) {
 void start(Task& t, bool implicit) {
   if (t.running) return;
   verify(t);
+  verify_events(t);
   const Channel& first = t.channels.front();
   const bool counter = first.type == ChanType::kCi;
   if (counter) {
@@ -456,6 +459,7 @@ void start(Task& t, bool implicit) {
   t.running = true;
   t.implicit = implicit;
   t.done = false;
+  start_events(t);
 }
 
 /// One scan (a value per channel) read now: on-demand and hardware-timed single point.

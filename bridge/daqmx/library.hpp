@@ -71,6 +71,18 @@ struct Channel {
   std::string description;  ///< DAQmx_ChanDescr
 };
 
+/// The software events a task has registered (DAQmxRegisterEveryNSamplesEvent, …DoneEvent),
+/// delivered by a thread of the library on the run's clock (api_events.cpp).
+struct Events {
+  DAQmxEveryNSamplesEventCallbackPtr every_n = nullptr;
+  uInt32 n = 0;
+  void* every_n_data = nullptr;
+  DAQmxDoneEventCallbackPtr done = nullptr;
+  void* done_data = nullptr;
+  /// Bumped by every start and stop: the delivery thread of an earlier run of the task ends.
+  std::uint64_t generation = 0;
+};
+
 struct Task {
   std::string name;
   std::vector<Channel> channels;
@@ -97,6 +109,7 @@ struct Task {
   std::string overrun;  ///< the board overwrote unread scans: every read fails until a restart
   /// The channels as created: what DAQmxResetChanAttribute goes back to.
   std::vector<Channel> created;
+  Events events;
 };
 
 struct Library {
@@ -159,6 +172,10 @@ bool is_done(Task& t);
 void set_sample_clock(Task& t, const std::string& source, double rate, int32 edge, int32 mode,
                       uInt64 samples, bool whole = true);
 void stop(Task& t);
+/// Checks the task's registered events against its timing (DAQmxStartTask's errors).
+void verify_events(const Task& t);
+/// Starts the thread that delivers the running task's events (none registered: nothing).
+void start_events(Task& t);
 /// Raw scans for a read of `n` samples per channel (−1 = auto), interleaved by scan.
 std::vector<std::uint32_t> read_raw(Task& t, int32 n, double timeout, std::size_t& scans);
 void require_type(const Task& t, ChanType type, const char* what);

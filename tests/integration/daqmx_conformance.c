@@ -522,6 +522,87 @@ static void test_unscaled_reads(void) {
   OK(DAQmxClearTask(t));
 }
 
+/* Software events: every N samples acquired, and done, on the run's clock. */
+static volatile int g_calls = 0, g_done = 0, g_done_status = 1, g_read_total = 0, g_good = 1;
+static double g_call_t[16], g_done_t = 0, g_t0 = 0;
+
+static int32 __CFUNC on_every_n(TaskHandle t, int32 type, uInt32 n, void* data) {
+  double buf[64];
+  int32 read = 0;
+  const int32 st =
+      DAQmxReadAnalogF64(t, (int32)n, 1.0, DAQmx_Val_GroupByChannel, buf, 64, &read, NULL);
+  g_good &= st == 0 && type == DAQmx_Val_Acquired_Into_Buffer && data == &g_calls;
+  for (int i = 0; i < read; ++i) g_good &= fabs(buf[i] - 1.2345) < 20.0 / 65536.0;
+  g_read_total += read;
+  if (g_calls < 16) g_call_t[g_calls] = mono() - g_t0;
+  ++g_calls;
+  return 0;
+}
+
+static int32 __CFUNC on_done(TaskHandle t, int32 status, void* data) {
+  (void)t;
+  g_good &= data == &g_done;
+  g_done_status = status;
+  g_done_t = mono() - g_t0;
+  g_done = 1;
+  return 0;
+}
+
+static void test_events(void) {
+  TaskHandle t = 0;
+  OK(DAQmxCreateTask("events", &t));
+  OK(DAQmxCreateAIVoltageChan(t, "Dev1/ai0", "", DAQmx_Val_RSE, -10, 10, DAQmx_Val_Volts, NULL));
+  OK(DAQmxCfgSampClkTiming(t, NULL, 1000.0, DAQmx_Val_Rising, DAQmx_Val_FiniteSamps, 50));
+  OK(DAQmxRegisterEveryNSamplesEvent(t, DAQmx_Val_Acquired_Into_Buffer, 10, 0, on_every_n,
+                                     (void*)&g_calls));
+  OK(DAQmxRegisterDoneEvent(t, 0, on_done, (void*)&g_done));
+  EXPECT(DAQmxRegisterEveryNSamplesEvent(t, DAQmx_Val_Transferred_From_Buffer, 10, 0, on_every_n,
+                                         NULL) ==
+             DAQmxErrorEveryNSampsTransferredFromBufferEventNotSupportedByDevice,
+         "transferred-from-buffer: %s", extended());
+  g_t0 = mono();
+  OK(DAQmxStartTask(t));
+  EXPECT(DAQmxRegisterDoneEvent(t, 0, NULL, NULL) ==
+             DAQmxErrorCannotRegisterDAQmxSoftwareEventWhileTaskIsRunning,
+         "registering while running: %s", extended());
+  for (int i = 0; i < 2000 && !g_done; ++i) sleep_s(0.001);
+  EXPECT(g_calls == 5 && g_read_total == 50 && g_good, "every 10 of 50: %d calls, %d samples",
+         g_calls, g_read_total);
+  /* The k-th callback comes when the 10k-th sample is acquired (a period in, at 1 kHz). */
+  for (int k = 0; k < 5 && k < g_calls; ++k)
+    EXPECT(g_call_t[k] >= 0.010 * (k + 1) - 1e-6 && g_call_t[k] < 0.010 * (k + 1) + 0.005,
+           "callback %d at %.4f s", k, g_call_t[k]);
+  EXPECT(g_done && g_done_status == 0 && g_done_t >= 0.050 - 1e-6, "done %d status %d at %.4f s",
+         g_done, g_done_status, g_done_t);
+  OK(DAQmxClearTask(t));
+  /* Continuous: callbacks until the program stops the task; no done event for that stop. */
+  g_calls = g_done = 0;
+  OK(DAQmxCreateTask("events2", &t));
+  OK(DAQmxCreateAIVoltageChan(t, "Dev1/ai0", "", DAQmx_Val_RSE, -10, 10, DAQmx_Val_Volts, NULL));
+  OK(DAQmxCfgSampClkTiming(t, NULL, 1000.0, DAQmx_Val_Rising, DAQmx_Val_ContSamps, 1000));
+  OK(DAQmxRegisterEveryNSamplesEvent(t, DAQmx_Val_Acquired_Into_Buffer, 20, 0, on_every_n,
+                                     (void*)&g_calls));
+  OK(DAQmxRegisterDoneEvent(t, 0, on_done, (void*)&g_done));
+  OK(DAQmxStartTask(t));
+  for (int i = 0; i < 2000 && g_calls < 3; ++i) sleep_s(0.001);
+  OK(DAQmxStopTask(t));
+  const int calls = g_calls;
+  sleep_s(0.1);
+  EXPECT(calls >= 3 && g_calls == calls && !g_done, "after the stop: %d then %d calls, done %d",
+         calls, g_calls, g_done);
+  /* An interval the buffer is not a multiple of; an unbuffered task. */
+  OK(DAQmxRegisterEveryNSamplesEvent(t, DAQmx_Val_Acquired_Into_Buffer, 300, 0, on_every_n, NULL));
+  EXPECT(DAQmxStartTask(t) == DAQmxErrorBufferSizeNotMultipleOfEveryNSampsEventIntervalWhenDMA,
+         "1000 / 300: %s", extended());
+  OK(DAQmxClearTask(t));
+  OK(DAQmxCreateTask("events3", &t));
+  OK(DAQmxCreateAIVoltageChan(t, "Dev1/ai0", "", DAQmx_Val_RSE, -10, 10, DAQmx_Val_Volts, NULL));
+  OK(DAQmxRegisterEveryNSamplesEvent(t, DAQmx_Val_Acquired_Into_Buffer, 10, 0, on_every_n, NULL));
+  EXPECT(DAQmxStartTask(t) == DAQmxErrorEveryNSamplesAcqIntoBufferEventNotSupportedByDevice,
+         "on-demand task: %s", extended());
+  OK(DAQmxClearTask(t));
+}
+
 int main(void) {
   test_system_and_devices();
   test_error_strings();
@@ -533,6 +614,7 @@ int main(void) {
   test_counters();
   test_digital_and_reset();
   test_unscaled_reads();
+  test_events();
   printf("%d checks, %d failed\n", g_checks, g_failed);
   return g_failed == 0 ? 0 : 1;
 }
