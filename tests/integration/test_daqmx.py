@@ -2,6 +2,7 @@
 """The drop-in NI-DAQmx library against `hil serve scenarios/daq_bench.toml`: the C conformance
 program, a Python client through ctypes.util.find_library, a missing and a vanished emulator."""
 import ctypes
+import json
 import os
 import signal
 import subprocess
@@ -61,6 +62,44 @@ class DaqmxTest(unittest.TestCase):
         self.assertIn("found libnidaqmx.so.1", r.stdout)
         self.assertIn("status 0 devices Dev1, Dev2", r.stdout)
         self.assertIn("Dev2 PCI-6221 14643", r.stdout)
+
+    def test_python_callbacks_of_the_software_events(self):
+        # As NI's Python package registers them: ctypes CFUNCTYPE callbacks with the value
+        # pointer; every 25 of 100 samples at 1 kHz, then done. In virtual time the callbacks come
+        # at 25, 50, 75 and 100 ms of the run's clock.
+        code = (
+            "import ctypes, ctypes.util, time\n"
+            "lib = ctypes.CDLL(ctypes.util.find_library('nidaqmx'))\n"
+            "EveryN = ctypes.CFUNCTYPE(ctypes.c_int32, ctypes.c_void_p, ctypes.c_int32, ctypes.c_uint32, ctypes.c_void_p)\n"
+            "Done = ctypes.CFUNCTYPE(ctypes.c_int32, ctypes.c_void_p, ctypes.c_int32, ctypes.c_void_p)\n"
+            "t = ctypes.c_void_p()\n"
+            "assert lib.DAQmxCreateTask(b'ev', ctypes.byref(t)) == 0\n"
+            "assert lib.DAQmxCreateAIVoltageChan(t, b'Dev1/ai0', b'', 10083, ctypes.c_double(-10), ctypes.c_double(10), 10348, None) == 0\n"
+            "assert lib.DAQmxCfgSampClkTiming(t, None, ctypes.c_double(1000), 10280, 10178, ctypes.c_uint64(100)) == 0\n"
+            "seen = []\n"
+            "t0 = time.monotonic()\n"
+            "def every(task, kind, n, data):\n"
+            "    buf = (ctypes.c_double * n)(); got = ctypes.c_int32()\n"
+            "    st = lib.DAQmxReadAnalogF64(ctypes.c_void_p(task), n, ctypes.c_double(1), 0, buf, n, ctypes.byref(got), None)\n"
+            "    seen.append((round((time.monotonic() - t0) * 1000), st, got.value, round(buf[0], 3)))\n"
+            "    return 0\n"
+            "done = []\n"
+            "def finished(task, status, data):\n"
+            "    done.append(status); return 0\n"
+            "cb_every, cb_done = EveryN(every), Done(finished)\n"
+            "assert lib.DAQmxRegisterEveryNSamplesEvent(t, 1, 25, 0, cb_every, None) == 0\n"
+            "assert lib.DAQmxRegisterDoneEvent(t, 0, cb_done, None) == 0\n"
+            "t0 = time.monotonic()\n"
+            "assert lib.DAQmxStartTask(t) == 0\n"
+            "while not done: time.sleep(0.001)\n"
+            "import json; print(json.dumps([seen, done]))\n")
+        with Emulator(DAQ_BENCH, extra=["--time", "virtual", "--set", "time.cpu_time=fixed"]) as emu:
+            r = emu.python(code)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        seen, done = json.loads(r.stdout)
+        self.assertEqual(seen, [[25, 0, 25, 1.234], [50, 0, 25, 1.234], [75, 0, 25, 1.234],
+                                [100, 0, 25, 1.234]])
+        self.assertEqual(done, [0])
 
     def test_library_has_the_ni_soname_and_a_dev_link(self):
         so = os.path.join(LIB_DIR, "libnidaqmx.so")
