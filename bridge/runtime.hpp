@@ -35,6 +35,9 @@ class Runtime {
   /// A bridge call that returns when CLOCK_MONOTONIC reaches `deadline_ns` (virtual: at once,
   /// with the clock moved there; wall: sleep, then spin the last 150 µs).
   virtual void wait_until_monotonic(std::int64_t deadline_ns) = 0;
+  /// The same wait as the kernel's interruptible sleep: 0 at the deadline, EINTR as soon as a
+  /// signal handler has run (a signal from outside, or a stop signal of the run). comedi's read.
+  virtual int wait_interruptible(std::int64_t deadline_ns) = 0;
   /// Raises the stop signals that came due during bridge calls (SIGINT at the end of a
   /// virtual-time run). Front ends call it after releasing their own locks, so a handler may
   /// use the bridge again.

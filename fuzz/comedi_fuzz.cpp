@@ -108,6 +108,10 @@ class Engine final : public hil::bridge::Runtime {
     now_ = std::max(now_, std::min(deadline, now_ + 50'000'000));
     world_.advance_to(hil::emulator::SimTime(now_));
   }
+  int wait_interruptible(std::int64_t deadline) override {
+    wait_until_monotonic(deadline);
+    return 0;
+  }
   void deliver_pending() override {}
   std::string describe() override { return "fuzz engine"; }
   void record(const char*, std::uint64_t, const std::string&) override {}

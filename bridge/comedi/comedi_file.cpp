@@ -61,6 +61,16 @@ std::optional<std::uint8_t> pfi_of_select(std::uint32_t select) {
 }
 std::uint32_t pfi_select(std::uint8_t pfi) { return pfi < 10 ? 1u + pfi : 0x0Bu + pfi; }
 
+std::string hex(std::uint32_t v) {
+  static constexpr char kDigits[] = "0123456789abcdef";
+  std::string s;
+  do {
+    s.insert(s.begin(), kDigits[v & 0xF]);
+    v >>= 4;
+  } while (v != 0);
+  return s;
+}
+
 /// An AI chanspec as the wire's channel: AREF_GROUND is RSE, AREF_COMMON NRSE, AREF_DIFF DIFF.
 wire::DaqChannelSpec ai_spec(unsigned chanspec) {
   wire::DaqChannelSpec ch;
@@ -108,7 +118,12 @@ struct Buffer {
   int fd = -1;
   std::uint8_t* data = nullptr;
   unsigned size = 0, max = kMaxBufferBytes;
+  /// The program's mappings of it (address, length): a buffer mapped cannot change its size.
+  std::vector<std::pair<std::uintptr_t, std::size_t>> maps;
 };
+
+/// Mappings of comedi buffers the program holds, in all devices (munmap looks only if any).
+std::atomic<long> g_maps{0};
 
 }  // namespace
 
@@ -133,12 +148,14 @@ class Device {
   Device(const Device&) = delete;
   Device& operator=(const Device&) = delete;
 
-  long ioctl(File& f, int read_subdev, unsigned long request, unsigned long arg,
-             user::Memory& memory, int& set_read_subdev);
+  long ioctl(File& f, Subdevs& subdevs, unsigned long request, unsigned long arg,
+             user::Memory& memory);
   long read(File& f, int read_subdev, void* buf, std::size_t count, bool nonblock,
             user::Memory& memory);
   long mmap(int subdev, void* addr, std::size_t length, int prot, int flags, off_t offset);
   void release(const File& f);
+  /// The program unmapped [from, to): its mappings of buffers inside are gone.
+  void unmapped(std::uintptr_t from, std::uintptr_t to);
   [[nodiscard]] int minor() const { return minor_; }
   /// A listed-only feature was used: said once per what, and recorded for the run.
   long unsupported(const std::string& what);
@@ -146,11 +163,27 @@ class Device {
  private:
   wire::DaqReply daq(wire::DaqRequest q);
   wire::DaqReply daq_op(wire::DaqOp op, std::vector<wire::DaqChannelSpec> channels = {});
-  long user_insn(const File& f, const comedi_insn* user, user::Memory& memory);
+  long user_insn(const File& f, const comedi_insn* user, user::Memory& memory, bool list);
   long insn(const File& f, comedi_insn& in, std::vector<lsampl_t>& data);
   long insn_config(const Subdevice& s, unsigned index, const comedi_insn& in,
                    std::vector<lsampl_t>& data);
   long counter_config(int c, const comedi_insn& in, std::vector<lsampl_t>& data);
+  /// Changes counter `c`'s setup with `change`; an armed counter is armed again with it, as the
+  /// board's registers take it at once (a setup the model cannot count is refused, unchanged).
+  template <typename F>
+  void reconfigure(int c, F change) {
+    Counter& counter = counters_[static_cast<std::size_t>(c)];
+    const Counter saved = counter;
+    change();
+    if (counter.armed) {
+      try {
+        arm(c);
+      } catch (...) {
+        counter = saved;
+        throw;
+      }
+    }
+  }
   void arm(int c);
   long cmd(const File& f, unsigned long arg, user::Memory& memory, bool test);
   /// The driver's command test (0–5), or −1 for a subdevice without one.
@@ -158,7 +191,11 @@ class Device {
                      unsigned buffer_bytes);
   void start_stream();
   void stop_stream();
-  void pump();
+  /// Takes what the board has acquired into the buffer. `when_due`: only if a scan is due by the
+  /// program's clock (else no bridge call: a blocking read waits first). A program that looks
+  /// without waiting (a non-blocking read, BUFINFO, POLL) makes a bridge call each time, so its
+  /// clock moves as a spinning program's would.
+  void pump(bool when_due = false);
   Buffer& buffer(int subdev);
   [[nodiscard]] unsigned subd_flags(std::size_t i, const File& f) const;
 
@@ -341,6 +378,10 @@ int Device::cmdtest(comedi_cmd& c, const Subdevice& s, const std::vector<unsigne
       at_most(c.stop_arg, 0xFFFFFF);
       break;
     case Role::kDio: {
+      // The sample clock's source: a routing value (6 bits, NI_M_CDO_MODE_SAMPLE_SRC_MASK in the
+      // driver) and CR_INVERT; anything else in the argument is an error (ni_cdio_cmdtest).
+      constexpr unsigned kSampleSrc = CR_PACK_FLAGS(0x3F, 0, 0, CR_INVERT);
+      if ((c.scan_begin_arg & ~kSampleSrc) != 0) err = 3;
       exactly(c.convert_arg, 0);
       const unsigned scan_bytes = (c.scan_end_arg + 31) / 32 * 4;
       if (scan_bytes != 0) at_most(c.stop_arg, buffer_bytes / scan_bytes);
@@ -415,9 +456,9 @@ long Device::cmd(const File& f, unsigned long arg, user::Memory& memory, bool te
   const int r = cmdtest(c, s, chanlist, buffers_[c.subdev].size);
   if (r < 0) return -EIO;
   if (test || r != 0 || (c.flags & CMDF_BOGUS) != 0) {
+    if (!test) c.data = nullptr;  // (do_cmd_ioctl's copy back)
     if (!memory.write(user_cmd, &c, sizeof c)) return -EFAULT;
-    if (test) return r;
-    return r != 0 ? -EAGAIN : 0;
+    return test ? r : -EAGAIN;  // a bogus command is tested, never started
   }
   if (s.role != Role::kAi)
     return unsupported("an asynchronous command on " + what + " (only the AI's are)");
@@ -471,11 +512,11 @@ void Device::stop_stream() {
   ai_ = Stream{};
 }
 
-void Device::pump() {
+void Device::pump(bool when_due) {
   if (!ai_.busy || !ai_.started || ai_.ended) return;
-  // Not before the next scan is due (the board's first comes a period after the start): a DMA
-  // buffer fills without the program asking, so looking costs nothing on the real board either.
-  if (rt_.monotonic_ns() < ai_.t0 + static_cast<std::int64_t>(ai_.scans_fetched + 1) * ai_.period)
+  // (the board's first scan comes a period after the start)
+  if (when_due &&
+      rt_.monotonic_ns() < ai_.t0 + static_cast<std::int64_t>(ai_.scans_fetched + 1) * ai_.period)
     return;
   Buffer& b = buffer(kReadSubdevice);
   const std::size_t width = ai_.channels.size();
@@ -516,11 +557,12 @@ void Device::pump() {
 long Device::read(File& f, int read_subdev, void* buf, std::size_t count, bool nonblock,
                   user::Memory& memory) {
   std::unique_lock lock(mutex_);
-  if (read_subdev != kReadSubdevice) return 0;  // (no other subdevice streams here)
-  if (count == 0 || !ai_.busy) return 0;
-  if (ai_.owner != &f) return -EACCES;
+  if (count == 0) return 0;
+  // (the core's comedi_read: a file reads the command it started, else EINVAL; no other
+  // subdevice than the AI streams here)
+  if (read_subdev != kReadSubdevice || !ai_.busy || ai_.owner != &f) return -EINVAL;
   for (;;) {
-    pump();
+    pump(!nonblock);
     const std::uint64_t avail = ai_.write_count - ai_.read_count;
     if (avail > 0) {
       Buffer& b = buffer(kReadSubdevice);
@@ -551,10 +593,11 @@ long Device::read(File& f, int read_subdev, void* buf, std::size_t count, bool n
           ai_.t0 + static_cast<std::int64_t>(ai_.scans_fetched + 1) * ai_.period,
           now + (rt_.virtual_time() ? 1 : 100'000), due);
     lock.unlock();
-    rt_.wait_until_monotonic(due);
-    rt_.deliver_pending();
+    // A signal ends the wait with EINTR (the core's -ERESTARTSYS: the C library restarts the
+    // read only for an SA_RESTART handler, and the preload's read is the program's call).
+    if (rt_.wait_interruptible(due) == EINTR) return -EINTR;
     lock.lock();
-    if (!ai_.busy) return 0;  // cancelled meanwhile
+    if (!ai_.busy || ai_.owner != &f) return 0;  // cancelled meanwhile
   }
 }
 
@@ -566,9 +609,26 @@ long Device::mmap(int subdev, void* addr, std::size_t length, int prot, int flag
   // The mapping is whole pages (the kernel rounds the length up before the driver sees it).
   const auto page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
   if (length == 0) return -EINVAL;
-  if ((length + page - 1) / page * page > b.size) return -EFAULT;
-  return ::syscall(SYS_mmap, addr, static_cast<long>(length), long{prot},
-                   long{flags & ~MAP_ANONYMOUS}, long{b.fd}, 0L);
+  const std::size_t whole = (length + page - 1) / page * page;
+  if (whole > b.size) return -EFAULT;
+  const long p = ::syscall(SYS_mmap, addr, static_cast<long>(length), long{prot},
+                           long{flags & ~MAP_ANONYMOUS}, long{b.fd}, 0L);
+  if (p != -1) {
+    b.maps.emplace_back(static_cast<std::uintptr_t>(p), whole);
+    ++g_maps;
+  }
+  return p == -1 ? -errno : p;
+}
+
+void Device::unmapped(std::uintptr_t from, std::uintptr_t to) {
+  std::lock_guard lock(mutex_);
+  for (Buffer& b : buffers_)
+    std::erase_if(b.maps, [&](const auto& m) {
+      // (a mapping partly unmapped stays counted: part of it is still the buffer)
+      const bool gone = m.first >= from && m.first + m.second <= to;
+      if (gone) --g_maps;
+      return gone;
+    });
 }
 
 void Device::release(const File& f) {
@@ -592,8 +652,8 @@ unsigned Device::subd_flags(std::size_t i, const File& f) const {
   return flags;
 }
 
-long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned long arg,
-                   user::Memory& memory, int& set_read_subdev) {
+long Device::ioctl(File& f, Subdevs& subdevs, unsigned long request, unsigned long arg,
+                   user::Memory& memory) {
   std::lock_guard lock(mutex_);
   void* p = reinterpret_cast<void*>(arg);
   switch (request) {
@@ -603,8 +663,8 @@ long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned lon
       d.n_subdevs = kSubdevs;
       std::strncpy(d.driver_name, kDriverName, COMEDI_NAMELEN - 1);
       std::strncpy(d.board_name, kBoardName, COMEDI_NAMELEN - 1);
-      d.read_subdevice = read_subdev;
-      d.write_subdevice = kWriteSubdevice;
+      d.read_subdevice = subdevs.read;
+      d.write_subdevice = subdevs.write;
       return memory.write(p, &d, sizeof d) ? 0 : -EFAULT;
     }
     case COMEDI_SUBDINFO: {
@@ -665,11 +725,13 @@ long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned lon
     }
     case COMEDI_LOCK:
     case COMEDI_UNLOCK: {
+      // (do_lock_ioctl / do_unlock_ioctl: a busy subdevice, or one locked at all, is EBUSY to
+      // lock; a busy one EBUSY to unlock, another file's lock EACCES)
       if (arg >= kSubdevs) return -EINVAL;
-      const bool busy_other = kSubdevices[arg].role == Role::kAi && ai_.busy && ai_.owner != &f;
-      if (busy_other) return -EBUSY;
+      const bool busy = kSubdevices[arg].role == Role::kAi && ai_.busy;
+      if (busy) return -EBUSY;
       if (request == COMEDI_LOCK) {
-        if (lock_[arg] != nullptr && lock_[arg] != &f) return -EBUSY;
+        if (lock_[arg] != nullptr) return -EBUSY;
         lock_[arg] = &f;
       } else {
         if (lock_[arg] != nullptr && lock_[arg] != &f) return -EACCES;
@@ -689,13 +751,13 @@ long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned lon
     case COMEDI_CMDTEST:
       return cmd(f, arg, memory, request == COMEDI_CMDTEST);
     case COMEDI_INSN:
-      return user_insn(f, static_cast<const comedi_insn*>(p), memory);
+      return user_insn(f, static_cast<const comedi_insn*>(p), memory, false);
     case COMEDI_INSNLIST: {
       comedi_insnlist list{};
       if (!memory.read(&list, p, sizeof list)) return -EFAULT;
       unsigned i = 0;
       for (; i < list.n_insns; ++i)
-        if (const long r = user_insn(f, list.insns + i, memory); r < 0) return r;
+        if (const long r = user_insn(f, list.insns + i, memory, true); r < 0) return r;
       return static_cast<long>(i);
     }
     case COMEDI_BUFCONFIG: {
@@ -716,8 +778,9 @@ long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned lon
         b.max = static_cast<unsigned>(pages(bc.maximum_size));
       }
       if (bc.size != 0) {
+        // (resize_async_buffer: not while a command runs, nor while the program maps it)
         const bool busy = kSubdevices[bc.subdevice].role == Role::kAi && ai_.busy;
-        if (busy) return -EBUSY;
+        if (busy || !b.maps.empty()) return -EBUSY;
         if (pages(bc.size) > b.max) return -EPERM;
         const auto size = static_cast<unsigned>(pages(bc.size));
         if (size != b.size) {
@@ -736,13 +799,9 @@ long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned lon
       comedi_bufinfo bi{};
       if (!memory.read(&bi, p, sizeof bi)) return -EFAULT;
       if (bi.subdevice >= kSubdevs) return -EINVAL;
+      // (do_bufinfo_ioctl: only the file whose command holds the subdevice)
       const bool ai = kSubdevices[bi.subdevice].role == Role::kAi;
-      if (!kSubdevices[bi.subdevice].cmd || !ai || !ai_.busy) {
-        bi.bytes_read = bi.bytes_written = 0;
-        bi.buf_write_ptr = bi.buf_read_ptr = bi.buf_write_count = bi.buf_read_count = 0;
-        return memory.write(p, &bi, sizeof bi) ? 0 : -EFAULT;
-      }
-      if (ai_.owner != &f) return -EACCES;
+      if (!kSubdevices[bi.subdevice].cmd || !ai || !ai_.busy || ai_.owner != &f) return -EINVAL;
       pump();
       const std::uint64_t avail = ai_.write_count - ai_.read_count;
       bi.bytes_read = static_cast<unsigned>(std::min<std::uint64_t>(bi.bytes_read, avail));
@@ -770,9 +829,8 @@ long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned lon
       if (arg >= kSubdevs) return -EINVAL;
       const unsigned want = request == COMEDI_SETRSUBD ? SDF_CMD_READ : SDF_CMD_WRITE;
       if ((kSubdevices[arg].flags & want) == 0) return -EINVAL;
-      if (request == COMEDI_SETWSUBD) return arg == kWriteSubdevice ? 0 : -EINVAL;
       if (ai_.busy && ai_.owner == &f) return -EBUSY;
-      set_read_subdev = static_cast<int>(arg);
+      (request == COMEDI_SETRSUBD ? subdevs.read : subdevs.write) = static_cast<int>(arg);
       return 0;
     }
     case COMEDI_DEVCONFIG:
@@ -784,12 +842,16 @@ long Device::ioctl(File& f, int read_subdev, unsigned long request, unsigned lon
 
 // --- instructions -----------------------------------------------------------------------------
 
-long Device::user_insn(const File& f, const comedi_insn* user, user::Memory& memory) {
+long Device::user_insn(const File& f, const comedi_insn* user, user::Memory& memory, bool list) {
   // The instruction and its data copied in (for the instructions that write) and back out (for
-  // those that read), as the core's do_insn_ioctl does.
+  // those that read), as the core's do_insn_ioctl and do_insnlist_ioctl do. Too many samples:
+  // the list refuses (EINVAL), a lone instruction is cut to the most it takes.
   comedi_insn in{};
   if (!memory.read(&in, user, sizeof in)) return -EFAULT;
-  if (in.n > kMaxSamples) return -EINVAL;
+  if (in.n > kMaxSamples) {
+    if (list) return -EINVAL;
+    in.n = kMaxSamples;
+  }
   std::vector<lsampl_t> data(in.n);
   if ((in.insn & INSN_MASK_WRITE) != 0 && in.n > 0 &&
       !memory.read(data.data(), in.data, in.n * sizeof(lsampl_t)))
@@ -818,7 +880,7 @@ long Device::insn(const File& f, comedi_insn& in, std::vector<lsampl_t>& data) {
       rt_.wait_until_monotonic(rt_.monotonic_ns() + data[0]);
       return 1;
     case INSN_INTTRIG:
-      if (in.n != 1 || in.subdev >= kSubdevs) return -EINVAL;
+      if (in.n != 1 || in.subdev >= kSubdevs || !kSubdevices[in.subdev].cmd) return -EINVAL;
       if (kSubdevices[in.subdev].role != Role::kAi || !ai_.busy || ai_.started) return -EAGAIN;
       if (data[0] != ai_.cmd.start_arg) return -EINVAL;
       start_stream();
@@ -897,9 +959,12 @@ long Device::insn(const File& f, comedi_insn& in, std::vector<lsampl_t>& data) {
     case Role::kDio: {
       wire::DaqChannelSpec port;
       port.kind = daq::ChannelKind::kDio;
+      // INSN_BITS counts its mask and bits from the chanspec's channel (the core shifts them for
+      // a subdevice of at most 32 channels, and the lines read back down again).
+      const unsigned shift = in.insn == INSN_BITS ? chan : 0;
       if (in.insn == INSN_BITS || in.insn == INSN_WRITE) {
-        const std::uint32_t mask = in.insn == INSN_BITS ? data[0] : 1u << chan;
-        const std::uint32_t bits = in.insn == INSN_BITS ? data[1] : data[in.n - 1] << chan;
+        const std::uint32_t mask = in.insn == INSN_BITS ? data[0] << shift : 1u << chan;
+        const std::uint32_t bits = in.insn == INSN_BITS ? data[1] << shift : data[in.n - 1] << chan;
         if ((mask & 0xFF) != 0) {
           dio_out_ = (dio_out_ & ~mask) | (bits & mask);
           dio_out_ &= 0xFF;
@@ -911,7 +976,7 @@ long Device::insn(const File& f, comedi_insn& in, std::vector<lsampl_t>& data) {
       const auto r = daq_op(wire::DaqOp::kSample, {port});
       if (r.values.empty()) return -EIO;
       if (in.insn == INSN_BITS) {
-        data[1] = r.values[0] & 0xFF;
+        data[1] = (r.values[0] & 0xFF) >> shift;
         return 2;
       }
       std::fill(data.begin(), data.end(), (r.values[0] >> chan) & 1u);
@@ -1018,26 +1083,38 @@ long Device::counter_config(int index, const comedi_insn& in, std::vector<lsampl
       c.armed = false;
       c.count = 0;
       return in.n;
-    case INSN_CONFIG_SET_COUNTER_MODE:
-      c.mode = data[1];
-      if (c.armed) arm(index);
+    case INSN_CONFIG_SET_COUNTER_MODE: {
+      // What the board model counts: the counting mode, the index and the direction. A bit of
+      // anything else (gate modes, stopping, disarming or loading at terminal count, reload
+      // sources, the output) would be a setting the count silently ignores.
+      constexpr std::uint32_t kModelled = NI_GPCT_COUNTING_MODE_MASK | NI_GPCT_INDEX_PHASE_MASK |
+                                          NI_GPCT_INDEX_ENABLE_BIT |
+                                          NI_GPCT_COUNTING_DIRECTION_MASK;
+      if ((data[1] & ~kModelled) != 0)
+        return unsupported("counter mode bits 0x" + hex(data[1] & ~kModelled) + " on GPCT" +
+                           std::to_string(index) + " (gate modes, terminal count, reload, output)");
+      reconfigure(index, [&] { c.mode = data[1]; });
       return in.n;
+    }
     case INSN_CONFIG_SET_GATE_SRC:
     case INSN_CONFIG_GET_GATE_SRC:
       if (data[1] > 1) return -EINVAL;
-      if (data[0] == INSN_CONFIG_SET_GATE_SRC)
-        c.gate[data[1]] = data[2];
-      else
+      if (data[0] == INSN_CONFIG_GET_GATE_SRC) {
         data[2] = c.gate[data[1]];
+        return in.n;
+      }
+      reconfigure(index, [&] { c.gate[data[1]] = data[2]; });
       return in.n;
     case INSN_CONFIG_SET_OTHER_SRC:
       if (data[1] > NI_GPCT_SOURCE_ENCODER_Z) return -EINVAL;
       if (data[2] != NI_GPCT_DISABLED_OTHER_SELECT && !pfi_of_select(data[2])) return -EINVAL;
-      c.other[data[1]] = data[2];
+      reconfigure(index, [&] { c.other[data[1]] = data[2]; });
       return in.n;
     case INSN_CONFIG_SET_CLOCK_SRC:
-      c.clock = data[1];
-      c.clock_period = data[2];
+      reconfigure(index, [&] {
+        c.clock = data[1];
+        c.clock_period = data[2];
+      });
       return in.n;
     case INSN_CONFIG_GET_CLOCK_SRC:
       data[1] = c.clock;
@@ -1149,13 +1226,34 @@ void Device::arm(int index) {
 
 // --- File -------------------------------------------------------------------------------------
 
+namespace {
+struct Registry {
+  real::Mutex mutex;
+  std::map<int, std::shared_ptr<Device>> devices;
+};
+Registry& registry() {
+  static auto* r = new Registry;  // (leaked: used at exit)
+  return *r;
+}
+}  // namespace
+
 std::shared_ptr<Device> device(Runtime& runtime, const std::string& board, int minor) {
-  static real::Mutex mutex;
-  static auto* devices = new std::map<int, std::shared_ptr<Device>>;  // (leaked: used at exit)
-  std::lock_guard lock(mutex);
-  auto& d = (*devices)[minor];
+  Registry& r = registry();
+  std::lock_guard lock(r.mutex);
+  auto& d = r.devices[minor];
   if (!d) d = make_device(runtime, board, minor);
   return d;
+}
+
+void unmapped(const void* addr, std::size_t length) {
+  if (g_maps.load(std::memory_order_relaxed) == 0 || length == 0) return;
+  // (munmap takes whole pages: the length rounded up)
+  const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+  const auto from = reinterpret_cast<std::uintptr_t>(addr);
+  const std::uintptr_t to = (from + length + page - 1) / page * page;
+  Registry& r = registry();
+  std::lock_guard lock(r.mutex);
+  for (auto& [minor, d] : r.devices) d->unmapped(from, to);
 }
 
 std::shared_ptr<Device> make_device(Runtime& runtime, const std::string& board, int minor) {
@@ -1176,13 +1274,9 @@ int File::minor() const { return device_->minor(); }
 
 long File::ioctl(unsigned long request, unsigned long arg, user::Memory& memory) {
   try {
-    int set = read_subdevice_;
     // The kernel's cmd is 32 bits: comedilib passes its numbers through an int, so a request
     // with bit 31 set (every _IOR) arrives sign-extended.
-    const long r = device_->ioctl(*this, read_subdevice_ < 0 ? kReadSubdevice : read_subdevice_,
-                                  static_cast<unsigned int>(request), arg, memory, set);
-    read_subdevice_ = set;
-    return r;
+    return device_->ioctl(*this, subdevs_, static_cast<unsigned int>(request), arg, memory);
   } catch (const Errno& e) {
     return -e.code;
   }
@@ -1190,24 +1284,22 @@ long File::ioctl(unsigned long request, unsigned long arg, user::Memory& memory)
 
 long File::read(void* buf, std::size_t count, bool nonblock, user::Memory& memory) {
   try {
-    return device_->read(*this, read_subdevice_ < 0 ? kReadSubdevice : read_subdevice_, buf, count,
-                         nonblock, memory);
+    return device_->read(*this, subdevs_.read, buf, count, nonblock, memory);
   } catch (const Errno& e) {
     return -e.code;
   }
 }
 
 long File::write(std::size_t count) {
-  if (count == 0) return 0;
-  return device_->unsupported("write() to an asynchronous command (AO, DIO streaming)");
+  // (comedi_write: the file's own output command, else EINVAL; none streams here, COMEDI_CMD of
+  // the AO and DIO is refused)
+  return count == 0 ? 0 : -EINVAL;
 }
 
 long File::mmap(void* addr, std::size_t length, int prot, int flags, int fd, off_t offset) {
   (void)fd;
   try {
-    const int subdev = (prot & PROT_WRITE) != 0
-                           ? kWriteSubdevice
-                           : (read_subdevice_ < 0 ? kReadSubdevice : read_subdevice_);
+    const int subdev = (prot & PROT_WRITE) != 0 ? subdevs_.write : subdevs_.read;
     return device_->mmap(subdev, addr, length, prot, flags, offset);
   } catch (const Errno& e) {
     return -e.code;

@@ -20,11 +20,21 @@ namespace hil::bridge::comedi {
 
 class Device;
 
+/// A file's read and write subdevices (COMEDI_SETRSUBD, COMEDI_SETWSUBD; the board's AI and AO
+/// unless set).
+struct Subdevs {
+  int read = 0, write = 1;
+};
+
 /// The device of /dev/comedi`minor`, which is the engine's board `board` ("Dev1"), made on first
 /// use and kept for the process's life.
 std::shared_ptr<Device> device(Runtime& runtime, const std::string& board, int minor);
 /// A device of its own, not kept (the fuzzer's: a fresh board state for each input).
 std::shared_ptr<Device> make_device(Runtime& runtime, const std::string& board, int minor);
+
+/// The program unmapped [addr, addr + length) (munmap, mremap): a buffer's mapping there is
+/// gone, so the buffer may change its size again.
+void unmapped(const void* addr, std::size_t length);
 
 class File {
  public:
@@ -50,7 +60,7 @@ class File {
 
  private:
   std::shared_ptr<Device> device_;
-  int read_subdevice_ = -1;  ///< COMEDI_SETRSUBD; -1: the device's
+  Subdevs subdevs_;
 };
 
 }  // namespace hil::bridge::comedi

@@ -929,7 +929,9 @@ HIL_EXPORT void* mmap64(void* addr, size_t len, int prot, int flags, int fd, off
 HIL_EXPORT int munmap(void* addr, size_t len) {
   HIL_REAL(munmap);
   user::forget(addr, len);
-  return real_munmap(addr, len);
+  const int r = real_munmap(addr, len);
+  if (r == 0) comedi::unmapped(addr, len);
+  return r;
 }
 HIL_EXPORT int mprotect(void* addr, size_t len, int prot) {
   HIL_REAL(mprotect);
@@ -944,5 +946,7 @@ HIL_EXPORT void* mremap(void* old, size_t old_len, size_t new_len, int flags, ..
   va_end(ap);
   user::forget(old, old_len);
   if (new_addr != nullptr) user::forget(new_addr, new_len);
-  return real(old, old_len, new_len, flags, new_addr);
+  void* p = real(old, old_len, new_len, flags, new_addr);
+  if (p != MAP_FAILED && p != old) comedi::unmapped(old, old_len);  // (moved: no longer there)
+  return p;
 }

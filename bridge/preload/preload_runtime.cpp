@@ -7,6 +7,7 @@
 #include <sys/eventfd.h>
 #include <sys/syscall.h>
 #include <sys/timerfd.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -436,6 +437,43 @@ void PreloadRuntime::wait_until_monotonic(std::int64_t deadline_ns) {
   }
   std::lock_guard lock(mutex_);
   leave();
+}
+
+int PreloadRuntime::wait_interruptible(std::int64_t deadline_ns) {
+  if (!virtual_time()) {
+    t_slept = true;
+    const timespec ts{static_cast<time_t>(deadline_ns / 1'000'000'000),
+                      static_cast<long>(deadline_ns % 1'000'000'000)};
+    // (the system call itself: a handler that runs meanwhile ends it with EINTR; the read it
+    // stands for is restarted if every handler the program has is SA_RESTART, as the kernel
+    // restarts a read for such a handler)
+    const long r = ::syscall(SYS_clock_nanosleep, CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    if (r == 0 || errno != EINTR) return 0;
+    for (int sig = 1; sig < SIGRTMAX; ++sig) {
+      struct sigaction sa {};
+      if (::sigaction(sig, nullptr, &sa) != 0) continue;
+      const bool handler = (sa.sa_flags & SA_SIGINFO) != 0 ||
+                           (sa.sa_handler != SIG_DFL && sa.sa_handler != SIG_IGN &&
+                            sa.sa_handler != fatal_handler);  // (the bridge's own: the end)
+      if (handler && (sa.sa_flags & SA_RESTART) == 0) return EINTR;
+    }
+    return 0;
+  }
+  std::int64_t deadline = 0;
+  {
+    std::lock_guard lock(mutex_);
+    enter("comedi read");
+    deadline = clock_->engine_time(ClockKind::kMonotonic, deadline_ns);
+  }
+  deliver_pending();
+  // Restartable: a handler with SA_RESTART does not end it (the kernel restarts the read).
+  const int rc =
+      wait_deadline(deadline, WaitKind::kSleep, "comedi read", true) == WaitEnd::kInterrupted
+          ? EINTR
+          : 0;
+  std::lock_guard lock(mutex_);
+  leave();
+  return rc;
 }
 
 // --- requests ----------------------------------------------------------------------------------

@@ -108,6 +108,7 @@ class PreloadRuntime final : public Runtime {
   bool virtual_time() override;
   std::int64_t monotonic_ns() override;
   void wait_until_monotonic(std::int64_t deadline_ns) override;
+  int wait_interruptible(std::int64_t deadline_ns) override;
   void deliver_pending() override;
   std::string describe() override;
   void record(const char* kind, std::uint64_t key, const std::string& detail) override;

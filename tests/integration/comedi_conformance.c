@@ -10,7 +10,9 @@
  * on a shaft turning at ao0 rad/s. */
 #include <comedilib.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -181,6 +183,16 @@ static void test_ao_and_dio(void) {
   unsigned bit = 9;
   EXPECT(comedi_dio_write(dev, 2, 1, 1) == 1 && comedi_dio_read(dev, 2, 1, &bit) == 1 && bit == 1,
          "line 1 written high reads %u", bit);
+  /* INSN_BITS from a base channel: mask and bits count from line 4 (lines 4 and 5 out). */
+  EXPECT(comedi_dio_config(dev, 2, 4, COMEDI_OUTPUT) >= 0 &&
+             comedi_dio_config(dev, 2, 5, COMEDI_OUTPUT) >= 0,
+         "lines 4, 5 out");
+  bits = 0x3;
+  EXPECT(comedi_dio_bitfield2(dev, 2, 0x3, &bits, 4) >= 0 && (bits & 0x3) == 0x3,
+         "bits from line 4: 0x%x", bits);
+  bits = 0;
+  EXPECT(comedi_dio_bitfield2(dev, 2, 0, &bits, 0) >= 0 && (bits & 0x3F) == 0x37,
+         "the port after it: 0x%02x, want lines 0, 1, 2, 4, 5", bits);
 }
 
 static int setup_encoder(unsigned subd, unsigned a, unsigned b, unsigned z) {
@@ -236,10 +248,39 @@ static void test_counter(void) {
   EXPECT(setup_encoder(11, 0, 1, 2) == 0, "setup on PFI0-2");
   sleep_s(0.1);
   EXPECT(count_of(11) == 0, "count on the wrong lines %d", count_of(11));
+  /* Re-routed while armed: the board takes the new input at once (A on PFI0: no more counts). */
+  EXPECT(setup_encoder(11, 8, 10, 9) == 0, "setup");
+  EXPECT(comedi_set_other_source(dev, 11, 0, NI_GPCT_SOURCE_ENCODER_A,
+                                 NI_GPCT_PFI_OTHER_SELECT(0)) == 0,
+         "A to PFI0 while armed");
+  const int32_t r0 = count_of(11);
+  sleep_s(0.1);
+  EXPECT(abs(count_of(11) - r0) <= 1, "counts after A left the encoder: %d", count_of(11) - r0);
+  /* What the board model does not count is refused, not ignored: terminal-count modes, an
+   * internal timebase chosen while armed. */
+  EXPECT_ERRNO(
+      comedi_set_counter_mode(dev, 11, 0,
+                              NI_GPCT_COUNTING_MODE_QUADRATURE_X4_BITS | NI_GPCT_DISARM_AT_TC_BITS),
+      EOPNOTSUPP);
+  EXPECT(comedi_reset(dev, 11) == 0 && setup_encoder(11, 8, 10, 9) == 0, "setup");
+  EXPECT(comedi_set_clock_source(dev, 11, 0, NI_GPCT_PFI_CLOCK_SRC_BITS(8), 0) == 0,
+         "source PFI8: %s", comedi_strerror(comedi_errno()));
+  EXPECT(
+      comedi_set_counter_mode(
+          dev, 11, 0, NI_GPCT_COUNTING_MODE_NORMAL_BITS | NI_GPCT_COUNTING_DIRECTION_UP_BITS) == 0,
+      "edge counting of PFI8 while armed: %s", comedi_strerror(comedi_errno()));
+  EXPECT_ERRNO(comedi_set_clock_source(dev, 11, 0, NI_GPCT_TIMEBASE_1_CLOCK_SRC_BITS, 50),
+               EOPNOTSUPP);
+  unsigned src = 0, period = 0;
+  EXPECT(comedi_get_clock_source(dev, 11, 0, &src, &period) == 0 &&
+             src == NI_GPCT_PFI_CLOCK_SRC_BITS(8),
+         "the refused source left PFI8 in place: 0x%x", src);
+  EXPECT(comedi_reset(dev, 11) == 0, "reset");
   /* Down-counting, gating, hardware arm: not emulated, said and refused. */
   EXPECT_ERRNO(comedi_arm(dev, 11, NI_GPCT_HW_ARM), EOPNOTSUPP);
-  EXPECT(comedi_set_gate_source(dev, 11, 0, 0, NI_GPCT_PFI_GATE_SELECT(9)) == 0, "gate");
+  EXPECT(comedi_set_gate_source(dev, 11, 0, 0, NI_GPCT_PFI_GATE_SELECT(9)) == 0, "gate (disarmed)");
   EXPECT_ERRNO(comedi_arm(dev, 11, NI_GPCT_ARM_IMMEDIATE), EOPNOTSUPP);
+  EXPECT(comedi_set_gate_source(dev, 11, 0, 0, NI_GPCT_DISABLED_GATE_SELECT) == 0, "no gate");
   EXPECT(setup_encoder(11, 8, 10, 9) == 0, "setup again");
   EXPECT_ERRNO(comedi_set_other_source(dev, 11, 0, NI_GPCT_SOURCE_ENCODER_A, 0x1234), EINVAL);
 }
@@ -260,6 +301,28 @@ static void test_errors(void) {
   EXPECT_ERRNO(ioctl(fd, COMEDI_INSN, (void*)16), EFAULT);
   EXPECT_ERRNO(ioctl(fd, COMEDI_DEVINFO, (void*)16), EFAULT);
   EXPECT_ERRNO(ioctl(fd, 0x6499), ENOTTY);
+  /* The core's rules for files without a command of their own. */
+  char buf[16];
+  EXPECT_ERRNO((int)read(fd, buf, sizeof buf), EINVAL);
+  EXPECT_ERRNO((int)write(fd, buf, sizeof buf), EINVAL);
+  EXPECT_ERRNO(comedi_get_buffer_contents(dev, 0), EINVAL);
+  lsampl_t trig = 0;
+  comedi_insn inttrig = {INSN_INTTRIG, 1, &trig, 5, 0, {0, 0, 0}};
+  EXPECT_ERRNO(ioctl(fd, COMEDI_INSN, &inttrig), EINVAL); /* no async on the calibration */
+  inttrig.subdev = 0;
+  EXPECT_ERRNO(ioctl(fd, COMEDI_INSN, &inttrig), EAGAIN); /* no command waits */
+  comedi_devinfo info;
+  EXPECT(ioctl(fd, COMEDI_SETWSUBD, 2) == 0 && ioctl(fd, COMEDI_DEVINFO, &info) == 0 &&
+             info.write_subdevice == 2,
+         "write subdevice 2 (the DIO streams out)");
+  EXPECT(ioctl(fd, COMEDI_SETWSUBD, 1) == 0, "back to the AO");
+  EXPECT_ERRNO(ioctl(fd, COMEDI_SETWSUBD, 0), EINVAL);
+  /* A lone instruction of more than 65536 samples is cut to 65536 (a list's is EINVAL). */
+  static lsampl_t big[70000];
+  comedi_insn many = {INSN_READ, 70000, big, 0, 0, {0, 0, 0}};
+  EXPECT(ioctl(fd, COMEDI_INSN, &many) == 65536, "70000 samples cut to 65536");
+  comedi_insnlist biglist = {1, &many};
+  EXPECT_ERRNO(ioctl(fd, COMEDI_INSNLIST, &biglist), EINVAL);
   comedi_insn wait = {INSN_WAIT, 1, &v, 0, 0, {0, 0, 0}};
   v = 200000;
   EXPECT_ERRNO(ioctl(fd, COMEDI_INSN, &wait), EINVAL); /* INSN_WAIT is under 100 µs */
@@ -317,6 +380,11 @@ static void test_commands(void) {
   fill_cmd(&cmd, 1000000, 1, TRIG_COUNT, 10);
   cmd.start_src = TRIG_FOLLOW;
   EXPECT(comedi_command_test(dev, &cmd) == 1, "TRIG_FOLLOW start");
+  /* CMDF_BOGUS: tested, never started (EAGAIN). */
+  fill_cmd(&cmd, 1000000, 1, TRIG_COUNT, 10);
+  cmd.flags = CMDF_BOGUS;
+  EXPECT_ERRNO(comedi_command(dev, &cmd), EAGAIN);
+  EXPECT(!(comedi_get_subdevice_flags(dev, 0) & SDF_BUSY), "a bogus command is not started");
   /* A finite acquisition of 100 scans of ai0, ai1 every 1 ms: 400 bytes, then the end. */
   const int fd = comedi_fileno(dev);
   fill_cmd(&cmd, 1000000, 2, TRIG_COUNT, 100);
@@ -358,6 +426,7 @@ static void test_commands(void) {
   EXPECT(read_all(fd, data, 20000) == 10000, "5000 samples");
   if (map != MAP_FAILED) {
     EXPECT(memcmp(map, data, 10000) == 0, "mapped buffer = read data");
+    EXPECT_ERRNO(comedi_set_buffer_size(dev, 0, 8192), EBUSY); /* mapped: no resize */
     munmap(map, 20000);
   }
   EXPECT(mmap(NULL, 4096, PROT_READ, MAP_SHARED, fd, 4096) == MAP_FAILED && errno == EINVAL,
@@ -389,11 +458,48 @@ static void test_commands(void) {
   EXPECT_ERRNO(comedi_command(dev, &ao), EOPNOTSUPP);
 }
 
+static volatile sig_atomic_t g_alarms = 0;
+static void on_alarm(int sig) {
+  (void)sig;
+  ++g_alarms;
+}
+
+/* A signal ends a blocking read that has nothing yet: EINTR, unless the handler is SA_RESTART
+ * (then the read goes on and returns the data). */
+static void test_signals(void) {
+  const int fd = comedi_fileno(dev);
+  comedi_cmd cmd;
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_alarm;
+  sigaction(SIGALRM, &sa, NULL);
+  fill_cmd(&cmd, 1000000, 1, TRIG_COUNT, 1);
+  cmd.start_src = TRIG_INT; /* never triggered: nothing will come */
+  EXPECT(comedi_command(dev, &cmd) == 0, "command");
+  struct itimerval it = {{0, 0}, {0, 100000}};
+  setitimer(ITIMER_REAL, &it, NULL);
+  sampl_t s;
+  const double t0 = mono();
+  EXPECT_ERRNO((int)read(fd, &s, sizeof s), EINTR);
+  EXPECT(g_alarms == 1 && mono() - t0 < 1.0, "interrupted after %.3f s", mono() - t0);
+  EXPECT(comedi_cancel(dev, 0) == 0, "cancel");
+  sa.sa_flags = SA_RESTART;
+  sigaction(SIGALRM, &sa, NULL);
+  fill_cmd(&cmd, 300000000, 1, TRIG_COUNT, 1); /* one scan, 0.3 s in */
+  EXPECT(comedi_command(dev, &cmd) == 0, "command");
+  setitimer(ITIMER_REAL, &it, NULL);
+  EXPECT(read(fd, &s, sizeof s) == (ssize_t)sizeof s && g_alarms == 2,
+         "SA_RESTART: the read went on (%d alarms)", (int)g_alarms);
+  EXPECT(read(fd, &s, sizeof s) == 0, "then the end");
+  signal(SIGALRM, SIG_DFL);
+}
+
 static void test_locks(void) {
   comedi_t* other = comedi_open("/dev/comedi0");
   EXPECT(other != NULL, "second open");
   if (other == NULL) return;
   EXPECT(comedi_lock(dev, 0) == 0, "lock");
+  EXPECT_ERRNO(comedi_lock(dev, 0), EBUSY); /* locked already, even by this file */
   EXPECT(comedi_get_subdevice_flags(dev, 0) & SDF_LOCK_OWNER, "lock owner");
   EXPECT_ERRNO(comedi_lock(other, 0), EBUSY);
   lsampl_t v;
@@ -405,11 +511,40 @@ static void test_locks(void) {
   comedi_close(other);
 }
 
-int main(void) {
+/* A program that polls with non-blocking reads, never sleeping: its reads are what moves its
+ * clock (in virtual time each is a bridge call), and the scans come as they are due. */
+static void test_nonblocking_poll(void) {
+  const int fd = comedi_fileno(dev);
+  comedi_cmd cmd;
+  fill_cmd(&cmd, 10000000, 1, TRIG_COUNT, 50); /* 50 scans at 100 Hz: 0.5 s */
+  EXPECT(comedi_command(dev, &cmd) == 0, "command");
+  fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
+  const double t0 = mono();
+  long total = 0, again = 0;
+  char buf[4096];
+  for (long i = 0; i < 100000000; ++i) {
+    const ssize_t r = read(fd, buf, sizeof buf);
+    if (r > 0) total += r;
+    if (r == 0) break;
+    if (r < 0 && errno != EAGAIN) break;
+    if (r < 0) ++again;
+  }
+  const double took = mono() - t0;
+  EXPECT(total == 100 && took >= 0.5 - 1e-3 && took < 0.6, "%ld bytes in %.4f s (%ld EAGAIN)",
+         total, took, again);
+  fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+}
+
+int main(int argc, char** argv) {
   dev = comedi_open("/dev/comedi0");
   if (dev == NULL) {
     comedi_perror("/dev/comedi0");
     return 2;
+  }
+  if (argc > 1 && strcmp(argv[1], "--nonblocking-poll") == 0) {
+    test_nonblocking_poll();
+    printf("comedi_conformance --nonblocking-poll: %d checks, %d failed\n", g_checks, g_failed);
+    return g_failed == 0 ? 0 : 1;
   }
   EXPECT(comedi_open("/dev/comedi7") == NULL && errno == ENOENT, "a board the rig lacks: %s",
          strerror(errno));
@@ -419,6 +554,7 @@ int main(void) {
   test_counter();
   test_errors();
   test_commands();
+  test_signals();
   test_locks();
   comedi_close(dev);
   printf("comedi_conformance: %d checks, %d failed\n", g_checks, g_failed);

@@ -104,6 +104,18 @@ class ConformanceTest(unittest.TestCase):
             self.assertIsNotNone(m, r.stdout)
             self.assertGreaterEqual(int(m.group(1)), 150)
 
+    def test_a_program_polling_without_sleeping_gets_its_scans_in_both_time_modes(self):
+        # Non-blocking reads in a tight loop: in virtual time each read is a bridge call, so the
+        # program's clock moves as a spinning program's does and the 50 scans come in 0.5 s.
+        for mode in ("virtual", "wall"):
+            with tempfile.TemporaryDirectory(prefix="hil-comedi-") as tmp:
+                r = subprocess.run([HIL, "run", DAQ_BENCH, "--time", mode, "--set", 'run.ends="by_itself"',
+                                    "--out", os.path.join(tmp, "run"), "--",
+                                    os.path.join(BIN, "comedi_conformance"), "--nonblocking-poll"],
+                                   capture_output=True, text=True, timeout=120)
+            self.assertEqual(r.returncode, 0, mode + ": " + r.stdout + r.stderr)
+            self.assertIn("comedi_conformance --nonblocking-poll: 2 checks, 0 failed", r.stdout, mode)
+
     def test_comedilib_test_suite_on_ai_ao_dio(self):
         # comedi_test: comedilib's own tests of a device (info, instructions, commands, mmap,
         # select, buffer configuration), unchanged.
@@ -196,7 +208,11 @@ class PendulumTest(unittest.TestCase):
         self.assertGreater(max(abs(float(x["u.v"])) for x in rows), 1.0)
         last = [x for x in rows if float(x["t_s"]) >= 15.0]
         self.assertLess(max(abs(float(x["x.theta1_rad"])) for x in last), 0.02)
-        self.assertIn("double_pendulum_lqr_comedi: 4000 periods at 200 Hz", r.stdout + r.stderr)
+        # 20 s at 200 Hz: all 4000 periods in virtual time; in wall time the end's SIGINT may
+        # come a period early.
+        m = re.search(r"double_pendulum_lqr_comedi: (\d+) periods at 200 Hz", r.stdout + r.stderr)
+        self.assertIsNotNone(m, r.stdout + r.stderr)
+        self.assertGreaterEqual(int(m.group(1)), 4000 if "wall" not in extra else 3990)
         return r
 
     def test_holds_the_rig_in_virtual_time(self):
