@@ -38,7 +38,8 @@ Step next_step(std::uintptr_t key, std::uint64_t generation, std::uint64_t& deli
   std::uint64_t acquired = 0;
   if (t.running) {
     try {
-      acquired = t.scans_read + fetch_available(t);
+      // (taking nothing from the board: its buffer overflows as the program's reads let it)
+      acquired = acquired_scans(t);
     } catch (const Failure& f) {  // the acquisition failed (an overrun): the done event says so
       if (e.done == nullptr || done_sent) return s;
       done_sent = true;
@@ -60,9 +61,14 @@ Step next_step(std::uintptr_t key, std::uint64_t generation, std::uint64_t& deli
     done_sent = true;
     return Step{Step::kDone, 0, 0, nullptr, e.done, e.done_data, 0};
   }
+  s.kind = Step::kWait;
+  if (e.every_n == nullptr && !finite) {
+    // A continuous task's done event comes only with an error: looked for every 10 ms.
+    s.deadline = mono_ns() + 10'000'000;
+    return s;
+  }
   // The instant the scan that completes the next event is due (the first comes a period in).
   const std::uint64_t target = e.every_n != nullptr ? delivered + e.n : t.samples;
-  s.kind = Step::kWait;
   s.deadline =
       t.t0 + static_cast<std::int64_t>(std::ceil(static_cast<double>(target) * 1e9 / t.rate));
   return s;

@@ -663,6 +663,22 @@ std::vector<std::uint32_t> fetch_scans(Task& t, std::uint64_t count,
   }
 }
 
+std::uint64_t acquired_scans(Task& t) {
+  if (!t.overrun.empty()) throw Failure{DAQmxErrorSamplesNoLongerAvailable, t.overrun};
+  wire::DaqRequest q;
+  q.op = wire::DaqOp::kFetch;
+  q.board = t.channels.front().device;
+  q.id = t.acquisition;
+  q.count = 0;
+  try {
+    return daq(q).acquired;
+  } catch (const Failure& f) {
+    if (f.code == DAQmxErrorSamplesNoLongerAvailable)
+      t.overrun = f.message + "\n(the task must be stopped and started again)";
+    throw;
+  }
+}
+
 std::uint64_t fetch_available(Task& t) {
   if (!t.running || !t.timed || t.mode == DAQmx_Val_HWTimedSinglePoint || t.channels.empty())
     return 0;

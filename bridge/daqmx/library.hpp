@@ -182,6 +182,10 @@ void require_type(const Task& t, ChanType type, const char* what);
 /// Fetches what the board has acquired for a clocked task into its unread scans; how many scans
 /// are unread (0 for a task without a buffer).
 std::uint64_t fetch_available(Task& t);
+/// How many scans the board has acquired for a clocked task since it started, taking none (the
+/// board's buffer stays as the program left it, so it overflows as it would); an overrun is kept
+/// as fetch_scans keeps it.
+std::uint64_t acquired_scans(Task& t);
 /// Up to `count` scans of the task's acquisition (an overrun is kept: see Task::overrun).
 std::vector<std::uint32_t> fetch_scans(Task& t, std::uint64_t count,
                                        std::chrono::milliseconds timeout);

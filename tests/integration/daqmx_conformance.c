@@ -539,6 +539,15 @@ static int32 __CFUNC on_every_n(TaskHandle t, int32 type, uInt32 n, void* data) 
   return 0;
 }
 
+static int32 __CFUNC on_count(TaskHandle t, int32 type, uInt32 n, void* data) {
+  (void)t;
+  (void)type;
+  (void)n;
+  (void)data;
+  ++g_calls;
+  return 0;
+}
+
 static int32 __CFUNC on_done(TaskHandle t, int32 status, void* data) {
   (void)t;
   g_good &= data == &g_done;
@@ -590,6 +599,27 @@ static void test_events(void) {
   sleep_s(0.1);
   EXPECT(calls >= 3 && g_calls == calls && !g_done, "after the stop: %d then %d calls, done %d",
          calls, g_calls, g_done);
+  /* Callbacks that never read: the board's buffer overflows as it would (the events do not
+   * drain it), the done event says -200279, and so does the program's next read. */
+  OK(DAQmxClearTask(t));
+  g_calls = g_done = 0;
+  g_done_status = 0;
+  OK(DAQmxCreateTask("events4", &t));
+  OK(DAQmxCreateAIVoltageChan(t, "Dev1/ai0", "", DAQmx_Val_RSE, -10, 10, DAQmx_Val_Volts, NULL));
+  OK(DAQmxCfgSampClkTiming(t, NULL, 10000.0, DAQmx_Val_Rising, DAQmx_Val_ContSamps, 1000));
+  OK(DAQmxRegisterEveryNSamplesEvent(t, DAQmx_Val_Acquired_Into_Buffer, 100, 0, on_count,
+                                     (void*)&g_calls));
+  OK(DAQmxRegisterDoneEvent(t, 0, on_done, (void*)&g_done));
+  OK(DAQmxStartTask(t));
+  for (int i = 0; i < 3000 && !g_done; ++i) sleep_s(0.001);
+  double late[10];
+  int32 got = 0;
+  EXPECT(g_done && g_done_status == DAQmxErrorSamplesNoLongerAvailable && g_calls >= 10,
+         "unread overflow: done %d status %d after %d callbacks", g_done, g_done_status, g_calls);
+  EXPECT(DAQmxReadAnalogF64(t, 10, 1.0, DAQmx_Val_GroupByChannel, late, 10, &got, NULL) ==
+             DAQmxErrorSamplesNoLongerAvailable,
+         "the read after it: %s", extended());
+  OK(DAQmxStopTask(t));
   /* An interval the buffer is not a multiple of; an unbuffered task. */
   OK(DAQmxRegisterEveryNSamplesEvent(t, DAQmx_Val_Acquired_Into_Buffer, 300, 0, on_every_n, NULL));
   EXPECT(DAQmxStartTask(t) == DAQmxErrorBufferSizeNotMultipleOfEveryNSampsEventIntervalWhenDMA,
