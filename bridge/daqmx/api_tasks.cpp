@@ -485,19 +485,31 @@ HIL_EXPORT int32 DAQmxWaitForNextSampleClock(TaskHandle h, float64 timeout, bool
   });
 }
 
+namespace {
+/// The array reads: `n` samples per channel of a task of `type`, converted by `convert`, grouped
+/// by channel or by scan.
+template <typename T, typename Convert>
+int32 read_array(const char* fn, TaskHandle h, ChanType type, int32 n, float64 timeout,
+                 bool by_channel, T* array, uInt32 size, int32* read, Convert convert) {
+  return guarded(fn, [&] {
+    Task& t = task_of(h);
+    require_type(t, type, fn);
+    if (read != nullptr) *read = 0;
+    std::size_t scans = 0;
+    const auto raw = read_raw(t, n, timeout, scans);
+    deliver(t, raw, scans, by_channel, array, size, read, convert);
+    return 0;
+  });
+}
+}  // namespace
+
 HIL_EXPORT int32 DAQmxReadAnalogF64(TaskHandle h, int32 numSampsPerChan, float64 timeout,
                                     bool32 fillMode, float64 readArray[], uInt32 arraySizeInSamps,
                                     int32* sampsPerChanRead, bool32*) {
-  return guarded("DAQmxReadAnalogF64", [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kAi, "DAQmxReadAnalogF64");
-    if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
-    std::size_t scans = 0;
-    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
-    deliver(t, raw, scans, fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
-            sampsPerChanRead, [](const Channel& c, std::uint32_t v) { return ai_volts(c, v); });
-    return 0;
-  });
+  return read_array("DAQmxReadAnalogF64", h, ChanType::kAi, numSampsPerChan, timeout,
+                    fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
+                    sampsPerChanRead,
+                    [](const Channel& c, std::uint32_t v) { return ai_volts(c, v); });
 }
 
 // The unscaled forms: the converter's codes as the board delivers them (16-bit two's complement
@@ -505,33 +517,19 @@ HIL_EXPORT int32 DAQmxReadAnalogF64(TaskHandle h, int32 numSampsPerChan, float64
 HIL_EXPORT int32 DAQmxReadBinaryI16(TaskHandle h, int32 numSampsPerChan, float64 timeout,
                                     bool32 fillMode, int16 readArray[], uInt32 arraySizeInSamps,
                                     int32* sampsPerChanRead, bool32*) {
-  return guarded("DAQmxReadBinaryI16", [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kAi, "DAQmxReadBinaryI16");
-    if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
-    std::size_t scans = 0;
-    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
-    deliver(t, raw, scans, fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
-            sampsPerChanRead,
-            [](const Channel&, std::uint32_t v) { return static_cast<int16>(v); });
-    return 0;
-  });
+  return read_array("DAQmxReadBinaryI16", h, ChanType::kAi, numSampsPerChan, timeout,
+                    fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
+                    sampsPerChanRead,
+                    [](const Channel&, std::uint32_t v) { return static_cast<int16>(v); });
 }
 
 HIL_EXPORT int32 DAQmxReadBinaryI32(TaskHandle h, int32 numSampsPerChan, float64 timeout,
                                     bool32 fillMode, int32 readArray[], uInt32 arraySizeInSamps,
                                     int32* sampsPerChanRead, bool32*) {
-  return guarded("DAQmxReadBinaryI32", [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kAi, "DAQmxReadBinaryI32");
-    if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
-    std::size_t scans = 0;
-    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
-    deliver(t, raw, scans, fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
-            sampsPerChanRead,
-            [](const Channel&, std::uint32_t v) { return static_cast<int32>(v); });
-    return 0;
-  });
+  return read_array("DAQmxReadBinaryI32", h, ChanType::kAi, numSampsPerChan, timeout,
+                    fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
+                    sampsPerChanRead,
+                    [](const Channel&, std::uint32_t v) { return static_cast<int32>(v); });
 }
 
 HIL_EXPORT int32 DAQmxReadRaw(TaskHandle h, int32 numSampsPerChan, float64 timeout, void* readArray,
@@ -591,35 +589,19 @@ HIL_EXPORT int32 DAQmxReadAnalogScalarF64(TaskHandle h, float64 timeout, float64
   });
 }
 
-namespace {
-int32 read_counter_f64(const char* fn, TaskHandle h, int32 numSampsPerChan, float64 timeout,
-                       bool32 fillMode, float64 readArray[], uInt32 arraySizeInSamps,
-                       int32* sampsPerChanRead) {
-  return guarded(fn, [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kCi, fn);
-    if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
-    std::size_t scans = 0;
-    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
-    deliver(t, raw, scans, fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
-            sampsPerChanRead, scale_counter);
-    return 0;
-  });
-}
-}  // namespace
-
 HIL_EXPORT int32 DAQmxReadCounterF64(TaskHandle h, int32 numSampsPerChan, float64 timeout,
                                      float64 readArray[], uInt32 arraySizeInSamps,
                                      int32* sampsPerChanRead, bool32*) {
-  return read_counter_f64("DAQmxReadCounterF64", h, numSampsPerChan, timeout,
-                          DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps, sampsPerChanRead);
+  return read_array("DAQmxReadCounterF64", h, ChanType::kCi, numSampsPerChan, timeout, true,
+                    readArray, arraySizeInSamps, sampsPerChanRead, scale_counter);
 }
 
 HIL_EXPORT int32 DAQmxReadCounterF64Ex(TaskHandle h, int32 numSampsPerChan, float64 timeout,
                                        bool32 fillMode, float64 readArray[],
                                        uInt32 arraySizeInSamps, int32* sampsPerChanRead, bool32*) {
-  return read_counter_f64("DAQmxReadCounterF64Ex", h, numSampsPerChan, timeout, fillMode, readArray,
-                          arraySizeInSamps, sampsPerChanRead);
+  return read_array("DAQmxReadCounterF64Ex", h, ChanType::kCi, numSampsPerChan, timeout,
+                    fillMode == DAQmx_Val_GroupByChannel, readArray, arraySizeInSamps,
+                    sampsPerChanRead, scale_counter);
 }
 
 HIL_EXPORT int32 DAQmxReadCounterScalarF64(TaskHandle h, float64 timeout, float64* value, bool32*) {
@@ -632,16 +614,9 @@ HIL_EXPORT int32 DAQmxReadCounterScalarF64(TaskHandle h, float64 timeout, float6
 HIL_EXPORT int32 DAQmxReadCounterU32(TaskHandle h, int32 numSampsPerChan, float64 timeout,
                                      uInt32 readArray[], uInt32 arraySizeInSamps,
                                      int32* sampsPerChanRead, bool32*) {
-  return guarded("DAQmxReadCounterU32", [&] {
-    Task& t = task_of(h);
-    require_type(t, ChanType::kCi, "DAQmxReadCounterU32");
-    if (sampsPerChanRead != nullptr) *sampsPerChanRead = 0;
-    std::size_t scans = 0;
-    const auto raw = read_raw(t, numSampsPerChan, timeout, scans);
-    deliver(t, raw, scans, true, readArray, arraySizeInSamps, sampsPerChanRead,
-            [](const Channel&, std::uint32_t v) { return v; });
-    return 0;
-  });
+  return read_array("DAQmxReadCounterU32", h, ChanType::kCi, numSampsPerChan, timeout, true,
+                    readArray, arraySizeInSamps, sampsPerChanRead,
+                    [](const Channel&, std::uint32_t v) { return v; });
 }
 
 HIL_EXPORT int32 DAQmxReadCounterScalarU32(TaskHandle h, float64 timeout, uInt32* value, bool32*) {
