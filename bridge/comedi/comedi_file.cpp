@@ -17,6 +17,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <vector>
 
 #include "bridge/comedi/ni_pcimio.hpp"
@@ -210,7 +211,7 @@ class Device {
   std::array<const File*, kSubdevs> lock_{};
   std::array<Buffer, kSubdevs> buffers_{};
   Stream ai_;
-  std::map<std::string, bool> said_;
+  std::set<std::string> said_;  ///< what was said once
 };
 
 // --- the engine -------------------------------------------------------------------------------
@@ -221,7 +222,7 @@ wire::DaqReply Device::daq(wire::DaqRequest q) {
   wire::Frame reply;
   std::string error;
   if (rt_.call(frame, reply, std::chrono::milliseconds(5000), error) != 0) {
-    if (said_.emplace("link", true).second)
+    if (said_.insert("link").second)
       say("comedi: /dev/comedi" + std::to_string(minor_) + ": " + rt_.describe() + ": " + error);
     throw Errno{EIO};
   }
@@ -254,7 +255,7 @@ wire::DaqReply Device::daq_op(wire::DaqOp op, std::vector<wire::DaqChannelSpec> 
 long Device::unsupported(const std::string& what) {
   const std::string detail =
       "comedi: /dev/comedi" + std::to_string(minor_) + ": " + what + " is not emulated";
-  if (said_.emplace(what, true).second) {
+  if (said_.insert(what).second) {
     say(detail + " (EOPNOTSUPP)");
     rt_.record("comedi_unsupported", std::hash<std::string>{}(what), detail);
   }

@@ -139,6 +139,21 @@ void start_events(Task& t) {
   std::thread(deliver_events, key, t.events.generation).detach();
 }
 
+/// What both registrations refuse: a running task, and options (synchronous callbacks).
+void check_registrable(const Task& t, uInt32 options) {
+  if (t.running)
+    throw Failure{DAQmxErrorCannotRegisterDAQmxSoftwareEventWhileTaskIsRunning,
+                  fmt::format("DAQmx software events cannot be registered or unregistered while "
+                              "the task is running.\nTask Name: {}",
+                              t.name)};
+  if (options != 0)
+    throw Failure{DAQmxErrorInvalidAttributeValue,
+                  fmt::format("Requested value is not a supported value for this property.\n"
+                              "Property: options\nRequested Value: {}\nYou Can Select: 0 "
+                              "(synchronous event callbacks are not emulated)\nTask Name: {}",
+                              options, t.name)};
+}
+
 }  // namespace hil::daqmx
 
 using namespace hil::daqmx;
@@ -149,11 +164,7 @@ HIL_EXPORT int32 DAQmxRegisterEveryNSamplesEvent(TaskHandle h, int32 type, uInt3
                                                  void* data) {
   return guarded("DAQmxRegisterEveryNSamplesEvent", [&] {
     Task& t = task_of(h);
-    if (t.running)
-      throw Failure{DAQmxErrorCannotRegisterDAQmxSoftwareEventWhileTaskIsRunning,
-                    fmt::format("DAQmx software events cannot be registered or unregistered "
-                                "while the task is running.\nTask Name: {}",
-                                t.name)};
+    check_registrable(t, options);
     if (type == DAQmx_Val_Transferred_From_Buffer)
       throw Failure{DAQmxErrorEveryNSampsTransferredFromBufferEventNotSupportedByDevice,
                     fmt::format("Every N Samples Transferred From Buffer event is not supported: "
@@ -165,12 +176,6 @@ HIL_EXPORT int32 DAQmxRegisterEveryNSamplesEvent(TaskHandle h, int32 type, uInt3
                                 "Property: everyNsamplesEventType\nRequested Value: {}\nYou Can "
                                 "Select: DAQmx_Val_Acquired_Into_Buffer (1)\nTask Name: {}",
                                 type, t.name)};
-    if (options != 0)
-      throw Failure{DAQmxErrorInvalidAttributeValue,
-                    fmt::format("Requested value is not a supported value for this property.\n"
-                                "Property: options\nRequested Value: {}\nYou Can Select: 0 "
-                                "(synchronous event callbacks are not emulated)\nTask Name: {}",
-                                options, t.name)};
     if (callback != nullptr && nSamples == 0)
       throw Failure{DAQmxErrorInvalidAttributeValue,
                     fmt::format("Requested value is not a supported value for this property.\n"
@@ -187,17 +192,7 @@ HIL_EXPORT int32 DAQmxRegisterDoneEvent(TaskHandle h, uInt32 options,
                                         DAQmxDoneEventCallbackPtr callback, void* data) {
   return guarded("DAQmxRegisterDoneEvent", [&] {
     Task& t = task_of(h);
-    if (t.running)
-      throw Failure{DAQmxErrorCannotRegisterDAQmxSoftwareEventWhileTaskIsRunning,
-                    fmt::format("DAQmx software events cannot be registered or unregistered "
-                                "while the task is running.\nTask Name: {}",
-                                t.name)};
-    if (options != 0)
-      throw Failure{DAQmxErrorInvalidAttributeValue,
-                    fmt::format("Requested value is not a supported value for this property.\n"
-                                "Property: options\nRequested Value: {}\nYou Can Select: 0 "
-                                "(synchronous event callbacks are not emulated)\nTask Name: {}",
-                                options, t.name)};
+    check_registrable(t, options);
     t.events.done = callback;
     t.events.done_data = data;
     return 0;
