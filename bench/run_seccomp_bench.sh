@@ -4,7 +4,9 @@
 # the preload (seccomp_bench, dynamic) and by the seccomp bridge (seccomp_bench_static), against
 # one `hil serve` with bus timing off, beside a socketpair round trip measured in the same run;
 # and the filter's overhead on system calls it does not trap (getpid, a pipe write+read), with
-# the filter (under hil exec) against without (the same static program run bare).
+# the filter (under hil exec) against without (the same static program run bare); then the same
+# two calls inside one process before and after a filter is installed (seccomp_filter_bench):
+# no filter, an allow-all filter, the least filter that tests read/write's fd, and hil's own two.
 # Usage: bench/run_seccomp_bench.sh [BUILD_DIR] [N]
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")/.." && pwd)
@@ -28,3 +30,4 @@ awk -v s="$(get transfer "$seccomp")" -v p="$(get transfer "$preload")" -v sp="$
   printf "seccomp / preload per transfer: %.2f; seccomp / socketpair: %.1f\n", s / p, s / sp
   printf "untrapped calls with / without the filter: getpid %.2f, pipe write+read %.2f\n", g1 / g0, q1 / q0
 }'
+"$BUILD/bin/seccomp_filter_bench" "${ROUNDS:-7}"

@@ -376,6 +376,10 @@ unsigned free_fd(pid_t pid, unsigned from) {
 
 }  // namespace
 
+std::vector<sock_filter> filter_program(bool virtual_time) {
+  return build_filter(virtual_time, {});
+}
+
 Supervisor::Supervisor(std::string endpoint, bool virtual_time)
     : endpoint_(std::move(endpoint)),
       virtual_time_(virtual_time),

@@ -75,6 +75,10 @@ struct Report {
   std::string refused;
 };
 
+/// The filter a Supervisor installs (its execve test matching no call, as after the program's
+/// exec), for bench/seccomp_filter_bench.cpp to measure what it costs the calls it lets through.
+std::vector<sock_filter> filter_program(bool virtual_time);
+
 class Supervisor {
  public:
   /// `endpoint`: the engine (hil serve's or hil run's served engine socket). `virtual_time`: the

@@ -285,5 +285,28 @@ class SeccompExecTest(unittest.TestCase):
         self.assertIn("FAIL open /dev/i2c-1", r.stdout)
 
 
+class SeccompFilterBenchTest(unittest.TestCase):
+    """bench/seccomp_filter_bench.cpp installs the bridge's own two filters (the kernel takes them)
+    and measures what they cost the calls they let through; here only that it runs and reports
+    every variant (no timing is asserted)."""
+
+    def test_the_filter_bench_installs_both_of_the_bridges_filters(self):
+        r = subprocess.run([os.path.join(BIN, "seccomp_filter_bench"), "1"],
+                           capture_output=True, text=True, timeout=120)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        rows = {m.group(1).strip(): int(m.group(2)) for m in
+                re.finditer(r"^  (\S.*?)\s+(\d+) insns  getpid \d+\.\d+ .*pipe write\+read \d+\.\d+ ",
+                            r.stdout, re.M)}
+        self.assertEqual(sorted(rows), sorted(["control", "allow-all", "fd test", "hil (wall)",
+                                               "hil (virtual)"]), r.stdout)
+        self.assertEqual(rows["control"], 0)
+        self.assertGreater(rows["hil (virtual)"], rows["hil (wall)"])
+        self.assertGreater(rows["hil (wall)"], rows["fd test"])
+        bad = subprocess.run([os.path.join(BIN, "seccomp_filter_bench"), "0"], capture_output=True,
+                             text=True, timeout=30)
+        self.assertEqual(bad.returncode, 2)
+        self.assertIn("usage", bad.stderr)
+
+
 if __name__ == "__main__":
     unittest.main()
