@@ -31,6 +31,10 @@ add_executable(seccomp_bench seccomp_bench.c)
 add_executable(seccomp_bench_static seccomp_bench.c)
 target_link_options(seccomp_bench_static PRIVATE -static)
 set_target_properties(seccomp_bench seccomp_bench_static PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+# What any Foxglove WebSocket server pays to show the robot's run to one viewer (live_bench.py).
+add_executable(live_floor live_floor.c)
+target_link_libraries(live_floor PRIVATE OpenSSL::Crypto)
+set_target_properties(live_floor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 # What a filter costs the calls it lets through, inside one process (run_seccomp_bench.sh).
 if(TARGET hil_seccomp)
   add_executable(seccomp_filter_bench seccomp_filter_bench.cpp)

@@ -307,6 +307,35 @@ class LiveViewTest(unittest.TestCase):
         self.assertEqual(live["viewers"], 2)
 
 
+@unittest.skipUnless(HAVE_CLIENT, "node and @foxglove/ws-protocol (build/web) are needed")
+class LiveFloorTest(unittest.TestCase):
+    """bench/live_floor.c, the floor live_bench.py sets beside the live view, speaks the protocol
+    to Foxglove's client: what it claims to have sent is what the client received (no timing is
+    asserted)."""
+
+    def test_the_floor_server_delivers_every_message_and_clock_reading_it_counts(self):
+        p = subprocess.Popen([os.path.join(BIN, "live_floor"), "1", "--messages-per-s", "100",
+                              "--channels", "3"], stdout=subprocess.PIPE, text=True)
+        try:
+            m = re.match(r"live view on (ws://\S+)", p.stdout.readline())
+            self.assertIsNotNone(m)
+            seen = viewer(m.group(1))
+            out = p.communicate(timeout=60)[0]
+        finally:
+            p.kill()
+        self.assertEqual(p.returncode, 0, out)
+        self.assertIn("floor: ", out)
+        self.assertIn("(10 sends, 100 messages)", out)
+        self.assertEqual(seen["serverInfo"]["capabilities"], ["time"])
+        self.assertEqual(sorted(seen["subscribed"].values()), ["/floor/0", "/floor/1", "/floor/2"])
+        self.assertEqual(sum(len(v) for v in seen["messages"].values()), 100)
+        self.assertEqual([len(seen["messages"][t]) for t in ("/floor/0", "/floor/1", "/floor/2")],
+                         [34, 33, 33])
+        self.assertEqual(len(seen["times"]), 10)
+        self.assertEqual(seen["close"]["code"], 1000)
+        self.assertEqual(seen["errors"], [])
+
+
 class LiveOptionsTest(unittest.TestCase):
     """What cannot work is refused before anything runs, with the reason."""
 
