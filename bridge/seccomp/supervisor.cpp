@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "bridge/seccomp/supervisor.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <linux/audit.h>
 #include <linux/futex.h>
@@ -9,6 +10,7 @@
 #include <linux/seccomp.h>
 #include <poll.h>
 #include <sys/eventfd.h>
+#include <sys/file.h>
 #include <sys/ioctl.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
@@ -31,6 +33,7 @@
 #include <cstddef>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <deque>
 #include <fstream>
 #include <iterator>
@@ -367,6 +370,30 @@ std::string fd_path(pid_t pid, std::uint64_t fd) {
   return "/proc/" + std::to_string(pid) + "/fd/" + std::to_string(fd);
 }
 
+constexpr const char* kDirPrefix = "hil-seccomp-files-";  ///< TMPDIR/hil-seccomp-files-XXXXXX
+
+/// Removes the folders in `tmp` that supervisors no longer hold: a supervisor keeps its folder
+/// flock()ed while it lives, and the kernel drops the lock when its process ends however it ends
+/// (kill -9 leaves the folder behind, but not the lock). A folder younger than a minute is left
+/// alone (its supervisor may not have locked it yet), and only an empty one can go (rmdir).
+void remove_stale_dirs(const std::string& tmp) {
+  DIR* d = ::opendir(tmp.c_str());
+  if (d == nullptr) return;
+  const std::time_t now = std::time(nullptr);
+  while (const dirent* e = ::readdir(d)) {
+    if (std::strncmp(e->d_name, kDirPrefix, std::strlen(kDirPrefix)) != 0) continue;
+    const std::string path = tmp + "/" + e->d_name;
+    const int fd = ::open(path.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd < 0) continue;
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && st.st_uid == ::geteuid() && now - st.st_mtime > 60 &&
+        ::flock(fd, LOCK_EX | LOCK_NB) == 0)
+      ::rmdir(path.c_str());
+    ::close(fd);
+  }
+  ::closedir(d);
+}
+
 /// The lowest fd number >= `from` that the target does not use.
 unsigned free_fd(pid_t pid, unsigned from) {
   unsigned fd = std::max(from, kFirstFd);
@@ -437,13 +464,19 @@ bool Supervisor::start(int sock, std::string& error) {
   }
   std::memcpy(&listener_, CMSG_DATA(c), sizeof listener_);
   const char* tmp = std::getenv("TMPDIR");
-  std::string dir =
-      std::string(tmp != nullptr && *tmp == '/' ? tmp : "/tmp") + "/hil-seccomp-XXXXXX";
+  const std::string base = tmp != nullptr && *tmp == '/' ? tmp : "/tmp";
+  remove_stale_dirs(base);  // left by a hil that was killed
+  std::string dir = base + "/" + kDirPrefix + "XXXXXX";
   if (::mkdtemp(dir.data()) == nullptr) {
     error = "cannot make a folder for the bridge's files: " + dir + ": " + std::strerror(errno);
     return false;
   }
   files_dir_ = dir;
+  files_dir_lock_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (files_dir_lock_ < 0 || ::flock(files_dir_lock_, LOCK_EX) != 0) {
+    error = "cannot lock the folder for the bridge's files: " + dir + ": " + std::strerror(errno);
+    return false;
+  }
   report_.killable_wait = m.byte == 'K';
   // Where the kernel has it, a trapped call and its answer hand the CPU over directly (the
   // target waits for us in any case); elsewhere the wake-ups are ordinary ones.
@@ -511,6 +544,8 @@ void Supervisor::stop() {
   }
   if (!files_dir_.empty()) ::rmdir(files_dir_.c_str());
   files_dir_.clear();
+  if (files_dir_lock_ >= 0) ::close(files_dir_lock_);
+  files_dir_lock_ = -1;
 }
 
 Report Supervisor::report() const {

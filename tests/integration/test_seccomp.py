@@ -4,12 +4,14 @@ with glibc or musl, or making raw system calls — run unchanged under hil run a
 hold the robot; the i2c-dev errno probe answers the same through both bridges; the file's
 semantics (fstat, dup, fcntl, poll, bad pointers, threads, children, signals) hold; virtual time
 and a lost engine are refused or reported, never passed."""
+import fcntl
 import hashlib
 import json
 import os
 import re
 import subprocess
 import tempfile
+import time
 import unittest
 
 from hil_harness import BENCH, BIN, HIL, SRC, Emulator, wait_connectable
@@ -134,6 +136,66 @@ class SeccompRunTest(unittest.TestCase):
         self.assert_seccomp_pass(r, s)
         self.assertIn("left_behind", s["controller"])
         self.assertTrue(wait_gone(int(m.group(1)), 5.0), "a process it left behind outlived the run")
+
+    def test_the_bridges_folder_is_removed_and_one_a_killed_hil_left_goes_next_time(self):
+        tmp = os.path.join(self.tmp.name, "tmp")
+        os.mkdir(tmp)
+        env = {**os.environ, "TMPDIR": tmp}
+        old = time.time() - 7200
+
+        def folder(name, age=None, content=False):
+            path = os.path.join(tmp, name)
+            os.mkdir(path)
+            if content:
+                open(os.path.join(path, "x"), "w").close()
+            if age is not None:
+                os.utime(path, (age, age))
+            return path
+
+        stale = folder("hil-seccomp-files-stale1", old)
+        young = folder("hil-seccomp-files-young1")  # its supervisor may not have locked it yet
+        held = folder("hil-seccomp-files-held01", old)
+        full = folder("hil-seccomp-files-full01", old, content=True)
+        other = folder("hil-seccomp-abcdefgh", old)  # not the bridge's (a tempfile name)
+        lock = os.open(held, os.O_RDONLY | os.O_DIRECTORY)
+        fcntl.flock(lock, fcntl.LOCK_EX)  # a supervisor that lives
+        try:
+            def run(*extra):
+                return subprocess.Popen(
+                    [HIL, "--log-level", "warn", "run", PROBE, "--out",
+                     os.path.join(self.tmp.name, "run%d" % len(os.listdir(self.tmp.name))),
+                     "--time", "wall", *extra, "--", os.path.join(BIN, "verdict_probe_static"),
+                     "--then", "run"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                    text=True)
+
+            p = run("--set", "run.duration_s=1.5")
+            out, err = p.communicate(timeout=120)
+            self.assertEqual(p.returncode, 0, out + err)
+            self.assertEqual(sorted(os.listdir(tmp)), sorted(os.path.basename(x) for x in
+                                                             (young, held, full, other)))
+            # kill -9 of hil mid-run leaves its folder; the next run removes it once it is old.
+            p = run("--set", "run.duration_s=60")
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                left = [n for n in os.listdir(tmp) if n.startswith("hil-seccomp-files-")
+                        and os.path.join(tmp, n) not in (young, held, full)]
+                if left:
+                    break
+                time.sleep(0.02)
+            self.assertEqual(len(left), 1, os.listdir(tmp))
+            p.kill()
+            p.communicate(timeout=60)
+            time.sleep(0.5)
+            self.assertTrue(os.path.isdir(os.path.join(tmp, left[0])))
+            os.utime(os.path.join(tmp, left[0]), (old, old))
+            p = run("--set", "run.duration_s=1.5")
+            out, err = p.communicate(timeout=120)
+            self.assertEqual(p.returncode, 0, out + err)
+            self.assertFalse(os.path.exists(os.path.join(tmp, left[0])), os.listdir(tmp))
+            self.assertEqual(sorted(os.listdir(tmp)), sorted(os.path.basename(x) for x in
+                                                             (young, held, full, other)))
+        finally:
+            os.close(lock)
 
     # --- virtual time (docs/seccomp.md "Virtual time") --------------------------------------------
 
