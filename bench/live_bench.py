@@ -50,7 +50,8 @@ def summary(out):
 
 
 def run(tmp, arm, duration, i):
-    """One run of `arm`: (engine CPU seconds, messages the viewer received)."""
+    """One run of `arm`: (engine CPU seconds, messages the viewer received, their payload bytes,
+    the topics they came on)."""
     out = os.path.join(tmp, f"{arm}-{duration:g}-{i}")
     base = [HIL, "--log-level", "warn", "run", ROBOT, "--time", "wall", "--set",
             f"run.duration_s={duration}", "--out", out]
@@ -59,7 +60,7 @@ def run(tmp, arm, duration, i):
         r = subprocess.run(base + extra, capture_output=True, text=True, timeout=300)
         if r.returncode != 0:
             sys.exit(f"hil run ({arm}) failed (exit {r.returncode}):\n{r.stderr[-2000:]}")
-        return summary(out)["emulator_cpu_s"], 0
+        return summary(out)["emulator_cpu_s"], 0, 0, 0
     err_path = out + ".stderr"
     with open(err_path, "w") as err:
         p = subprocess.Popen(base + ["--live", "127.0.0.1:0", "--live-wait", "30"],
@@ -85,12 +86,15 @@ def run(tmp, arm, duration, i):
         sys.exit(f"the viewer dropped messages: {s['live']}")
     if len(seen["times"]) < duration * 5:
         sys.exit(f"the viewer got {len(seen['times'])} clock readings in {duration:g} s")
-    return s["emulator_cpu_s"], sum(len(m) for m in seen["messages"].values())
+    got = [m for m in seen["messages"].values() if m]
+    return (s["emulator_cpu_s"], sum(len(m) for m in got),
+            sum(len(x["data"].encode()) for m in got for x in m), len(got))
 
 
-def floor(duration, messages_per_s):
+def floor(duration, messages_per_s, payload, channels):
     """live_floor's CPU per second of sending (ms) to Foxglove's client."""
-    p = subprocess.Popen([FLOOR, f"{duration:g}", "--messages-per-s", str(round(messages_per_s))],
+    p = subprocess.Popen([FLOOR, f"{duration:g}", "--messages-per-s", str(round(messages_per_s)),
+                          "--payload", str(payload), "--channels", str(round(channels))],
                          stdout=subprocess.PIPE, text=True)
     m = re.match(r"live view on (ws://\S+)", p.stdout.readline())
     if m is None:
@@ -114,10 +118,10 @@ def main():
         for i in range(ROUNDS):
             for d in (SHORT, LONG):
                 for a in ARMS:
-                    c, n = run(tmp, a, d, i)
+                    c, n, size, topics = run(tmp, a, d, i)
                     cpu[(a, d)].append(c)
                     if a == "every" and d == LONG:
-                        seen.append(n)
+                        seen.append((n, size, topics))
             print(f"  round {i + 1}/{ROUNDS} done", file=sys.stderr)
     med = {k: statistics.median(v) for k, v in cpu.items()}
     slope = {a: (med[(a, LONG)] - med[(a, SHORT)]) / (LONG - SHORT) for a in ARMS}
@@ -131,12 +135,22 @@ def main():
               f"({(slope[a] / slope[w] - 1) * 100:+.1f} %) and {(fixed[a] - fixed[w]) * 1e3:+.1f} ms "
               f"per run; to a {LONG:g} s run {added * 100:+.1f} %")
     cost = med[("every", LONG)] / med[(w, LONG)] - 1
-    print(f"engine CPU per {LONG:g} s run (median): live {med[('every', LONG)] * 1e3:.1f} ms, without "
-          f"{med[(w, LONG)] * 1e3:.1f} ms -> the live view adds {cost * 100:.1f} %  target <= 5 %: "
-          f"{'met' if cost <= 0.05 else 'NOT met'}")
-    n = statistics.median(seen)
-    print(f"messages the viewer received per {LONG:g} s run (median): {n:.0f}")
-    floors = [floor(LONG, n / LONG) for _ in range(ROUNDS)]
+    on, off = cpu[("every", LONG)], cpu[(w, LONG)]
+    # The machine's speed drifts by several per cent between runs: with overlapping ranges the
+    # difference is not measured, whichever way the medians fall.
+    overlap = min(on) <= max(off)
+    verdict = ("not measured: the two arms' ranges overlap; run more --rounds" if overlap
+               else "met" if cost <= 0.05 else "NOT met")
+    print(f"engine CPU per {LONG:g} s run (median, range): live {med[('every', LONG)] * 1e3:.1f} ms "
+          f"({min(on) * 1e3:.1f}-{max(on) * 1e3:.1f}), without {med[(w, LONG)] * 1e3:.1f} ms "
+          f"({min(off) * 1e3:.1f}-{max(off) * 1e3:.1f}) -> the live view adds {cost * 100:.1f} %  "
+          f"target <= 5 %: {verdict}")
+    n = statistics.median(x[0] for x in seen)
+    size = round(statistics.median(x[1] / x[0] for x in seen))
+    topics = statistics.median(x[2] for x in seen)
+    print(f"messages the viewer received per {LONG:g} s run (median): {n:.0f}, {size} bytes each "
+          f"on average, on {topics:g} topics")
+    floors = [floor(LONG, n / LONG, size, topics) for _ in range(ROUNDS)]
     f = statistics.median(floors)
     print(f"the floor (bench/live_floor.c, the same sends to the same client, no engine): "
           f"{f:.2f} ms per second ({min(floors):.2f}-{max(floors):.2f}), "

@@ -15,6 +15,7 @@
 #include <netinet/in.h>
 #include <openssl/evp.h>
 #include <openssl/sha.h>
+#include <poll.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -26,6 +27,10 @@
 
 static void die(const char* what) {
   perror(what);
+  exit(1);
+}
+static void fail(const char* what) {
+  fprintf(stderr, "live_floor: %s\n", what);
   exit(1);
 }
 
@@ -159,12 +164,12 @@ int main(int argc, char** argv) {
     if (strstr(req, "\r\n\r\n") != NULL) break;
   }
   const char* k = strcasestr(req, "Sec-WebSocket-Key:");
-  if (k == NULL) die("no Sec-WebSocket-Key");
+  if (k == NULL) fail("the viewer's request has no Sec-WebSocket-Key");
   k += strlen("Sec-WebSocket-Key:");
   while (*k == ' ') k++;
   char key[128];
   size_t kn = strcspn(k, "\r\n");
-  if (kn >= 64) die("key");
+  if (kn >= 64) fail("the viewer's Sec-WebSocket-Key is too long");
   snprintf(key, sizeof key, "%.*s258EAFA5-E914-47DA-95CA-C5AB0DC85B11", (int)kn, k);
   unsigned char sha[SHA_DIGEST_LENGTH];
   SHA1((const unsigned char*)key, strlen(key), sha);
@@ -195,16 +200,27 @@ int main(int argc, char** argv) {
   send_all(c, &b);
   b.n = 0;
 
-  // The viewer's subscriptions: one subscribe message per channel (its ids are its own).
+  // The viewer's subscriptions (its ids are its own): every channel, or what it has asked for
+  // when it has been quiet for 500 ms; the messages go round robin over them.
   uint32_t sub[64];
   int subs = 0;
   char msg[65536];
   while (subs < channels) {
-    if (read_frame(c, msg, sizeof msg) != 1) die("subscribe");
-    for (const char* p = strstr(msg, "\"id\":"); p != NULL && subs < channels;
-         p = strstr(p + 1, "\"id\":"))
-      sub[subs++] = (uint32_t)strtoul(p + 5, NULL, 10);
+    struct pollfd pf = {.fd = c, .events = POLLIN};
+    const int ready = poll(&pf, 1, subs > 0 ? 500 : 30000);
+    if (ready < 0) die("poll");
+    if (ready == 0) break;
+    const int op = read_frame(c, msg, sizeof msg);
+    if (op < 0) fail("the viewer left before it subscribed");
+    if (op != 1 || strstr(msg, "\"subscribe\"") == NULL) continue;  // not a subscribe
+    for (const char* p = strstr(msg, "\"id\""); p != NULL && subs < channels;
+         p = strstr(p + 1, "\"id\"")) {
+      const char* v = p + 4;
+      while (*v == ' ' || *v == ':') v++;
+      sub[subs++] = (uint32_t)strtoul(v, NULL, 10);
+    }
   }
+  if (subs == 0) fail("the viewer subscribed to nothing in 30 s");
 
   // The run: RATE sends a second, each PER_S/RATE messageData frames and a Time frame.
   unsigned char* body = malloc((size_t)payload);
@@ -213,11 +229,11 @@ int main(int argc, char** argv) {
   body[0] = '{';
   body[payload - 1] = '}';
   const int updates = (int)(duration * rate);
-  const int per_update = per_s / rate;
   struct timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);
   const double c0 = cpu_s();
   int next = 0;
+  long sent_messages = 0;
   for (int u = 0; u < updates; u++) {
     t.tv_nsec += 1000000000L / rate;
     if (t.tv_nsec >= 1000000000L) {
@@ -228,7 +244,10 @@ int main(int argc, char** argv) {
     b.n = 0;
     const uint64_t ts = now_ns();
     struct buf m = {0};
-    for (int i = 0; i < per_update; i++) {
+    // PER_S/RATE a send, the remainder spread: after u+1 sends, (u+1)*PER_S/RATE messages.
+    const long per_update = (long)(u + 1) * per_s / rate - (long)u * per_s / rate;
+    sent_messages += per_update;
+    for (long i = 0; i < per_update; i++) {
       m.n = 0;
       const unsigned char op = 1;
       put(&m, &op, 1);
@@ -257,8 +276,8 @@ int main(int argc, char** argv) {
     const int op = read_frame(c, msg, sizeof msg);
     if (op < 0 || op == 8) break;
   }
-  printf("floor: %.3f ms CPU per second of sending (%d sends, %d messages)\n",
-         (c1 - c0) * 1e3 / duration, updates, updates * per_update);
+  printf("floor: %.3f ms CPU per second of sending (%d sends, %ld messages)\n",
+         (c1 - c0) * 1e3 / duration, updates, sent_messages);
   close(c);
   close(l);
   free(body);

@@ -4,7 +4,9 @@
 // other binary and no other moment enters the ratio. Five variants, each in its own forked
 // child, interleaved over several rounds:
 //   control       the same procedure with no filter installed: the ratio's noise and bias
-//   allow-all     one instruction, SECCOMP_RET_ALLOW: what having any filter costs
+//   allow-all     one instruction, SECCOMP_RET_ALLOW: the kernel's constant-action cache then
+//                 runs no filter code for any call; what is left is the slower system-call entry
+//                 any filter gives a thread
 //   fd test       the least a filter must do to find the files of the seccomp bridge: read and
 //                 write tested by their fd (>= 1000), everything else allowed
 //   hil (wall)    the filter the seccomp bridge installs in wall-clock time
@@ -64,13 +66,15 @@ struct Costs {
   double getpid = 1e9, pipe = 1e9;
 };
 
-/// The best of three loops of each call: the least disturbed figure.
+/// The best of three loops of each call: the least disturbed figure; negative if a call did not
+/// answer as it should (then the figure would not be the call's cost).
 Costs measure() {
   Costs c;
   for (int k = 0; k < 3; ++k) {
     c.getpid = std::min(c.getpid, getpid_us(50000));
     c.pipe = std::min(c.pipe, pipe_us(20000));
   }
+  if (::syscall(SYS_getpid) != ::getpid()) c.getpid = -1;
   return c;
 }
 
@@ -121,8 +125,13 @@ bool run_child(const Variant& v, double ratios[2]) {
     }
     const Costs after = measure();
     const double r[2] = {after.getpid / before.getpid, after.pipe / before.pipe};
-    const bool ok = before.pipe > 0 && after.pipe > 0 &&
+    const bool ok = before.pipe > 0 && after.pipe > 0 && before.getpid > 0 && after.getpid > 0 &&
                     ::write(p[1], r, sizeof r) == static_cast<ssize_t>(sizeof r);
+    if (!ok) {
+      constexpr char kWhy[] = "seccomp_filter_bench: a measured call failed or answered wrongly\n";
+      if (::write(STDERR_FILENO, kWhy, sizeof kWhy - 1) < 0) {
+      }
+    }
     ::syscall(SYS_exit, ok ? 0 : 3);  // (the virtual-time filter traps exit_group)
   }
   ::close(p[1]);
@@ -130,6 +139,10 @@ bool run_child(const Variant& v, double ratios[2]) {
   ::close(p[0]);
   int status = 0;
   ::waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    std::fprintf(stderr, "seccomp_filter_bench: the %s child %s %d\n", v.name,
+                 WIFEXITED(status) ? "exited with status" : "was killed by signal",
+                 WIFEXITED(status) ? WEXITSTATUS(status) : WTERMSIG(status));
   return got && WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
@@ -141,14 +154,16 @@ double median(std::vector<double> v) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int rounds = argc > 1 ? std::atoi(argv[1]) : 7;
-  if (rounds < 1) {
-    std::fprintf(stderr, "usage: seccomp_filter_bench [ROUNDS >= 1]\n");
+  long rounds = 7;
+  char* end = nullptr;
+  if (argc > 1) rounds = std::strtol(argv[1], &end, 10);
+  if (argc > 2 || (argc > 1 && (*argv[1] == '\0' || *end != '\0')) || rounds < 1 || rounds > 1000) {
+    std::fprintf(stderr, "usage: seccomp_filter_bench [ROUNDS, 1 to 1000]\n");
     return 2;
   }
   const auto vs = variants();
   std::vector<std::vector<double>> getpid(vs.size()), pipe(vs.size());
-  for (int r = 0; r < rounds; ++r) {
+  for (long r = 0; r < rounds; ++r) {
     for (std::size_t i = 0; i < vs.size(); ++i) {
       double ratio[2];
       if (!run_child(vs[i], ratio)) {
@@ -159,7 +174,7 @@ int main(int argc, char** argv) {
       pipe[i].push_back(ratio[1]);
     }
   }
-  std::printf("with / without the filter, one process, median (range) of %d rounds:\n", rounds);
+  std::printf("with / without the filter, one process, median (range) of %ld rounds:\n", rounds);
   for (std::size_t i = 0; i < vs.size(); ++i) {
     const auto [g0, g1] = std::minmax_element(getpid[i].begin(), getpid[i].end());
     const auto [p0, p1] = std::minmax_element(pipe[i].begin(), pipe[i].end());

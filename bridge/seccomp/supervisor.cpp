@@ -28,6 +28,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <climits>
 #include <cstddef>
@@ -40,6 +41,7 @@
 #include <optional>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 #include "bridge/preload/i2c_dev_stat.hpp"
 #include "bridge/preload/i2c_path.hpp"
@@ -61,6 +63,7 @@ namespace {
 constexpr unsigned kFirstFd = 1000;
 constexpr unsigned kFdLimit = 1U << 20;           ///< (AT_FDCWD and -1 are above: never trapped)
 constexpr const char* kFilePrefix = "/hil-i2c-";  ///< a file of ours: DIR/hil-i2c-BUS-K
+constexpr std::string_view kFileName = "hil-i2c-";
 
 #if defined(__x86_64__)
 constexpr std::uint32_t kArch = AUDIT_ARCH_X86_64;
@@ -372,23 +375,47 @@ std::string fd_path(pid_t pid, std::uint64_t fd) {
 
 constexpr const char* kDirPrefix = "hil-seccomp-files-";  ///< TMPDIR/hil-seccomp-files-XXXXXX
 
+/// A name mkdtemp gives from kDirPrefix + "XXXXXX".
+bool is_folder_name(const char* name) {
+  const std::size_t n = std::strlen(kDirPrefix);
+  if (std::strncmp(name, kDirPrefix, n) != 0 || std::strlen(name) != n + 6) return false;
+  for (const char* c = name + n; *c != '\0'; ++c)
+    if (!std::isalnum(static_cast<unsigned char>(*c))) return false;
+  return true;
+}
+
+bool same_file(const struct stat& a, const struct stat& b) {
+  return a.st_dev == b.st_dev && a.st_ino == b.st_ino;
+}
+
 /// Removes the folders in `tmp` that supervisors no longer hold: a supervisor keeps its folder
 /// flock()ed while it lives, and the kernel drops the lock when its process ends however it ends
-/// (kill -9 leaves the folder behind, but not the lock). A folder younger than a minute is left
-/// alone (its supervisor may not have locked it yet), and only an empty one can go (rmdir).
+/// (kill -9 leaves the folder behind, but not the lock). Only the user's own folders with
+/// mkdtemp's names go, over a minute old (a supervisor locks its new folder at once), and only
+/// what is empty but for the files of ours a kill interrupted (rmdir; never a symlink, and never
+/// an entry that is no longer the folder that was checked).
 void remove_stale_dirs(const std::string& tmp) {
   DIR* d = ::opendir(tmp.c_str());
   if (d == nullptr) return;
   const std::time_t now = std::time(nullptr);
   while (const dirent* e = ::readdir(d)) {
-    if (std::strncmp(e->d_name, kDirPrefix, std::strlen(kDirPrefix)) != 0) continue;
-    const std::string path = tmp + "/" + e->d_name;
-    const int fd = ::open(path.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+    if (!is_folder_name(e->d_name)) continue;
+    const int fd = ::openat(::dirfd(d), e->d_name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
     if (fd < 0) continue;
     struct stat st {};
     if (::fstat(fd, &st) == 0 && st.st_uid == ::geteuid() && now - st.st_mtime > 60 &&
-        ::flock(fd, LOCK_EX | LOCK_NB) == 0)
-      ::rmdir(path.c_str());
+        ::flock(fd, LOCK_EX | LOCK_NB) == 0) {
+      if (DIR* inner = ::fdopendir(::dup(fd))) {  // files of ours a kill left half made
+        while (const dirent* f = ::readdir(inner))
+          if (std::string_view(f->d_name).starts_with(kFileName))
+            ::unlinkat(::dirfd(inner), f->d_name, AT_REMOVEDIR);
+        ::closedir(inner);
+      }
+      struct stat now_st {};
+      if (::fstatat(::dirfd(d), e->d_name, &now_st, AT_SYMLINK_NOFOLLOW) == 0 &&
+          same_file(st, now_st))
+        ::unlinkat(::dirfd(d), e->d_name, AT_REMOVEDIR);
+    }
     ::close(fd);
   }
   ::closedir(d);
@@ -414,6 +441,34 @@ Supervisor::Supervisor(std::string endpoint, bool virtual_time)
       code_(build_filter(virtual_time, {})) {
   program_.len = static_cast<unsigned short>(code_.size());
   program_.filter = code_.data();
+  make_folder();
+}
+
+void Supervisor::make_folder() {
+  const char* tmp = std::getenv("TMPDIR");
+  const std::string base = tmp != nullptr && *tmp == '/' ? tmp : "/tmp";
+  remove_stale_dirs(base);  // left by a hil that was killed
+  std::string dir = base + "/" + kDirPrefix + "XXXXXX";
+  if (::mkdtemp(dir.data()) == nullptr) {
+    folder_error_ =
+        "cannot make a folder for the bridge's files: " + dir + ": " + std::strerror(errno);
+    return;
+  }
+  // Its files are known by the name the kernel gives them (/proc/PID/fd/N): the folder's own,
+  // without the symlinks, "//" or trailing "/" TMPDIR may have.
+  errno = 0;
+  char* real = ::realpath(dir.c_str(), nullptr);
+  const bool resolved = real != nullptr;
+  files_dir_ = resolved ? real : dir;
+  std::free(real);
+  files_dir_lock_ = ::open(files_dir_.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  struct stat held {};
+  struct stat named {};
+  if (!resolved || files_dir_lock_ < 0 || ::flock(files_dir_lock_, LOCK_EX) != 0 ||
+      ::fstat(files_dir_lock_, &held) != 0 || ::stat(files_dir_.c_str(), &named) != 0 ||
+      !same_file(held, named))
+    folder_error_ = "cannot hold the folder for the bridge's files: " + files_dir_ + ": " +
+                    (errno != 0 ? std::strerror(errno) : "it was replaced");
 }
 
 Supervisor::~Supervisor() { stop(); }
@@ -463,18 +518,8 @@ bool Supervisor::start(int sock, std::string& error) {
     return false;
   }
   std::memcpy(&listener_, CMSG_DATA(c), sizeof listener_);
-  const char* tmp = std::getenv("TMPDIR");
-  const std::string base = tmp != nullptr && *tmp == '/' ? tmp : "/tmp";
-  remove_stale_dirs(base);  // left by a hil that was killed
-  std::string dir = base + "/" + kDirPrefix + "XXXXXX";
-  if (::mkdtemp(dir.data()) == nullptr) {
-    error = "cannot make a folder for the bridge's files: " + dir + ": " + std::strerror(errno);
-    return false;
-  }
-  files_dir_ = dir;
-  files_dir_lock_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (files_dir_lock_ < 0 || ::flock(files_dir_lock_, LOCK_EX) != 0) {
-    error = "cannot lock the folder for the bridge's files: " + dir + ": " + std::strerror(errno);
+  if (!folder_error_.empty()) {
+    error = folder_error_;
     return false;
   }
   report_.killable_wait = m.byte == 'K';
@@ -1075,8 +1120,15 @@ void Supervisor::handle(const void* raw) {
         const int held = ::mkdir(dir.c_str(), 0500) == 0
                              ? ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC)
                              : -1;
+        const int e = errno;
         ::rmdir(dir.c_str());
-        if (held < 0) {
+        if (held < 0 && e == ENOENT) {
+          // Our folder is gone (something removed it while the run went on): this run cannot
+          // be served as asked, and must not pass.
+          counts.error = "the bridge's folder " + files_dir_ +
+                         " was removed while the run went on: a device open failed (EIO)";
+          answer(-EIO);
+        } else if (held < 0) {
           answer(-ENFILE);
         } else {
           files_[k] = std::make_unique<I2cSession>(*link_, info->number, info->profile);

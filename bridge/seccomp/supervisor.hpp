@@ -136,8 +136,12 @@ class Supervisor {
   std::thread thread_;
   /// Every file of ours, by the K of its name memfd:hil-i2c-BUS-K (a dup is the same file).
   std::map<std::uint64_t, std::unique_ptr<I2cSession>> files_;
-  std::string files_dir_;    ///< a private folder (mkdtemp) where the files are made
-  int files_dir_lock_ = -1;  ///< files_dir_ open and flock()ed while this supervisor lives
+  std::string files_dir_;     ///< a private folder (mkdtemp) where the files are made
+  int files_dir_lock_ = -1;   ///< files_dir_ open and flock()ed while this supervisor lives
+  std::string folder_error_;  ///< why files_dir_ could not be made (start() reports it)
+  /// Makes and locks files_dir_ (and removes the folders killed hils left), before the program
+  /// starts.
+  void make_folder();
   std::uint64_t next_file_ = 1;
   mutable std::mutex mutex_;  ///< report_
   Report report_;

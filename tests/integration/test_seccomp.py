@@ -175,6 +175,7 @@ class SeccompRunTest(unittest.TestCase):
                                                              (young, held, full, other)))
             # kill -9 of hil mid-run leaves its folder; the next run removes it once it is old.
             p = run("--set", "run.duration_s=60")
+            self.addCleanup(p.kill)  # (a no-op once it has been killed and reaped below)
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline:
                 left = [n for n in os.listdir(tmp) if n.startswith("hil-seccomp-files-")
@@ -183,6 +184,13 @@ class SeccompRunTest(unittest.TestCase):
                     break
                 time.sleep(0.02)
             self.assertEqual(len(left), 1, os.listdir(tmp))
+            # A live hil's folder is locked: old as it may look, another run leaves it alone.
+            os.utime(os.path.join(tmp, left[0]), (old, old))
+            q = run("--set", "run.duration_s=1.5")
+            out, err = q.communicate(timeout=120)
+            self.assertEqual(q.returncode, 0, out + err)
+            self.assertTrue(os.path.isdir(os.path.join(tmp, left[0])), os.listdir(tmp))
+            self.assertIsNone(p.poll())
             p.kill()
             p.communicate(timeout=60)
             time.sleep(0.5)
@@ -196,6 +204,24 @@ class SeccompRunTest(unittest.TestCase):
                                                              (young, held, full, other)))
         finally:
             os.close(lock)
+
+    def test_a_tmpdir_with_a_symlink_double_or_trailing_slash_serves_the_device(self):
+        real = os.path.join(self.tmp.name, "real")
+        os.mkdir(real)
+        link = os.path.join(self.tmp.name, "link")
+        os.symlink(real, link)
+        for tmpdir in (real + "/", self.tmp.name + "//real", link):
+            with self.subTest(tmpdir=tmpdir):
+                r = subprocess.run(
+                    [HIL, "--log-level", "warn", "run", PROBE, "--out",
+                     os.path.join(self.tmp.name, "t%d" % len(os.listdir(self.tmp.name))),
+                     "--time", "wall", "--set", "run.duration_s=1.5", "--",
+                     os.path.join(BIN, "verdict_probe_static"), "--then", "run"],
+                    env={**os.environ, "TMPDIR": tmpdir}, capture_output=True, text=True,
+                    timeout=120)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                self.assertIn("result: PASS", r.stdout + r.stderr)
+                self.assertEqual(os.listdir(real), [])
 
     # --- virtual time (docs/seccomp.md "Virtual time") --------------------------------------------
 
