@@ -205,6 +205,29 @@ class SeccompRunTest(unittest.TestCase):
         finally:
             os.close(lock)
 
+    def test_a_folder_removed_mid_run_fails_the_run_and_says_why(self):
+        tmp = os.path.join(self.tmp.name, "gone")
+        os.mkdir(tmp)
+        p = subprocess.Popen(
+            [HIL, "--log-level", "warn", "run", PROBE, "--out", os.path.join(self.tmp.name, "g"),
+             "--time", "wall", "--set", "run.duration_s=3", "--",
+             os.path.join(BIN, "verdict_probe_static"), "--until", "1.5", "--then", "child"],
+            env={**os.environ, "TMPDIR": tmp}, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True)
+        self.addCleanup(p.kill)
+        deadline = time.monotonic() + 30
+        while not os.listdir(tmp) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        (folder,) = os.listdir(tmp)
+        os.rmdir(os.path.join(tmp, folder))  # before the child opens the device again at 1.5 s
+        out, err = p.communicate(timeout=120)
+        self.assertNotEqual(p.returncode, 0, out + err)
+        self.assertNotIn("result: PASS", out + err)
+        with open(os.path.join(self.tmp.name, "g", "summary.json")) as f:
+            s = json.load(f)
+        self.assertNotEqual(s["verdict"]["result"], "PASS")
+        self.assertIn("was removed while the run went on", json.dumps(s))
+
     def test_a_tmpdir_with_a_symlink_double_or_trailing_slash_serves_the_device(self):
         real = os.path.join(self.tmp.name, "real")
         os.mkdir(real)
