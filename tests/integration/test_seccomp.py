@@ -192,8 +192,7 @@ class SeccompRunTest(unittest.TestCase):
             self.assertTrue(os.path.isdir(os.path.join(tmp, left[0])), os.listdir(tmp))
             self.assertIsNone(p.poll())
             p.kill()
-            p.communicate(timeout=60)
-            time.sleep(0.5)
+            p.communicate(timeout=60)  # hil is gone: nothing of it can remove the folder now
             self.assertTrue(os.path.isdir(os.path.join(tmp, left[0])))
             os.utime(os.path.join(tmp, left[0]), (old, old))
             p = run("--set", "run.duration_s=1.5")
