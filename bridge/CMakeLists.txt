@@ -44,7 +44,7 @@ else()
 endif()
 
 add_library(hil_preload SHARED preload/preload.cpp preload/process.cpp preload/preload_runtime.cpp preload/scheduler.cpp
-  preload/threads.cpp preload/virtual_time.cpp)
+  preload/threads.cpp preload/virtual_time.cpp preload/bundled_libs.cpp)
 target_link_libraries(hil_preload PRIVATE hil_i2c_session hil_bridge_clock hil_in_process ${CMAKE_DL_LIBS})
 set_target_properties(hil_preload PROPERTIES
   OUTPUT_NAME hil_preload
@@ -52,7 +52,11 @@ set_target_properties(hil_preload PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 # The interposer must not be built with sanitizers: it is loaded into programs that are not.
 target_compile_options(hil_preload PRIVATE -fno-sanitize=all)
-target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+# No C++ shared library: libstdc++ and libgcc linked in (hidden by --exclude-libs), fmt's and
+# toml++'s compiled parts built in (preload/bundled_libs.cpp), so --as-needed drops libfmt.so and
+# libtomlplusplus.so: a C controller loads no libstdc++.so (docs/campaigns.md "Performance").
+target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl,--exclude-libs,ALL
+  -Wl,--as-needed -static-libstdc++ -static-libgcc)
 
 # The drop-in NI-DAQmx library: SONAME libnidaqmx.so.1 and a libnidaqmx.so link in build/lib.
 add_library(hil_nidaqmx SHARED daqmx/library.cpp daqmx/api_tasks.cpp daqmx/api_properties.cpp daqmx/api_events.cpp

@@ -15,6 +15,20 @@ PRELOAD = os.path.join(BIN, "..", "lib", "libhil_preload.so")
 
 
 class PreloadSemanticsTest(unittest.TestCase):
+    def test_the_preload_needs_no_cpp_shared_library_and_exports_none_of_its_own(self):
+        # A C controller then loads no libstdc++.so, libfmt.so or libtomlplusplus.so at its start
+        # (docs/campaigns.md "Performance"); the copies built in stay hidden, so a C++ controller
+        # keeps its own (threads_cpp_probe, a C++ program, runs under it in test_threads.py).
+        d = subprocess.run(["readelf", "-d", PRELOAD], capture_output=True, text=True, check=True).stdout
+        needed = {line.split("[")[1].split("]")[0] for line in d.splitlines() if "(NEEDED)" in line}
+        self.assertEqual(needed - {"libc.so.6", "libm.so.6", "libz.so.1", "ld-linux-x86-64.so.2"}, set(),
+                         needed)
+        syms = subprocess.run(["nm", "-D", "--defined-only", "-C", PRELOAD], capture_output=True, text=True,
+                              check=True).stdout
+        exported = [s for s in syms.splitlines() if " fmt::" in s or " toml::" in s or "std::locale" in s
+                    or "std::basic_ostream" in s]
+        self.assertEqual(exported, [])
+
     def test_every_case_answers_as_the_kernel_does(self):
         # A real /dev/i2c-9 (a file standing for one; root only) must stay invisible: the rig
         # declares bus 1 alone.
