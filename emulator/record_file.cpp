@@ -39,6 +39,19 @@ void RecordFile::append(std::string_view record, double time_s) {
     ++lost_;
     return;
   }
+  if (record.size() >= kFlushAt) {
+    // A record as big as the buffer (an MCAP chunk) is written from where it is, after what the
+    // buffer holds: no copy of it, and the buffer does not grow (no new pages for it).
+    flush();
+    if (!error_.empty()) {
+      ++lost_;
+      return;
+    }
+    ++buffered_;
+    buffered_until_s_ = time_s;
+    write_out(record);
+    return;
+  }
   buffer_.append(record);
   ++buffered_;
   buffered_until_s_ = time_s;
@@ -46,10 +59,16 @@ void RecordFile::append(std::string_view record, double time_s) {
 }
 
 void RecordFile::flush() {
-  if (buffer_.empty() || fd_ < 0) return;
+  if (buffer_.empty()) return;
+  write_out(buffer_);
+  buffer_.clear();
+}
+
+void RecordFile::write_out(std::string_view bytes) {
+  if (fd_ < 0) return;
   std::size_t done = 0;
-  while (done < buffer_.size()) {
-    const ssize_t n = ::write(fd_, buffer_.data() + done, buffer_.size() - done);
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
     if (n > 0) {
       done += static_cast<std::size_t>(n);
       continue;
@@ -59,11 +78,9 @@ void RecordFile::flush() {
                          describe_errno(n < 0 ? errno : ENOSPC));
     lost_ += buffered_;
     // What reached the disk may end in a partial record; the reader cuts it (hil run does).
-    buffer_.clear();
     buffered_ = 0;
     return;
   }
-  buffer_.clear();
   written_ += buffered_;
   buffered_ = 0;
   written_until_s_ = buffered_until_s_;

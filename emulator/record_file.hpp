@@ -35,6 +35,8 @@ class RecordFile final {
   [[nodiscard]] std::uint64_t records_lost() const { return lost_; }
 
  private:
+  /// Writes `bytes` (the buffered records, or one big record) and accounts for them.
+  void write_out(std::string_view bytes);
   std::filesystem::path path_;
   int fd_ = -1;
   std::string buffer_;

@@ -43,11 +43,17 @@ std::string record(std::uint8_t opcode, std::string_view content) {
   return out;
 }
 
+// A Chunk record up to its records: opcode, record length, message start and end time,
+// uncompressed size, uncompressed CRC, compression (an empty string), records length.
+constexpr std::size_t kChunkHead = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
+
 }  // namespace
 
 Writer::Writer(Sink sink, std::string_view profile, std::string_view library,
                std::size_t chunk_bytes)
     : sink_(std::move(sink)), chunk_bytes_(chunk_bytes) {
+  chunk_.reserve(kChunkHead + chunk_bytes_ + 16 * 1024);  // (a chunk closes past chunk_bytes)
+  chunk_.assign(kChunkHead, '\0');
   emit(kMagic);
   std::string header;
   str(header, profile);
@@ -125,40 +131,39 @@ void Writer::message(std::uint16_t channel, std::uint64_t log_time_ns, std::stri
   }
   chunk_start_ = std::min(chunk_start_, log_time_ns);
   chunk_end_ = std::max(chunk_end_, log_time_ns);
-  chunk_index_[channel].emplace_back(log_time_ns, chunk_.size());
+  chunk_index_[channel].emplace_back(log_time_ns, chunk_.size() - kChunkHead);
   chunk_ += m;
   if (message_count_ == 0) first_time_ = last_time_ = log_time_ns;
   first_time_ = std::min(first_time_, log_time_ns);
   last_time_ = std::max(last_time_, log_time_ns);
   ++message_count_;
   ++channel_counts_[channel];
-  if (chunk_.size() >= chunk_bytes_) close_chunk();
+  if (chunk_.size() - kChunkHead >= chunk_bytes_) close_chunk();
 }
 
 void Writer::close_chunk() {
-  if (chunk_.empty()) return;
+  const std::size_t records = chunk_.size() - kChunkHead;
+  if (records == 0) return;
   ChunkIndexEntry entry{};
   entry.start_time = chunk_has_messages_ ? chunk_start_ : 0;
   entry.end_time = chunk_has_messages_ ? chunk_end_ : 0;
   entry.offset = offset_;
-  entry.size = chunk_.size();
-  // The record is built in one reused buffer (no new pages for each chunk).
-  std::string& c = record_;
-  c.clear();
-  u8(c, kChunk);
-  u64(c, 8 + 8 + 8 + 4 + 4 + 8 + chunk_.size());
-  u64(c, entry.start_time);
-  u64(c, entry.end_time);
-  u64(c, chunk_.size());
+  entry.size = records;
+  std::string head;
+  u8(head, kChunk);
+  u64(head, 8 + 8 + 8 + 4 + 4 + 8 + records);
+  u64(head, entry.start_time);
+  u64(head, entry.end_time);
+  u64(head, records);
   // zlib's CRC-32 is the one MCAP names (ISO-HDLC, as in gzip and PNG).
-  auto crc = static_cast<std::uint32_t>(
-      ::crc32(0L, reinterpret_cast<const Bytef*>(chunk_.data()), static_cast<uInt>(chunk_.size())));
-  u32(c, crc);
-  str(c, "");  // no compression
-  u64(c, chunk_.size());
-  c += chunk_;
-  entry.length = c.size();
-  emit(c);
+  auto crc = static_cast<std::uint32_t>(::crc32(
+      0L, reinterpret_cast<const Bytef*>(chunk_.data() + kChunkHead), static_cast<uInt>(records)));
+  u32(head, crc);
+  str(head, "");  // no compression
+  u64(head, records);
+  chunk_.replace(0, kChunkHead, head);  // (head is kChunkHead bytes: nothing moves)
+  entry.length = chunk_.size();
+  emit(chunk_);
   const std::uint64_t index_start = offset_;
   for (const auto& [channel, entries] : chunk_index_) {
     std::string m;
@@ -173,7 +178,7 @@ void Writer::close_chunk() {
   }
   entry.index_length = offset_ - index_start;
   chunks_.push_back(std::move(entry));
-  chunk_.clear();
+  chunk_.resize(kChunkHead);
   chunk_index_.clear();
   chunk_has_messages_ = false;
 }

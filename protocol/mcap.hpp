@@ -77,8 +77,10 @@ class Writer {
   std::size_t chunk_bytes_;
   std::uint64_t offset_ = 0;  // bytes written so far
   bool finished_ = false;
-  std::string chunk_;             // the open chunk's records
-  std::string record_, message_;  // reused buffers
+  // The open chunk's record: its head (kChunkHead bytes, filled in when it closes), then its
+  // records. Written out from here as it is: no copy of a chunk's bytes, no new pages for each.
+  std::string chunk_;
+  std::string message_;  // reused buffer
   std::uint64_t chunk_start_ = 0, chunk_end_ = 0;
   bool chunk_has_messages_ = false;
   std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_index_;

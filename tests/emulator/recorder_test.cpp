@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: MIT
 #include "emulator/recorder.hpp"
+#include "emulator/record_file.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <vector>
 
@@ -231,6 +234,31 @@ max = 0.5
   }
   EXPECT_EQ(rows, 11);
   EXPECT_LT(trace_max, 1e-3);  // the trace alone would never have seen it
+  std::filesystem::remove(path);
+}
+
+TEST(RecordFileTest, ARecordAsBigAsTheBufferIsWrittenInOrderAndCounted) {
+  // An MCAP chunk (≥ 64 KiB) is written from where it is, after the records buffered before it:
+  // the file is every record in the order given, and each is counted once.
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("hil-record-file-test-" + std::to_string(::getpid()) + ".bin");
+  const std::string small_a(100, 'a'), big(200 * 1024, 'B'), small_c(50, 'c');
+  {
+    RecordFile f(path);
+    f.append(small_a, 1.0);
+    f.append(big, 2.0);
+    EXPECT_EQ(f.records_written(), 2u);  // the big one flushed what came before it, then itself
+    EXPECT_DOUBLE_EQ(f.complete_until(), 2.0);
+    f.append(small_c, 3.0);
+    f.flush();
+    EXPECT_EQ(f.records_written(), 3u);
+    EXPECT_DOUBLE_EQ(f.complete_until(), 3.0);
+    EXPECT_EQ(f.records_lost(), 0u);
+    EXPECT_EQ(f.error(), "");
+  }
+  std::ifstream in(path, std::ios::binary);
+  const std::string got((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(got, small_a + big + small_c);
   std::filesystem::remove(path);
 }
 
