@@ -2,9 +2,12 @@
 #include "apps/hil/campaign.hpp"
 
 #include <fcntl.h>
+#include <malloc.h>
+#include <poll.h>
 #include <sched.h>
 #include <sys/file.h>
 #include <sys/prctl.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -12,12 +15,13 @@
 #include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <deque>
 #include <fstream>
 #include <iostream>
-#include <map>
-#include <thread>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -26,7 +30,9 @@
 #include "apps/hil/entry.hpp"
 #include "apps/hil/provenance.hpp"
 #include "apps/hil/report.hpp"
+#include "apps/hil/run.hpp"
 #include "apps/hil/run_dir.hpp"
+#include "apps/hil/verdict.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/scenario_set.hpp"
 
@@ -276,14 +282,23 @@ bool run_complete(const fs::path& run_dir, const Plan& plan, const PlannedRun& r
          !recorded_verdict(run_dir, *m, plan.sha256).empty();
 }
 
-/// {file: {bytes, sha256}} of the run files in `run_dir`.
+/// The data streams of a run: their size grows with its length, and hashing them would be a
+/// large part of a campaign's work (SHA-256 of a 10 s robot run's 2 MB: ~1 ms, the executor's
+/// largest cost; docs/campaigns.md "Performance"). hil run checks they are whole (summary.json
+/// "files"); the manifest records their size.
+bool is_data_stream(std::string_view name) {
+  return name == "trace.csv" || name == "bus.pcapng" || name == "run.mcap";
+}
+
+/// {file: {bytes[, sha256]}} of the run files in `run_dir` (no sha256 for the data streams).
 nlohmann::json kept_files(const fs::path& run_dir) {
   nlohmann::json files = nlohmann::json::object();
   for (const char* name : kKeptFiles) {
     std::error_code ec;
     const auto size = fs::file_size(run_dir / name, ec);
     if (ec) continue;
-    files[name] = {{"bytes", size}, {"sha256", sha256_file(run_dir / name)}};
+    files[name] = {{"bytes", size}};
+    if (!is_data_stream(name)) files[name]["sha256"] = sha256_file(run_dir / name);
   }
   return files;
 }
@@ -332,55 +347,167 @@ struct Running {
   int lock_fd;
 };
 
-/// Starts `hil run` for one run: output to the run's hil.log, dies with the executor.
-pid_t spawn_run(const fs::path& self, const std::vector<std::string>& args, const fs::path& log,
-                const std::function<int(int, char**)>& run_here) {
-  std::vector<std::string> argv{self.string(), "--log-level", "warn"};
-  argv.insert(argv.end(), args.begin(), args.end());
-  std::vector<char*> cargv;
-  for (auto& a : argv) cargv.push_back(a.data());
-  cargv.push_back(nullptr);
-  const int out = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+long max_rss_kb() {
+  std::ifstream in("/proc/self/status");
+  for (std::string l; std::getline(in, l);)
+    if (l.rfind("VmHWM:", 0) == 0) return std::strtol(l.c_str() + 6, nullptr, 10);
+  return -1;
+}
+
+int pidfd_open(pid_t pid) { return static_cast<int>(::syscall(SYS_pidfd_open, pid, 0)); }
+
+// A worker's two pipes, at fixed numbers in it: the executor's tasks come in on one (a run's log
+// and its `hil run` arguments), "pid N" (its controller started) and "end RC PEAK_KB" go out on
+// the other.
+constexpr int kTaskFd = 3;
+constexpr int kReplyFd = 4;
+
+bool write_all(int fd, const std::string& data) {
+  std::size_t at = 0;
+  while (at < data.size()) {
+    const ssize_t n = ::write(fd, data.data() + at, data.size() - at);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    at += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+/// Reads exactly `n` bytes; false at EOF or on an error.
+bool read_exact(int fd, char* to, std::size_t n) {
+  while (n > 0) {
+    const ssize_t got = ::read(fd, to, n);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return false;
+    to += got;
+    n -= static_cast<std::size_t>(got);
+  }
+  return true;
+}
+
+std::string frame(const std::vector<std::string>& words) {
+  std::string out;
+  auto put = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), sizeof v); };
+  put(static_cast<std::uint32_t>(words.size()));
+  for (const auto& w : words) {
+    put(static_cast<std::uint32_t>(w.size()));
+    out += w;
+  }
+  return out;
+}
+
+/// The next task (the log, then the arguments); false when the executor closed the pipe.
+bool read_task(int fd, std::vector<std::string>& words) {
+  std::uint32_t n = 0;
+  if (!read_exact(fd, reinterpret_cast<char*>(&n), sizeof n)) return false;
+  words.assign(n, std::string());
+  for (auto& w : words) {
+    std::uint32_t len = 0;
+    if (!read_exact(fd, reinterpret_cast<char*>(&len), sizeof len)) return false;
+    w.resize(len);
+    if (len > 0 && !read_exact(fd, w.data(), len)) return false;
+  }
+  return n >= 1;
+}
+
+/// A worker's life: one run after another, each `hil run` called in this process (no fork, no
+/// exec of hil, no guardian per run: docs/campaigns.md "Performance"), until the executor closes
+/// the task pipe. Between runs SIGINT and SIGTERM have their default action: the worker ends.
+[[noreturn]] void worker_main(const std::function<int(int, char**)>& run_here) {
+  set_campaign_worker(kReplyFd);
+  // What a run allocates and frees stays this process's for the next one (no page faults for it
+  // again); the peak is one run's.
+  ::mallopt(M_MMAP_THRESHOLD, 32 << 20);  // (glibc's largest)
+  ::mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  for (;;) {
+    ::signal(SIGINT, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
+    std::vector<std::string> task;
+    if (!read_task(kTaskFd, task)) ::_exit(0);
+    int rc = kCampaignInfraError;
+    const int out = ::open(task[0].c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (out >= 0) {
+      ::dup2(out, 1);
+      ::dup2(out, 2);
+      ::close(out);
+      std::vector<std::string> argv(task.begin() + 1, task.end());
+      std::vector<char*> cargv;
+      for (auto& a : argv) cargv.push_back(a.data());
+      cargv.push_back(nullptr);
+      rc = run_here ? run_here(static_cast<int>(argv.size()), cargv.data())
+                    : hil_main(static_cast<int>(argv.size()), cargv.data());
+      std::cout.flush();
+      std::cerr.flush();
+      std::fflush(nullptr);
+    }
+    ::close_range(kReplyFd + 1, ~0U, 0);  // whatever the run left open
+    if (!write_all(kReplyFd, fmt::format("end {} {}\n", rc, max_rss_kb()))) ::_exit(0);
+    // Interrupted (the campaign is stopping): not the run it may have been given next.
+    if (rc == kExitInterrupted) ::_exit(0);
+  }
+}
+
+struct Worker {
+  pid_t pid = -1;
+  int pidfd = -1;    // readable once it has ended
+  int tasks = -1;    // the executor's end of the task pipe
+  int replies = -1;  // and of the reply pipe
+  std::string heard;
+  std::deque<Running> runs;  // the run it has now, then the one it has been given next
+  int controller = -1;       // pidfd of that run's controller, once told
+  pid_t controller_pid = -1;
+};
+
+/// Forks a worker: it dies with the executor (kill -9 of the campaign: its run stops as on
+/// SIGTERM and writes its files, so the next invocation finds it incomplete and runs it again).
+Worker start_worker(const std::function<int(int, char**)>& run_here) {
+  int task_pipe[2], reply_pipe[2];
+  if (::pipe2(task_pipe, O_CLOEXEC) != 0)
+    throw std::runtime_error(fmt::format("pipe: {}", std::strerror(errno)));
+  if (::pipe2(reply_pipe, O_CLOEXEC) != 0) {
+    const int err = errno;
+    ::close(task_pipe[0]);
+    ::close(task_pipe[1]);
+    throw std::runtime_error(fmt::format("pipe: {}", std::strerror(err)));
+  }
   std::cout.flush();  // nothing of the executor's buffers may be written twice
   std::cerr.flush();
   std::fflush(nullptr);
-  if (out < 0) throw std::runtime_error(fmt::format("{}: {}", log.string(), std::strerror(errno)));
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     const int err = errno;
-    ::close(out);
+    for (const int fd : {task_pipe[0], task_pipe[1], reply_pipe[0], reply_pipe[1]}) ::close(fd);
     throw std::runtime_error(fmt::format("fork: {}", std::strerror(err)));
   }
   if (pid == 0) {
-    // A run must not outlive its executor (kill -9 of the campaign): it stops as on SIGTERM and
-    // writes its files, so the next invocation finds it incomplete and runs it again.
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(127);
-    ::signal(SIGINT, SIG_DFL);
-    ::signal(SIGTERM, SIG_DFL);
     sigset_t none;
     sigemptyset(&none);
     ::sigprocmask(SIG_SETMASK, &none, nullptr);
-    const int null = ::open("/dev/null", O_RDONLY);
-    if (null >= 0) ::dup2(null, 0);
-    ::dup2(out, 1);
-    ::dup2(out, 2);
-    ::close(out);
-    // Nothing of the executor's stays open in the run (other runs' locks among it).
-    ::close_range(3, ~0U, 0);
-    // The run's `hil run` is this very program's: called here rather than exec'ed again, which
-    // saves each run hil's own start (its libraries' relocations, a few ms; bench/). The
-    // replay command runs the same function through a fresh exec.
-    const int rc = run_here ? run_here(static_cast<int>(argv.size()), cargv.data())
-                            : hil_main(static_cast<int>(argv.size()), cargv.data());
-    std::cout.flush();
-    std::cerr.flush();
-    std::fflush(nullptr);
-    ::_exit(rc);
+    // Its pipes at their fixed numbers (moved out of the way first), close-on-exec: no
+    // controller inherits them. Nothing else of the executor's stays open (other runs' locks).
+    const int t = ::fcntl(task_pipe[0], F_DUPFD_CLOEXEC, 10);
+    const int r = ::fcntl(reply_pipe[1], F_DUPFD_CLOEXEC, 10);
+    if (t < 0 || r < 0 || ::dup3(t, kTaskFd, O_CLOEXEC) < 0 || ::dup3(r, kReplyFd, O_CLOEXEC) < 0)
+      ::_exit(127);
+    ::close_range(kReplyFd + 1, ~0U, 0);
+    const int null = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+    if (null >= 0 && null != 0) {
+      ::dup2(null, 0);
+      ::close(null);
+    }
+    worker_main(run_here);
   }
-  ::close(out);
-  return pid;
+  ::close(task_pipe[0]);
+  ::close(reply_pipe[1]);
+  Worker w;
+  w.pid = pid;
+  w.pidfd = pidfd_open(pid);
+  w.tasks = task_pipe[1];
+  w.replies = reply_pipe[0];
+  return w;
 }
 
 std::string format_duration(double s) {
@@ -388,13 +515,6 @@ std::string format_duration(double s) {
   if (s < 60) return fmt::format("{:.0f} s", s);
   if (s < 3600) return fmt::format("{}m{:02}s", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
   return fmt::format("{}h{:02}m", static_cast<int>(s) / 3600, (static_cast<int>(s) / 60) % 60);
-}
-
-long max_rss_kb() {
-  std::ifstream in("/proc/self/status");
-  for (std::string l; std::getline(in, l);)
-    if (l.rfind("VmHWM:", 0) == 0) return std::strtol(l.c_str() + 6, nullptr, 10);
-  return -1;
 }
 
 }  // namespace
@@ -474,8 +594,20 @@ int campaign_run(const CampaignOptions& o) {
   }, old_term{};
   ::sigaction(SIGINT, &sa, &old_int);
   ::sigaction(SIGTERM, &sa, &old_term);
+  // Blocked but while the executor waits (ppoll): a stop signal cannot slip in between the look
+  // at g_stop_signal and the wait.
+  sigset_t stop_signals, wait_mask;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  ::sigprocmask(SIG_BLOCK, &stop_signals, &wait_mask);
+  sigdelset(&wait_mask, SIGINT);
+  sigdelset(&wait_mask, SIGTERM);
 
-  std::map<pid_t, Running> running;
+  // Up to `jobs` workers, each running one run at a time (docs/campaigns.md "Performance").
+  std::vector<Worker> workers;
+  std::size_t in_flight = 0;
+  long worker_peak_kb = 0;
   // Runs another process holds (an executor on the same chunk, or the dying hil run of a killed
   // one): taken up again once free, so that exit 0 means every run of the chunk has a verdict.
   std::deque<std::size_t> busy;
@@ -504,13 +636,8 @@ int campaign_run(const CampaignOptions& o) {
               << std::flush;
   };
 
-  auto reap = [&](pid_t pid, int status) {
-    const auto it = running.find(pid);
-    if (it == running.end()) return;
-    const Running r = it->second;
-    running.erase(it);
+  auto reap = [&](const Running& r, int code) {
     const std::string verdict = verdict_of(r.dir);
-    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     if (is_final(verdict)) {
       // The manifest gains what the run recorded (scenario, controller and version hashes, its
       // files' sizes and hashes): only then is the run complete.
@@ -569,14 +696,89 @@ int campaign_run(const CampaignOptions& o) {
     ::close(r.lock_fd);
   };
 
+  // A worker's run ended ("end RC") or the worker itself did (status): the run is reaped.
+  auto finish = [&](Worker& w, int code) {
+    if (w.controller >= 0) ::close(w.controller);
+    w.controller = -1;
+    w.controller_pid = -1;
+    if (w.runs.empty()) return;
+    const Running r = w.runs.front();
+    w.runs.pop_front();
+    --in_flight;
+    reap(r, code);
+  };
+  auto hear = [&](Worker& w) {  // what the worker said; false at EOF
+    char buf[512];
+    const ssize_t n = ::read(w.replies, buf, sizeof buf);
+    if (n < 0 && (errno == EINTR || errno == EAGAIN)) return true;
+    if (n <= 0) return false;
+    w.heard.append(buf, static_cast<std::size_t>(n));
+    for (std::size_t eol; (eol = w.heard.find('\n')) != std::string::npos;) {
+      const std::string line = w.heard.substr(0, eol);
+      w.heard.erase(0, eol + 1);
+      if (line.starts_with("pid ")) {
+        w.controller_pid = static_cast<pid_t>(std::atol(line.c_str() + 4));
+        if (w.controller >= 0) ::close(w.controller);
+        w.controller = w.controller_pid > 0 ? pidfd_open(w.controller_pid) : -1;
+      } else if (line.starts_with("end ")) {
+        int rc = kCampaignInfraError;
+        long kb = 0;
+        if (std::sscanf(line.c_str() + 4, "%d %ld", &rc, &kb) >= 1) {
+          worker_peak_kb = std::max(worker_peak_kb, kb);
+          finish(w, rc);
+        }
+      }
+    }
+    return true;
+  };
+  // A worker that ended: what it said last is read, its run (if it had one) is reaped as one whose
+  // `hil run` ended so, and its controller is stopped (the guardian's part: the run, left
+  // INCOMPLETE, is run again by the next invocation).
+  auto bury = [&](Worker& w) {
+    int status = 0;
+    ::waitpid(w.pid, &status, 0);
+    while (hear(w)) {
+    }
+    if (!w.runs.empty() && w.controller >= 0) {
+      ::syscall(SYS_pidfd_send_signal, w.controller, SIGKILL, nullptr, 0);
+      ::kill(-w.controller_pid, SIGKILL);
+    }
+    finish(w, WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status));
+    // The run it had been given next never began: another worker takes it (or, stopping, the
+    // next invocation).
+    for (const Running& r : w.runs) {
+      ::close(r.lock_fd);
+      --in_flight;
+      if (g_stop_signal == 0) busy.push_front(r.index);
+    }
+    w.runs.clear();
+    for (const int fd : {w.pidfd, w.tasks, w.replies})
+      if (fd >= 0) ::close(fd);
+    w.pid = -1;
+  };
+  // Each worker is given its next run while it still runs one (it starts that one at once, not
+  // after the executor has heard of its end and reaped it): at most two each.
+  constexpr std::size_t kQueued = 2;
+  auto pick_worker = [&]() -> Worker& {
+    Worker* best = nullptr;
+    for (auto& w : workers)
+      if (best == nullptr || w.runs.size() < best->runs.size()) best = &w;
+    if (best == nullptr ||
+        (!best->runs.empty() && workers.size() < static_cast<std::size_t>(jobs))) {
+      workers.push_back(start_worker(o.run_here));
+      return workers.back();
+    }
+    return *best;
+  };
+
   bool forwarded = false;
   while (true) {
     if (g_stop_signal != 0 && !forwarded) {
       forwarded = true;
-      for (const auto& [pid, r] : running) ::kill(pid, SIGTERM);
+      for (const auto& w : workers) ::kill(w.pid, SIGTERM);
     }
     std::size_t busy_tries = busy.size();  // each deferred run tried once per pass
-    while (g_stop_signal == 0 && running.size() < static_cast<std::size_t>(jobs) &&
+    while (g_stop_signal == 0 && in_flight < kQueued * static_cast<std::size_t>(jobs) &&
            (next < shard.hi || busy_tries > 0)) {
       std::size_t i = 0;
       if (next < shard.hi) {
@@ -588,13 +790,14 @@ int campaign_run(const CampaignOptions& o) {
       }
       const PlannedRun r = plan_run(plan, i);
       const fs::path run_dir = dir / "runs" / run_dir_name(plan, i);
+      int lock = -1;
       try {
         if (run_complete(run_dir, plan, r)) {  // read only: no lock needed to skip
           ++skipped;
           continue;
         }
         fs::create_directories(run_dir);
-        const int lock = open_run_lock(run_dir);
+        lock = open_run_lock(run_dir);
         if (lock < 0)
           throw std::runtime_error(
               fmt::format("{}: {}", (run_dir / ".campaign.lock").string(), std::strerror(errno)));
@@ -616,32 +819,56 @@ int campaign_run(const CampaignOptions& o) {
         std::vector<std::string> args = replay_args(plan, r, run_dir);
         // The run directory holds the manifest (and maybe an interrupted run): replaced.
         args.insert(std::find(args.begin(), args.end(), "--out"), "--force");
-        const pid_t pid = spawn_run(o.self, args, run_dir / "hil.log", o.run_here);
-        running.emplace(pid, Running{i, run_dir, lock});
+        const fs::path log = run_dir / "hil.log";
+        if (const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+            fd >= 0)
+          ::close(fd);
+        else
+          throw std::runtime_error(fmt::format("{}: {}", log.string(), std::strerror(errno)));
+        std::vector<std::string> task{log.string(), o.self.string(), "--log-level", "warn"};
+        task.insert(task.end(), args.begin(), args.end());
+        Worker& w = pick_worker();
+        if (!write_all(w.tasks, frame(task)))
+          throw std::runtime_error(fmt::format("its worker (pid {}) has ended", w.pid));
+        w.runs.push_back(Running{i, run_dir, lock});
+        ++in_flight;
       } catch (const std::exception& e) {
+        if (lock >= 0) ::close(lock);
         std::cerr << fmt::format("\nhil campaign: run {}: {}\n", i, e.what());
         ++errors;
       }
     }
     progress(false);
-    if (running.empty() && (g_stop_signal != 0 || (next >= shard.hi && busy.empty()))) break;
-    if (running.empty()) {
-      // Only runs another process holds are left: look again shortly (their state is re-read,
-      // not assumed).
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      continue;
+    if (in_flight == 0 && (g_stop_signal != 0 || (next >= shard.hi && busy.empty()))) break;
+    // Wait for a worker's word or end; with only runs another process holds left, look again
+    // shortly (their state is re-read, not assumed).
+    std::vector<pollfd> fds;
+    for (const auto& w : workers) {
+      fds.push_back({w.replies, POLLIN, 0});
+      fds.push_back({w.pidfd, POLLIN, 0});
     }
-    int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, 0);
-    if (pid > 0)
-      reap(pid, status);
-    else if (errno == ECHILD)
-      running.clear();
+    timespec shortly{0, 20'000'000};
+    const int n = ::ppoll(fds.data(), fds.size(), in_flight == 0 ? &shortly : nullptr, &wait_mask);
+    if (n <= 0) continue;
+    for (std::size_t k = 0; k < workers.size(); ++k) {
+      if (fds[2 * k].revents != 0 && !hear(workers[k])) fds[2 * k + 1].revents |= POLLIN;
+      if (fds[2 * k + 1].revents != 0) bury(workers[k]);
+    }
+    std::erase_if(workers, [](const Worker& w) { return w.pid < 0; });
   }
+  // The workers end when their task pipes close (or have, on a stop signal).
+  for (auto& w : workers) {
+    ::close(w.tasks);
+    w.tasks = -1;
+  }
+  for (auto& w : workers) bury(w);
+  workers.clear();
+  ::sigprocmask(SIG_UNBLOCK, &stop_signals, nullptr);
   progress(true);
   ::sigaction(SIGINT, &old_int, nullptr);
   ::sigaction(SIGTERM, &old_term, nullptr);
-  std::cerr << fmt::format("hil campaign: executor peak memory {} kB\n", max_rss_kb());
+  std::cerr << fmt::format("hil campaign: executor peak memory {} kB, its workers' {} kB\n",
+                           max_rss_kb(), worker_peak_kb);
   if (g_stop_signal != 0) {
     std::cerr << fmt::format(
         "hil campaign: stopped by signal {}; {} run(s) of this chunk have no verdict: run the "

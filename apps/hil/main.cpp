@@ -18,6 +18,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include <fmt/format.h>
@@ -628,10 +629,16 @@ int hil::app::hil_main(int argc, char** argv) {
   app.set_version_flag("--version", hil::app::version_line());
 
   std::function<int(int, char**)> dispatch;
-  // A campaign's runs are forks of its executor: each parses its `hil run` arguments with this
-  // very CLI, built once in the executor, instead of building it again (about 1.4 ms a run;
-  // bench/campaign_bench.py). It never returns into the executor's dispatch (it exits).
-  campaign_options.run_here = [&](int ac, char** av) {
+  // A campaign's runs are made by workers forked from its executor, many runs each: each run
+  // parses its `hil run` arguments with this very CLI, built once in the executor, instead of
+  // building it again (about 1.4 ms a run; bench/campaign_bench.py). What the options are bound
+  // to is put back to its defaults first: CLI11 leaves alone what a command line does not give,
+  // and an option of one run (a controller command, a --set) must not carry over to the next.
+  const auto run_defaults = std::make_tuple(log_level, run_options, out_dir, run_bus_timing,
+                                            run_command, run_report, run_plots);
+  campaign_options.run_here = [&, run_defaults](int ac, char** av) {
+    std::tie(log_level, run_options, out_dir, run_bus_timing, run_command, run_report, run_plots) =
+        run_defaults;
     app.clear();
     return dispatch(ac, av);
   };

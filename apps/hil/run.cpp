@@ -49,6 +49,7 @@ namespace {
 
 std::atomic<int> g_interrupt{0};
 void on_interrupt(int sig) { g_interrupt = sig; }
+int g_executor_fd = -1;  // set_campaign_worker
 
 std::string describe_status(int status) {
   if (WIFEXITED(status)) return fmt::format("exited with status {}", WEXITSTATUS(status));
@@ -423,10 +424,19 @@ int start_live(std::optional<emulator::LiveServer>& live, const std::string& lis
   return 0;
 }
 
+void set_campaign_worker(int fd) { g_executor_fd = fd; }
+
 int run(const RunOptions& o) {
   // Ctrl-C and SIGTERM are taken from the start to the end: one that comes while the run is being
   // set up, or while its files are written after the controller ended, is an interruption the
-  // run reports (INTERRUPTED), not a kill that leaves the verdict to the guardian.
+  // run reports (INTERRUPTED), not a kill that leaves the verdict to the guardian. (A campaign
+  // worker runs many: each starts uninterrupted, and between them it has the default handlers.)
+  g_interrupt = 0;
+  // What this run's controller and hil's own work cost: from here (a campaign worker's earlier
+  // runs are not this one's).
+  rusage self_before{}, children_before{};
+  ::getrusage(RUSAGE_SELF, &self_before);
+  ::getrusage(RUSAGE_CHILDREN, &children_before);
   {
     struct sigaction sa {};
     sa.sa_handler = on_interrupt;
@@ -592,12 +602,14 @@ int run(const RunOptions& o) {
   };
 
   // --- the guardian: if hil run is killed, it stops the controller and writes the verdict ----
+  // (A campaign worker has none: its executor is told the controller's pid and stops it, and
+  // the run, left INCOMPLETE, is run again: docs/campaigns.md.)
   int guard[2] = {-1, -1};
-  if (::pipe2(guard, O_CLOEXEC) != 0) {
+  if (g_executor_fd < 0 && ::pipe2(guard, O_CLOEXEC) != 0) {
     std::cerr << "hil run: cannot create the guardian's pipe\n";
     return kExitError;
   }
-  const pid_t guardian = ::fork();
+  const pid_t guardian = g_executor_fd < 0 ? ::fork() : -1;
   if (guardian == 0) {
     ::close(guard[1]);
     ::signal(SIGINT, SIG_IGN);  // a Ctrl-C is hil run's to handle
@@ -672,9 +684,11 @@ int run(const RunOptions& o) {
     write_atomically(dir / "summary.json", summary.dump(2) + "\n");
     ::_exit(0);
   }
-  ::close(guard[0]);
+  if (guard[0] >= 0) ::close(guard[0]);
   auto tell_guardian = [&](const std::string& what) {
-    if (guard[1] >= 0 && ::write(guard[1], what.data(), what.size()) < 0) {
+    const int fd = g_executor_fd >= 0 ? g_executor_fd : guard[1];
+    if (fd >= 0 && (g_executor_fd < 0 || what.starts_with("pid ")) &&
+        ::write(fd, what.data(), what.size()) < 0) {
     }
   };
   struct GuardianDone {  // however this function returns, the guardian is told and reaped
@@ -864,8 +878,14 @@ int run(const RunOptions& o) {
       ::setpgid(0, 0);
       ::fcntl(alive[0], F_SETFD, 0);  // the liveness pipe's read end reaches the controller
       // The controller gets the default dispositions of what hil handles or ignores (SIGPIPE),
-      // and hil's signal mask, from before the vfork.
-      for (const int sig : {SIGINT, SIGTERM, SIGPIPE}) ::signal(sig, SIG_DFL);
+      // and hil's signal mask, from before the vfork. One of these that reached it before its
+      // setpgid was sent to hil's process group (a Ctrl-C): hil has it too and stops the run
+      // itself, so it is dropped here (SIG_IGN discards a pending signal), not delivered to the
+      // controller before it has even started (a false "killed by SIGINT" FAIL).
+      for (const int sig : {SIGINT, SIGTERM, SIGPIPE}) {
+        ::signal(sig, SIG_IGN);
+        ::signal(sig, SIG_DFL);
+      }
       ::sigprocmask(SIG_SETMASK, &old_mask, nullptr);
       // Last before the exec: from here on the listed calls wait for the supervisor.
       if (supervisor) {
@@ -1019,6 +1039,10 @@ int run(const RunOptions& o) {
     }
     if (pidfd >= 0) ::close(pidfd);
   }
+  // A Ctrl-C or SIGTERM that came as the controller ended (the same signal may be what ended it:
+  // the terminal's goes to the whole process group) interrupted the run: its verdict is not the
+  // controller's end.
+  interrupted = interrupted || g_interrupt != 0;
   if (!exited) {
     // Interrupted (Ctrl-C or SIGTERM to hil): the controller got the same terminal signal or
     // gets one now; it has 2 s to stop (and, in-process, to write the run's files).
@@ -1056,6 +1080,11 @@ int run(const RunOptions& o) {
   rusage self{}, children{};
   ::getrusage(RUSAGE_SELF, &self);
   ::getrusage(RUSAGE_CHILDREN, &children);
+  for (auto [now, before] :
+       {std::pair{&self, &self_before}, std::pair{&children, &children_before}}) {
+    timersub(&now->ru_utime, &before->ru_utime, &now->ru_utime);
+    timersub(&now->ru_stime, &before->ru_stime, &now->ru_stime);
+  }
 
   // --- what happened --------------------------------------------------------------------------
   nlohmann::json bridge = read_bridge_report(dir);

@@ -57,6 +57,12 @@ struct RunOptions {
 /// command, unreachable binary, refused call), 3 ERROR (engine, files), 130 INTERRUPTED.
 int run(const RunOptions& options);
 
+/// Makes this process a campaign worker (docs/campaigns.md "Performance"): its runs fork no
+/// guardian; each tells `fd` "pid N\n" when its controller has started, and the executor, which
+/// reads that, stops the controller if this process dies mid-run. -1: each run has its own
+/// guardian (`hil run`).
+void set_campaign_worker(int fd);
+
 /// A scenario loaded for a run, with the command-line overrides applied (and recorded), and its
 /// whole rig checked as `hil check` builds it. nullopt (the error printed, prefixed by `who`) if
 /// it is invalid.

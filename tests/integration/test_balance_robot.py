@@ -134,6 +134,22 @@ class BalanceRobotTest(unittest.TestCase):
                 json.loads(line)
         self.assertGreater(len(pcapng.records(os.path.join(self.out, "bus.pcapng"))), 10)  # whole blocks only
 
+    def test_a_ctrl_c_that_also_ends_the_controller_is_an_interruption_not_a_fail(self):
+        # The terminal's Ctrl-C goes to hil and, if it is still in hil's process group (just
+        # started), to the controller, which may die of it before hil looks: the run was
+        # interrupted (INTERRUPTED, exit 130, run again by a campaign), never a FAIL verdict for
+        # "the controller was killed by SIGINT".
+        for _ in range(3):
+            shutil.rmtree(self.out, ignore_errors=True)
+            p = subprocess.run([HIL, "--log-level", "warn", "run", os.path.join(SCENARIOS, "balance_robot.toml"),
+                                "--out", self.out, "--", "sh", "-c", "kill -INT $PPID; kill -INT $$"],
+                               capture_output=True, text=True, timeout=60)
+            self.assertEqual(p.returncode, 130, p.stdout + p.stderr)
+            with open(os.path.join(self.out, "summary.json")) as f:
+                summary = json.load(f)
+            self.assertEqual(summary["verdict"]["result"], "INTERRUPTED", summary["verdict"])
+            self.assertTrue(summary["interrupted"])
+
 
 if __name__ == "__main__":
     unittest.main()

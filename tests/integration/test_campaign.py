@@ -380,6 +380,92 @@ class CampaignTest(unittest.TestCase):
         self.assertIn("FOREIGN: 1 run directories hold another plan's or another run's files", rep.stdout)
         self.assertIn("0 pass, 0 fail", rep.stdout)
 
+    def test_a_worker_gives_each_run_its_own_options_and_figures(self):
+        # One worker (--jobs 1) runs them all in one process: a run's options (a controller
+        # command, a --set) do not carry over to the next run that lacks them, and its CPU time
+        # is its own, not the sum of the worker's runs so far.
+        plan = self.plan('[[matrix]]\ncommand = ["balance_pid", "--controller", "fopid"]\n'
+                         'set = { "plant.params.initial_tilt_deg" = 1.5 }\n[[matrix]]\n'
+                         '[monte_carlo]\nn = 4\n', "options.toml")
+        out = os.path.join(self.tmp, "options")
+        r = hil("campaign", "run", plan, "--out", out, "--jobs", "1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        summaries = []
+        for i in range(8):
+            with open(os.path.join(out, "runs", "%05d" % i, "summary.json")) as f:
+                summaries.append(json.load(f))
+        fopid, own = summaries[:4], summaries[4:]
+        for s in fopid:
+            self.assertEqual(s["controller"]["command"][1:], ["--controller", "fopid"])
+            self.assertIn("plant.params.initial_tilt_deg=1.5", s["provenance"]["overrides"]["set"])
+        for s in own:
+            self.assertEqual(s["controller"]["command"], [os.path.join(BIN, "balance_pid")])
+            self.assertFalse([x for x in s["provenance"]["overrides"]["set"]
+                              if x.startswith("plant.params.initial_tilt_deg")])
+            with open(os.path.join(s["run_directory"], "scenario.toml")) as f:
+                self.assertIn("initial_tilt_deg = 3.0", f.read())  # the scenario's own
+        cpu = [s["controller"]["cpu_s"] for s in summaries]
+        self.assertLess(cpu[-1], 3 * cpu[4], cpu)  # summed over 8 runs it would be ~8x
+        self.assertLess(cpu[3], 3 * cpu[0], cpu)
+
+    def test_a_killed_worker_leaves_its_run_incomplete_and_its_controller_stopped(self):
+        # A worker killed mid-run (kill -9, the OOM killer): its controller is stopped by the
+        # executor (the guardian's part), the run has no verdict and is reported as not complete
+        # (infrastructure, exit 3), the other runs go on, and the next invocation completes it.
+        plan = self.plan('set = { "run.duration_s" = 400.0 }\n[monte_carlo]\nn = 3\n', "long.toml")
+        out = os.path.join(self.tmp, "killed")
+        proc = subprocess.Popen([HIL, "campaign", "run", plan, "--out", out, "--jobs", "1"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+        def children(pid):
+            try:
+                with open("/proc/%d/task/%d/children" % (pid, pid)) as f:
+                    return [int(x) for x in f.read().split()]
+            except OSError:
+                return []
+
+        def comm(pid):
+            try:
+                with open("/proc/%d/comm" % pid) as f:
+                    return f.read().strip()
+            except OSError:
+                return ""
+
+        deadline = time.monotonic() + 60
+        worker = controller = None
+        while controller is None and time.monotonic() < deadline:
+            for w in children(proc.pid):
+                for c in children(w):
+                    if comm(c) == "balance_pid":
+                        worker, controller = w, c
+            time.sleep(0.002)
+        self.assertIsNotNone(controller, "no run's controller seen")
+        os.kill(worker, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+
+        def gone(pid):
+            try:
+                with open("/proc/%d/stat" % pid) as f:
+                    return f.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+            except OSError:
+                return True
+
+        deadline = time.monotonic() + 10
+        while not gone(controller) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        self.assertTrue(gone(controller), "the killed worker's controller still runs")
+        self.assertEqual(proc.returncode, 3, err)
+        self.assertIn("did not complete (exit 137, verdict INCOMPLETE)", err)
+        self.assertIn("1 run(s) did not complete (infrastructure)", err)
+        self.assertEqual(len(complete_runs(out)), 2)  # the others went on
+        before = complete_runs(out)
+        r = hil("campaign", "run", plan, "--out", out, "--jobs", "1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("3/3 done (2 already)", r.stderr)
+        after = complete_runs(out)
+        for name, v in before.items():
+            self.assertEqual(after[name], v)
+
     def test_plan_keys_are_checked_against_the_scenario_before_any_run(self):
         plan = self.plan('[[sweep]]\nkey = "plant.params.initial_tilt_degg"\nvalues = [1.0, 2.0]\n')
         for cmd in ("list", "run"):
