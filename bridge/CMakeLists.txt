@@ -56,7 +56,9 @@ target_compile_options(hil_preload PRIVATE -fno-sanitize=all)
 # toml++'s compiled parts built in (preload/bundled_libs.cpp), so --as-needed drops libfmt.so and
 # libtomlplusplus.so: a C controller loads no libstdc++.so (docs/campaigns.md "Performance").
 target_link_options(hil_preload PRIVATE -fno-sanitize=all -Wl,--no-undefined -Wl,--exclude-libs,ALL
-  -Wl,--as-needed -static-libstdc++ -static-libgcc)
+  -Wl,--as-needed -static-libstdc++ -static-libgcc
+  -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/preload/preload.map)
+set_property(TARGET hil_preload APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/preload/preload.map)
 
 # The drop-in NI-DAQmx library: SONAME libnidaqmx.so.1 and a libnidaqmx.so link in build/lib.
 add_library(hil_nidaqmx SHARED daqmx/library.cpp daqmx/api_tasks.cpp daqmx/api_properties.cpp daqmx/api_events.cpp

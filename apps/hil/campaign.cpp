@@ -442,8 +442,9 @@ bool read_task(int fd, std::vector<std::string>& words) {
     }
     ::close_range(kReplyFd + 1, ~0U, 0);  // whatever the run left open
     if (!write_all(kReplyFd, fmt::format("end {} {}\n", rc, max_rss_kb()))) ::_exit(0);
-    // Interrupted (the campaign is stopping): not the run it may have been given next.
-    if (rc == kExitInterrupted) ::_exit(0);
+    // Interrupted, or stopped after its run had its verdict (the campaign is stopping): not the
+    // run it may have been given next.
+    if (rc == kExitInterrupted || interrupt_signal() != 0) ::_exit(0);
   }
 }
 

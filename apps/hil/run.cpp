@@ -426,6 +426,8 @@ int start_live(std::optional<emulator::LiveServer>& live, const std::string& lis
 
 void set_campaign_worker(int fd) { g_executor_fd = fd; }
 
+int interrupt_signal() { return g_interrupt; }
+
 int run(const RunOptions& o) {
   // Ctrl-C and SIGTERM are taken from the start to the end: one that comes while the run is being
   // set up, or while its files are written after the controller ended, is an interruption the
@@ -932,6 +934,8 @@ int run(const RunOptions& o) {
     }
   }
   ::setpgid(stopper.pid, stopper.pid);  // (as the child does: whichever runs first)
+  // Told at once (before the seccomp bridge's set-up): whoever outlives hil run can stop it.
+  tell_guardian(fmt::format("pid {}\n", stopper.pid));
   ::close(alive[0]);
   alive[0] = -1;
   if (supervisor) {
@@ -947,7 +951,6 @@ int run(const RunOptions& o) {
       return kExitError;
     }
   }
-  tell_guardian(fmt::format("pid {}\n", stopper.pid));
   spdlog::info("controller {} started (pid {}) for {} s of {} time, {} engine", command[0],
                stopper.pid, scenario.duration_s, scenario.time_mode,
                served ? "served" : "in-process");

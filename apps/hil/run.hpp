@@ -63,6 +63,10 @@ int run(const RunOptions& options);
 /// guardian (`hil run`).
 void set_campaign_worker(int fd);
 
+/// The SIGINT or SIGTERM the last run() received (0: none), even one that came after it had
+/// settled its verdict: a campaign worker then takes no further run.
+int interrupt_signal();
+
 /// A scenario loaded for a run, with the command-line overrides applied (and recorded), and its
 /// whole rig checked as `hil check` builds it. nullopt (the error printed, prefixed by `who`) if
 /// it is invalid.

@@ -23,11 +23,15 @@ class PreloadSemanticsTest(unittest.TestCase):
         needed = {line.split("[")[1].split("]")[0] for line in d.splitlines() if "(NEEDED)" in line}
         self.assertEqual(needed - {"libc.so.6", "libm.so.6", "libz.so.1", "ld-linux-x86-64.so.2"}, set(),
                          needed)
-        syms = subprocess.run(["nm", "-D", "--defined-only", "-C", PRELOAD], capture_output=True, text=True,
+        # C symbols only: no C++ symbol at all (not even a std:: template instance of its own
+        # code, or make_shared's unique tag), which a C++ controller would otherwise bind to.
+        syms = subprocess.run(["nm", "-D", "--defined-only", PRELOAD], capture_output=True, text=True,
                               check=True).stdout
-        exported = [s for s in syms.splitlines() if " fmt::" in s or " toml::" in s or "std::locale" in s
-                    or "std::basic_ostream" in s]
-        self.assertEqual(exported, [])
+        exported = [s.split()[-1] for s in syms.splitlines() if s.split()]
+        self.assertEqual([s for s in exported if s.startswith("_Z")], [])
+        for name in ("open", "ioctl", "read", "write", "close", "clock_gettime", "nanosleep",
+                     "hil_bridge_runtime_v1"):
+            self.assertIn(name, exported)
 
     def test_every_case_answers_as_the_kernel_does(self):
         # A real /dev/i2c-9 (a file standing for one; root only) must stay invisible: the rig
