@@ -69,7 +69,7 @@ add_custom_command(OUTPUT ${HIL_REPORT_ASSETS_CPP}
           ${PROJECT_SOURCE_DIR}/cmake/embed_assets.cmake
   COMMENT "report.html assets")
 
-add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp margin.cpp run_dir.cpp campaign.cpp campaign_export.cpp
+add_executable(hil main.cpp run.cpp serve.cpp inspect.cpp margin.cpp run_dir.cpp campaign.cpp campaign_worker.cpp campaign_export.cpp
   pcap_decode.cpp ${HIL_REPORT_ASSETS_CPP})
 target_link_libraries(hil PRIVATE hil_report hil_campaign hil_verdict hil_seccomp hil::server hil::bridge_transport CLI11::CLI11 spdlog::spdlog fmt::fmt
   nlohmann_json::nlohmann_json OpenSSL::Crypto)

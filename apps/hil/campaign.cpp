@@ -2,11 +2,9 @@
 #include "apps/hil/campaign.hpp"
 
 #include <fcntl.h>
-#include <malloc.h>
 #include <poll.h>
 #include <sched.h>
 #include <sys/file.h>
-#include <sys/prctl.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -27,12 +25,11 @@
 
 #include "apps/hil/campaign_plan.hpp"
 #include "apps/hil/campaign_report.hpp"
-#include "apps/hil/entry.hpp"
+#include "apps/hil/campaign_worker.hpp"
 #include "apps/hil/provenance.hpp"
 #include "apps/hil/report.hpp"
 #include "apps/hil/run.hpp"
 #include "apps/hil/run_dir.hpp"
-#include "apps/hil/verdict.hpp"
 #include "emulator/scenario.hpp"
 #include "emulator/scenario_set.hpp"
 
@@ -347,169 +344,14 @@ struct Running {
   int lock_fd;
 };
 
-long max_rss_kb() {
-  std::ifstream in("/proc/self/status");
-  for (std::string l; std::getline(in, l);)
-    if (l.rfind("VmHWM:", 0) == 0) return std::strtol(l.c_str() + 6, nullptr, 10);
-  return -1;
-}
-
-int pidfd_open(pid_t pid) { return static_cast<int>(::syscall(SYS_pidfd_open, pid, 0)); }
-
-// A worker's two pipes, at fixed numbers in it: the executor's tasks come in on one (a run's log
-// and its `hil run` arguments), "pid N" (its controller started) and "end RC PEAK_KB" go out on
-// the other.
-constexpr int kTaskFd = 3;
-constexpr int kReplyFd = 4;
-
-bool write_all(int fd, const std::string& data) {
-  std::size_t at = 0;
-  while (at < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + at, data.size() - at);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return false;
-    at += static_cast<std::size_t>(n);
-  }
-  return true;
-}
-
-/// Reads exactly `n` bytes; false at EOF or on an error.
-bool read_exact(int fd, char* to, std::size_t n) {
-  while (n > 0) {
-    const ssize_t got = ::read(fd, to, n);
-    if (got < 0 && errno == EINTR) continue;
-    if (got <= 0) return false;
-    to += got;
-    n -= static_cast<std::size_t>(got);
-  }
-  return true;
-}
-
-std::string frame(const std::vector<std::string>& words) {
-  std::string out;
-  auto put = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), sizeof v); };
-  put(static_cast<std::uint32_t>(words.size()));
-  for (const auto& w : words) {
-    put(static_cast<std::uint32_t>(w.size()));
-    out += w;
-  }
-  return out;
-}
-
-/// The next task (the log, then the arguments); false when the executor closed the pipe.
-bool read_task(int fd, std::vector<std::string>& words) {
-  std::uint32_t n = 0;
-  if (!read_exact(fd, reinterpret_cast<char*>(&n), sizeof n)) return false;
-  words.assign(n, std::string());
-  for (auto& w : words) {
-    std::uint32_t len = 0;
-    if (!read_exact(fd, reinterpret_cast<char*>(&len), sizeof len)) return false;
-    w.resize(len);
-    if (len > 0 && !read_exact(fd, w.data(), len)) return false;
-  }
-  return n >= 1;
-}
-
-/// A worker's life: one run after another, each `hil run` called in this process (no fork, no
-/// exec of hil, no guardian per run: docs/campaigns.md "Performance"), until the executor closes
-/// the task pipe. Between runs SIGINT and SIGTERM have their default action: the worker ends.
-[[noreturn]] void worker_main(const std::function<int(int, char**)>& run_here) {
-  set_campaign_worker(kReplyFd);
-  // What a run allocates and frees stays this process's for the next one (no page faults for it
-  // again); the peak is one run's.
-  ::mallopt(M_MMAP_THRESHOLD, 32 << 20);  // (glibc's largest)
-  ::mallopt(M_TRIM_THRESHOLD, 256 << 20);
-  for (;;) {
-    ::signal(SIGINT, SIG_DFL);
-    ::signal(SIGTERM, SIG_DFL);
-    std::vector<std::string> task;
-    if (!read_task(kTaskFd, task)) ::_exit(0);
-    int rc = kCampaignInfraError;
-    const int out = ::open(task[0].c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (out >= 0) {
-      ::dup2(out, 1);
-      ::dup2(out, 2);
-      ::close(out);
-      std::vector<std::string> argv(task.begin() + 1, task.end());
-      std::vector<char*> cargv;
-      for (auto& a : argv) cargv.push_back(a.data());
-      cargv.push_back(nullptr);
-      rc = run_here ? run_here(static_cast<int>(argv.size()), cargv.data())
-                    : hil_main(static_cast<int>(argv.size()), cargv.data());
-      std::cout.flush();
-      std::cerr.flush();
-      std::fflush(nullptr);
-    }
-    ::close_range(kReplyFd + 1, ~0U, 0);  // whatever the run left open
-    if (!write_all(kReplyFd, fmt::format("end {} {}\n", rc, max_rss_kb()))) ::_exit(0);
-    // Interrupted, or stopped after its run had its verdict (the campaign is stopping): not the
-    // run it may have been given next.
-    if (rc == kExitInterrupted || interrupt_signal() != 0) ::_exit(0);
-  }
-}
-
-struct Worker {
-  pid_t pid = -1;
-  int pidfd = -1;    // readable once it has ended
-  int tasks = -1;    // the executor's end of the task pipe
-  int replies = -1;  // and of the reply pipe
+/// A worker as the executor sees it: its process, and the runs it has been given.
+struct Worker : WorkerProcess {
+  explicit Worker(const WorkerProcess& p) : WorkerProcess(p) {}
   std::string heard;
   std::deque<Running> runs;  // the run it has now, then the one it has been given next
   int controller = -1;       // pidfd of that run's controller, once told
   pid_t controller_pid = -1;
 };
-
-/// Forks a worker: it dies with the executor (kill -9 of the campaign: its run stops as on
-/// SIGTERM and writes its files, so the next invocation finds it incomplete and runs it again).
-Worker start_worker(const std::function<int(int, char**)>& run_here) {
-  int task_pipe[2], reply_pipe[2];
-  if (::pipe2(task_pipe, O_CLOEXEC) != 0)
-    throw std::runtime_error(fmt::format("pipe: {}", std::strerror(errno)));
-  if (::pipe2(reply_pipe, O_CLOEXEC) != 0) {
-    const int err = errno;
-    ::close(task_pipe[0]);
-    ::close(task_pipe[1]);
-    throw std::runtime_error(fmt::format("pipe: {}", std::strerror(err)));
-  }
-  std::cout.flush();  // nothing of the executor's buffers may be written twice
-  std::cerr.flush();
-  std::fflush(nullptr);
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    const int err = errno;
-    for (const int fd : {task_pipe[0], task_pipe[1], reply_pipe[0], reply_pipe[1]}) ::close(fd);
-    throw std::runtime_error(fmt::format("fork: {}", std::strerror(err)));
-  }
-  if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (::getppid() != parent) ::_exit(127);
-    sigset_t none;
-    sigemptyset(&none);
-    ::sigprocmask(SIG_SETMASK, &none, nullptr);
-    // Its pipes at their fixed numbers (moved out of the way first), close-on-exec: no
-    // controller inherits them. Nothing else of the executor's stays open (other runs' locks).
-    const int t = ::fcntl(task_pipe[0], F_DUPFD_CLOEXEC, 10);
-    const int r = ::fcntl(reply_pipe[1], F_DUPFD_CLOEXEC, 10);
-    if (t < 0 || r < 0 || ::dup3(t, kTaskFd, O_CLOEXEC) < 0 || ::dup3(r, kReplyFd, O_CLOEXEC) < 0)
-      ::_exit(127);
-    ::close_range(kReplyFd + 1, ~0U, 0);
-    const int null = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
-    if (null >= 0 && null != 0) {
-      ::dup2(null, 0);
-      ::close(null);
-    }
-    worker_main(run_here);
-  }
-  ::close(task_pipe[0]);
-  ::close(reply_pipe[1]);
-  Worker w;
-  w.pid = pid;
-  w.pidfd = pidfd_open(pid);
-  w.tasks = task_pipe[1];
-  w.replies = reply_pipe[0];
-  return w;
-}
 
 std::string format_duration(double s) {
   if (!(s >= 0) || s > 1e7) return "?";
@@ -766,7 +608,7 @@ int campaign_run(const CampaignOptions& o) {
       if (best == nullptr || w.runs.size() < best->runs.size()) best = &w;
     if (best == nullptr ||
         (!best->runs.empty() && workers.size() < static_cast<std::size_t>(jobs))) {
-      workers.push_back(start_worker(o.run_here));
+      workers.emplace_back(start_worker(o.run_here));
       return workers.back();
     }
     return *best;
@@ -829,7 +671,7 @@ int campaign_run(const CampaignOptions& o) {
         std::vector<std::string> task{log.string(), o.self.string(), "--log-level", "warn"};
         task.insert(task.end(), args.begin(), args.end());
         Worker& w = pick_worker();
-        if (!write_all(w.tasks, frame(task)))
+        if (!send_task(w.tasks, task))
           throw std::runtime_error(fmt::format("its worker (pid {}) has ended", w.pid));
         w.runs.push_back(Running{i, run_dir, lock});
         ++in_flight;

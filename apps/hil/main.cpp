@@ -214,7 +214,7 @@ int exec_with_bridge(const std::string& connect, const std::vector<std::string>&
       watch.hello()->time.duration_ns > watch.hello()->time.now_ns)
     end_at = Clock::now() +
              std::chrono::nanoseconds(watch.hello()->time.duration_ns - watch.hello()->time.now_ns);
-  const int pidfd = end_at ? static_cast<int>(::syscall(SYS_pidfd_open, child, 0)) : -1;
+  const int pidfd = end_at ? hil::app::pidfd_open(child) : -1;
   constexpr int kStops[] = {SIGINT, SIGTERM, SIGKILL};
   constexpr std::chrono::seconds kAfter[] = {std::chrono::seconds(0), std::chrono::seconds(2),
                                              std::chrono::seconds(3)};

@@ -66,7 +66,6 @@ double cpu_seconds(const rusage& u) {
 
 std::string now_utc() { return format_now("%Y-%m-%dT%H:%M:%SZ", true); }
 
-int pidfd_open(pid_t pid) { return static_cast<int>(::syscall(SYS_pidfd_open, pid, 0)); }
 int pidfd_signal(int pidfd, int sig) {
   return static_cast<int>(::syscall(SYS_pidfd_send_signal, pidfd, sig, nullptr, 0));
 }
@@ -423,6 +422,8 @@ int start_live(std::optional<emulator::LiveServer>& live, const std::string& lis
       who, live->endpoint());
   return 0;
 }
+
+int pidfd_open(pid_t pid) { return static_cast<int>(::syscall(SYS_pidfd_open, pid, 0)); }
 
 void set_campaign_worker(int fd) { g_executor_fd = fd; }
 

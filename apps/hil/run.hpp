@@ -3,6 +3,8 @@
 // verdict (docs/verdict.md).
 #pragma once
 
+#include <sys/types.h>
+
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -62,6 +64,9 @@ int run(const RunOptions& options);
 /// reads that, stops the controller if this process dies mid-run. -1: each run has its own
 /// guardian (`hil run`).
 void set_campaign_worker(int fd);
+
+/// pidfd_open(2) (glibc 2.36 has no wrapper): -1 with errno if it fails.
+int pidfd_open(pid_t pid);
 
 /// The SIGINT or SIGTERM the last run() received (0: none), even one that came after it had
 /// settled its verdict: a campaign worker then takes no further run.
